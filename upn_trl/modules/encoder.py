@@ -1,0 +1,145 @@
+"""The pixel encoder f_phi of UPN (supplementary, "Encoder f_phi")."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import torch
+from tensordict import TensorDictBase
+from tensordict.nn import TensorDictModuleBase
+from torch import nn
+
+from upn_trl.modules.blocks import FCLayerNormSwish
+
+#: (out_channels, kernel, stride) of the paper's conv stack, VALID padding, swish after each.
+PAPER_CONV_LAYERS: tuple[tuple[int, int, int], ...] = ((32, 8, 4), (64, 4, 2), (64, 3, 1), (16, 2, 1))
+
+
+def conv_output_size(image_size: int, layers: Sequence[tuple[int, int, int]] = PAPER_CONV_LAYERS) -> int:
+    """Spatial side of the conv stack's output for a square ``image_size`` input (VALID padding).
+
+    Returns a value < 1 when the image is too small for the stack.
+    """
+    side = image_size
+    for _, kernel, stride in layers:
+        side = (side - kernel) // stride + 1 if side >= kernel else 0
+    return side
+
+
+def min_image_size(layers: Sequence[tuple[int, int, int]] = PAPER_CONV_LAYERS) -> int:
+    """Smallest square image the conv stack accepts (44 for the paper's stack)."""
+    size = 1
+    while conv_output_size(size, layers) < 1:
+        size += 1
+    return size
+
+
+class ConvEncoder(nn.Module):
+    """Encodes images into ``latent_dim`` features: the paper's four VALID convolutions with swish,
+    then two FC + LayerNorm + swish layers. Pixels are scaled by 1/255 and nothing else (the paper
+    avoids input normalisation so the features transfer to new tasks).
+
+    Args:
+        image_size (int): side of the square input images (84 in the paper). Must be at least
+            :func:`min_image_size` (44).
+        latent_dim (int): output features (128).
+        in_channels (int): image channels (3).
+        conv_layers: ``(out_channels, kernel, stride)`` per conv layer.
+
+    Shapes:
+        pixels ``[*batch, C, H, W]`` uint8 (or float already in [0, 255]) -> ``[*batch, latent_dim]``.
+
+    Examples:
+        >>> import torch
+        >>> enc = ConvEncoder(image_size=64)
+        >>> enc(torch.zeros(2, 3, 64, 64, dtype=torch.uint8)).shape
+        torch.Size([2, 128])
+    """
+
+    def __init__(
+        self,
+        image_size: int = 84,
+        latent_dim: int = 128,
+        in_channels: int = 3,
+        conv_layers: Sequence[tuple[int, int, int]] = PAPER_CONV_LAYERS,
+    ):
+        super().__init__()
+        side = conv_output_size(image_size, conv_layers)
+        if side < 1:
+            raise ValueError(
+                f"image_size={image_size} is too small for the encoder's conv stack "
+                f"(needs at least {min_image_size(conv_layers)} pixels)"
+            )
+        self.image_size = image_size
+        self.in_channels = in_channels
+        self.latent_dim = latent_dim
+        convs: list[nn.Module] = []
+        channels = in_channels
+        for out_channels, kernel, stride in conv_layers:
+            convs += [nn.Conv2d(channels, out_channels, kernel, stride), nn.SiLU()]
+            channels = out_channels
+        self.convs = nn.Sequential(*convs)
+        flat = channels * side * side
+        self.fc = nn.Sequential(FCLayerNormSwish(flat, latent_dim), FCLayerNormSwish(latent_dim, latent_dim))
+
+    def check_pixels(self, pixels: torch.Tensor, name: str = "pixels") -> None:
+        """Raises a ``ValueError`` naming the mismatch when ``pixels`` is not ``[*, C, H, W]``
+        at this encoder's size, uint8 or floating point."""
+        expected = (self.in_channels, self.image_size, self.image_size)
+        if pixels.dim() < 3 or tuple(pixels.shape[-3:]) != expected:
+            raise ValueError(
+                f"{name} must have shape [..., {expected[0]}, {expected[1]}, {expected[2]}] "
+                f"(channels first), got {list(pixels.shape)}"
+            )
+        if pixels.dtype != torch.uint8 and not pixels.dtype.is_floating_point:
+            raise ValueError(f"{name} must be uint8 (or float in [0, 255]), got dtype {pixels.dtype}")
+
+    def forward(self, pixels: torch.Tensor) -> torch.Tensor:
+        self.check_pixels(pixels)
+        batch_shape = pixels.shape[:-3]
+        dtype = self.fc[0][0].weight.dtype
+        images = pixels.reshape(-1, *pixels.shape[-3:]).to(dtype) / 255.0
+        features = self.convs(images).flatten(1)
+        return self.fc(features).reshape(*batch_shape, self.latent_dim)
+
+
+class EncoderModule(TensorDictModuleBase):
+    """Applies one :class:`ConvEncoder` (tied weights) to several pixel keys.
+
+    By default it encodes ``pixels`` into ``latent`` and ``goal_pixels`` into ``goal_latent``,
+    the pair of tied encoders of the paper's Figure 1.
+
+    Args:
+        encoder (ConvEncoder): the network.
+        in_keys: pixel keys to read.
+        out_keys: latent keys to write, one per in_key.
+
+    Examples:
+        >>> import torch
+        >>> from tensordict import TensorDict
+        >>> module = EncoderModule(ConvEncoder(image_size=48))
+        >>> td = TensorDict({"pixels": torch.zeros(4, 3, 48, 48, dtype=torch.uint8),
+        ...                  "goal_pixels": torch.zeros(4, 3, 48, 48, dtype=torch.uint8)}, [4])
+        >>> module(td)["goal_latent"].shape
+        torch.Size([4, 128])
+    """
+
+    def __init__(
+        self,
+        encoder: ConvEncoder,
+        in_keys: Sequence[str] = ("pixels", "goal_pixels"),
+        out_keys: Sequence[str] = ("latent", "goal_latent"),
+    ):
+        super().__init__()
+        if len(in_keys) != len(out_keys):
+            raise ValueError(f"EncoderModule needs one out_key per in_key, got {in_keys} -> {out_keys}")
+        self.encoder = encoder
+        self.in_keys = list(in_keys)
+        self.out_keys = list(out_keys)
+
+    def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
+        for in_key, out_key in zip(self.in_keys, self.out_keys):
+            pixels = tensordict.get(in_key)
+            self.encoder.check_pixels(pixels, name=str(in_key))
+            tensordict.set(out_key, self.encoder(pixels))
+        return tensordict

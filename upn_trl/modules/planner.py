@@ -1,0 +1,184 @@
+"""GDP as a TorchRL MPC planner."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import torch
+from tensordict import TensorDictBase
+from torchrl.modules.planners import MPCPlannerBase
+
+from upn_trl.modules.gdp import gdp_plan
+from upn_trl.modules.latent_env import LatentPlanningEnv
+from upn_trl.modules.upn import UPN
+
+
+def _fast_plan(*args, **kwargs):
+    # Imported lazily: the fast path is optional machinery beside the reference.
+    from upn_trl.modules.gdp_fast import gdp_plan_fast
+
+    return gdp_plan_fast(*args, **kwargs)
+
+
+#: Implementations of Algorithm 1 selectable by ``GDPPlannerModule(impl=...)``.
+PLAN_IMPLS = {"reference": gdp_plan, "fast": _fast_plan}
+
+
+class GDPPlannerModule(MPCPlannerBase):
+    """Gradient-descent planner of UPN (Algorithm 1) as an :class:`MPCPlannerBase`.
+
+    ``forward(tensordict)`` reads ``pixels``, ``goal_pixels`` and ``joint_state``, plans
+    ``planning_horizon`` actions with ``optim_steps`` gradient updates in the UPN latent space,
+    writes the first action to ``action`` (MPC: execute it, then re-plan) and the whole plan to
+    ``plan``. With ``warm_start=True`` a ``plan`` already in the tensordict (from the previous
+    step of an ``env.rollout``) is shifted by one step and used as the initial plan.
+
+    The functional core :meth:`plan` works on latents and accepts any dynamics module, so it is
+    also what :class:`~upn_trl.objectives.ImitationLoss` differentiates through.
+
+    Argument names follow TorchRL's ``CEMPlanner`` (``planning_horizon``, ``optim_steps``,
+    ``action_key``) so that ``planner=cem`` is a one-line swap.
+
+    Args:
+        upn (UPN): encoder, projection and dynamics.
+        planning_horizon (int): T, the plan length (50 point robot, 100 reacher in the paper).
+        optim_steps (int): n_p, plan updates (40).
+        step_sizes: α schedule (0.5 for the first update, 0.25 after).
+        huber_delta (float): 0.85.
+        grad_clip (float): clip-by-value limit on the plan gradient (25).
+        warm_start (bool): initialise from the previous plan shifted by one step.
+        impl (str): ``"reference"`` (:func:`~upn_trl.modules.gdp.gdp_plan`, autograd, the readable
+            transcription of Algorithm 1) or ``"fast"`` (:func:`~upn_trl.modules.gdp_fast.gdp_plan_fast`,
+            the same math with a hand-written inner gradient; tested equal to the reference).
+        action_key, plan_key, pixels_key, goal_pixels_key, joint_state_key: tensordict keys.
+
+    Examples:
+        >>> import torch
+        >>> from tensordict import TensorDict
+        >>> upn = UPN(image_size=48, joint_state_dim=4, action_dim=2)
+        >>> planner = GDPPlannerModule(upn, planning_horizon=5, optim_steps=3)
+        >>> td = TensorDict({"pixels": torch.zeros(2, 3, 48, 48, dtype=torch.uint8),
+        ...                  "goal_pixels": torch.zeros(2, 3, 48, 48, dtype=torch.uint8),
+        ...                  "joint_state": torch.zeros(2, 4)}, [2])
+        >>> planner(td)["action"].shape
+        torch.Size([2, 2])
+    """
+
+    def __init__(
+        self,
+        upn: UPN,
+        planning_horizon: int = 50,
+        optim_steps: int = 40,
+        step_sizes: Sequence[float] = (0.5, 0.25),
+        huber_delta: float = 0.85,
+        grad_clip: float = 25.0,
+        warm_start: bool = False,
+        impl: str = "reference",
+        action_key: str = "action",
+        plan_key: str = "plan",
+        pixels_key: str = "pixels",
+        goal_pixels_key: str = "goal_pixels",
+        joint_state_key: str = "joint_state",
+    ):
+        if planning_horizon < 1:
+            raise ValueError(f"planning_horizon must be >= 1, got {planning_horizon}")
+        if optim_steps < 0:
+            raise ValueError(f"optim_steps must be >= 0, got {optim_steps}")
+        if not step_sizes or any(s <= 0 for s in step_sizes):
+            raise ValueError(f"step_sizes must be a non-empty list of positive numbers, got {list(step_sizes)}")
+        if impl not in PLAN_IMPLS:
+            raise ValueError(f"planner impl must be one of {sorted(PLAN_IMPLS)}, got {impl!r}")
+        env = LatentPlanningEnv(upn.dynamics, upn.latent_dim, upn.action_dim, huber_delta)
+        super().__init__(env, action_key=action_key)
+        self.upn = upn
+        self.planning_horizon = planning_horizon
+        self.optim_steps = optim_steps
+        self.step_sizes = tuple(float(s) for s in step_sizes)
+        self.huber_delta = huber_delta
+        self.grad_clip = grad_clip
+        self.warm_start = warm_start
+        self.impl = impl
+        self.plan_key = plan_key
+        self.pixels_key, self.goal_pixels_key, self.joint_state_key = pixels_key, goal_pixels_key, joint_state_key
+        # MPCPlannerBase reads the latent env's observation keys; GDP reads images.
+        self.in_keys = [pixels_key, goal_pixels_key, joint_state_key]
+        self.out_keys = [action_key, plan_key]
+
+    def initial_plan(self, batch_size: int, plan_length: int, *, like: torch.Tensor, generator=None) -> torch.Tensor:
+        """The paper's element-wise ``U(-1, 1)`` initial plan, ``[B, T, A]``."""
+        shape = (batch_size, plan_length, self.upn.action_dim)
+        return torch.rand(shape, generator=generator, device=like.device, dtype=like.dtype) * 2 - 1
+
+    def plan(
+        self,
+        x0: torch.Tensor,
+        x_goal: torch.Tensor,
+        *,
+        horizon: int | torch.Tensor,
+        num_steps: int | None = None,
+        init_plan: torch.Tensor | None = None,
+        create_graph: bool = False,
+        plan_length: int | None = None,
+        return_losses: bool = False,
+    ):
+        """Plans from latent ``x0`` [B, D] to ``x_goal`` [B, D] (see :func:`gdp_plan`).
+
+        Args:
+            horizon: int, or LongTensor [B] of per-sample horizons (the paper's dynamic horizon).
+            num_steps: plan updates; ``optim_steps`` by default.
+            init_plan: ``[B, T, A]``; ``U(-1, 1)`` by default.
+            create_graph: differentiate through the planning (training).
+            plan_length: T when ``init_plan`` is not given (default: the largest horizon).
+
+        Returns:
+            ``[B, T, A]`` (and ``[num_steps, B]`` planning losses with ``return_losses``).
+        """
+        if init_plan is None:
+            if plan_length is None:
+                plan_length = int(torch.as_tensor(horizon).max())
+            init_plan = self.initial_plan(x0.shape[0], plan_length, like=x0)
+        return PLAN_IMPLS[self.impl](
+            self.upn.dynamics,
+            x0,
+            x_goal,
+            init_plan,
+            horizon=horizon,
+            num_steps=self.optim_steps if num_steps is None else num_steps,
+            step_sizes=self.step_sizes,
+            huber_delta=self.huber_delta,
+            grad_clip=self.grad_clip,
+            create_graph=create_graph,
+            return_losses=return_losses,
+        )
+
+    def _warm_start_plan(self, tensordict: TensorDictBase, batch_size: int, like: torch.Tensor):
+        previous = tensordict.get(self.plan_key, None) if self.warm_start else None
+        if previous is None or previous.shape[-2] != self.planning_horizon:
+            return None
+        previous = previous.reshape(batch_size, self.planning_horizon, -1).to(like)
+        fresh_last = self.initial_plan(batch_size, 1, like=like)
+        return torch.cat([previous[:, 1:], fresh_last], dim=1)
+
+    def full_plan(self, tensordict: TensorDictBase) -> torch.Tensor:
+        """Encodes the observations of ``tensordict`` and returns the whole plan ``[*B, T, A]``."""
+        pixels = tensordict.get(self.pixels_key)
+        batch_shape = pixels.shape[:-3]
+        flat = lambda t, n: t.reshape(-1, *t.shape[len(batch_shape):]) if n else t  # noqa: E731
+        pixels = flat(pixels, True)
+        goal_pixels = flat(tensordict.get(self.goal_pixels_key), True)
+        joint_state = flat(tensordict.get(self.joint_state_key), True)
+        with torch.no_grad():
+            x0, x_goal = self.upn.encode(pixels, goal_pixels, joint_state)
+        init_plan = self._warm_start_plan(tensordict, x0.shape[0], x0)
+        plan = self.plan(x0, x_goal, horizon=self.planning_horizon, init_plan=init_plan, plan_length=self.planning_horizon)
+        return plan.reshape(*batch_shape, self.planning_horizon, -1)
+
+    def planning(self, tensordict: TensorDictBase) -> torch.Tensor:
+        plan = self.full_plan(tensordict)
+        tensordict.set(self.plan_key, plan)
+        return plan[..., 0, :]
+
+    def forward(self, tensordict: TensorDictBase, tensordict_out: TensorDictBase | None = None, **kwargs):
+        action = self.action_spec.project(self.planning(tensordict))
+        tensordict.set(self.action_key, action)
+        return tensordict

@@ -1,0 +1,75 @@
+"""The learnable parts of a Universal Planning Network, bundled."""
+
+from __future__ import annotations
+
+import torch
+from torch import nn
+
+from upn_trl.modules.dynamics import LatentDynamics
+from upn_trl.modules.embodiment import EmbodimentProjection
+from upn_trl.modules.encoder import ConvEncoder
+
+
+class UPN(nn.Module):
+    """Encoder f_phi, embodiment projection and latent dynamics g_theta.
+
+    ``encode`` maps ``(o_t, o_g, q_t)`` to the planner's start latent ``x̂_t`` and goal latent
+    ``x_g = f(o_g)``; the planner (:class:`~upn_trl.modules.planner.GDPPlannerModule`) rolls
+    ``dynamics`` forward from ``x̂_t`` towards ``x_g``.
+
+    Args:
+        image_size (int): side of the square images.
+        joint_state_dim (int): joint positions and velocities.
+        action_dim (int): action size.
+        latent_dim (int): 128 in the paper.
+        action_embed_dim (int): 64 in the paper.
+        bias_transform_dim (int): 20 in the paper.
+        encoder, projection, dynamics: optional replacements (any modules with the same call
+            signatures), for research forks.
+
+    Examples:
+        >>> import torch
+        >>> upn = UPN(image_size=48, joint_state_dim=4, action_dim=2)
+        >>> pixels = torch.zeros(2, 3, 48, 48, dtype=torch.uint8)
+        >>> x0, x_goal = upn.encode(pixels, pixels, torch.zeros(2, 4))
+        >>> x0.shape, x_goal.shape
+        (torch.Size([2, 128]), torch.Size([2, 128]))
+    """
+
+    def __init__(
+        self,
+        image_size: int = 84,
+        joint_state_dim: int = 4,
+        action_dim: int = 2,
+        latent_dim: int = 128,
+        action_embed_dim: int = 64,
+        bias_transform_dim: int = 20,
+        encoder: nn.Module | None = None,
+        projection: nn.Module | None = None,
+        dynamics: nn.Module | None = None,
+    ):
+        super().__init__()
+        self.image_size = image_size
+        self.joint_state_dim = joint_state_dim
+        self.action_dim = action_dim
+        self.latent_dim = latent_dim
+        self.encoder = encoder if encoder is not None else ConvEncoder(image_size, latent_dim)
+        self.projection = (
+            projection
+            if projection is not None
+            else EmbodimentProjection(latent_dim, joint_state_dim, bias_transform_dim)
+        )
+        self.dynamics = dynamics if dynamics is not None else LatentDynamics(latent_dim, action_dim, action_embed_dim)
+
+    def encode(
+        self, pixels: torch.Tensor, goal_pixels: torch.Tensor, joint_state: torch.Tensor
+    ) -> tuple[torch.Tensor, torch.Tensor]:
+        """Returns ``(x̂_t, x_g)``, both ``[B, latent_dim]``. Both images go through the same
+        encoder in one batched call."""
+        if pixels.shape != goal_pixels.shape:
+            raise ValueError(
+                f"pixels {list(pixels.shape)} and goal_pixels {list(goal_pixels.shape)} must have the same shape"
+            )
+        latents = self.encoder(torch.cat([pixels, goal_pixels], dim=0))
+        latent, goal_latent = latents.chunk(2, dim=0)
+        return self.projection(latent, joint_state), goal_latent

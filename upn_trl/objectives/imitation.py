@@ -1,0 +1,118 @@
+"""The outer objective of UPN: imitation through the planner (Algorithm 2 of the paper)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import torch
+from tensordict import TensorDict, TensorDictBase
+from tensordict.utils import NestedKey
+from torchrl.objectives.common import LossModule
+
+from upn_trl.modules.planner import GDPPlannerModule
+
+
+class ImitationLoss(LossModule):
+    """Mean squared error between GDP's plan and the expert's actions over the valid steps,
+    back-propagated through every planning update (``create_graph=True``) into the encoder,
+    the embodiment projection and the latent dynamics.
+
+    ::
+
+        x̂_t, x_g = encode(o_t, o_g, q_t)
+        â = GDP(x̂_t, x_g, horizon)                   # n_p differentiable gradient steps
+        L_imitate = Σ_valid ||â_j - a*_j||² / (#valid · A)
+
+    Args:
+        planner (GDPPlannerModule): holds the UPN and the planner's hyperparameters.
+        num_steps (int, optional): plan updates during training (the planner's
+            ``optim_steps`` by default).
+
+    Returns, from ``forward``: a TensorDict with ``loss_imitation`` (to minimise) and detached
+    diagnostics: ``plan_loss_first`` / ``plan_loss_last`` (mean planning loss at the first and the
+    last inner update, so a user can see the planner learning to plan) and ``action_mse``.
+
+    Examples:
+        >>> import torch
+        >>> from tensordict import TensorDict
+        >>> from upn_trl.modules import UPN, GDPPlannerModule
+        >>> planner = GDPPlannerModule(UPN(image_size=48, joint_state_dim=4, action_dim=2),
+        ...                            planning_horizon=4, optim_steps=2)
+        >>> loss = ImitationLoss(planner)
+        >>> batch = TensorDict({
+        ...     "pixels": torch.zeros(3, 3, 48, 48, dtype=torch.uint8),
+        ...     "goal_pixels": torch.zeros(3, 3, 48, 48, dtype=torch.uint8),
+        ...     "joint_state": torch.zeros(3, 4),
+        ...     "expert_action": torch.zeros(3, 4, 2),
+        ...     "mask": torch.tensor([[1, 1, 0, 0], [1, 1, 1, 1], [1, 0, 0, 0]]).bool(),
+        ...     "horizon": torch.tensor([2, 4, 1]),
+        ... }, [3])
+        >>> loss(batch)["loss_imitation"].backward()
+    """
+
+    @dataclass
+    class _AcceptedKeys:
+        """Configurable tensordict keys (change them with :meth:`set_keys`).
+
+        Attributes:
+            pixels: current image o_t. goal_pixels: goal image o_g. joint_state: q_t.
+            expert_action: demonstrated actions ``[B, T, A]``. mask: valid steps ``[B, T]``.
+            horizon: steps to plan over ``[B]``.
+        """
+
+        pixels: NestedKey = "pixels"
+        goal_pixels: NestedKey = "goal_pixels"
+        joint_state: NestedKey = "joint_state"
+        expert_action: NestedKey = "expert_action"
+        mask: NestedKey = "mask"
+        horizon: NestedKey = "horizon"
+
+    tensor_keys: _AcceptedKeys
+    default_keys = _AcceptedKeys
+    out_keys = ["loss_imitation", "plan_loss_first", "plan_loss_last", "action_mse"]
+
+    def __init__(self, planner: GDPPlannerModule, *, num_steps: int | None = None):
+        super().__init__()
+        self.planner = planner
+        self.num_steps = num_steps
+
+    def _forward_value_estimator_keys(self, **kwargs) -> None:
+        pass
+
+    @property
+    def in_keys(self):
+        keys = self.tensor_keys
+        return [keys.pixels, keys.goal_pixels, keys.joint_state, keys.expert_action, keys.mask, keys.horizon]
+
+    def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
+        keys = self.tensor_keys
+        expert_action = tensordict.get(keys.expert_action)
+        mask = tensordict.get(keys.mask)
+        horizon = tensordict.get(keys.horizon)
+        if mask.shape != expert_action.shape[:2]:
+            raise ValueError(f"mask {list(mask.shape)} must be [B, T] of expert_action {list(expert_action.shape)}")
+        if int(horizon.max()) > expert_action.shape[1]:
+            raise ValueError(f"horizon {int(horizon.max())} is longer than the padded plan length {expert_action.shape[1]}")
+        upn = self.planner.upn
+        x0, x_goal = upn.encode(tensordict.get(keys.pixels), tensordict.get(keys.goal_pixels), tensordict.get(keys.joint_state))
+        plan, plan_losses = self.planner.plan(
+            x0,
+            x_goal,
+            horizon=horizon,
+            num_steps=self.num_steps,
+            plan_length=expert_action.shape[1],
+            create_graph=True,
+            return_losses=True,
+        )
+        valid = mask.unsqueeze(-1).to(plan.dtype)
+        squared_error = (plan - expert_action.to(plan.dtype)).pow(2) * valid
+        loss = squared_error.sum() / (valid.sum() * plan.shape[-1]).clamp_min(1.0)
+        return TensorDict(
+            {
+                "loss_imitation": loss,
+                "plan_loss_first": plan_losses[0].mean() if len(plan_losses) else loss.new_zeros(()),
+                "plan_loss_last": plan_losses[-1].mean() if len(plan_losses) else loss.new_zeros(()),
+                "action_mse": loss.detach(),
+            },
+            [],
+        )
