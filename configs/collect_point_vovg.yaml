@@ -1,0 +1,8 @@
+# python -m upn_trl.collect --config-name collect_point_vovg
+# Demonstrations for point_vovg; num_demos is the paper's dataset size (supplementary, "Demos").
+task: point_vovg
+num_demos: 20000
+num_val_demos: 1000      # held-out split for validation during training (the paper validates every 1e4 updates)
+seed: 0
+out_dir: data/${task}-n${num_demos}-s${seed}   # relative to the working directory
+chunk_size: 256         # demos per expert_rollout call; part of what the seed determines

@@ -1,0 +1,40 @@
+"""``python -m upn_trl.collect``: collect a demonstration dataset (Hydra entry point).
+
+Examples::
+
+    python -m upn_trl.collect --config-name collect_point_fovg num_demos=1000 num_val_demos=100
+    python -m upn_trl.collect --config-name collect_reacher3_vovg out_dir=/scratch/reacher_demos
+
+Config fields (``configs/collect_*.yaml``): ``task``, ``num_demos``, ``num_val_demos``, ``seed``,
+``out_dir`` (default ``data/${task}-n${num_demos}-s${seed}``, relative to the working directory),
+``chunk_size``. Refuses to overwrite an existing ``out_dir``.
+"""
+from __future__ import annotations
+
+import hydra
+from omegaconf import DictConfig
+
+from upn_trl.config_path import config_dir
+from upn_trl.data import DemoDataset, collect_demos
+
+
+@hydra.main(config_path=config_dir(), config_name="collect_point_fovg", version_base="1.3")
+def main(cfg: DictConfig) -> None:
+    path = collect_demos(
+        task=cfg.task,
+        num_demos=cfg.num_demos,
+        num_val_demos=cfg.num_val_demos,
+        seed=cfg.seed,
+        out_dir=hydra.utils.to_absolute_path(cfg.out_dir),
+        chunk_size=cfg.chunk_size,
+    )
+    manifest = DemoDataset.load(path).manifest
+    counts = manifest["counts"]
+    print(
+        f"wrote {path}: task={manifest['task']} train={counts['train']} val={counts['val']} "
+        f"expert_success_rate={manifest['expert_success_rate']['all']:.3f}"
+    )
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,200 @@
+"""Collect expert demonstrations for a task and store them as a :class:`DemoDataset`.
+
+The paper (supplementary, "Demo collection") rolls out a parametric expert per task and, where it
+fails, *hindsight-renders* the rollout: the goal is moved to where the robot ended, so every stored
+trajectory is a correct demonstration of reaching its (possibly relabelled) goal. Here the expert
+and the relabelling are ``upn_trl.envs.expert_rollout``; this module draws the task layouts, runs
+the expert in chunks and writes the states, actions and layouts (no images) atomically to disk.
+"""
+from __future__ import annotations
+
+import os
+import platform
+from pathlib import Path
+
+import mujoco
+import numpy as np
+import tensordict
+import torch
+import torchrl
+from tensordict import TensorDict
+from tqdm.auto import tqdm
+
+import upn_trl
+from upn_trl.data.storage import DemoDataset, DemoWriter
+from upn_trl.envs import expert_rollout, get_task, sample_layouts
+
+DEFAULT_CHUNK_SIZE = 256
+"""Demos per ``expert_rollout`` call (bounds memory; part of what the seed determines)."""
+
+_SPLIT_STREAM = {"train": 0, "val": 1}
+
+__all__ = ["DEFAULT_CHUNK_SIZE", "DatasetMismatchError", "collect_demos", "ensure_dataset"]
+
+
+class DatasetMismatchError(ValueError):
+    """An existing dataset folder holds a different dataset than the one asked for."""
+
+
+def _expert_seed(seed: int, split: str, chunk_index: int) -> int:
+    """Seed of one ``expert_rollout`` call, independent across (seed, split, chunk)."""
+    return int(np.random.SeedSequence([seed, _SPLIT_STREAM[split], chunk_index]).generate_state(1)[0])
+
+
+def _as_stored(rollout: TensorDict) -> TensorDict:
+    """Convert an ``expert_rollout`` output (batch [n]) to the stored fields and dtypes."""
+    qpos = rollout["qpos"].to(torch.float32)
+    qvel = rollout["qvel"].to(torch.float32)
+    return TensorDict(
+        {
+            "qpos": qpos,
+            "qvel": qvel,
+            "joint_state": torch.cat([qpos, qvel], dim=-1),
+            "action": rollout["action"].to(torch.float32),
+            "length": rollout["length"].to(torch.int64),
+            "success": rollout["success"].to(torch.bool),
+            "final_distance": rollout["final_distance"].to(torch.float32),
+            "layouts": rollout["layouts"],
+        },
+        batch_size=rollout.batch_size,
+    )
+
+
+def _created_by() -> dict[str, str]:
+    return {
+        "upn_trl": upn_trl.__version__,
+        "torch": torch.__version__,
+        "tensordict": tensordict.__version__,
+        "torchrl": torchrl.__version__,
+        "mujoco": mujoco.__version__,
+        "numpy": np.__version__,
+        "python": platform.python_version(),
+    }
+
+
+def collect_demos(
+    task: str,
+    num_demos: int,
+    num_val_demos: int,
+    seed: int,
+    out_dir: str | os.PathLike,
+    chunk_size: int = DEFAULT_CHUNK_SIZE,
+    progress: bool = True,
+) -> Path:
+    """Roll out the task's expert and write a dataset of demonstrations to ``out_dir``.
+
+    Train demos use ``sample_layouts(task, "train", num_demos, seed)``, validation demos the
+    disjoint ``"val"`` split. Each chunk of ``chunk_size`` layouts is one ``expert_rollout`` call
+    with a seed derived from (seed, split, chunk index), so the same arguments give byte-identical
+    data files.
+
+    Args:
+        task: task name, e.g. "point_fovg" (see ``upn_trl.envs.TASK_NAMES``).
+        num_demos: number of training demos (>= 1).
+        num_val_demos: number of validation demos (>= 0).
+        seed: seed of the layouts and of the expert.
+        out_dir: dataset folder to create; must not exist. Written atomically.
+        chunk_size: demos per ``expert_rollout`` call.
+        progress: show a tqdm progress bar.
+
+    Returns:
+        ``out_dir`` as an absolute :class:`~pathlib.Path`; open it with :meth:`DemoDataset.load`.
+
+    Raises:
+        FileExistsError: ``out_dir`` exists (a dataset is never overwritten).
+        ValueError: unknown task or bad counts.
+
+    Examples:
+        >>> from upn_trl.data import collect_demos, DemoDataset
+        >>> path = collect_demos("point_fovg", num_demos=16, num_val_demos=4, seed=0,
+        ...                      out_dir="/tmp/point_demos")                    # doctest: +SKIP
+        >>> DemoDataset.load(path).manifest["counts"]                            # doctest: +SKIP
+        {'train': 16, 'val': 4}
+    """
+    spec = get_task(task)
+    if num_demos < 1 or num_val_demos < 0:
+        raise ValueError(f"need num_demos >= 1 and num_val_demos >= 0, got {num_demos} and {num_val_demos}")
+    if chunk_size < 1:
+        raise ValueError(f"chunk_size must be >= 1, got {chunk_size}")
+    counts = {"train": num_demos, "val": num_val_demos}
+    successes = {}
+    with DemoWriter(out_dir) as writer, tqdm(
+        total=num_demos + num_val_demos, desc=f"collect {task}", unit="demo", disable=not progress
+    ) as bar:
+        template = None
+        for split, num in counts.items():
+            layouts = sample_layouts(task, split=split, num=num, seed=seed)
+            num_success = 0
+            for chunk_index, start in enumerate(range(0, num, chunk_size)):
+                rollout = expert_rollout(
+                    task, layouts[start : start + chunk_size], seed=_expert_seed(seed, split, chunk_index)
+                )
+                demos = _as_stored(rollout)
+                if template is None:
+                    template = demos[0]
+                if not writer.is_allocated(split):
+                    writer.allocate(split, template, num)
+                writer.write(split, start, demos)
+                num_success += int(demos["success"].sum())
+                bar.update(demos.batch_size[0])
+            if not writer.is_allocated(split):  # an empty val split still gets its (empty) files
+                writer.allocate(split, template, num)
+            successes[split] = num_success
+        manifest = {
+            "task": task,
+            "seed": seed,
+            "chunk_size": chunk_size,
+            "counts": counts,
+            "expert_success_rate": {
+                "train": successes["train"] / num_demos,
+                "val": successes["val"] / num_val_demos if num_val_demos else None,
+                "all": (successes["train"] + successes["val"]) / (num_demos + num_val_demos),
+            },
+            "robot": {
+                "nq": spec.nq,
+                "nv": spec.nv,
+                "action_dim": spec.action_dim,
+                "max_steps": int(template["action"].shape[0]),
+            },
+            "created_by": _created_by(),
+        }
+        return writer.commit(manifest)
+
+
+def ensure_dataset(
+    task: str,
+    num_demos: int,
+    num_val_demos: int,
+    seed: int,
+    out_dir: str | os.PathLike,
+    chunk_size: int = DEFAULT_CHUNK_SIZE,
+    progress: bool = True,
+) -> Path:
+    """Return the dataset at ``out_dir``, collecting it first if the folder does not exist.
+
+    An existing folder is loaded and verified (checksums) and must hold exactly the requested
+    dataset; a corrupt or different one raises instead of being overwritten.
+
+    Args:
+        task, num_demos, num_val_demos, seed, out_dir, chunk_size, progress: as in :func:`collect_demos`.
+
+    Returns:
+        ``out_dir`` as an absolute path.
+
+    Raises:
+        DatasetCorruptError, DatasetNotFoundError, DatasetFormatError: ``out_dir`` exists but is
+            not a loadable dataset (e.g. a folder without manifest).
+        DatasetMismatchError: ``out_dir`` holds a dataset of another task, seed, size or chunking.
+    """
+    out_dir = Path(out_dir).absolute()
+    if not out_dir.exists():
+        return collect_demos(task, num_demos, num_val_demos, seed, out_dir, chunk_size, progress)
+    manifest = DemoDataset.load(out_dir).manifest
+    wanted = {"task": task, "seed": seed, "counts": {"train": num_demos, "val": num_val_demos}, "chunk_size": chunk_size}
+    found = {key: manifest.get(key) for key in wanted}
+    if found != wanted:
+        raise DatasetMismatchError(
+            f"{out_dir}: holds a dataset with {found}, asked for {wanted}; "
+            f"choose another out_dir or delete this one"
+        )
+    return out_dir

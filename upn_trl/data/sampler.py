@@ -1,0 +1,175 @@
+"""Batches of (observation, goal, expert plan) sub-sequences drawn from stored demonstrations.
+
+The paper (supplementary, "Planning Updates / Horizon") extracts many training pairs from one
+demonstration by picking ``t1 < t2`` and planning over the dynamic horizon ``h = t2 - t1`` (padded
+and masked like a dynamic RNN), and ("Outer Loop Loss and Training / Batch Sampling") skews the
+horizon short with a Poisson distribution for the first 3e5 updates, then samples it uniformly.
+
+Why a plain class rather than a ``torchrl.data.replay_buffers.Sampler``: a torchrl ``Sampler``
+returns *indices* into a storage of items, and its ``sample(storage, batch_size)`` knows no
+training step. A batch here is not a set of stored items but a sub-sequence cut out of each demo
+plus two images rendered from its states, and the horizon distribution depends on the update
+index (curriculum). Forcing that through ``Sampler`` + ``ReplayBuffer`` transforms would hide the
+update index in mutable state; ``DemoSampler.sample(update_index)`` keeps each batch a pure
+function of ``(seed, update_index)``, which also makes resumed runs see the same batches.
+"""
+from __future__ import annotations
+
+import numpy as np
+import torch
+from tensordict import TensorDict
+
+from upn_trl.data.storage import DemoSplit
+from upn_trl.envs import render_scenes
+
+__all__ = ["DemoSampler"]
+
+
+def _plain(tensor: torch.Tensor) -> torch.Tensor:
+    """View a memory-mapped tensor as a plain ``torch.Tensor`` (same file-backed storage)."""
+    return tensor.as_subclass(torch.Tensor)
+
+
+class DemoSampler:
+    """Draws random demo sub-sequences with a horizon curriculum and renders their end points.
+
+    For each of the ``batch_size`` samples: a demo ``i`` uniformly among the demos with at least
+    ``min_horizon`` valid transitions, then a horizon ``h``, then a start ``t1`` uniform in
+    ``[0, length_i - h]`` (so ``t2 = t1 + h <= length_i``). With
+    ``h_max = min(max_horizon, length_i)``:
+
+    * ``update_index < curriculum_updates``: ``h = clip(1 + Poisson(poisson_rate), min_horizon, h_max)``
+      (the paper's skew towards short horizons);
+    * afterwards: ``h`` uniform in ``[min_horizon, h_max]``.
+
+    All index arithmetic is vectorised numpy; the two images per sample come from one batched
+    ``upn_trl.envs.render_scenes`` call on the demo's stored layout and states.
+
+    Args:
+        dataset_split: :class:`~upn_trl.data.storage.DemoSplit`, e.g. ``dataset.split("train")``.
+        batch_size: samples per batch, B.
+        max_horizon: T, the padded plan length (the paper: 50 for the point robot, 100 reacher).
+        image_size: H = W of the rendered images.
+        curriculum_updates: number of initial updates that use the Poisson horizons (paper: 3e5).
+        poisson_rate: rate of the Poisson distribution (mean horizon ``1 + rate`` before clipping).
+        seed: base seed; batch ``k`` is a pure function of ``(seed, k)`` and the data.
+        min_horizon: shortest horizon sampled (>= 1).
+        render_backend: ``backend`` argument of ``render_scenes``.
+
+    Returns of :meth:`sample`: TensorDict, batch [B], with
+
+    * ``"pixels"`` uint8 [B, 3, H, W]: the state at ``t1`` rendered in the demo's layout,
+    * ``"goal_pixels"`` uint8 [B, 3, H, W]: the state at ``t2 = t1 + horizon``,
+    * ``"joint_state"`` float32 [B, nq+nv]: joint positions and velocities at ``t1``,
+    * ``"expert_action"`` float32 [B, T, A]: actions ``t1 .. t2-1``, zero after the horizon,
+    * ``"mask"`` bool [B, T]: True on the first ``horizon`` steps,
+    * ``"horizon"`` int64 [B]: ``t2 - t1``,
+    * ``"demo_index"`` int64 [B] and ``"start_step"`` int64 [B]: which demo and ``t1`` (diagnostics).
+
+    Examples:
+        >>> from upn_trl.data import DemoDataset, DemoSampler
+        >>> ds = DemoDataset.load("data/point_fovg-n1000-s0")                           # doctest: +SKIP
+        >>> sampler = DemoSampler(ds.split("train"), batch_size=128, max_horizon=24, image_size=64,
+        ...                       curriculum_updates=1000, poisson_rate=3.0, seed=0)     # doctest: +SKIP
+        >>> batch = sampler.sample(0)                                                   # doctest: +SKIP
+        >>> batch["pixels"].shape, batch["expert_action"].shape                         # doctest: +SKIP
+        (torch.Size([128, 3, 64, 64]), torch.Size([128, 24, 2]))
+    """
+
+    def __init__(
+        self,
+        dataset_split: DemoSplit,
+        batch_size: int,
+        max_horizon: int,
+        image_size: int,
+        curriculum_updates: int,
+        poisson_rate: float,
+        seed: int,
+        min_horizon: int = 1,
+        render_backend: str = "opencv",
+    ) -> None:
+        if batch_size < 1:
+            raise ValueError(f"batch_size must be >= 1, got {batch_size}")
+        if not 1 <= min_horizon <= max_horizon:
+            raise ValueError(f"need 1 <= min_horizon <= max_horizon, got {min_horizon} and {max_horizon}")
+        if poisson_rate < 0:
+            raise ValueError(f"poisson_rate must be >= 0, got {poisson_rate}")
+        if curriculum_updates < 0:
+            raise ValueError(f"curriculum_updates must be >= 0, got {curriculum_updates}")
+        demos = dataset_split.demos
+        self.task = dataset_split.task
+        self.batch_size = batch_size
+        self.max_horizon = max_horizon
+        self.image_size = image_size
+        self.curriculum_updates = curriculum_updates
+        self.poisson_rate = poisson_rate
+        self.seed = seed
+        self.min_horizon = min_horizon
+        self.render_backend = render_backend
+
+        self._lengths = _plain(demos["length"]).numpy().astype(np.int64)
+        self._eligible = np.flatnonzero(self._lengths >= min_horizon)
+        if self._eligible.size == 0:
+            raise ValueError(
+                f"{dataset_split!r}: no demo has at least min_horizon={min_horizon} transitions "
+                f"(longest: {int(self._lengths.max(initial=0))})"
+            )
+        self._qpos = _plain(demos["qpos"])
+        self._joint_state = _plain(demos["joint_state"])
+        self._action = _plain(demos["action"])
+        self._layouts = demos["layouts"].apply(_plain)
+        self._steps = np.arange(max_horizon)
+
+    def sample_indices(self, update_index: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Draw the batch's ``(demo_index, start_step, horizon)``, each int64 [B], without rendering.
+
+        Deterministic: a pure function of ``(seed, update_index)`` and the stored lengths.
+        """
+        if update_index < 0:
+            raise ValueError(f"update_index must be >= 0, got {update_index}")
+        rng = np.random.default_rng([self.seed, update_index])
+        demo_index = self._eligible[rng.integers(0, self._eligible.size, size=self.batch_size)]
+        length = self._lengths[demo_index]
+        longest = np.minimum(self.max_horizon, length)
+        if update_index < self.curriculum_updates:
+            horizon = np.clip(1 + rng.poisson(self.poisson_rate, size=self.batch_size), self.min_horizon, longest)
+        else:
+            horizon = rng.integers(self.min_horizon, longest + 1)
+        start_step = rng.integers(0, length - horizon + 1)
+        return demo_index.astype(np.int64), start_step.astype(np.int64), horizon.astype(np.int64)
+
+    def sample(self, update_index: int) -> TensorDict:
+        """Return the batch for training step ``update_index`` (TensorDict [B]; keys in the class doc)."""
+        demo_index, start_step, horizon = (torch.from_numpy(a) for a in self.sample_indices(update_index))
+        goal_step = start_step + horizon
+        steps = start_step[:, None] + torch.from_numpy(self._steps)[None]  # [B, T]
+        mask = torch.arange(self.max_horizon)[None] < horizon[:, None]  # [B, T]
+        steps = steps.clamp_max_(self._action.shape[1] - 1)
+        expert_action = self._action[demo_index[:, None], steps].masked_fill_(~mask[..., None], 0.0)
+
+        both = torch.cat([demo_index, demo_index])
+        qpos = self._qpos[both, torch.cat([start_step, goal_step])]
+        images = render_scenes(
+            self.task, self._layouts[both], qpos, image_size=self.image_size, backend=self.render_backend
+        )
+        pixels, goal_pixels = images.split(self.batch_size)
+        return TensorDict(
+            {
+                "pixels": pixels,
+                "goal_pixels": goal_pixels,
+                "joint_state": self._joint_state[demo_index, start_step],
+                "expert_action": expert_action,
+                "mask": mask,
+                "horizon": horizon,
+                "demo_index": demo_index,
+                "start_step": start_step,
+            },
+            batch_size=[self.batch_size],
+        )
+
+    def __repr__(self) -> str:
+        return (
+            f"DemoSampler(task={self.task!r}, num_demos={self._eligible.size}, batch_size={self.batch_size}, "
+            f"max_horizon={self.max_horizon}, image_size={self.image_size}, "
+            f"curriculum_updates={self.curriculum_updates}, poisson_rate={self.poisson_rate}, seed={self.seed})"
+        )

@@ -1,0 +1,318 @@
+"""On-disk format of a demonstration dataset: an atomic writer and a verifying reader.
+
+A dataset is a folder::
+
+    <out_dir>/
+      manifest.json        task, seed, counts, expert success rate, versions, sizes + sha256 of files
+      train/               TensorDict memmap (``TensorDict.memmap_like`` / ``load_memmap``), batch [N]
+        meta.json  qpos.memmap  qvel.memmap  action.memmap  joint_state.memmap  length.memmap ...
+        layouts/ ...       the task layouts (``sample_layouts`` fields, after hindsight relabelling)
+      val/                 same fields, batch [M]
+
+Demonstrations are stored as simulator *states*, never images (40k reacher demos of 101 frames at
+84x84 would be ~84 GB of pixels; their states are ~0.25 GB): images are rendered on the fly by
+:class:`~upn_trl.data.DemoSampler`. Per demo, with ``L`` the rollout length:
+
+* ``qpos`` float32 [L+1, nq], ``qvel`` float32 [L+1, nv], ``joint_state`` float32 [L+1, nq+nv]
+  (= cat(qpos, qvel), the robot's proprioceptive input),
+* ``action`` float32 [L, A] (zero after ``length``), ``length`` int64 [] (valid transitions),
+* ``success`` bool [] (the expert reached the original goal, i.e. before hindsight relabelling),
+  ``final_distance`` float32 [],
+* ``layouts`` the task layout the demo was rendered with (opaque to this package).
+
+Writes are atomic: :class:`DemoWriter` fills a hidden temporary sibling folder and renames it onto
+``out_dir`` with :func:`os.replace` only once every file and the manifest are written, so an
+interrupted collection never leaves a folder at ``out_dir``. The manifest lists every file with its
+size and sha256, so :meth:`DemoDataset.load` detects truncated or modified files.
+"""
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import shutil
+import uuid
+from pathlib import Path
+from typing import Any
+
+import torch
+from tensordict import TensorDict
+
+FORMAT_VERSION = 1
+"""Version of the folder layout above; bump it when a field's meaning or layout changes."""
+
+MANIFEST_NAME = "manifest.json"
+SPLITS = ("train", "val")
+
+__all__ = [
+    "FORMAT_VERSION",
+    "MANIFEST_NAME",
+    "SPLITS",
+    "DatasetNotFoundError",
+    "DatasetCorruptError",
+    "DatasetFormatError",
+    "DemoWriter",
+    "DemoSplit",
+    "DemoDataset",
+]
+
+
+class DatasetNotFoundError(FileNotFoundError):
+    """The dataset folder, its manifest, or a file the manifest lists does not exist."""
+
+
+class DatasetCorruptError(ValueError):
+    """A dataset file is truncated, modified or unreadable (size or sha256 differs from the manifest)."""
+
+
+class DatasetFormatError(ValueError):
+    """The dataset was written in a format version this code does not read."""
+
+
+def _sha256(path: Path, block_size: int = 1 << 22) -> str:
+    digest = hashlib.sha256()
+    with open(path, "rb") as stream:
+        while block := stream.read(block_size):
+            digest.update(block)
+    return digest.hexdigest()
+
+
+def _data_files(root: Path) -> list[Path]:
+    """Every file under the split folders, as paths relative to ``root``, sorted."""
+    files = []
+    for split in SPLITS:
+        split_dir = root / split
+        if split_dir.is_dir():
+            files.extend(p.relative_to(root) for p in split_dir.rglob("*") if p.is_file())
+    return sorted(files, key=lambda p: p.as_posix())
+
+
+class DemoWriter:
+    """Writes a dataset into a temporary sibling of ``out_dir`` and renames it into place on commit.
+
+    Use it as a context manager: leaving the block without :meth:`commit` (an exception, Ctrl-C)
+    deletes the temporary folder, and ``out_dir`` is never created. A process killed outright
+    (SIGKILL, power loss) can leave the hidden ``.<name>.partial-*`` sibling behind, never a
+    folder at ``out_dir``.
+
+    Args:
+        out_dir: final dataset folder; must not exist (datasets are never overwritten).
+
+    Examples:
+        >>> with DemoWriter(out_dir) as writer:                      # doctest: +SKIP
+        ...     writer.allocate("train", first_chunk[0], num=1000)
+        ...     writer.write("train", 0, first_chunk)
+        ...     writer.commit({"task": "point_fovg", ...})
+    """
+
+    def __init__(self, out_dir: str | os.PathLike) -> None:
+        self.out_dir = Path(out_dir).absolute()
+        if self.out_dir.exists():
+            raise FileExistsError(
+                f"{self.out_dir}: already exists; datasets are never overwritten "
+                f"(delete it or choose another out_dir)"
+            )
+        self.tmp_dir = self.out_dir.parent / f".{self.out_dir.name}.partial-{os.getpid()}-{uuid.uuid4().hex[:8]}"
+        self._splits: dict[str, TensorDict] = {}
+        self._committed = False
+
+    def __enter__(self) -> "DemoWriter":
+        self.out_dir.parent.mkdir(parents=True, exist_ok=True)
+        self.tmp_dir.mkdir()
+        return self
+
+    def __exit__(self, exc_type, exc, tb) -> None:
+        self._splits.clear()
+        if not self._committed:
+            shutil.rmtree(self.tmp_dir, ignore_errors=True)
+
+    def allocate(self, split: str, template: TensorDict, num: int) -> TensorDict:
+        """Create the memory-mapped files of ``split`` for ``num`` demos shaped like ``template``.
+
+        Args:
+            split: "train" or "val".
+            template: one demo (batch size []) whose fields, shapes and dtypes every demo shares.
+            num: number of demos in the split.
+
+        Returns:
+            The memory-mapped TensorDict, batch [num]; fill it with :meth:`write`.
+        """
+        if split not in SPLITS:
+            raise ValueError(f"unknown split {split!r}; splits are {SPLITS}")
+        if template.batch_dims != 0:
+            raise ValueError(f"template must be a single demo (batch size []), got {template.batch_size}")
+        storage = template.expand(num).memmap_like(prefix=self.tmp_dir / split)
+        self._splits[split] = storage
+        return storage
+
+    def is_allocated(self, split: str) -> bool:
+        """Whether :meth:`allocate` was called for ``split``."""
+        return split in self._splits
+
+    def write(self, split: str, start: int, demos: TensorDict) -> None:
+        """Write ``demos`` (batch [n]) into rows ``start:start+n`` of ``split``."""
+        self._splits[split][start : start + demos.batch_size[0]] = demos
+
+    def commit(self, manifest: dict[str, Any]) -> Path:
+        """Checksum every file, write ``manifest.json`` (plus the file table) and rename into place.
+
+        Args:
+            manifest: dataset description; ``format_version`` and ``files`` are added here.
+
+        Returns:
+            ``out_dir``.
+        """
+        missing = [s for s in SPLITS if s not in self._splits]
+        if missing:
+            raise RuntimeError(f"{self.tmp_dir}: splits {missing} were never allocated")
+        self._splits.clear()  # drop the memory maps before hashing and renaming
+        files = {}
+        for rel in _data_files(self.tmp_dir):
+            path = self.tmp_dir / rel
+            # fsync so that a crash after the rename cannot leave zero-filled pages behind the
+            # manifest's checksums (load would then report them as corrupt, never load them).
+            with open(path, "rb+") as stream:
+                os.fsync(stream.fileno())
+            files[rel.as_posix()] = {"bytes": path.stat().st_size, "sha256": _sha256(path)}
+        full = {"format_version": FORMAT_VERSION, **manifest, "files": files}
+        manifest_path = self.tmp_dir / MANIFEST_NAME
+        manifest_path.write_text(json.dumps(full, indent=2, sort_keys=True) + "\n")
+        if self.out_dir.exists():
+            raise FileExistsError(f"{self.out_dir}: appeared while collecting; not overwriting it")
+        os.replace(self.tmp_dir, self.out_dir)
+        self._committed = True
+        return self.out_dir
+
+
+class DemoSplit:
+    """One split ("train" or "val") of a :class:`DemoDataset`: memory-mapped demos of one task.
+
+    Args:
+        task: task name (``upn_trl.envs.get_task``), needed to render the stored states.
+        name: "train" or "val".
+        demos: TensorDict, batch [N], with the fields listed in :mod:`upn_trl.data.storage`.
+
+    Examples:
+        >>> train = DemoDataset.load("data/point_fovg-n1000-s0").split("train")   # doctest: +SKIP
+        >>> len(train), train.demos["qpos"].shape                                  # doctest: +SKIP
+        (1000, torch.Size([1000, 51, 2]))
+    """
+
+    def __init__(self, task: str, name: str, demos: TensorDict) -> None:
+        self.task = task
+        self.name = name
+        self.demos = demos
+
+    def __len__(self) -> int:
+        return self.demos.batch_size[0]
+
+    def __getitem__(self, index) -> TensorDict:
+        return self.demos[index]
+
+    def __repr__(self) -> str:
+        return f"DemoSplit(task={self.task!r}, name={self.name!r}, num_demos={len(self)})"
+
+
+class DemoDataset:
+    """A verified, read-only demonstration dataset on disk (see :mod:`upn_trl.data.storage`).
+
+    Build one with :meth:`load`. ``len(dataset)`` counts the demos of all splits;
+    ``dataset.split("train")`` / ``dataset.split("val")`` give :class:`DemoSplit` objects.
+
+    Examples:
+        >>> from upn_trl.data import collect_demos, DemoDataset
+        >>> path = collect_demos("point_fovg", num_demos=8, num_val_demos=2, seed=0,
+        ...                      out_dir="/tmp/demo_example")                   # doctest: +SKIP
+        >>> ds = DemoDataset.load(path)                                          # doctest: +SKIP
+        >>> ds.task, len(ds), len(ds.split("val"))                               # doctest: +SKIP
+        ('point_fovg', 10, 2)
+    """
+
+    def __init__(self, path: Path, manifest: dict[str, Any], splits: dict[str, DemoSplit]) -> None:
+        self.path = path
+        self.manifest = manifest
+        self._splits = splits
+
+    @property
+    def task(self) -> str:
+        return self.manifest["task"]
+
+    def __len__(self) -> int:
+        return sum(len(s) for s in self._splits.values())
+
+    def split(self, name: str) -> DemoSplit:
+        if name not in self._splits:
+            raise ValueError(f"unknown split {name!r}; splits are {tuple(self._splits)}")
+        return self._splits[name]
+
+    def __repr__(self) -> str:
+        counts = ", ".join(f"{k}={len(v)}" for k, v in self._splits.items())
+        return f"DemoDataset(path='{self.path}', task={self.task!r}, {counts})"
+
+    @classmethod
+    def load(cls, path: str | os.PathLike, verify_checksums: bool = True) -> "DemoDataset":
+        """Open the dataset at ``path`` after checking it against its manifest.
+
+        Args:
+            path: dataset folder written by :func:`~upn_trl.data.collect_demos`.
+            verify_checksums: recompute every file's sha256 (about 1 s per GB). Sizes are always
+                checked.
+
+        Raises:
+            DatasetNotFoundError: the folder, its manifest or a listed file is missing.
+            DatasetFormatError: the manifest's format version is not :data:`FORMAT_VERSION`.
+            DatasetCorruptError: a file's size or sha256 differs from the manifest, an unlisted
+                file is present, or the manifest or a split is unreadable.
+        """
+        root = Path(path).absolute()
+        if not root.is_dir():
+            raise DatasetNotFoundError(f"{root}: dataset folder does not exist")
+        manifest_path = root / MANIFEST_NAME
+        if not manifest_path.is_file():
+            raise DatasetNotFoundError(
+                f"{manifest_path}: missing; {root} is not a complete dataset (no manifest is written "
+                f"until a collection finishes)"
+            )
+        try:
+            manifest = json.loads(manifest_path.read_text())
+        except (json.JSONDecodeError, UnicodeDecodeError) as error:
+            raise DatasetCorruptError(f"{manifest_path}: unreadable manifest ({error})") from None
+        version = manifest.get("format_version") if isinstance(manifest, dict) else None
+        if version != FORMAT_VERSION:
+            raise DatasetFormatError(
+                f"{manifest_path}: format version {version!r}, this upn_trl reads version "
+                f"{FORMAT_VERSION}; re-collect the dataset"
+            )
+        for key in ("task", "counts", "files"):
+            if key not in manifest:
+                raise DatasetCorruptError(f"{manifest_path}: manifest has no {key!r} field")
+        listed = manifest["files"]
+        for rel, entry in sorted(listed.items()):
+            file = root / rel
+            if not file.is_file():
+                raise DatasetNotFoundError(f"{file}: missing (listed in {manifest_path})")
+            size = file.stat().st_size
+            if size != entry["bytes"]:
+                raise DatasetCorruptError(
+                    f"{file}: {size} bytes, manifest says {entry['bytes']} (truncated or overwritten)"
+                )
+            if verify_checksums and _sha256(file) != entry["sha256"]:
+                raise DatasetCorruptError(
+                    f"{file}: sha256 differs from the manifest (the file was modified or damaged)"
+                )
+        unlisted = [rel.as_posix() for rel in _data_files(root) if rel.as_posix() not in listed]
+        if unlisted:
+            raise DatasetCorruptError(f"{root / unlisted[0]}: file not listed in {manifest_path}")
+        splits = {}
+        for name in SPLITS:
+            try:
+                demos = TensorDict.load_memmap(root / name)
+            except Exception as error:  # tensordict raises several types for a malformed meta.json
+                raise DatasetCorruptError(f"{root / name}: unreadable split ({type(error).__name__}: {error})") from None
+            expected = manifest["counts"][name]
+            if demos.batch_size != torch.Size([expected]):
+                raise DatasetCorruptError(
+                    f"{root / name}: {tuple(demos.batch_size)} demos, manifest says {expected}"
+                )
+            splits[name] = DemoSplit(manifest["task"], name, demos)
+        return cls(root, manifest, splits)
