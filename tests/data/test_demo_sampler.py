@@ -1,0 +1,89 @@
+"""DemoSampler: batch contract, agreement with the stored demos, determinism, curriculum."""
+import numpy as np
+import pytest
+import torch
+
+from upn_trl.data import DemoSampler
+from upn_trl.envs import get_task, render_scenes
+
+MAX_HORIZON = 12
+IMAGE_SIZE = 32
+
+
+def _sampler(split, **overrides):
+    kwargs = dict(batch_size=32, max_horizon=MAX_HORIZON, image_size=IMAGE_SIZE, curriculum_updates=10,
+                  poisson_rate=2.0, seed=0)
+    return DemoSampler(split, **{**kwargs, **overrides})
+
+
+@pytest.mark.parametrize("update_index", [0, 50])  # curriculum phase, uniform phase
+def test_batch_contract_and_agreement_with_stored_demos(point_dataset, update_index):
+    split = point_dataset.split("train")
+    spec = get_task(point_dataset.task)
+    batch = _sampler(split).sample(update_index)
+    B, T = 32, MAX_HORIZON
+    assert batch.batch_size == torch.Size([B])
+    expected = {
+        "pixels": (torch.uint8, (B, 3, IMAGE_SIZE, IMAGE_SIZE)),
+        "goal_pixels": (torch.uint8, (B, 3, IMAGE_SIZE, IMAGE_SIZE)),
+        "joint_state": (torch.float32, (B, spec.nq + spec.nv)),
+        "expert_action": (torch.float32, (B, T, spec.action_dim)),
+        "mask": (torch.bool, (B, T)),
+        "horizon": (torch.int64, (B,)),
+    }
+    for key, (dtype, shape) in expected.items():
+        assert batch[key].dtype == dtype, key
+        assert batch[key].shape == shape, key
+
+    demos = split.demos
+    index, start, horizon = batch["demo_index"], batch["start_step"], batch["horizon"]
+    length = demos["length"][index]
+    assert (horizon >= 1).all() and (horizon <= MAX_HORIZON).all()
+    assert (start >= 0).all() and (start + horizon <= length).all()
+    assert torch.equal(batch["mask"].sum(-1), horizon)
+    assert (batch["expert_action"][~batch["mask"]] == 0).all()
+    for b in range(B):
+        i, t1, h = int(index[b]), int(start[b]), int(horizon[b])
+        assert torch.equal(batch["expert_action"][b, :h], demos["action"][i, t1 : t1 + h])
+        assert torch.equal(batch["mask"][b], torch.arange(T) < h)
+        assert torch.equal(batch["joint_state"][b], demos["joint_state"][i, t1])
+    layouts = demos["layouts"][index]
+    assert torch.equal(batch["pixels"], render_scenes(split.task, layouts, demos["qpos"][index, start], image_size=IMAGE_SIZE))
+    assert torch.equal(
+        batch["goal_pixels"], render_scenes(split.task, layouts, demos["qpos"][index, start + horizon], image_size=IMAGE_SIZE)
+    )
+
+
+def test_deterministic_given_seed_and_update_index(point_dataset):
+    split = point_dataset.split("train")
+    first, second = _sampler(split), _sampler(split)
+    assert (first.sample(7) == second.sample(7)).all()
+    second.sample(3)  # history does not matter, only (seed, update_index)
+    assert (first.sample(8) == second.sample(8)).all()
+    assert not torch.equal(first.sample(7)["demo_index"], first.sample(8)["demo_index"])
+    assert not torch.equal(first.sample(7)["start_step"], _sampler(split, seed=1).sample(7)["start_step"])
+
+
+def test_curriculum_skews_horizons_short_then_uniform(point_dataset):
+    split = point_dataset.split("train")
+    sampler = _sampler(split, batch_size=2048, max_horizon=20, curriculum_updates=100, poisson_rate=1.0)
+    early = np.concatenate([sampler.sample_indices(k)[2] for k in range(5)])
+    late = np.concatenate([sampler.sample_indices(k)[2] for k in range(100, 105)])
+    lengths = split.demos["length"].numpy()
+    longest = np.minimum(20, lengths[lengths >= 1]).mean()
+    assert early.mean() < 2.3  # 1 + Poisson(1) has mean 2 (less after clipping)
+    assert late.mean() > early.mean() + 2
+    assert late.mean() == pytest.approx((1 + longest) / 2, rel=0.1)  # uniform in [1, min(T, length)]
+    assert late.max() == min(20, lengths.max())
+
+
+def test_min_horizon_and_bad_arguments(point_dataset):
+    split = point_dataset.split("train")
+    horizon = _sampler(split, min_horizon=3).sample_indices(60)[2]
+    assert horizon.min() >= 3
+    with pytest.raises(ValueError, match="min_horizon"):
+        _sampler(split, min_horizon=MAX_HORIZON + 1)
+    with pytest.raises(ValueError, match="no demo has at least"):
+        _sampler(split, max_horizon=10_000, min_horizon=10_000)
+    with pytest.raises(ValueError, match="update_index"):
+        _sampler(split).sample(-1)
