@@ -1,0 +1,17 @@
+# python -m upn_trl.evaluate checkpoint=outputs/upn_point-s0/checkpoints/best plan_steps=40 episodes=200
+checkpoint: ???               # a checkpoint directory written by upn_trl.train
+plan_steps: null              # test-time planning updates (null: as trained)
+impl: null                    # planner implementation override: reference | fast
+episodes: 200
+split: test
+seed: 0
+max_episode_steps: null       # null: the task's episode length from training
+baselines: true               # also run the expert, the greedy controller and a random policy
+gif_episodes: 4
+out_dir: null                 # null: <checkpoint>/../eval
+hydra:
+  run:
+    dir: .
+  output_subdir: null
+  job:
+    chdir: false

@@ -1,0 +1,6 @@
+# The UPN networks (supplementary, "UPN Architecture details"). image_size, joint_state_dim and
+# action_dim are filled from the task by upn_trl.builders.build_planner.
+_target_: upn_trl.modules.UPN
+latent_dim: 128
+action_embed_dim: 64
+bias_transform_dim: 20

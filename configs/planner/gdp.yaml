@@ -1,0 +1,9 @@
+# Gradient-descent planner (Algorithm 1). Paper: 40 updates, horizon 50 (point) / 100 (reacher).
+_target_: upn_trl.modules.GDPPlannerModule
+planning_horizon: 16          # T: longest sub-sequence trained on, and the MPC plan length
+optim_steps: 8                # n_p
+step_sizes: [0.5, 0.25]       # 0.5 for the first update, 0.25 after
+huber_delta: 0.85
+grad_clip: 25.0
+warm_start: false
+impl: reference               # reference (autograd, Algorithm 1 as written) | fast (same math, hand-written inner gradient)

@@ -1,0 +1,10 @@
+# Sized to finish the README's main job in about ten minutes on 2 CPU cores.
+batch_size: 64
+lr: 5.0e-4
+max_grad_norm: 1.0            # outer gradient-norm clip; without it a prototype diverged (DESIGN.md)
+total_updates: 3000
+val_every: 250                # validate on held-out demos and keep the best checkpoint
+val_batches: 4
+curriculum_updates: 1000      # Poisson-skewed short horizons for these updates, then uniform
+poisson_rate: 3.0
+log_every: 25

@@ -1,0 +1,10 @@
+# The paper's outer loop (supplementary, "Outer Loop Loss and Training"), for GPUs.
+batch_size: 128
+lr: 3.0e-4
+max_grad_norm: null
+total_updates: 1000000
+val_every: 10000
+val_batches: 8
+curriculum_updates: 300000
+poisson_rate: 10.0
+log_every: 100

@@ -1,0 +1,36 @@
+# python -m upn_trl.train                       (the README's main job: this config, no overrides)
+# python -m upn_trl.train --config-name upn_point trainer.total_updates=500 ...
+#
+# Sized for a 2-core CPU: 64x64 images, plan horizon 16, 8 planning updates, batch 64.
+# The paper's sizes are in upn_point_paper.yaml.
+defaults:
+  - env: point_fovg
+  - model: upn
+  - planner: gdp
+  - loss: imitation
+  - trainer: cpu
+  - logger: csv
+  - _self_
+
+name: upn_point
+seed: 0
+out_dir: outputs/${name}-s${seed}       # checkpoints, logs, eval results; rerun with the same folder to resume
+
+data:
+  num_demos: 3000
+  num_val_demos: 200
+  seed: ${seed}
+  dir: data/${env.task}-n${data.num_demos}-s${data.seed}   # collected here if missing
+
+eval:
+  episodes: 200                  # held-out test tasks, run as one batched env
+  max_episode_steps: ${env.max_episode_steps}
+  plan_steps: ${planner.optim_steps}
+  gif_episodes: 4                # rollouts saved as a GIF beside the JSON
+
+hydra:
+  run:
+    dir: ${out_dir}
+  output_subdir: .hydra
+  job:
+    chdir: false

@@ -1,0 +1,17 @@
+# The paper's full sizes (supplementary tables): 84x84, 40 planning updates, horizon 50,
+# batch 128, Adam 3e-4, 1e6 updates, 10000 demos. For GPUs.
+defaults:
+  - upn_point
+  - override trainer: paper
+  - _self_
+name: upn_point_paper
+env:
+  image_size: 84
+planner:
+  planning_horizon: 50
+  optim_steps: 40
+data:
+  num_demos: 10000
+  num_val_demos: 1000
+eval:
+  plan_steps: 40

@@ -1,0 +1,17 @@
+# The paper's full sizes (supplementary tables): 84x84, 40 planning updates, horizon 100,
+# batch 128, Adam 3e-4, 1e6 updates, 20000 demos. For GPUs.
+defaults:
+  - upn_reacher
+  - override trainer: paper
+  - _self_
+name: upn_reacher_paper
+env:
+  image_size: 84
+planner:
+  planning_horizon: 100
+  optim_steps: 40
+data:
+  num_demos: 20000
+  num_val_demos: 1000
+eval:
+  plan_steps: 40

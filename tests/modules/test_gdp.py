@@ -1,0 +1,107 @@
+"""The reference GDP planner (Algorithm 1) against known systems."""
+
+import pytest
+import torch
+from torch import nn
+
+from upn_trl.modules import UPN, GDPPlannerModule, gdp_plan, planning_loss
+from upn_trl.modules.gdp import horizon_mask, step_size_at
+
+
+class LinearDynamics(nn.Module):
+    """x' = x + B a: the final latent is x0 + B Σ_j a_j."""
+
+    def __init__(self, control: torch.Tensor):
+        super().__init__()
+        self.control = nn.Parameter(control)
+
+    def forward(self, latent, action):
+        return latent + action @ self.control.T
+
+
+def closed_form_plan(x0, x_goal, control, init_plan, horizon, num_steps, step_sizes):
+    """In Huber's quadratic zone every valid step gets the same gradient Bᵀ r, r = x_T - x_g, so
+    the plan and the residual follow a linear recursion."""
+    plan = init_plan.clone()
+    valid = (torch.arange(plan.shape[0]) < horizon).to(plan.dtype)[:, None]
+    for update in range(num_steps):
+        residual = x0 + (plan * valid).sum(0) @ control.T - x_goal
+        plan = plan - step_size_at(step_sizes, update) * valid * (residual @ control)
+    return plan
+
+
+def test_matches_closed_form_on_linear_system():
+    torch.manual_seed(0)
+    dtype = torch.float64
+    control = torch.randn(6, 2, dtype=dtype) * 0.1
+    x0 = torch.randn(3, 6, dtype=dtype) * 0.1
+    x_goal = torch.randn(3, 6, dtype=dtype) * 0.1
+    init = (torch.rand(3, 5, 2, dtype=dtype) * 2 - 1) * 0.1
+    horizon = torch.tensor([5, 3, 1])
+    plan = gdp_plan(LinearDynamics(control), x0, x_goal, init, horizon=horizon, num_steps=7,
+                    step_sizes=(0.5, 0.25), huber_delta=10.0, grad_clip=25.0)
+    for b in range(3):
+        expected = closed_form_plan(x0[b], x_goal[b], control, init[b], int(horizon[b]), 7, (0.5, 0.25))
+        torch.testing.assert_close(plan[b], expected, rtol=1e-10, atol=1e-12)
+    # masked steps are never touched
+    assert torch.equal(plan[1, 3:], init[1, 3:]) and torch.equal(plan[2, 1:], init[2, 1:])
+
+
+def test_planning_loss_falls_on_linear_system():
+    torch.manual_seed(1)
+    control = torch.randn(8, 2) * 0.3
+    x_goal = (torch.rand(16, 2) * 4 - 2) @ control.T  # reachable: in the span of the controls
+    plan, losses = gdp_plan(LinearDynamics(control), torch.zeros(16, 8), x_goal,
+                            torch.rand(16, 10, 2) * 2 - 1, horizon=10, num_steps=30,
+                            step_sizes=(0.05,), huber_delta=0.85, grad_clip=25.0, return_losses=True)
+    assert losses.shape == (30, 16)
+    assert (losses[-1] < 0.1 * losses[0]).all()
+
+
+def test_gradient_clipping_bounds_each_update():
+    control = torch.full((4, 1), 100.0, dtype=torch.float64)
+    init = torch.zeros(1, 3, 1, dtype=torch.float64)
+    plan = gdp_plan(LinearDynamics(control), torch.zeros(1, 4, dtype=torch.float64),
+                    torch.full((1, 4), 50.0, dtype=torch.float64), init, horizon=3, num_steps=1,
+                    step_sizes=(0.5,), huber_delta=0.85, grad_clip=25.0)
+    # the raw gradient is -4 * 0.85 * 100 = -340; clipped to -25, times the step 0.5
+    torch.testing.assert_close(plan, torch.full_like(plan, 12.5))
+
+
+def test_outer_gradients_match_finite_differences():
+    """Gradients through the whole planning loop (create_graph) w.r.t. the dynamics' weights."""
+    torch.manual_seed(2)
+    upn = UPN(image_size=44, joint_state_dim=2, action_dim=2, latent_dim=5, action_embed_dim=3).double()
+    x0 = torch.randn(2, 5, dtype=torch.float64)
+    x_goal = torch.randn(2, 5, dtype=torch.float64)
+    init = torch.rand(2, 3, 2, dtype=torch.float64) * 2 - 1
+    target = torch.randn(2, 3, 2, dtype=torch.float64)
+    weight = upn.dynamics.transition[0].weight
+
+    def outer_loss(w):
+        upn.dynamics.transition[0].weight = w
+        plan = gdp_plan(upn.dynamics, x0, x_goal, init, horizon=torch.tensor([3, 2]), num_steps=3,
+                        step_sizes=(0.5, 0.25), huber_delta=0.85, grad_clip=25.0, create_graph=True)
+        return ((plan - target) ** 2).sum()
+
+    weight_leaf = weight.detach().clone().requires_grad_(True)
+    del upn.dynamics.transition[0].weight
+    assert torch.autograd.gradcheck(outer_loss, (weight_leaf,), eps=1e-6, atol=1e-5)
+
+
+def test_horizon_mask_and_step_schedule():
+    mask = horizon_mask(torch.tensor([1, 3]), 4, 2)
+    assert mask.tolist() == [[True, False, False, False], [True, True, True, False]]
+    assert [step_size_at((0.5, 0.25), i) for i in range(3)] == [0.5, 0.25, 0.25]
+
+
+def test_planning_loss_is_summed_huber():
+    a, b = torch.zeros(1, 3), torch.tensor([[0.5, 2.0, -1.0]])
+    expected = 0.5 * 0.25 + 0.85 * (2.0 - 0.425) + 0.85 * (1.0 - 0.425)
+    torch.testing.assert_close(planning_loss(a, b, 0.85), torch.tensor([expected]))
+
+
+@pytest.mark.parametrize("bad", [dict(planning_horizon=0), dict(optim_steps=-1), dict(step_sizes=[0.5, -0.1]), dict(impl="magic")])
+def test_planner_rejects_impossible_settings(bad):
+    with pytest.raises(ValueError, match=next(iter(bad)).split("_")[0]):
+        GDPPlannerModule(UPN(image_size=44, joint_state_dim=4, action_dim=2), **bad)

@@ -1,0 +1,89 @@
+"""Shapes, bad inputs and tied weights of the UPN networks."""
+
+import pytest
+import torch
+from tensordict import TensorDict
+
+from upn_trl.modules import UPN, ConvEncoder, EncoderModule, GDPPlannerModule, min_image_size
+from upn_trl.modules.encoder import conv_output_size
+
+
+def test_conv_stack_sizes_match_the_paper():
+    assert conv_output_size(84) == 6  # 84 -> 20 -> 9 -> 7 -> 6
+    assert min_image_size() == 44
+    assert ConvEncoder(84).fc[0][0].in_features == 16 * 6 * 6
+
+
+def test_encoder_rejects_small_images_and_wrong_inputs():
+    with pytest.raises(ValueError, match="image_size=40 is too small"):
+        ConvEncoder(40)
+    encoder = ConvEncoder(48)
+    with pytest.raises(ValueError, match=r"shape \[..., 3, 48, 48\]"):
+        encoder(torch.zeros(2, 48, 48, 3, dtype=torch.uint8))
+    with pytest.raises(ValueError, match="dtype"):
+        encoder(torch.zeros(2, 3, 48, 48, dtype=torch.int64))
+
+
+def test_pixels_scaled_by_1_over_255():
+    encoder = ConvEncoder(48)
+    images = torch.randint(0, 256, (2, 3, 48, 48), dtype=torch.uint8)
+    torch.testing.assert_close(encoder(images), encoder(images.float()))
+    first_conv = encoder.convs[0]
+    expected = first_conv(images.float() / 255)
+    torch.testing.assert_close(encoder.convs[:1](images.float() / 255), expected)
+
+
+def test_encoder_module_ties_weights_for_pixels_and_goal_pixels():
+    module = EncoderModule(ConvEncoder(48))
+    image = torch.randint(0, 256, (1, 3, 48, 48), dtype=torch.uint8)
+    td = module(TensorDict({"pixels": image, "goal_pixels": image.clone()}, [1]))
+    torch.testing.assert_close(td["latent"], td["goal_latent"])
+
+
+def test_upn_encode_needs_matching_images_and_joint_state():
+    upn = UPN(image_size=48, joint_state_dim=4, action_dim=2)
+    pixels = torch.zeros(2, 3, 48, 48, dtype=torch.uint8)
+    with pytest.raises(ValueError, match="joint_state must have 4"):
+        upn.encode(pixels, pixels, torch.zeros(2, 6))
+    with pytest.raises(ValueError, match="same shape"):
+        upn.encode(pixels, pixels[:1], torch.zeros(2, 4))
+
+
+def test_bias_transform_starts_at_0_1():
+    upn = UPN(image_size=48, joint_state_dim=4, action_dim=2)
+    assert torch.equal(upn.projection.bias_transform, torch.full((20,), 0.1))
+
+
+def _observation(batch, size=48):
+    return TensorDict({
+        "pixels": torch.randint(0, 256, (batch, 3, size, size), dtype=torch.uint8),
+        "goal_pixels": torch.randint(0, 256, (batch, 3, size, size), dtype=torch.uint8),
+        "joint_state": torch.randn(batch, 4),
+    }, [batch])
+
+
+def test_planner_forward_writes_first_action_and_plan():
+    torch.manual_seed(0)
+    planner = GDPPlannerModule(UPN(image_size=48, joint_state_dim=4, action_dim=2), planning_horizon=6, optim_steps=3)
+    td = planner(_observation(3))
+    assert td["plan"].shape == (3, 6, 2)
+    assert td["action"].shape == (3, 2)
+    assert (td["action"].abs() <= 1).all()
+    torch.testing.assert_close(td["action"], td["plan"][:, 0].clamp(-1, 1))
+
+
+def test_planner_warm_start_shifts_previous_plan():
+    torch.manual_seed(0)
+    planner = GDPPlannerModule(UPN(image_size=48, joint_state_dim=4, action_dim=2), planning_horizon=5,
+                               optim_steps=0, warm_start=True)
+    td = _observation(2)
+    previous = torch.rand(2, 5, 2)
+    td["plan"] = previous.clone()
+    out = planner(td)
+    torch.testing.assert_close(out["plan"][:, :4], previous[:, 1:])  # zero updates: pure shift
+
+
+def test_planner_runs_batched_over_extra_dims():
+    planner = GDPPlannerModule(UPN(image_size=48, joint_state_dim=4, action_dim=2), planning_horizon=4, optim_steps=2)
+    td = _observation(6).reshape(2, 3)
+    assert planner(td)["action"].shape == (2, 3, 2)

@@ -1,0 +1,132 @@
+"""MPC evaluation on held-out tasks: ``python -m upn_trl.evaluate checkpoint=... plan_steps=40``.
+
+Every test task runs in one batched env; at each step the planner re-plans from the current image
+and executes the first action (the paper's MPC, supplementary "Action-selection with MPC"). A
+rollout succeeds if it ends within 0.05 m of the goal. The expert, the greedy straight-to-goal
+controller and a random policy run on the same tasks for reference.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import time
+from pathlib import Path
+from typing import Any
+
+import hydra
+import imageio.v2 as imageio
+import numpy as np
+import torch
+from omegaconf import DictConfig
+from tensordict import TensorDictBase
+
+from upn_trl.checkpoint import load_planner
+from upn_trl.config_path import config_dir
+from upn_trl.envs import expert_rollout, greedy_rollout, make_env, sample_layouts
+
+SUCCESS_RADIUS = 0.05
+
+
+def _summary(final_distance: torch.Tensor) -> dict[str, float]:
+    final_distance = final_distance.reshape(-1).float()
+    return {
+        "success_rate": float((final_distance < SUCCESS_RADIUS).float().mean()),
+        "final_distance": float(final_distance.mean()),
+    }
+
+
+@torch.no_grad()
+def rollout_policy(env, policy, max_steps: int) -> TensorDictBase:
+    """Runs ``policy`` (or random actions when None) for ``max_steps`` in a batched env."""
+    return env.rollout(max_steps, policy=policy, break_when_any_done=False, auto_cast_to_device=True)
+
+
+def save_rollout_gif(rollout: TensorDictBase, path: str | Path, num_episodes: int = 4, fps: int = 10) -> Path:
+    """Writes a GIF: for each of the first ``num_episodes`` tasks, the observation beside the goal
+    image, one row per task. ``rollout`` is ``[B, T]`` with ``pixels`` and ``goal_pixels``."""
+    pixels = rollout["next", "pixels"][:num_episodes]  # [k, T, 3, H, W]
+    goals = rollout["goal_pixels"][:num_episodes]
+    frames = torch.cat([pixels, goals], dim=-1)  # side by side
+    frames = frames.permute(1, 0, 3, 4, 2)  # [T, k, H, 2W, 3]
+    frames = frames.reshape(frames.shape[0], -1, *frames.shape[3:]).cpu().numpy().astype(np.uint8)
+    path = Path(path)
+    tmp = path.with_suffix(".tmp.gif")
+    imageio.mimsave(tmp, list(frames), duration=1.0 / fps, loop=0)
+    os.replace(tmp, path)
+    return path
+
+
+def evaluate(
+    planner,
+    task: str,
+    *,
+    episodes: int,
+    seed: int,
+    image_size: int,
+    max_episode_steps: int,
+    renderer: str = "opencv",
+    baselines: bool = True,
+    gif_path: str | Path | None = None,
+    gif_episodes: int = 4,
+    split: str = "test",
+) -> dict[str, Any]:
+    """MPC success rate of ``planner`` on ``episodes`` held-out tasks, beside expert / greedy / random."""
+    start = time.time()
+    layouts = sample_layouts(task, split=split, num=episodes, seed=seed)
+    env = make_env(task, seed=seed, image_size=image_size, batch_size=(episodes,), renderer=renderer,
+                   split=split, max_episode_steps=max_episode_steps, layouts=layouts)
+    rollout = rollout_policy(env, planner, max_episode_steps)
+    results: dict[str, Any] = {"task": task, "upn": _summary(rollout["next", "goal_distance"][:, -1])}
+    if gif_path is not None and gif_episodes > 0:
+        results["gif"] = str(save_rollout_gif(rollout, gif_path, gif_episodes))
+    if baselines:
+        results["expert"] = _summary(expert_rollout(task, layouts, seed=seed)["final_distance"])
+        results["greedy"] = _summary(greedy_rollout(task, layouts, seed=seed)["final_distance"])
+        random_env = make_env(task, seed=seed, image_size=image_size, batch_size=(episodes,), renderer=renderer,
+                              split=split, max_episode_steps=max_episode_steps, layouts=layouts)
+        random_env.set_seed(seed)
+        results["random"] = _summary(rollout_policy(random_env, None, max_episode_steps)["next", "goal_distance"][:, -1])
+    results["episodes"] = episodes
+    results["eval_wall_s"] = round(time.time() - start, 1)
+    return results
+
+
+def write_json(results: dict, path: str | Path) -> Path:
+    """Writes ``results`` as JSON atomically."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_suffix(".json.tmp")
+    tmp.write_text(json.dumps(results, indent=2))
+    os.replace(tmp, path)
+    return path
+
+
+@hydra.main(config_path=config_dir(), config_name="evaluate", version_base="1.3")
+def main(cfg: DictConfig) -> None:
+    torch.manual_seed(cfg.seed)
+    overrides = {"impl": cfg.impl} if cfg.impl else {}
+    if cfg.plan_steps is not None:
+        overrides["optim_steps"] = int(cfg.plan_steps)
+    planner, config = load_planner(cfg.checkpoint, **overrides)
+    out_dir = Path(cfg.out_dir or Path(cfg.checkpoint).parent / "eval")
+    tag = f"{cfg.split}-steps{planner.optim_steps}"
+    results = evaluate(
+        planner,
+        config["task"],
+        episodes=cfg.episodes,
+        seed=cfg.seed,
+        image_size=config["image_size"],
+        max_episode_steps=cfg.max_episode_steps or config["max_episode_steps"],
+        baselines=cfg.baselines,
+        gif_path=out_dir / f"{tag}.gif",
+        gif_episodes=cfg.gif_episodes,
+        split=cfg.split,
+    )
+    results["plan_steps"] = planner.optim_steps
+    write_json(results, out_dir / f"{tag}.json")
+    print(json.dumps(results))
+
+
+if __name__ == "__main__":
+    main()
