@@ -10,13 +10,11 @@ from __future__ import annotations
 
 import os
 import platform
+from importlib.metadata import version
 from pathlib import Path
 
-import mujoco
 import numpy as np
-import tensordict
 import torch
-import torchrl
 from tensordict import TensorDict
 from tqdm.auto import tqdm
 
@@ -61,15 +59,10 @@ def _as_stored(rollout: TensorDict) -> TensorDict:
 
 
 def _created_by() -> dict[str, str]:
-    return {
-        "upn_trl": upn_trl.__version__,
-        "torch": torch.__version__,
-        "tensordict": tensordict.__version__,
-        "torchrl": torchrl.__version__,
-        "mujoco": mujoco.__version__,
-        "numpy": np.__version__,
-        "python": platform.python_version(),
-    }
+    """Versions of the code that wrote a dataset (recorded, not checked on load)."""
+    packages = ("torch", "tensordict", "torchrl", "mujoco", "numpy")
+    return {"upn_trl": upn_trl.__version__, **{name: version(name) for name in packages},
+            "python": platform.python_version()}
 
 
 def collect_demos(
