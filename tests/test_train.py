@@ -1,0 +1,78 @@
+"""The training and evaluation entry points, end to end on tiny sizes."""
+
+import json
+import subprocess
+import sys
+
+import pytest
+import torch
+
+from upn_trl.checkpoint import CheckpointMismatchError, load_planner
+
+TINY = [
+    "env.image_size=48",
+    "data.num_demos=24",
+    "data.num_val_demos=8",
+    "trainer.batch_size=8",
+    "trainer.total_updates=6",
+    "trainer.val_every=3",
+    "trainer.val_batches=1",
+    "trainer.log_every=1",
+    "trainer.curriculum_updates=3",
+    "planner.planning_horizon=5",
+    "planner.optim_steps=2",
+    "eval.episodes=3",
+    "eval.max_episode_steps=6",
+    "eval.gif_episodes=2",
+]
+
+
+def _run(module, *args, cwd):
+    return subprocess.run([sys.executable, "-m", module, *args], cwd=cwd, capture_output=True, text=True, timeout=600)
+
+
+@pytest.fixture(scope="module")
+def trained(tmp_path_factory):
+    root = tmp_path_factory.mktemp("train")
+    result = _run("upn_trl.train", *TINY, f"out_dir={root}/run", f"data.dir={root}/data", cwd=root)
+    assert result.returncode == 0, result.stderr[-3000:]
+    return root, result
+
+
+def test_main_job_prints_json_summary_last(trained):
+    root, result = trained
+    summary = json.loads(result.stdout.strip().splitlines()[-1])
+    assert summary["task"] == "point_fovg"
+    for method in ("upn", "expert", "greedy", "random"):
+        assert 0.0 <= summary[method]["success_rate"] <= 1.0
+        assert summary[method]["final_distance"] >= 0.0
+    assert summary["episodes"] == 3
+    assert (root / "run" / "eval.json").is_file()
+    assert (root / "run" / "eval_rollouts.gif").stat().st_size > 0
+    assert any((root / "run" / "logs").rglob("*.csv")), "CSV logs by default"
+
+
+def test_checkpoint_round_trip_and_task_mismatch(trained):
+    root, _ = trained
+    planner, config = load_planner(root / "run" / "checkpoints" / "best", optim_steps=7)
+    assert config["task"] == "point_fovg" and planner.optim_steps == 7
+    again, _ = load_planner(root / "run" / "checkpoints" / "best")
+    for a, b in zip(planner.upn.state_dict().values(), again.upn.state_dict().values()):
+        assert torch.equal(a, b)
+    with pytest.raises(CheckpointMismatchError, match="trained on task 'point_fovg', not 'reacher3_fovg'"):
+        load_planner(root / "run" / "checkpoints" / "best", task="reacher3_fovg")
+
+
+def test_missing_checkpoint_is_named(tmp_path):
+    with pytest.raises(FileNotFoundError, match="checkpoint not found"):
+        load_planner(tmp_path / "nope")
+
+
+def test_evaluate_cli_with_more_plan_steps(trained):
+    root, _ = trained
+    result = _run("upn_trl.evaluate", f"checkpoint={root}/run/checkpoints/best", "plan_steps=4", "episodes=2",
+                  "max_episode_steps=4", "baselines=false", f"out_dir={root}/eval", cwd=root)
+    assert result.returncode == 0, result.stderr[-3000:]
+    summary = json.loads(result.stdout.strip().splitlines()[-1])
+    assert summary["plan_steps"] == 4 and summary["episodes"] == 2
+    assert (root / "eval" / "test-steps4.json").is_file()
