@@ -175,14 +175,14 @@ def test_collect_never_overwrites(point_dataset_path, tiny_collect_kwargs):
 
 def test_ensure_dataset(tmp_path, monkeypatch):
     out_dir = tmp_path / "ds"
-    path = ensure_dataset(TASK, 4, 2, SEED, out_dir, progress=False)
-    assert path == out_dir.absolute() and DemoDataset.load(path).manifest["counts"] == {"train": 4, "val": 2}
+    dataset = ensure_dataset(TASK, 4, 2, SEED, out_dir, progress=False)
+    assert dataset.path == out_dir.absolute() and dataset.manifest["counts"] == {"train": 4, "val": 2}
 
     def no_expert(*args, **kwargs):
         raise AssertionError("ensure_dataset re-collected an existing dataset")
 
     monkeypatch.setattr(collect_module, "expert_rollout", no_expert)
-    assert ensure_dataset(TASK, 4, 2, SEED, out_dir, progress=False) == path
+    assert ensure_dataset(TASK, 4, 2, SEED, out_dir, progress=False).path == dataset.path
     with pytest.raises(DatasetMismatchError, match="asked for"):
         ensure_dataset(TASK, 5, 2, SEED, out_dir, progress=False)
     (out_dir / "train" / "qpos.memmap").write_bytes(b"")

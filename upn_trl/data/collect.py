@@ -162,32 +162,38 @@ def ensure_dataset(
     out_dir: str | os.PathLike,
     chunk_size: int = DEFAULT_CHUNK_SIZE,
     progress: bool = True,
-) -> Path:
-    """Return the dataset at ``out_dir``, collecting it first if the folder does not exist.
+) -> DemoDataset:
+    """Load the dataset at ``out_dir``, collecting it first if the folder does not exist.
 
     An existing folder is loaded and verified (checksums) and must hold exactly the requested
-    dataset; a corrupt or different one raises instead of being overwritten.
+    dataset; a corrupt or different one raises instead of being overwritten. Returns the loaded
+    :class:`DemoDataset` (its folder is ``.path``) so the caller does not verify it twice.
 
     Args:
         task, num_demos, num_val_demos, seed, out_dir, chunk_size, progress: as in :func:`collect_demos`.
 
     Returns:
-        ``out_dir`` as an absolute path.
+        The verified :class:`DemoDataset` at ``out_dir``.
 
     Raises:
         DatasetCorruptError, DatasetNotFoundError, DatasetFormatError: ``out_dir`` exists but is
             not a loadable dataset (e.g. a folder without manifest).
         DatasetMismatchError: ``out_dir`` holds a dataset of another task, seed, size or chunking.
+
+    Examples:
+        >>> ds = ensure_dataset("point_fovg", 16, 4, seed=0, out_dir="/tmp/point16")   # doctest: +SKIP
+        >>> ds.path, len(ds.split("train"))                                           # doctest: +SKIP
+        (PosixPath('/tmp/point16'), 16)
     """
     out_dir = Path(out_dir).absolute()
     if not out_dir.exists():
-        return collect_demos(task, num_demos, num_val_demos, seed, out_dir, chunk_size, progress)
-    manifest = DemoDataset.load(out_dir).manifest
+        collect_demos(task, num_demos, num_val_demos, seed, out_dir, chunk_size, progress)
+    dataset = DemoDataset.load(out_dir)
     wanted = {"task": task, "seed": seed, "counts": {"train": num_demos, "val": num_val_demos}, "chunk_size": chunk_size}
-    found = {key: manifest.get(key) for key in wanted}
+    found = {key: dataset.manifest.get(key) for key in wanted}
     if found != wanted:
         raise DatasetMismatchError(
             f"{out_dir}: holds a dataset with {found}, asked for {wanted}; "
             f"choose another out_dir or delete this one"
         )
-    return out_dir
+    return dataset
