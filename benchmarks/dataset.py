@@ -73,7 +73,7 @@ def measure_sampler(path: str, image_size: int, batch_size: int = 128, max_horiz
     for update_index in range(num_batches):
         sampler.sample(update_index)
     seconds = (time.perf_counter() - start) / num_batches
-    demos = split.demos[: 2 * batch_size]
+    demos = split.demos[torch.arange(2 * batch_size) % len(split)]
     layouts, qpos = demos["layouts"], demos["qpos"][:, 0]
     start = time.perf_counter()
     for _ in range(num_batches):

@@ -7,7 +7,7 @@ from upn_trl.data import DemoSampler
 from upn_trl.envs import get_task, render_scenes
 
 MAX_HORIZON = 12
-IMAGE_SIZE = 32
+IMAGE_SIZE = 48  # the envs' renderer refuses sizes below the encoder's minimum (44)
 
 
 def _sampler(split, **overrides):

@@ -195,6 +195,12 @@ def test_ensure_dataset(tmp_path, monkeypatch):
         ensure_dataset(TASK, 4, 2, SEED, no_manifest, progress=False)
 
 
+def test_empty_validation_split(tmp_path):
+    ds = DemoDataset.load(collect_demos(TASK, 3, 0, SEED, tmp_path / "ds", progress=False))
+    assert len(ds.split("val")) == 0 and len(ds.split("train")) == 3
+    assert ds.manifest["expert_success_rate"]["val"] is None
+
+
 def test_bad_arguments(tmp_path):
     with pytest.raises(ValueError, match="unknown task"):
         collect_demos("no_such_task", 4, 1, 0, tmp_path / "a", progress=False)

@@ -116,7 +116,7 @@ def collect_demos(
     ) as bar:
         template = None
         for split, num in counts.items():
-            layouts = sample_layouts(task, split=split, num=num, seed=seed)
+            layouts = sample_layouts(task, split=split, num=num, seed=seed) if num else None
             num_success = 0
             for chunk_index, start in enumerate(range(0, num, chunk_size)):
                 rollout = expert_rollout(
