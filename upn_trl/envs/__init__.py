@@ -1,0 +1,13 @@
+"""Planar MuJoCo tasks for UPN: task distributions, renderers, TorchRL environments, experts.
+
+Importing this package sets ``MUJOCO_GL=egl`` (headless OpenGL for MuJoCo's reference renderer)
+unless ``MUJOCO_GL`` is already set: MuJoCo reads it once, when it is first imported.
+"""
+import os
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+from upn_trl.envs.tasks import TASK_NAMES, TaskSpec, get_task, sample_layouts  # noqa: E402
+from upn_trl.envs.render import render_scenes  # noqa: E402
+
+__all__ = ["TASK_NAMES", "TaskSpec", "get_task", "sample_layouts", "render_scenes"]

@@ -1,0 +1,184 @@
+"""Fast batched top-down rendering of planar scenes with OpenCV anti-aliased primitives.
+
+This is what the networks see. Images are drawn at ``image_size`` directly (no resizing) with
+sub-pixel coordinates (``shift`` bits) and ``cv2.LINE_AA``, from simulator states and task
+layouts; MuJoCo's own renderer (:mod:`upn_trl.envs.mujoco_render`) is the reference it is tested
+against. Geometry and colours come from :mod:`upn_trl.envs.scene`.
+"""
+from __future__ import annotations
+
+import functools
+
+import cv2
+import numpy as np
+import torch
+from tensordict import TensorDict
+
+from upn_trl.envs import scene
+from upn_trl.envs.geometry import arm_joint_positions
+from upn_trl.envs.tasks import TaskSpec, get_task, layout_arrays
+
+BACKENDS = ("opencv", "mujoco")
+#: smallest image the UPN encoder accepts (four stride-2 convolutions need >= 44 px)
+MIN_IMAGE_SIZE = 44
+_SHIFT = 4
+_ONE = 1 << _SHIFT
+#: OpenCV's anti-aliased fills cover more than the exact outline (measured: polygons ~0.68 px
+#: per side, discs ~0.55 px of radius, but with a wider ramp: 0.3 px puts their half-coverage
+#: contour on the exact one); shapes are drawn that much smaller to match MuJoCo's rasterisation
+POLYGON_GROWTH_PX = 0.68
+DISC_GROWTH_PX = 0.3
+
+
+def check_image_size(image_size: int) -> int:
+    """Validate ``image_size`` (pixels per side)."""
+    if not isinstance(image_size, (int, np.integer)) or image_size < MIN_IMAGE_SIZE:
+        raise ValueError(f"image_size must be an integer >= {MIN_IMAGE_SIZE} (the UPN encoder's minimum), got {image_size!r}")
+    return int(image_size)
+
+
+def check_backend(backend: str) -> str:
+    if backend not in BACKENDS:
+        raise ValueError(f"unknown renderer backend {backend!r}; expected one of {BACKENDS}")
+    return backend
+
+
+def world_to_pixel(xy: np.ndarray, image_size: int) -> np.ndarray:
+    """Metres ``[..., 2]`` to continuous OpenCV pixel coordinates (pixel centres at integers)."""
+    scale = image_size / (2 * scene.VIEW_HALF)
+    u = (xy[..., 0] + scene.VIEW_HALF) * scale - 0.5
+    v = (scene.VIEW_HALF - xy[..., 1]) * scale - 0.5
+    return np.stack([u, v], -1)
+
+
+def _fixed(values: np.ndarray) -> np.ndarray:
+    return np.round(values * _ONE).astype(np.int64)
+
+
+def _box_corners(center: np.ndarray, half: np.ndarray) -> np.ndarray:
+    signs = np.array([[-1, -1], [1, -1], [1, 1], [-1, 1]], dtype=np.float64)
+    return center[..., None, :] + signs * half[..., None, :]
+
+
+@functools.lru_cache(maxsize=16)
+def _background(image_size: int) -> np.ndarray:
+    image = np.empty((image_size, image_size, 3), dtype=np.uint8)
+    image[:] = scene.BACKGROUND_COLOR
+    a, t = scene.ARENA_HALF, scene.WALL_THICKNESS
+    walls = [((0, a + t / 2), (a + t, t / 2)), ((0, -a - t / 2), (a + t, t / 2)),
+             ((a + t / 2, 0), (t / 2, a)), ((-a - t / 2, 0), (t / 2, a))]
+    for c, h in walls:
+        shrink = POLYGON_GROWTH_PX * 2 * scene.VIEW_HALF / image_size
+        corners = _fixed(world_to_pixel(_box_corners(np.array(c, float), np.array(h, float) - shrink), image_size))
+        cv2.fillConvexPoly(image, corners.astype(np.int32), scene.WALL_COLOR, cv2.LINE_AA, _SHIFT)
+    image.setflags(write=False)
+    return image
+
+
+def _capsule_polygons(joints: np.ndarray, radius: float) -> np.ndarray:
+    """Rectangles around consecutive joint pairs ``[..., N+1, 2]`` -> ``[..., N, 4, 2]``."""
+    start, end = joints[..., :-1, :], joints[..., 1:, :]
+    direction = end - start
+    normal = np.stack([-direction[..., 1], direction[..., 0]], -1)
+    normal = normal / np.maximum(np.linalg.norm(normal, axis=-1, keepdims=True), 1e-9) * radius
+    return np.stack([start + normal, end + normal, end - normal, start - normal], -2)
+
+
+def render_opencv(spec: TaskSpec, layouts: dict[str, np.ndarray], qpos: np.ndarray, image_size: int) -> np.ndarray:
+    """Render a batch with OpenCV.
+
+    Args:
+        spec: task distribution.
+        layouts: batched layout arrays (see :func:`~upn_trl.envs.tasks.layout_arrays`), ``[N, ...]``.
+        qpos: ``[N, nq]`` configurations to draw the robot at.
+        image_size: pixels per side.
+
+    Returns:
+        uint8 ``[N, H, W, 3]`` (RGB).
+    """
+    n = qpos.shape[0]
+    scale = image_size / (2 * scene.VIEW_HALF)
+    shrink = POLYGON_GROWTH_PX / scale  # metres
+    px = functools.partial(world_to_pixel, image_size=image_size)
+    images = np.empty((n, image_size, image_size, 3), dtype=np.uint8)
+    images[:] = _background(image_size)
+
+    distractor_xy = _fixed(px(layouts["distractor_position"])).tolist()
+    distractor_r = _fixed(layouts["distractor_radius"] * scale - DISC_GROWTH_PX).tolist()
+    distractor_c = layouts["distractor_color"].tolist()
+    goal_xy = _fixed(px(layouts["goal_position"])).tolist()
+    goal_c = layouts["goal_color"].tolist()
+    goal_r = int(_fixed(np.float64(scene.GOAL_MARKER_RADIUS * scale - DISC_GROWTH_PX)))
+    obstacles = _fixed(px(_box_corners(layouts["obstacle_center"].astype(np.float64),
+                                       layouts["obstacle_half_size"].astype(np.float64) - shrink))).astype(np.int32)
+    if spec.robot == "point":
+        robot_xy = _fixed(px(qpos[:, :2].astype(np.float64))).tolist()
+        robot_r = int(_fixed(np.float64(scene.POINT_RADIUS * scale - DISC_GROWTH_PX)))
+    else:
+        joints = arm_joint_positions(qpos, spec.link_lengths)
+        joints_px = px(joints)
+        joint_xy = _fixed(joints_px).tolist()
+        links = _fixed(px(_capsule_polygons(joints, scene.LINK_RADIUS - shrink))).astype(np.int32)
+        link_r = int(_fixed(np.float64(scene.LINK_RADIUS * scale - DISC_GROWTH_PX)))
+        base_r = int(_fixed(np.float64(scene.BASE_RADIUS * scale - DISC_GROWTH_PX)))
+        tip_r = int(_fixed(np.float64(scene.TIP_RADIUS * scale - DISC_GROWTH_PX)))
+
+    aa, shift = cv2.LINE_AA, _SHIFT
+    for b in range(n):
+        image = images[b]
+        for xy, r, c in zip(distractor_xy[b], distractor_r[b], distractor_c[b]):
+            cv2.circle(image, xy, r, c, -1, aa, shift)
+        cv2.circle(image, goal_xy[b], goal_r, goal_c[b], -1, aa, shift)
+        for corners in obstacles[b]:
+            cv2.fillConvexPoly(image, corners, scene.OBSTACLE_COLOR, aa, shift)
+        if spec.robot == "point":
+            cv2.circle(image, robot_xy[b], robot_r, scene.ROBOT_COLOR, -1, aa, shift)
+        else:
+            cv2.circle(image, joint_xy[b][0], base_r, scene.ROBOT_COLOR, -1, aa, shift)
+            for k, corners in enumerate(links[b]):
+                cv2.fillConvexPoly(image, corners, scene.ROBOT_COLOR, aa, shift)
+                cv2.circle(image, joint_xy[b][k], link_r, scene.ROBOT_COLOR, -1, aa, shift)
+            cv2.circle(image, joint_xy[b][-1], tip_r, scene.TIP_COLOR, -1, aa, shift)
+    return images
+
+
+def render_scenes(
+    task: str | TaskSpec,
+    layouts: TensorDict,
+    qpos: torch.Tensor,
+    image_size: int = 84,
+    backend: str = "opencv",
+) -> torch.Tensor:
+    """Top-down images of tasks with the robot at ``qpos``.
+
+    Args:
+        task: task name or spec.
+        layouts: TensorDict ``[N]`` from :func:`~upn_trl.envs.tasks.sample_layouts`.
+        qpos: ``[N, nq]`` robot configurations. The goal image of a task is
+            ``render_scenes(task, layouts, layouts["goal_qpos"])``.
+        image_size: pixels per side (>= 44).
+        backend: ``"opencv"`` (fast, what the networks see) or ``"mujoco"`` (reference).
+
+    Returns:
+        uint8 tensor ``[N, 3, H, W]`` on CPU.
+
+    Examples:
+        >>> from upn_trl.envs.tasks import sample_layouts
+        >>> layouts = sample_layouts("point_fovg", "test", 3, seed=0)
+        >>> render_scenes("point_fovg", layouts, layouts["init_qpos"], image_size=64).shape
+        torch.Size([3, 3, 64, 64])
+    """
+    spec = get_task(task)
+    image_size = check_image_size(image_size)
+    check_backend(backend)
+    qpos = qpos.detach().cpu().numpy().astype(np.float64) if torch.is_tensor(qpos) else np.asarray(qpos, np.float64)
+    if qpos.shape != (layouts.shape[0], spec.nq):
+        raise ValueError(f"qpos must have shape [{layouts.shape[0]}, {spec.nq}], got {list(qpos.shape)}")
+    arrays = layout_arrays(layouts)
+    if backend == "opencv":
+        images = render_opencv(spec, arrays, qpos, image_size)
+    else:
+        from upn_trl.envs.mujoco_render import render_mujoco  # needs an OpenGL context
+
+        images = render_mujoco(spec, arrays, qpos, image_size)
+    return torch.from_numpy(images).permute(0, 3, 1, 2).contiguous()
