@@ -9,19 +9,12 @@ from tensordict import TensorDictBase
 from torchrl.modules.planners import MPCPlannerBase
 
 from upn_trl.modules.gdp import gdp_plan
+from upn_trl.modules.gdp_fast import gdp_plan_fast
 from upn_trl.modules.latent_env import LatentPlanningEnv
 from upn_trl.modules.upn import UPN
 
-
-def _fast_plan(*args, **kwargs):
-    # Imported lazily: the fast path is optional machinery beside the reference.
-    from upn_trl.modules.gdp_fast import gdp_plan_fast
-
-    return gdp_plan_fast(*args, **kwargs)
-
-
 #: Implementations of Algorithm 1 selectable by ``GDPPlannerModule(impl=...)``.
-PLAN_IMPLS = {"reference": gdp_plan, "fast": _fast_plan}
+PLAN_IMPLS = {"reference": gdp_plan, "fast": gdp_plan_fast}
 
 
 class GDPPlannerModule(MPCPlannerBase):

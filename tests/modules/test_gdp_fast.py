@@ -1,0 +1,179 @@
+"""The hand-written-adjoint planner (gdp_fast) against the autograd reference (gdp)."""
+
+from __future__ import annotations
+
+import pytest
+import torch
+from torch import nn
+
+from upn_trl.modules import UPN, GDPPlannerModule, LatentDynamics
+from upn_trl.modules.gdp import gdp_plan
+from upn_trl.modules.gdp_fast import gdp_plan_fast, supports_fast_path
+from upn_trl.objectives import ImitationLoss
+
+
+def _dynamics(dtype, latent_dim=16, embed_dim=8, weight_scale=1.0, seed=0):
+    torch.manual_seed(seed)
+    dynamics = LatentDynamics(latent_dim, action_dim=2, action_embed_dim=embed_dim).to(dtype)
+    with torch.no_grad():  # non-trivial LayerNorm affine parameters and biases
+        for name, param in dynamics.named_parameters():
+            if param.dim() > 1:
+                param.mul_(weight_scale)
+            else:
+                param.add_(0.3 * torch.randn_like(param))
+    return dynamics
+
+
+def _inputs(dtype, batch, plan_length, latent_dim=16, seed=1):
+    gen = torch.Generator().manual_seed(seed)
+    x0 = torch.randn(batch, latent_dim, generator=gen, dtype=dtype).requires_grad_(True)
+    x_goal = torch.randn(batch, latent_dim, generator=gen, dtype=dtype).requires_grad_(True)
+    init_plan = torch.rand(batch, plan_length, 2, generator=gen, dtype=dtype) * 2 - 1
+    target = torch.randn(batch, plan_length, 2, generator=gen, dtype=dtype)
+    return x0, x_goal, init_plan, target
+
+
+def _plan_and_grads(fn, dynamics, x0, x_goal, init_plan, target, **kwargs):
+    plan, losses = fn(dynamics, x0, x_goal, init_plan, create_graph=True, return_losses=True, **kwargs)
+    outer = (plan - target).pow(2).mean()
+    grads = torch.autograd.grad(outer, [x0, x_goal, *dynamics.parameters()])
+    return plan.detach(), losses, grads
+
+
+def _assert_same(dynamics, inputs, atol, rtol, **kwargs):
+    ref = _plan_and_grads(gdp_plan, dynamics, *inputs, **kwargs)
+    fast = _plan_and_grads(gdp_plan_fast, dynamics, *inputs, **kwargs)
+    torch.testing.assert_close(fast[0], ref[0], atol=atol, rtol=rtol)
+    torch.testing.assert_close(fast[1], ref[1], atol=atol, rtol=rtol)
+    names = ["x0", "x_goal"] + [n for n, _ in dynamics.named_parameters()]
+    for name, g_fast, g_ref in zip(names, fast[2], ref[2]):
+        assert g_ref.abs().max() > 0, f"the reference gradient of {name} is zero: the test is vacuous"
+        torch.testing.assert_close(g_fast, g_ref, atol=atol, rtol=rtol, msg=lambda m: f"{name}: {m}")
+    return ref
+
+
+@pytest.mark.parametrize("horizon", [torch.tensor([6, 3, 1, 5]), torch.tensor([4, 2, 0, 3]), 6])
+def test_float64_plans_and_gradients_match_reference(horizon):
+    dynamics = _dynamics(torch.float64)
+    _assert_same(dynamics, _inputs(torch.float64, 4, 6), atol=1e-8, rtol=1e-8,
+                 horizon=horizon, num_steps=5, step_sizes=(0.5, 0.25))
+
+
+def test_float64_with_clipping_active():
+    dynamics = _dynamics(torch.float64, weight_scale=4.0)
+    inputs = _inputs(torch.float64, 4, 6)
+    horizon = torch.tensor([6, 2, 4, 5])
+    grad_clip = 0.05
+    # The clip must bind on some (not all) plan gradient entries, or the test checks nothing.
+    x0, x_goal, init_plan, _ = inputs
+    plan = init_plan.clone().requires_grad_(True)
+    from upn_trl.modules.gdp import horizon_mask, planning_loss, rollout_latent
+
+    mask = horizon_mask(horizon, 6, 4)
+    loss = planning_loss(rollout_latent(dynamics, x0, plan, mask), x_goal, 0.85).sum()
+    (grad,) = torch.autograd.grad(loss, plan)
+    clipped = grad.abs() > grad_clip
+    assert 0 < clipped.sum() < mask.sum() * 2
+    _assert_same(dynamics, inputs, atol=1e-8, rtol=1e-8, horizon=horizon, num_steps=5, grad_clip=grad_clip)
+
+
+def test_float32_matches_reference():
+    dynamics = _dynamics(torch.float32, latent_dim=32, embed_dim=16)
+    inputs = _inputs(torch.float32, 5, 12, latent_dim=32)
+    _assert_same(dynamics, inputs, atol=1e-5, rtol=1e-4, horizon=torch.tensor([12, 7, 12, 3, 9]), num_steps=6)
+
+
+def test_no_create_graph_returns_detached_plan_equal_to_reference():
+    dynamics = _dynamics(torch.float64)
+    x0, x_goal, init_plan, _ = _inputs(torch.float64, 4, 6)
+    kwargs = dict(horizon=torch.tensor([6, 3, 1, 5]), num_steps=5)
+    ref, ref_losses = gdp_plan(dynamics, x0, x_goal, init_plan, return_losses=True, **kwargs)
+    fast, fast_losses = gdp_plan_fast(dynamics, x0, x_goal, init_plan, return_losses=True, **kwargs)
+    assert not fast.requires_grad
+    torch.testing.assert_close(fast, ref, atol=1e-10, rtol=1e-10)
+    torch.testing.assert_close(fast_losses, ref_losses, atol=1e-10, rtol=1e-10)
+    # The steps past every horizon are never touched.
+    short = gdp_plan_fast(dynamics, x0, x_goal, init_plan, horizon=3, num_steps=2)
+    torch.testing.assert_close(short[:, 3:], init_plan[:, 3:])
+
+
+def test_zero_steps_and_zero_horizon():
+    dynamics = _dynamics(torch.float64)
+    x0, x_goal, init_plan, _ = _inputs(torch.float64, 4, 6)
+    for kwargs in (dict(horizon=6, num_steps=0), dict(horizon=0, num_steps=3)):
+        ref, ref_losses = gdp_plan(dynamics, x0, x_goal, init_plan, return_losses=True, **kwargs)
+        fast, fast_losses = gdp_plan_fast(dynamics, x0, x_goal, init_plan, return_losses=True, **kwargs)
+        torch.testing.assert_close(fast, ref)
+        torch.testing.assert_close(fast_losses, ref_losses)
+
+
+class _OtherDynamics(nn.Module):
+    def __init__(self):
+        super().__init__()
+        self.linear = nn.Linear(16 + 2, 16)
+
+    def forward(self, latent, action):
+        return torch.tanh(self.linear(torch.cat([latent, action], -1)))
+
+
+def test_other_dynamics_fall_back_to_reference_with_a_warning():
+    torch.manual_seed(0)
+    dynamics = _OtherDynamics().double()
+    assert not supports_fast_path(dynamics) and supports_fast_path(_dynamics(torch.float64))
+    x0, x_goal, init_plan, _ = _inputs(torch.float64, 4, 6)
+    with pytest.warns(UserWarning, match="autograd reference"):
+        fast = gdp_plan_fast(dynamics, x0, x_goal, init_plan, horizon=4, num_steps=3)
+    torch.testing.assert_close(fast, gdp_plan(dynamics, x0, x_goal, init_plan, horizon=4, num_steps=3))
+
+
+def _batch(batch, plan_length, image_size, seed=0):
+    from tensordict import TensorDict
+
+    gen = torch.Generator().manual_seed(seed)
+    horizon = torch.randint(1, plan_length + 1, (batch,), generator=gen)
+    mask = torch.arange(plan_length).unsqueeze(0) < horizon.unsqueeze(1)
+    return TensorDict({
+        "pixels": torch.randint(0, 256, (batch, 3, image_size, image_size), generator=gen, dtype=torch.uint8),
+        "goal_pixels": torch.randint(0, 256, (batch, 3, image_size, image_size), generator=gen, dtype=torch.uint8),
+        "joint_state": torch.randn(batch, 4, generator=gen, dtype=torch.float64),
+        "expert_action": torch.rand(batch, plan_length, 2, generator=gen, dtype=torch.float64) * 2 - 1,
+        "mask": mask,
+        "horizon": horizon,
+    }, [batch])
+
+
+def test_imitation_loss_gradients_match_reference_through_planner_module():
+    torch.manual_seed(0)
+    upn = UPN(image_size=48, joint_state_dim=4, action_dim=2, latent_dim=32, action_embed_dim=16).double()
+    batch = _batch(3, 5, 48)
+    results = {}
+    for impl in ("reference", "fast"):
+        planner = GDPPlannerModule(upn, planning_horizon=5, optim_steps=4, impl=impl)
+        torch.manual_seed(1)  # the same U(-1, 1) initial plan
+        loss = ImitationLoss(planner)(batch)
+        upn.zero_grad()
+        loss["loss_imitation"].backward()
+        results[impl] = (loss, {n: p.grad.clone() for n, p in upn.named_parameters() if p.grad is not None})
+    (ref_loss, ref_grads), (fast_loss, fast_grads) = results["reference"], results["fast"]
+    for key in ("loss_imitation", "plan_loss_first", "plan_loss_last"):
+        torch.testing.assert_close(fast_loss[key], ref_loss[key], atol=1e-10, rtol=1e-10)
+    assert ref_grads.keys() == fast_grads.keys()
+    assert any(n.startswith("encoder.") for n in ref_grads) and any(n.startswith("dynamics.") for n in ref_grads)
+    for name in ref_grads:
+        torch.testing.assert_close(fast_grads[name], ref_grads[name], atol=1e-8, rtol=1e-7, msg=lambda m: f"{name}: {m}")
+
+
+def test_planner_module_fast_impl_forward():
+    from tensordict import TensorDict
+
+    torch.manual_seed(0)
+    upn = UPN(image_size=48, joint_state_dim=4, action_dim=2)
+    td = TensorDict({"pixels": torch.zeros(2, 3, 48, 48, dtype=torch.uint8),
+                     "goal_pixels": torch.full((2, 3, 48, 48), 255, dtype=torch.uint8),
+                     "joint_state": torch.zeros(2, 4)}, [2])
+    out = {}
+    for impl in ("reference", "fast"):
+        torch.manual_seed(3)
+        out[impl] = GDPPlannerModule(upn, planning_horizon=6, optim_steps=5, impl=impl)(td.clone())
+    torch.testing.assert_close(out["fast"]["plan"], out["reference"]["plan"], atol=1e-5, rtol=1e-5)
+    torch.testing.assert_close(out["fast"]["action"], out["reference"]["action"], atol=1e-5, rtol=1e-5)
