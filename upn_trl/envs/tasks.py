@@ -33,7 +33,7 @@ from upn_trl.envs.cspace import (
 from upn_trl.envs.geometry import arm_end_effector, point_box_distance, segments_hit_boxes
 
 SPLITS = ("train", "val", "test")
-BLOCKED_FRACTION = 0.75
+BLOCKED_FRACTION = 0.8
 SUCCESS_DISTANCE = 0.05  #: metres, the paper's success threshold (Appendix, "Notion of success")
 _REACHER_LINKS = (3, 4, 5)
 
@@ -109,7 +109,7 @@ def _reacher_spec(name: str, num_links: int, varying: bool) -> TaskSpec:
     return TaskSpec(
         name=name, robot="reacher", num_links=num_links, varying_obstacles=varying,
         max_episode_steps=100, num_obstacles=2, num_distractors=3, timestep=0.01, frame_skip=5,
-        gear=0.6, damping=0.4, planner_cells=cells, clearance=scene.TIP_RADIUS + 0.01,
+        gear=1.0, damping=0.5, planner_cells=cells, clearance=scene.TIP_RADIUS + 0.01,
     )
 
 
@@ -139,7 +139,7 @@ def get_task(name: str | TaskSpec) -> TaskSpec:
 # The fixed layouts of the FOVG tasks: (centre, half size) per box, metres.
 _FIXED_OBSTACLES = {
     "point": (((-0.05, 0.12), (0.25, 0.04)), ((0.2, -0.18), (0.04, 0.2)), ((-0.27, -0.22), (0.1, 0.04))),
-    "reacher": (((0.22, 0.1), (0.05, 0.05)), ((-0.15, -0.2), (0.06, 0.04))),
+    "reacher": (((0.22, 0.1), (0.065, 0.06)), ((-0.15, -0.2), (0.07, 0.05))),
 }
 
 
@@ -160,7 +160,7 @@ def _random_obstacles(spec: TaskSpec, rng: np.random.Generator) -> tuple[np.ndar
         return rng.uniform(-limit, limit), half
     centers, halves = [], []
     while len(centers) < k:
-        half = rng.uniform(0.03, 0.07, 2)
+        half = rng.uniform(0.04, 0.08, 2)
         radius, angle = rng.uniform(0.16, 0.34), rng.uniform(-np.pi, np.pi)
         center = radius * np.array([np.cos(angle), np.sin(angle)])
         if point_box_distance(np.zeros(2), center[None], half[None])[0] > 0.08:
@@ -240,7 +240,7 @@ def _reacher_start_goal(spec, centers, halves, rng, want_blocked, num_candidates
     ee = arm_end_effector(qpos, spec.link_lengths)
     dist = np.linalg.norm(ee[1] - ee[0], axis=-1)
     ok &= (dist > 0.2) & (dist < 0.75) & (np.linalg.norm(ee[1], axis=-1) > 0.1)
-    blocked = ok & segments_hit_boxes(ee[0], ee[1], centers, halves, scene.TIP_RADIUS).any(-1)
+    blocked = ok & segments_hit_boxes(ee[0], ee[1], centers, halves, -0.015).any(-1)
     clear = ok & ~segments_hit_boxes(ee[0], ee[1], centers, halves, scene.TIP_RADIUS + 0.02).any(-1)
     i = _choose_pair(blocked, clear, want_blocked)
     return None if i is None else (qpos[0, i], qpos[1, i], ee[0, i], ee[1, i])
