@@ -62,8 +62,13 @@ def _reacher_robot(spec: TaskSpec) -> tuple[str, str]:
         length = lengths[k]
         tip = ""
         if k == spec.num_links - 1:
+            # the collision sphere's rim would dip below the last capsule's top in the camera's
+            # view, so a flat visual disc on top shows the tip's colour
             tip = (f'<geom name="tip" type="sphere" pos="{length} 0 0" size="{scene.TIP_RADIUS}" '
-                   f'material="tip" contype="2" conaffinity="1"/><site name="end_effector" pos="{length} 0 0"/>')
+                   f'material="robot" contype="2" conaffinity="1"/>'
+                   f'<geom name="tip_disc" type="cylinder" pos="{length} 0 {scene.TIP_RADIUS + 0.005}" '
+                   f'size="{scene.TIP_RADIUS} {scene.FLAT_HALF_HEIGHT}" material="tip" contype="0" conaffinity="0"/>'
+                   f'<site name="end_effector" pos="{length} 0 0"/>')
         pos = f"0 0 {scene.BODY_Z}" if k == 0 else f"{lengths[k - 1]} 0 0"
         body = f"""
     <body name="link_{k}" pos="{pos}">

@@ -1,0 +1,67 @@
+"""Task registry, layout sampling, splits and bad inputs."""
+import pytest
+import torch
+
+from upn_trl.envs import TASK_NAMES, get_task, make_env, render_scenes, sample_layouts
+
+MAIN_TASKS = ["point_fovg", "point_vovg", "reacher3_fovg", "reacher3_vovg"]
+
+
+def test_registry_contains_main_and_transfer_tasks():
+    for name in MAIN_TASKS + ["reacher4_vovg", "reacher5_fovg"]:
+        assert name in TASK_NAMES
+    spec = get_task("reacher5_vovg")
+    assert (spec.num_links, spec.action_dim, spec.nq, spec.joint_state_dim) == (5, 5, 5, 10)
+    point = get_task("point_fovg")
+    assert (point.robot, point.num_links, point.action_dim, point.max_episode_steps) == ("point", 0, 2, 50)
+    assert not point.varying_obstacles and get_task("point_vovg").varying_obstacles
+
+
+def test_unknown_task_names_it_and_lists_known():
+    with pytest.raises(ValueError, match="unknown task 'pointy'.*point_fovg"):
+        get_task("pointy")
+    with pytest.raises(ValueError, match="pointy"):
+        make_env("pointy")
+
+
+def test_bad_image_size_and_renderer():
+    layouts = sample_layouts("point_fovg", "test", 1, seed=0)
+    with pytest.raises(ValueError, match="image_size"):
+        make_env("point_fovg", image_size=32)
+    with pytest.raises(ValueError, match="image_size"):
+        render_scenes("point_fovg", layouts, layouts["init_qpos"], image_size=43)
+    with pytest.raises(ValueError, match="renderer backend 'vulkan'"):
+        make_env("point_fovg", renderer="vulkan")
+    with pytest.raises(ValueError, match="split"):
+        sample_layouts("point_fovg", "holdout", 1, seed=0)
+
+
+@pytest.mark.parametrize("task", MAIN_TASKS)
+def test_same_seed_same_tasks_and_prefix_stable(task):
+    a = sample_layouts(task, "train", 4, seed=3)
+    b = sample_layouts(task, "train", 2, seed=3)
+    c = sample_layouts(task, "train", 2, seed=4)
+    assert (a[:2] == b).all()
+    assert not torch.equal(a["goal_qpos"][:2], c["goal_qpos"])
+
+
+@pytest.mark.parametrize("task", ["point_fovg", "point_vovg", "reacher3_vovg"])
+def test_splits_are_disjoint(task):
+    splits = {s: sample_layouts(task, s, 8, seed=0) for s in ("train", "val", "test")}
+    goals = {s: {tuple(g.tolist()) for g in l["goal_qpos"]} for s, l in splits.items()}
+    assert not goals["train"] & goals["val"] and not goals["train"] & goals["test"] and not goals["val"] & goals["test"]
+    obstacles = {s: {tuple(o.flatten().tolist()) for o in l["obstacle_center"]} for s, l in splits.items()}
+    if get_task(task).varying_obstacles:
+        assert not obstacles["train"] & obstacles["test"]
+    else:  # FOVG: one layout shared by every split
+        assert len(obstacles["train"] | obstacles["test"]) == 1
+
+
+def test_layout_fields_and_blocked_fraction():
+    layouts = sample_layouts("point_vovg", "test", 40, seed=0)
+    assert layouts["init_qpos"].shape == (40, 2) and layouts["obstacle_center"].shape == (40, 3, 2)
+    assert layouts["goal_color"].dtype == torch.uint8
+    # goal colour never repeats among the distractors
+    same = (layouts["distractor_color"] == layouts["goal_color"][:, None]).all(-1)
+    assert not same.any()
+    assert 0.6 <= layouts["blocked"].float().mean() <= 0.95
