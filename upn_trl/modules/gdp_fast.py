@@ -176,7 +176,7 @@ def gdp_plan_fast(
     For a :class:`~upn_trl.modules.dynamics.LatentDynamics` (see :func:`supports_fast_path`) the
     inner plan gradient is the hand-written adjoint described in this module's docstring; the
     steps past the largest horizon are never unrolled (they get no gradient, their actions stay
-    as initialised). With ``create_graph=False`` everything runs under ``torch.no_grad()``.
+    as initialised). With ``create_graph=False`` everything runs under ``torch.inference_mode()``.
 
     For any other dynamics module this calls :func:`gdp_plan` (autograd) and warns once per
     dynamics class.
@@ -209,7 +209,8 @@ def gdp_plan_fast(
     masks = list(mask_tm.unbind(0))
     masks_f = mask_tm.to(init_plan.dtype)
     losses = []
-    with torch.set_grad_enabled(create_graph):
+    # Test time runs in inference mode (less per-op bookkeeping); the result is cloned out of it.
+    with torch.enable_grad() if create_graph else torch.inference_mode():
         if not create_graph:
             x0, x_goal, init_plan = x0.detach(), x_goal.detach(), init_plan.detach()
         p = _params(dynamics)
@@ -232,7 +233,8 @@ def gdp_plan_fast(
         else:
             result = torch.cat([plan.transpose(0, 1), init_plan[:, hmax:]], dim=1)
     if not create_graph:
-        result = result.detach()
+        result = result.clone()
+        losses = [loss.clone() for loss in losses]
     if return_losses:
         return result, torch.stack(losses) if losses else x0.new_zeros(0, batch)
     return result

@@ -1,0 +1,148 @@
+"""One measured section of the benchmark, run in its own process (``python -m benchmarks.train_step
+SECTION --json ...``) so that its peak RSS is its own. Prints one JSON line."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import resource
+import statistics
+import time
+from collections import Counter
+
+import torch
+from tensordict import TensorDict
+
+from benchmarks.naive_upn import naive_imitation_loss
+from upn_trl.modules import UPN, GDPPlannerModule
+from upn_trl.objectives import ImitationLoss
+
+SIZES = {
+    # The paper's point-robot training size (supplementary): B=128, T=50, n_p=40, 84x84.
+    "paper": dict(batch=128, plan_length=50, num_steps=40, image_size=84),
+    # configs/upn_point.yaml (planner/gdp.yaml, trainer/cpu.yaml, env/point_fovg.yaml).
+    "cpu": dict(batch=64, plan_length=16, num_steps=8, image_size=64),
+}
+
+
+def make_batch(batch, plan_length, image_size, seed=0):
+    gen = torch.Generator().manual_seed(seed)
+    horizon = torch.randint(1, plan_length + 1, (batch,), generator=gen)
+    horizon[0] = plan_length
+    return TensorDict({
+        "pixels": torch.randint(0, 256, (batch, 3, image_size, image_size), generator=gen, dtype=torch.uint8),
+        "goal_pixels": torch.randint(0, 256, (batch, 3, image_size, image_size), generator=gen, dtype=torch.uint8),
+        "joint_state": torch.randn(batch, 4, generator=gen),
+        "expert_action": torch.rand(batch, plan_length, 2, generator=gen) * 2 - 1,
+        "mask": torch.arange(plan_length).unsqueeze(0) < horizon.unsqueeze(1),
+        "horizon": horizon,
+    }, [batch])
+
+
+def make_update(impl, size, num_steps=None, seed=0):
+    """A closure doing one ImitationLoss + Adam update (impl: reference | fast | naive)."""
+    cfg = SIZES[size]
+    torch.manual_seed(seed)
+    upn = UPN(image_size=cfg["image_size"], joint_state_dim=4, action_dim=2)
+    steps = cfg["num_steps"] if num_steps is None else num_steps
+    batch = make_batch(cfg["batch"], cfg["plan_length"], cfg["image_size"], seed)
+    optim = torch.optim.Adam(upn.parameters(), lr=5e-4)
+    if impl == "naive":
+        loss_fn = lambda: naive_imitation_loss(upn, batch, steps)  # noqa: E731
+    else:
+        planner = GDPPlannerModule(upn, planning_horizon=cfg["plan_length"], optim_steps=steps, impl=impl)
+        loss_module = ImitationLoss(planner)
+        loss_fn = lambda: loss_module(batch)["loss_imitation"]  # noqa: E731
+
+    def update():
+        optim.zero_grad(set_to_none=True)
+        loss = loss_fn()
+        loss.backward()
+        optim.step()
+        return float(loss.detach())
+
+    return update
+
+
+def peak_rss_mb():
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+
+
+def time_updates(impl, size, updates, warmup):
+    update = make_update(impl, size)
+    rss0 = peak_rss_mb()
+    for _ in range(warmup):
+        update()
+    times = []
+    for _ in range(updates):
+        t = time.perf_counter()
+        update()
+        times.append(time.perf_counter() - t)
+    med = statistics.median(times)
+    return dict(impl=impl, size=size, seconds=times, updates_per_s=1.0 / med, peak_rss_mb=peak_rss_mb(), rss_before_mb=rss0)
+
+
+def profile_update(impl, size, num_steps):
+    """ATen op events, GEMM FLOPs and GEMM shapes of one update with ``num_steps`` plan updates."""
+    from torch.profiler import ProfilerActivity, profile
+
+    update = make_update(impl, size, num_steps=num_steps)
+    update()
+    with profile(activities=[ProfilerActivity.CPU], record_shapes=True, with_flops=True) as prof:
+        update()
+    events = prof.events()
+    aten = [e for e in events if e.name.startswith("aten::")]
+    top = [e for e in aten if e.cpu_parent is None or not e.cpu_parent.name.startswith("aten::")]
+    gemms = Counter()
+    flops = 0
+    for e in aten:
+        flops += getattr(e, "flops", 0) or 0
+        if e.name in ("aten::mm", "aten::addmm", "aten::bmm") and e.input_shapes:
+            shapes = [tuple(s) for s in e.input_shapes if s]
+            mats = [s for s in shapes if len(s) == len(shapes[-1])][-2:]
+            if len(mats) == 2:
+                gemms[f"{e.name}:{mats[0]}x{mats[1]}"] += 1
+    return dict(impl=impl, size=size, num_steps=num_steps, events=len(events), aten_events=len(aten),
+                aten_top_level=len(top), flops=flops, gemms=dict(gemms))
+
+
+def plan_latency(impl, batch, plan_length=50, num_steps=40, repeats=5):
+    torch.manual_seed(0)
+    upn = UPN(image_size=64, joint_state_dim=4, action_dim=2)
+    planner = GDPPlannerModule(upn, planning_horizon=plan_length, optim_steps=num_steps, impl=impl)
+    x0, x_goal = torch.randn(batch, 128), torch.randn(batch, 128)
+    init = torch.rand(batch, plan_length, 2) * 2 - 1
+    with torch.no_grad():
+        planner.plan(x0, x_goal, horizon=plan_length, init_plan=init)
+        times = []
+        for _ in range(repeats):
+            t = time.perf_counter()
+            planner.plan(x0, x_goal, horizon=plan_length, init_plan=init)
+            times.append(time.perf_counter() - t)
+    return dict(impl=impl, batch=batch, plan_length=plan_length, num_steps=num_steps, seconds=times,
+                ms_per_plan=1000 * statistics.median(times), peak_rss_mb=peak_rss_mb())
+
+
+def main():
+    parser = argparse.ArgumentParser()
+    parser.add_argument("section", choices=["train", "profile", "plan"])
+    parser.add_argument("--impl", required=True)
+    parser.add_argument("--size", default="cpu")
+    parser.add_argument("--updates", type=int, default=3)
+    parser.add_argument("--warmup", type=int, default=1)
+    parser.add_argument("--num-steps", type=int, default=2)
+    parser.add_argument("--batch", type=int, default=1)
+    args = parser.parse_args()
+    torch.manual_seed(0)
+    if args.section == "train":
+        out = time_updates(args.impl, args.size, args.updates, args.warmup)
+    elif args.section == "profile":
+        out = profile_update(args.impl, args.size, args.num_steps)
+    else:
+        out = plan_latency(args.impl, args.batch)
+    out["torch_threads"] = torch.get_num_threads()
+    print(json.dumps(out))
+
+
+if __name__ == "__main__":
+    main()
