@@ -51,6 +51,7 @@ def save_rollout_gif(rollout: TensorDictBase, path: str | Path, num_episodes: in
     frames = frames.permute(1, 0, 3, 4, 2)  # [T, k, H, 2W, 3]
     frames = frames.reshape(frames.shape[0], -1, *frames.shape[3:]).cpu().numpy().astype(np.uint8)
     path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_suffix(".tmp.gif")
     imageio.mimsave(tmp, list(frames), duration=1.0 / fps, loop=0)
     os.replace(tmp, path)
