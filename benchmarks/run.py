@@ -114,12 +114,14 @@ def cem_mppi_latency(num_envs, repeats=3, checkpoint=None):
 def optional_hooks(args):
     hooks = {}
     render_file = Path(__file__).parent / "render.py"
-    if render_file.exists():
-        import importlib
-
-        render = importlib.import_module("benchmarks.render")
-        fn = getattr(render, "frames_per_second", None)
-        hooks["render"] = fn() if fn else "benchmarks/render.py has no frames_per_second(); not run"
+    if render_file.exists():  # the renderer engineer's CLI, in its own process
+        out = RESULTS.parent / "render_from_run.json"
+        try:
+            proc = subprocess.run([sys.executable, "-m", "benchmarks.render", "--out", str(out)], env=ENV,
+                                  capture_output=True, text=True, timeout=600)
+            hooks["render"] = json.loads(out.read_text()) if proc.returncode == 0 else f"failed: {proc.stderr[-1000:]}"
+        except Exception as err:  # reported in the results, not hidden
+            hooks["render"] = f"failed: {type(err).__name__}: {err}"
     else:
         hooks["render"] = "benchmarks/render.py not present; not run"
     hooks["sampling_planners"] = {}
@@ -168,6 +170,8 @@ def main():
                 sgemm_gflops_same_shapes=gemm_flops / 1e9 / gemm_s,
                 gemm_only_updates_per_s=1.0 / gemm_s,
             )
+            Path(args.out).parent.mkdir(parents=True, exist_ok=True)
+            Path(args.out).write_text(json.dumps(results, indent=1, default=str))  # partial results survive
     for impl in ["reference", "fast"]:
         for batch in (1, 64):
             print(f"[plan] {impl} B={batch}", flush=True)
