@@ -36,6 +36,7 @@ from typing import NamedTuple
 
 import torch
 from torch import nn
+from torch.autograd.function import once_differentiable
 from torch.nn import functional as F
 
 from upn_trl.modules.dynamics import LatentDynamics
@@ -92,66 +93,262 @@ def _params(dynamics: LatentDynamics) -> _Params:
     )
 
 
-def _layer_norm_stats(z: torch.Tensor, eps: float) -> tuple[torch.Tensor, torch.Tensor]:
-    """``(n, 1/σ)`` of a LayerNorm over the last dim: ``n = (z - mean) / σ`` (biased variance)."""
-    centred = z - z.mean(-1, keepdim=True)  # two passes: torch.var_mean is slow on CPU here
-    rstd = torch.rsqrt((centred * centred).mean(-1, keepdim=True) + eps)
-    return centred * rstd, rstd
+class _Consts(NamedTuple):
+    """Per-planning-call constants derived from the (fixed) parameters, computed once, no graph."""
+
+    w_x_t: torch.Tensor  # W_xᵀ, for the unroll
+    w_x: torch.Tensor
+    w_x_c: torch.Tensor  # C W_x (rows centred): LayerNorm's centring folded into the weight
+    w_x_c_t: torch.Tensor
+    w_u_t: torch.Tensor
+    w_u: torch.Tensor
+    w_u_c: torch.Tensor
+    w_u_c_t: torch.Tensor
+    enc_w_t: torch.Tensor
+    enc_w: torch.Tensor
+    enc_w_c: torch.Tensor
+    enc_w_c_t: torch.Tensor
 
 
-def _swish_grad(h: torch.Tensor) -> torch.Tensor:
-    """``d swish(h) / dh = σ(h) (1 + h (1 - σ(h)))``."""
+def _consts(p: _Params) -> _Consts:
+    with torch.no_grad():
+        w_x, w_u, enc_w = p.w_x.detach(), p.w_u.detach(), p.enc_w.detach()
+        w_x_c = w_x - w_x.mean(0, keepdim=True)
+        w_u_c = w_u - w_u.mean(0, keepdim=True)
+        enc_w_c = enc_w - enc_w.mean(0, keepdim=True)
+        return _Consts(w_x.t(), w_x, w_x_c, w_x_c.t(), w_u.t(), w_u, w_u_c, w_u_c.t(),
+                       enc_w.t(), enc_w, enc_w_c, enc_w_c.t())
+
+
+def _swish_grads(h: torch.Tensor):
+    """``σ(h)``, ``swish'(h) = σ (1 + h (1 - σ))`` and ``swish''(h) = σ (1 - σ) (2 + h (1 - 2σ))``."""
     s = torch.sigmoid(h)
-    return s * (1 + h * (1 - s))
+    one_minus = 1 - s
+    d1 = s * (1 + h * one_minus)
+    d2 = s * one_minus * (2 + h * (1 - 2 * s))
+    return d1, d2
 
 
-def _plan_gradient(p: _Params, plan: torch.Tensor, x0, x_goal, masks, masks_f, hmin: int, huber_delta: float):
-    """``∇_plan Σ_b L_plan`` for a time-major plan ``[H, B, A]`` (H = the largest horizon), and
-    the final latent. ``masks[j]`` is the ``[B, 1]`` bool mask of step j (used for j >= hmin)."""
+def _normalised(z: torch.Tensor, mean: torch.Tensor, rstd: torch.Tensor) -> torch.Tensor:
+    return (z - mean) * rstd
+
+
+def _inner_gradient(p: _Params, c: _Consts, plan, x0, x_goal, masks, masks_f, hmin: int, huber_delta: float,
+                    save: bool):
+    """``∇_plan Σ_b L_plan`` for a time-major plan ``[H, B, A]`` (H = the largest horizon), the final
+    latent, and (``save``) what :class:`_InnerGradient`'s backward needs. ``masks[j]`` is the
+    ``[B, 1]`` bool mask of step j (only used for j >= hmin; all rows are valid before)."""
     steps, batch, action_dim = plan.shape
-    latent_dim, embed_dim = p.w_u.shape
+    latent_dim, embed_dim = c.w_u.shape
+    masked = hmin < steps
     # Action encoder and the action half of the transition, for all steps in one GEMM each.
-    za = torch.addmm(p.enc_b, plan.reshape(steps * batch, action_dim), p.enc_w.t())
-    ha = F.layer_norm(za, (embed_dim,), p.enc_gamma, p.enc_beta, p.enc_eps)
-    pre = torch.addmm(p.bias, F.silu(ha), p.w_u.t()).view(steps, batch, latent_dim)
-    w_x_t = p.w_x.t()
-    # Unroll.
+    a = plan.reshape(steps * batch, action_dim)
+    za = torch.addmm(p.enc_b, a, c.enc_w_t)
+    ha, mean_a, rstd_a = torch.native_layer_norm(za, (embed_dim,), p.enc_gamma, p.enc_beta, p.enc_eps)
+    ua = F.silu(ha)
+    pre = torch.addmm(p.bias, ua, c.w_u_t).view(steps, batch, latent_dim)
+    # Unroll: addmm, LayerNorm (mean and 1/σ come with it), swish, and the hold past the horizon.
     latent = x0
-    zs, hs = [], []
-    for j, pre_j in enumerate(pre.unbind(0)):
-        z = torch.addmm(pre_j, latent, w_x_t)
-        h = F.layer_norm(z, (latent_dim,), p.gamma, p.beta, p.eps)
+    xs, zs, hs, means, rstds = [], [], [], [], []
+    for j in range(steps):
+        z = torch.addmm(pre[j], latent, c.w_x_t)
+        h, mean, rstd = torch.native_layer_norm(z, (latent_dim,), p.gamma, p.beta, p.eps)
+        if save:
+            xs.append(latent)
         nxt = F.silu(h)
         latent = nxt if j < hmin else torch.where(masks[j], nxt, latent)
         zs.append(z)
         hs.append(h)
+        means.append(mean)
+        rstds.append(rstd)
     # What the adjoint needs from the forward, batched over all steps.
-    n, rstd = _layer_norm_stats(torch.stack(zs), p.eps)
-    scale = _swish_grad(torch.stack(hs)) * p.gamma * rstd
-    if hmin < steps:
+    hs = torch.stack(hs)
+    rstd = torch.stack(rstds)
+    n = _normalised(torch.stack(zs), torch.stack(means), rstd)
+    if save:
+        d1, d2 = _swish_grads(hs)
+    else:
+        s_ = torch.sigmoid(hs)
+        d1, d2 = s_ * (1 + hs * (1 - s_)), None
+    scale = d1 * p.gamma * rstd  # gn = g * scale: swish', LN scale and 1/σ folded together
+    if masked:
         scale = scale * masks_f
     n_mean = n / latent_dim
-    w_x_c = p.w_x - p.w_x.mean(0, keepdim=True)  # C W_x
     # Adjoint: dL/dx_T of the summed Huber loss is the clamped residual.
-    g = (latent - x_goal).clamp(-huber_delta, huber_delta)
-    scale, n, n_mean = scale.unbind(0), n.unbind(0), n_mean.unbind(0)
-    qs = [None] * steps
+    residual = latent - x_goal
+    g = residual.clamp(-huber_delta, huber_delta)
+    gs, qs, ts = [None] * steps, [None] * steps, [None] * steps
     for j in range(steps - 1, -1, -1):
         gn = g * scale[j]
-        q = torch.addcmul(gn, n[j], (gn * n_mean[j]).sum(-1, keepdim=True), value=-1)
-        qs[j] = q
+        t = (gn * n_mean[j]).sum(-1, keepdim=True)
+        q = torch.addcmul(gn, n[j], t, value=-1)
+        gs[j], qs[j], ts[j] = g, q, t
         if j == 0:
             break  # dL/dx0 is not needed for the plan
-        step = q @ w_x_c
+        step = q @ c.w_x_c
         g = step if j < hmin else torch.where(masks[j], step, g)
     # Back through the action half of the transition and the action encoder, all steps at once.
-    w_u_c = p.w_u - p.w_u.mean(0, keepdim=True)
-    grad_u = torch.stack(qs).view(steps * batch, latent_dim) @ w_u_c
-    na, rstd_a = _layer_norm_stats(za, p.enc_eps)
-    gna = grad_u * (_swish_grad(ha) * p.enc_gamma * rstd_a)
-    qa = torch.addcmul(gna, na, (gna * na).sum(-1, keepdim=True), value=-1.0 / embed_dim)
-    enc_w_c = p.enc_w - p.enc_w.mean(0, keepdim=True)
-    return (qa @ enc_w_c).view(steps, batch, action_dim), latent
+    q_all = torch.stack(qs)
+    grad_u = q_all.view(steps * batch, latent_dim) @ c.w_u_c
+    na = _normalised(za, mean_a, rstd_a)
+    if save:
+        d1a, d2a = _swish_grads(ha)
+    else:
+        sa_ = torch.sigmoid(ha)
+        d1a, d2a = sa_ * (1 + ha * (1 - sa_)), None
+    sa = d1a * p.enc_gamma * rstd_a
+    gna = grad_u * sa
+    ta = (gna * na).mean(-1, keepdim=True)
+    qa = torch.addcmul(gna, na, ta, value=-1)
+    grad = (qa @ c.enc_w_c).view(steps, batch, action_dim)
+    if not save:
+        return grad, latent, None
+    saved = dict(
+        a=a, na=na, rstd_a=rstd_a, d1a=d1a, d2a=d2a, ua=ua, grad_u=grad_u, gna=gna, ta=ta, qa=qa, sa=sa,
+        x=torch.stack(xs), n=n, n_mean=n_mean, rstd=rstd, d1=d1, d2=d2, scale=scale, g=torch.stack(gs),
+        q=q_all, t=torch.stack(ts), clamp_ok=(residual >= -huber_delta) & (residual <= huber_delta),
+    )
+    return grad, latent, saved
+
+
+def _layer_norm_input_grad(n_bar, r_bar, n, rstd):
+    """``z̄`` of ``n = (z - mean(z)) r``, ``r = 1/σ(z)`` given the cotangents of n and r."""
+    dim = n.shape[-1]
+    centred = n_bar - n_bar.mean(-1, keepdim=True)
+    proj = (n_bar * n).mean(-1, keepdim=True)
+    z_bar = torch.addcmul(centred, n, proj, value=-1) * rstd
+    if r_bar is not None:
+        z_bar = torch.addcmul(z_bar, n, r_bar * rstd * rstd, value=-1.0 / dim)
+    return z_bar
+
+
+def _rows_sum(t: torch.Tensor) -> torch.Tensor:
+    return t.reshape(-1, t.shape[-1]).sum(0)
+
+
+class _InnerGradient(torch.autograd.Function):
+    """The plan gradient of one update (:func:`_inner_gradient`) as one autograd node, whose
+    backward (the second-order terms: the reverse of the unroll *and* of its adjoint) is written
+    by hand, mostly batched over steps, so the outer backward costs a few ops per step.
+
+    Inputs: ``plan [H, B, A], x0, x_goal, V, c, γ_a, β_a, W (the whole transition weight), b, γ, β``
+    and, not differentiated, the :class:`_Params` / :class:`_Consts`, masks, hmin and δ.
+    Outputs: the plan gradient ``[H, B, A]`` and the final latent (not differentiable).
+    """
+
+    @staticmethod
+    def forward(ctx, plan, x0, x_goal, enc_w, enc_b, enc_gamma, enc_beta, weight, bias, gamma, beta,
+                p, c, masks, masks_f, hmin, huber_delta):
+        grad, latent, saved = _inner_gradient(p, c, plan, x0, x_goal, masks, masks_f, hmin, huber_delta, save=True)
+        ctx.saved = saved
+        ctx.consts = (p, c, masks, masks_f, hmin)
+        ctx.mark_non_differentiable(latent)
+        return grad, latent
+
+    @staticmethod
+    @once_differentiable
+    def backward(ctx, grad_bar, _latent_bar):
+        s = ctx.saved
+        p, c, masks, masks_f, hmin = ctx.consts
+        del ctx.saved
+        steps, batch, action_dim = grad_bar.shape
+        latent_dim, embed_dim = c.w_u.shape
+        masked = hmin < steps
+        rows = steps * batch
+        gamma_a, gamma = p.enc_gamma.detach(), p.gamma.detach()
+        # -- the plan gradient G = qa @ (C V) --
+        grad_bar = grad_bar.reshape(rows, action_dim)
+        qa_bar = grad_bar @ c.enc_w_c_t
+        enc_w_bar = s["qa"].t() @ grad_bar
+        enc_w_bar = enc_w_bar - enc_w_bar.mean(0, keepdim=True)
+        na = s["na"]
+        rho_a = (qa_bar * na).mean(-1, keepdim=True)
+        gna_bar = torch.addcmul(qa_bar, na, rho_a, value=-1)
+        na_bar = -(qa_bar * s["ta"] + s["gna"] * rho_a)
+        grad_u_bar = gna_bar * s["sa"]
+        sa_bar = gna_bar * s["grad_u"]
+        # sa = swish'(ha) γa ra
+        tmp = sa_bar * s["d1a"]
+        gamma_a_bar = _rows_sum(tmp * s["rstd_a"])
+        r_a_bar = (tmp * gamma_a).sum(-1, keepdim=True)
+        ha_bar = sa_bar * (gamma_a * s["rstd_a"]) * s["d2a"]
+        q_bar = (grad_u_bar @ c.w_u_c_t).view(steps, batch, latent_dim)
+        w_u_bar = s["q"].view(rows, latent_dim).t() @ grad_u_bar
+        w_u_bar = w_u_bar - w_u_bar.mean(0, keepdim=True)
+        # -- the adjoint recursion, reversed (runs forward in time) --
+        n, n_mean, scale = s["n"], s["n_mean"], s["scale"]
+        q_tot, rhos, g_bars = [None] * steps, [None] * steps, [None] * steps
+        g_bar = None
+        for j in range(steps):
+            qb = q_bar[j] if j == 0 else torch.addmm(q_bar[j], g_bar, c.w_x_c_t)
+            rho = (qb * n_mean[j]).sum(-1, keepdim=True)
+            gn_bar = torch.addcmul(qb, n[j], rho, value=-1)
+            q_tot[j], rhos[j] = gn_bar, rho
+            new = gn_bar * scale[j]
+            g_bar = new if (j == 0 or j < hmin) else torch.where(masks[j], new, g_bar)
+            if j + 1 < steps:
+                g_bars[j + 1] = g_bar
+        gn_bar_all = torch.stack(q_tot)  # ḡn_j
+        rho_all = torch.stack(rhos)
+        w_x_bar = None
+        if steps > 1:  # g_j = q_j (C W_x) for j >= 1
+            w_x_c_bar = s["q"][1:].reshape(-1, latent_dim).t() @ torch.stack(g_bars[1:]).view(-1, latent_dim)
+            w_x_bar = w_x_c_bar - w_x_c_bar.mean(0, keepdim=True)
+        # q̄ per step is ḡn + n ρ; n̄ of q = gn - n t: -q̄ t - gn ρ
+        g_all = s["g"]
+        qb_all = torch.addcmul(gn_bar_all, n, rho_all)
+        n_bar = -(qb_all * s["t"] + (g_all * scale) * rho_all)
+        scale_bar = gn_bar_all * g_all
+        # -- dL/dx_T and the clamp --
+        x_bar = g_bar * s["clamp_ok"]
+        x_goal_bar = -x_bar
+        # -- scale = m swish'(h) γ r --
+        if masked:
+            scale_bar = scale_bar * masks_f
+        tmp = scale_bar * s["d1"]
+        rstd = s["rstd"]
+        gamma_bar = _rows_sum(tmp * rstd)
+        r_bar = (tmp * gamma).sum(-1, keepdim=True)
+        h_bar = scale_bar * (gamma * rstd) * s["d2"]
+        # -- the unroll, reversed --
+        d1m = s["d1"] * masks_f if masked else s["d1"]
+        x_bars = [None] * steps
+        ks = [None] * steps
+        # z̄ of the statistics path, and its image under W_x, for all steps at once
+        z_bar_stats = _layer_norm_input_grad(torch.addcmul(n_bar, h_bar, gamma), r_bar, n, rstd)
+        zw = (z_bar_stats.view(rows, latent_dim) @ c.w_x).view(steps, batch, latent_dim)
+        for j in range(steps - 1, -1, -1):
+            x_bars[j] = x_bar
+            e = x_bar * scale[j]
+            tau = (e * n_mean[j]).sum(-1, keepdim=True)
+            k = torch.addcmul(e, n[j], tau, value=-1)
+            ks[j] = k
+            new = torch.addmm(zw[j], k, c.w_x_c)
+            x_bar = new if j < hmin else torch.where(masks[j], new, x_bar)
+        x0_bar = x_bar
+        k_all = torch.stack(ks)
+        z_bar = z_bar_stats + k_all - k_all.mean(-1, keepdim=True)
+        h_bar_y = torch.stack(x_bars) * d1m  # swish' of the unroll's own output
+        h_bar_all = h_bar + h_bar_y
+        gamma_bar = gamma_bar + _rows_sum(h_bar_all * n)
+        beta_bar = _rows_sum(h_bar_all)
+        z_bar = z_bar.view(rows, latent_dim)
+        w_x_bar2 = z_bar.t() @ s["x"].view(rows, latent_dim)
+        w_x_bar = w_x_bar2 if w_x_bar is None else w_x_bar + w_x_bar2
+        bias_bar = z_bar.sum(0)
+        # -- pre = swish(LN(a Vᵀ + c)) W_uᵀ + b --
+        ua_bar = z_bar @ c.w_u
+        w_u_bar = w_u_bar + z_bar.t() @ s["ua"]
+        ha_bar = ha_bar + ua_bar * s["d1a"]
+        gamma_a_bar = gamma_a_bar + _rows_sum(ha_bar * na)
+        beta_a_bar = _rows_sum(ha_bar)
+        za_bar = _layer_norm_input_grad(torch.addcmul(na_bar, ha_bar, gamma_a), r_a_bar, na, s["rstd_a"])
+        plan_bar = (za_bar @ c.enc_w).view(steps, batch, action_dim)
+        enc_w_bar = enc_w_bar + za_bar.t() @ s["a"]
+        enc_b_bar = za_bar.sum(0)
+        weight_bar = torch.cat([w_x_bar, w_u_bar], dim=1)
+        return (plan_bar, x0_bar, x_goal_bar, enc_w_bar, enc_b_bar, gamma_a_bar, beta_a_bar, weight_bar,
+                bias_bar, gamma_bar, beta_bar, None, None, None, None, None, None)
 
 
 _warned_fallback: set[type] = set()
@@ -216,12 +413,20 @@ def gdp_plan_fast(
         p = _params(dynamics)
         if not create_graph:
             p = _Params(*(t.detach() if isinstance(t, torch.Tensor) else t for t in p))
+        c = _consts(p)
+        weight = _fc_ln_swish_parts(dynamics.transition)[0].weight  # W = [W_x, W_u], one autograd leaf
         plan = init_plan.transpose(0, 1)[:hmax].contiguous()  # time-major active steps [H, B, A]
         for update in range(num_steps):
             if hmax == 0:
                 latent = x0
             else:
-                grad, latent = _plan_gradient(p, plan, x0, x_goal, masks, masks_f, hmin, huber_delta)
+                if create_graph:
+                    grad, latent = _InnerGradient.apply(
+                        plan, x0, x_goal, p.enc_w, p.enc_b, p.enc_gamma, p.enc_beta, weight, p.bias, p.gamma,
+                        p.beta, p, c, masks, masks_f, hmin, huber_delta)
+                else:
+                    grad, latent, _ = _inner_gradient(p, c, plan, x0, x_goal, masks, masks_f, hmin, huber_delta,
+                                                      save=False)
                 plan = torch.add(plan, grad.clamp(-grad_clip, grad_clip), alpha=-step_size_at(step_sizes, update))
             if return_losses:
                 with torch.no_grad():
