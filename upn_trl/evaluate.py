@@ -22,6 +22,7 @@ from omegaconf import DictConfig
 from tensordict import TensorDictBase
 
 from upn_trl.checkpoint import load_planner
+from upn_trl.modules.sampling_planners import latent_cem_policy, latent_mppi_policy
 from upn_trl.config_path import config_dir
 from upn_trl.envs import expert_rollout, greedy_rollout, make_env, sample_layouts
 
@@ -103,17 +104,35 @@ def write_json(results: dict, path: str | Path) -> Path:
     return path
 
 
-@hydra.main(config_path=config_dir(), config_name="evaluate", version_base="1.3")
-def main(cfg: DictConfig) -> None:
-    torch.manual_seed(cfg.seed)
+SAMPLING_PLANNERS = {"cem": latent_cem_policy, "mppi": latent_mppi_policy}
+
+
+def policy_from_checkpoint(cfg: DictConfig):
+    """The policy to evaluate: the checkpoint's GDP planner, or TorchRL's CEM / MPPI planner on the
+    same latent model (``planner=cem|mppi``), with ``plan_steps`` optimisation steps."""
     overrides = {"impl": cfg.impl} if cfg.impl else {}
     if cfg.plan_steps is not None:
         overrides["optim_steps"] = int(cfg.plan_steps)
     planner, config = load_planner(cfg.checkpoint, **overrides)
+    if cfg.planner == "gdp":
+        return planner, config, planner.optim_steps
+    if cfg.planner not in SAMPLING_PLANNERS:
+        raise ValueError(f"planner must be one of gdp, {', '.join(SAMPLING_PLANNERS)}; got {cfg.planner!r}")
+    policy = SAMPLING_PLANNERS[cfg.planner](
+        planner.upn, planning_horizon=planner.planning_horizon, optim_steps=planner.optim_steps,
+        huber_delta=planner.huber_delta, **cfg.sampling,
+    )
+    return policy, config, planner.optim_steps
+
+
+@hydra.main(config_path=config_dir(), config_name="evaluate", version_base="1.3")
+def main(cfg: DictConfig) -> None:
+    torch.manual_seed(cfg.seed)
+    policy, config, plan_steps = policy_from_checkpoint(cfg)
     out_dir = Path(cfg.out_dir or Path(cfg.checkpoint).parent / "eval")
-    tag = f"{cfg.split}-steps{planner.optim_steps}"
+    tag = f"{cfg.split}-{cfg.planner}-steps{plan_steps}"
     results = evaluate(
-        planner,
+        policy,
         config["task"],
         episodes=cfg.episodes,
         seed=cfg.seed,
@@ -124,7 +143,8 @@ def main(cfg: DictConfig) -> None:
         gif_episodes=cfg.gif_episodes,
         split=cfg.split,
     )
-    results["plan_steps"] = planner.optim_steps
+    results["planner"] = cfg.planner
+    results["plan_steps"] = plan_steps
     write_json(results, out_dir / f"{tag}.json")
     print(json.dumps(results))
 

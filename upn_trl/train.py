@@ -56,6 +56,7 @@ def _validation_batches(dataset, cfg: DictConfig) -> list:
         curriculum_updates=0,
         poisson_rate=cfg.trainer.poisson_rate,
         seed=cfg.seed + 1,
+        final_goal_fraction=cfg.trainer.final_goal_fraction,
     )
     return [sampler.sample(i) for i in range(cfg.trainer.val_batches)]
 
@@ -86,6 +87,7 @@ def train(cfg: DictConfig) -> dict[str, Any]:
         curriculum_updates=cfg.trainer.curriculum_updates,
         poisson_rate=cfg.trainer.poisson_rate,
         seed=cfg.seed,
+        final_goal_fraction=cfg.trainer.final_goal_fraction,
     )
     val_batches = _validation_batches(dataset, cfg)
     logger = instantiate(cfg.logger)
@@ -97,7 +99,7 @@ def train(cfg: DictConfig) -> dict[str, Any]:
         print(f"resuming from {ckpt_dir / 'latest'} at update {progress['update']}")
 
     total = cfg.trainer.total_updates
-    bar = tqdm(range(progress["update"], total), initial=progress["update"], total=total, desc="train", dynamic_ncols=True)
+    bar = tqdm(range(progress["update"], total), initial=progress["update"], total=total, desc="train", dynamic_ncols=True, mininterval=2.0)
     for update in bar:
         batch = sampler.sample(update)
         out = loss_module(batch)
@@ -109,7 +111,7 @@ def train(cfg: DictConfig) -> dict[str, Any]:
         optimizer.step()
 
         if update % cfg.trainer.log_every == 0:
-            scalars = {f"train/{key}": float(value) for key, value in out.items()}
+            scalars = {f"train/{key}": float(value.detach()) for key, value in out.items()}
             scalars["train/grad_norm"] = float(grad_norm)
             scalars["train/mean_horizon"] = float(batch["horizon"].float().mean())
             for key, value in scalars.items():

@@ -7,4 +7,5 @@ val_every: 250                # validate on held-out demos and keep the best che
 val_batches: 4
 curriculum_updates: 1000      # Poisson-skewed short horizons for these updates, then uniform
 poisson_rate: 3.0
+final_goal_fraction: 0.5      # samples whose goal is the demo's end, beyond the 16-step horizon, as MPC meets it at test time
 log_every: 25

@@ -7,4 +7,5 @@ val_every: 10000
 val_batches: 8
 curriculum_updates: 300000
 poisson_rate: 10.0
+final_goal_fraction: 0.0      # the paper's horizons cover whole demos
 log_every: 100

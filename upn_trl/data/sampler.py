@@ -42,6 +42,14 @@ class DemoSampler:
       (the paper's skew towards short horizons);
     * afterwards: ``h`` uniform in ``[min_horizon, h_max]``.
 
+    With ``final_goal_fraction > 0``, that fraction of the samples instead takes the demo's final,
+    settled state (the task's goal) as the goal image, ``t1`` uniform over the demo and the full
+    horizon ``h = max_horizon``: the plan covers the next T expert steps towards a goal that may
+    lie beyond the horizon, and past the demo's end the expert holds still (action 0; the demos end
+    settled at the goal). That is exactly how MPC uses the planner at test time, with a fixed plan
+    length and the task's goal image (the paper's horizons cover whole episodes, so its batches
+    need no such samples).
+
     All index arithmetic is vectorised numpy; the two images per sample come from one batched
     ``upn_trl.envs.render_scenes`` call on the demo's stored layout and states.
 
@@ -55,6 +63,7 @@ class DemoSampler:
         seed: base seed; batch ``k`` is a pure function of ``(seed, k)`` and the data.
         min_horizon: shortest horizon sampled (>= 1).
         render_backend: ``backend`` argument of ``render_scenes``.
+        final_goal_fraction: share of samples whose goal is the demo's final state (see above).
 
     Returns of :meth:`sample`: TensorDict, batch [B], with
 
@@ -63,7 +72,8 @@ class DemoSampler:
     * ``"joint_state"`` float32 [B, nq+nv]: joint positions and velocities at ``t1``,
     * ``"expert_action"`` float32 [B, T, A]: actions ``t1 .. t2-1``, zero after the horizon,
     * ``"mask"`` bool [B, T]: True on the first ``horizon`` steps,
-    * ``"horizon"`` int64 [B]: ``t2 - t1``,
+    * ``"horizon"`` int64 [B]: ``t2 - t1`` (the planned steps; for final-goal samples T, while
+      ``t2`` is the demo's end),
     * ``"demo_index"`` int64 [B] and ``"start_step"`` int64 [B]: which demo and ``t1`` (diagnostics).
 
     Examples:
@@ -87,6 +97,7 @@ class DemoSampler:
         seed: int,
         min_horizon: int = 1,
         render_backend: str = "opencv",
+        final_goal_fraction: float = 0.0,
     ) -> None:
         if batch_size < 1:
             raise ValueError(f"batch_size must be >= 1, got {batch_size}")
@@ -94,6 +105,8 @@ class DemoSampler:
             raise ValueError(f"need 1 <= min_horizon <= max_horizon, got {min_horizon} and {max_horizon}")
         if poisson_rate < 0:
             raise ValueError(f"poisson_rate must be >= 0, got {poisson_rate}")
+        if not 0.0 <= final_goal_fraction <= 1.0:
+            raise ValueError(f"final_goal_fraction must be in [0, 1], got {final_goal_fraction}")
         if curriculum_updates < 0:
             raise ValueError(f"curriculum_updates must be >= 0, got {curriculum_updates}")
         demos = dataset_split.demos
@@ -106,6 +119,7 @@ class DemoSampler:
         self.seed = seed
         self.min_horizon = min_horizon
         self.render_backend = render_backend
+        self.final_goal_fraction = final_goal_fraction
 
         self._lengths = _plain(demos["length"]).numpy().astype(np.int64)
         self._eligible = np.flatnonzero(self._lengths >= min_horizon)
@@ -120,8 +134,9 @@ class DemoSampler:
         self._layouts = demos["layouts"].apply(_plain)
         self._steps = np.arange(max_horizon)
 
-    def sample_indices(self, update_index: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Draw the batch's ``(demo_index, start_step, horizon)``, each int64 [B], without rendering.
+    def sample_indices(self, update_index: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Draw the batch's ``(demo_index, start_step, horizon, goal_step)``, each int64 [B],
+        without rendering.
 
         Deterministic: a pure function of ``(seed, update_index)`` and the stored lengths.
         """
@@ -136,16 +151,25 @@ class DemoSampler:
         else:
             horizon = rng.integers(self.min_horizon, longest + 1)
         start_step = rng.integers(0, length - horizon + 1)
-        return demo_index.astype(np.int64), start_step.astype(np.int64), horizon.astype(np.int64)
+        goal_step = start_step + horizon
+        if self.final_goal_fraction > 0:
+            final = rng.random(self.batch_size) < self.final_goal_fraction
+            final_start = rng.integers(0, length - self.min_horizon + 1)
+            start_step = np.where(final, final_start, start_step)
+            horizon = np.where(final, self.max_horizon, horizon)
+            goal_step = np.where(final, length, goal_step)
+        as_int = lambda a: a.astype(np.int64)  # noqa: E731
+        return as_int(demo_index), as_int(start_step), as_int(horizon), as_int(goal_step)
 
     def sample(self, update_index: int) -> TensorDict:
         """Return the batch for training step ``update_index`` (TensorDict [B]; keys in the class doc)."""
-        demo_index, start_step, horizon = (torch.from_numpy(a) for a in self.sample_indices(update_index))
-        goal_step = start_step + horizon
+        demo_index, start_step, horizon, goal_step = (torch.from_numpy(a) for a in self.sample_indices(update_index))
         steps = start_step[:, None] + torch.from_numpy(self._steps)[None]  # [B, T]
         mask = torch.arange(self.max_horizon)[None] < horizon[:, None]  # [B, T]
+        # zero past the horizon (padding) and past the demo's end (the expert holds still there)
+        holding = steps >= torch.from_numpy(self._lengths)[demo_index][:, None]
         steps = steps.clamp_max_(self._action.shape[1] - 1)
-        expert_action = self._action[demo_index[:, None], steps].masked_fill_(~mask[..., None], 0.0)
+        expert_action = self._action[demo_index[:, None], steps].masked_fill_((~mask | holding)[..., None], 0.0)
 
         both = torch.cat([demo_index, demo_index])
         qpos = self._qpos[both, torch.cat([start_step, goal_step])]
@@ -163,6 +187,7 @@ class DemoSampler:
                 "horizon": horizon,
                 "demo_index": demo_index,
                 "start_step": start_step,
+                "goal_step": goal_step,
             },
             batch_size=[self.batch_size],
         )
@@ -171,5 +196,6 @@ class DemoSampler:
         return (
             f"DemoSampler(task={self.task!r}, num_demos={self._eligible.size}, batch_size={self.batch_size}, "
             f"max_horizon={self.max_horizon}, image_size={self.image_size}, "
-            f"curriculum_updates={self.curriculum_updates}, poisson_rate={self.poisson_rate}, seed={self.seed})"
+            f"curriculum_updates={self.curriculum_updates}, poisson_rate={self.poisson_rate}, "
+            f"final_goal_fraction={self.final_goal_fraction}, seed={self.seed})"
         )

@@ -1,0 +1,105 @@
+"""TorchRL's sampling planners (``CEMPlanner``, ``MPPIPlanner``) on a trained UPN's latent model.
+
+They plan in the same latent space as GDP, on :class:`~upn_trl.modules.latent_env.LatentPlanningEnv`
+(reward: the negative Huber distance to the goal latent), so the planners compare on equal terms.
+A policy is ``encode observations -> sampling planner``, usable wherever a GDP planner is
+(``env.rollout``, collectors, ``upn_trl.evaluate planner=cem``).
+"""
+
+from __future__ import annotations
+
+import torch
+from tensordict import TensorDictBase
+from tensordict.nn import TensorDictModule, TensorDictModuleBase, TensorDictSequential
+from torch import nn
+from torchrl.modules.planners import CEMPlanner, MPPIPlanner
+from torchrl.objectives.value import TDLambdaEstimator
+
+from upn_trl.modules.latent_env import LatentPlanningEnv
+from upn_trl.modules.upn import UPN
+
+
+class LatentObservationEncoder(TensorDictModuleBase):
+    """Writes ``latent`` (x̂_t) and ``goal_latent`` (x_g) from ``pixels``, ``goal_pixels`` and
+    ``joint_state`` with a UPN's encoder and embodiment projection (no gradients)."""
+
+    def __init__(self, upn: UPN, in_keys=("pixels", "goal_pixels", "joint_state"), out_keys=("latent", "goal_latent")):
+        super().__init__()
+        self.upn = upn
+        self.in_keys = list(in_keys)
+        self.out_keys = list(out_keys)
+
+    @torch.no_grad()
+    def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
+        pixels, goal_pixels, joint_state = (tensordict.get(key) for key in self.in_keys)
+        batch_shape = pixels.shape[:-3]
+        flat = lambda t, n: t.reshape(-1, *t.shape[n:])  # noqa: E731
+        latent, goal_latent = self.upn.encode(flat(pixels, len(batch_shape)), flat(goal_pixels, len(batch_shape)),
+                                              flat(joint_state, len(batch_shape)))
+        tensordict.set(self.out_keys[0], latent.reshape(*batch_shape, -1))
+        tensordict.set(self.out_keys[1], goal_latent.reshape(*batch_shape, -1))
+        return tensordict
+
+
+class _NoGrad(TensorDictModuleBase):
+    """Runs a planner without building a graph (sampling planners need no gradients)."""
+
+    def __init__(self, module: nn.Module):
+        super().__init__()
+        self.module = module
+        self.in_keys = list(module.in_keys)
+        self.out_keys = list(module.out_keys)
+
+    @torch.no_grad()
+    def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
+        return self.module(tensordict)
+
+
+class _ZeroValue(nn.Module):
+    def forward(self, latent: torch.Tensor) -> torch.Tensor:
+        return latent.new_zeros(*latent.shape[:-1], 1)
+
+
+def latent_cem_policy(
+    upn: UPN,
+    planning_horizon: int = 16,
+    optim_steps: int = 8,
+    num_candidates: int = 256,
+    top_k: int = 32,
+    huber_delta: float = 0.85,
+) -> TensorDictSequential:
+    """Encoder + TorchRL ``CEMPlanner`` on the UPN latent model; writes ``action``.
+
+    Examples:
+        >>> import torch
+        >>> from tensordict import TensorDict
+        >>> policy = latent_cem_policy(UPN(image_size=48, joint_state_dim=4, action_dim=2),
+        ...                            planning_horizon=4, optim_steps=2, num_candidates=16, top_k=4)
+        >>> td = TensorDict({"pixels": torch.zeros(2, 3, 48, 48, dtype=torch.uint8),
+        ...                  "goal_pixels": torch.zeros(2, 3, 48, 48, dtype=torch.uint8),
+        ...                  "joint_state": torch.zeros(2, 4)}, [2])
+        >>> policy(td)["action"].shape
+        torch.Size([2, 2])
+    """
+    env = LatentPlanningEnv(upn.dynamics, upn.latent_dim, upn.action_dim, huber_delta)
+    planner = CEMPlanner(env, planning_horizon, optim_steps, num_candidates, top_k)
+    return TensorDictSequential(LatentObservationEncoder(upn), _NoGrad(planner))
+
+
+def latent_mppi_policy(
+    upn: UPN,
+    planning_horizon: int = 16,
+    optim_steps: int = 8,
+    num_candidates: int = 256,
+    top_k: int = 32,
+    temperature: float = 1.0,
+    huber_delta: float = 0.85,
+) -> TensorDictSequential:
+    """Encoder + TorchRL ``MPPIPlanner`` on the UPN latent model. The UPN has no value function,
+    so the advantage is the TD(λ) return of the latent reward with a zero value (λ=1, γ=1: the
+    sum of rewards, as CEM scores its candidates)."""
+    env = LatentPlanningEnv(upn.dynamics, upn.latent_dim, upn.action_dim, huber_delta)
+    value = TensorDictModule(_ZeroValue(), in_keys=["latent"], out_keys=["state_value"])
+    advantage = TDLambdaEstimator(gamma=1.0, lmbda=1.0, value_network=value)
+    planner = MPPIPlanner(env, advantage, temperature, planning_horizon, optim_steps, num_candidates, top_k)
+    return TensorDictSequential(LatentObservationEncoder(upn), _NoGrad(planner))
