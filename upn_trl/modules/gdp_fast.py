@@ -150,13 +150,13 @@ def _inner_gradient(p: _Params, c: _Consts, plan, x0, x_goal, masks, masks_f, hm
     # Unroll: addmm, LayerNorm (mean and 1/σ come with it), swish, and the hold past the horizon.
     latent = x0
     xs, zs, hs, means, rstds = [], [], [], [], []
-    for j in range(steps):
-        z = torch.addmm(pre[j], latent, c.w_x_t)
+    for j, pre_j in enumerate(pre.unbind(0)):
+        z = torch.addmm(pre_j, latent, c.w_x_t)
         h, mean, rstd = torch.native_layer_norm(z, (latent_dim,), p.gamma, p.beta, p.eps)
         if save:
             xs.append(latent)
         nxt = F.silu(h)
-        latent = nxt if j < hmin else torch.where(masks[j], nxt, latent)
+        latent = nxt if j < hmin else torch.lerp(latent, nxt, masks[j])  # exact for a 0/1 weight
         zs.append(z)
         hs.append(h)
         means.append(mean)
@@ -178,15 +178,16 @@ def _inner_gradient(p: _Params, c: _Consts, plan, x0, x_goal, masks, masks_f, hm
     residual = latent - x_goal
     g = residual.clamp(-huber_delta, huber_delta)
     gs, qs, ts = [None] * steps, [None] * steps, [None] * steps
+    scale_l, n_mean_l, n_l = scale.unbind(0), n_mean.unbind(0), n.unbind(0)
     for j in range(steps - 1, -1, -1):
-        gn = g * scale[j]
-        t = (gn * n_mean[j]).sum(-1, keepdim=True)
-        q = torch.addcmul(gn, n[j], t, value=-1)
+        gn = g * scale_l[j]
+        t = (gn * n_mean_l[j]).sum(-1, keepdim=True)
+        q = torch.addcmul(gn, n_l[j], t, value=-1)
         gs[j], qs[j], ts[j] = g, q, t
         if j == 0:
             break  # dL/dx0 is not needed for the plan
         step = q @ c.w_x_c
-        g = step if j < hmin else torch.where(masks[j], step, g)
+        g = step if j < hmin else torch.lerp(g, step, masks[j])
     # Back through the action half of the transition and the action encoder, all steps at once.
     q_all = torch.stack(qs)
     grad_u = q_all.view(steps * batch, latent_dim) @ c.w_u_c
@@ -279,13 +280,14 @@ class _InnerGradient(torch.autograd.Function):
         n, n_mean, scale = s["n"], s["n_mean"], s["scale"]
         q_tot, rhos, g_bars = [None] * steps, [None] * steps, [None] * steps
         g_bar = None
+        q_bar_l, n_mean_l, n_l, scale_l = q_bar.unbind(0), n_mean.unbind(0), n.unbind(0), scale.unbind(0)
         for j in range(steps):
-            qb = q_bar[j] if j == 0 else torch.addmm(q_bar[j], g_bar, c.w_x_c_t)
-            rho = (qb * n_mean[j]).sum(-1, keepdim=True)
-            gn_bar = torch.addcmul(qb, n[j], rho, value=-1)
+            qb = q_bar_l[j] if j == 0 else torch.addmm(q_bar_l[j], g_bar, c.w_x_c_t)
+            rho = (qb * n_mean_l[j]).sum(-1, keepdim=True)
+            gn_bar = torch.addcmul(qb, n_l[j], rho, value=-1)
             q_tot[j], rhos[j] = gn_bar, rho
-            new = gn_bar * scale[j]
-            g_bar = new if (j == 0 or j < hmin) else torch.where(masks[j], new, g_bar)
+            new = gn_bar * scale_l[j]
+            g_bar = new if (j == 0 or j < hmin) else torch.lerp(g_bar, new, masks[j])
             if j + 1 < steps:
                 g_bars[j + 1] = g_bar
         gn_bar_all = torch.stack(q_tot)  # ḡn_j
@@ -314,20 +316,21 @@ class _InnerGradient(torch.autograd.Function):
         d1m = s["d1"] * masks_f if masked else s["d1"]
         x_bars = [None] * steps
         ks = [None] * steps
-        # z̄ of the statistics path, and its image under W_x, for all steps at once
+        # z̄ of the statistics path for all steps at once; it has zero mean over the latent, so
+        # z̄_j W_x = (z̄_stats_j + k_j) (C W_x) with k_j the unroll's own LayerNorm backward
         z_bar_stats = _layer_norm_input_grad(torch.addcmul(n_bar, h_bar, gamma), r_bar, n, rstd)
-        zw = (z_bar_stats.view(rows, latent_dim) @ c.w_x).view(steps, batch, latent_dim)
+        z_stats_l, scale_n_l = z_bar_stats.unbind(0), (scale * n_mean).unbind(0)
         for j in range(steps - 1, -1, -1):
             x_bars[j] = x_bar
-            e = x_bar * scale[j]
-            tau = (e * n_mean[j]).sum(-1, keepdim=True)
-            k = torch.addcmul(e, n[j], tau, value=-1)
+            e = torch.addcmul(z_stats_l[j], x_bar, scale_l[j])
+            tau = (x_bar * scale_n_l[j]).sum(-1, keepdim=True)
+            k = torch.addcmul(e, n_l[j], tau, value=-1)
             ks[j] = k
-            new = torch.addmm(zw[j], k, c.w_x_c)
-            x_bar = new if j < hmin else torch.where(masks[j], new, x_bar)
+            new = k @ c.w_x_c
+            x_bar = new if j < hmin else torch.lerp(x_bar, new, masks[j])
         x0_bar = x_bar
         k_all = torch.stack(ks)
-        z_bar = z_bar_stats + k_all - k_all.mean(-1, keepdim=True)
+        z_bar = k_all - k_all.mean(-1, keepdim=True)
         h_bar_y = torch.stack(x_bars) * d1m  # swish' of the unroll's own output
         h_bar_all = h_bar + h_bar_y
         gamma_bar = gamma_bar + _rows_sum(h_bar_all * n)
@@ -349,6 +352,62 @@ class _InnerGradient(torch.autograd.Function):
         weight_bar = torch.cat([w_x_bar, w_u_bar], dim=1)
         return (plan_bar, x0_bar, x_goal_bar, enc_w_bar, enc_b_bar, gamma_a_bar, beta_a_bar, weight_bar,
                 bias_bar, gamma_bar, beta_bar, None, None, None, None, None, None)
+
+
+def _plan_inference(p: _Params, c: _Consts, plan, x0, x_goal, masks, masks_f, hmin: int, *, num_steps: int,
+                    step_sizes, huber_delta: float, grad_clip: float, return_losses: bool):
+    """Test-time planning (inference mode): the same math as :func:`_inner_gradient`, on buffers
+    allocated once per call whose per-step views are taken once, so each of the ``num_steps``
+    updates is only the unavoidable per-step ops (no stacking, no per-update views). Updates the
+    time-major ``plan [H, B, A]`` in place; returns the per-update planning losses."""
+    steps, batch, action_dim = plan.shape
+    latent_dim, embed_dim = c.w_u.shape
+    rows = steps * batch
+    masked = hmin < steps
+    new = lambda *shape: plan.new_empty(shape)  # noqa: E731
+    pre, z, n, scale, n_mean, q = (new(steps, batch, latent_dim) for _ in range(6))
+    mean, rstd = new(steps, batch, 1), new(steps, batch, 1)
+    pre_l, z_l, n_l, scale_l, n_mean_l, q_l = (t.unbind(0) for t in (pre, z, n, scale, n_mean, q))
+    a = plan.view(rows, action_dim)
+    means, rstds = [None] * steps, [None] * steps
+    losses = []
+    for update in range(num_steps):
+        za = torch.addmm(p.enc_b, a, c.enc_w_t)
+        ha, mean_a, rstd_a = torch.native_layer_norm(za, (embed_dim,), p.enc_gamma, p.enc_beta, p.enc_eps)
+        torch.addmm(p.bias, F.silu(ha), c.w_u_t, out=pre.view(rows, latent_dim))
+        latent = x0
+        for j in range(steps):
+            h, means[j], rstds[j] = torch.native_layer_norm(torch.addmm(pre_l[j], latent, c.w_x_t, out=z_l[j]),
+                                                            (latent_dim,), p.gamma, p.beta, p.eps)
+            nxt = F.silu(h)
+            latent = nxt if j < hmin else torch.lerp(latent, nxt, masks[j])
+        torch.cat(means, out=mean.view(rows, 1))
+        torch.cat(rstds, out=rstd.view(rows, 1))
+        torch.mul(torch.sub(z, mean), rstd, out=n)
+        h = torch.addcmul(p.beta, n, p.gamma)
+        sig = torch.sigmoid(h)
+        d1 = (h * (1 - sig)).add_(1).mul_(sig)
+        torch.mul(d1, p.gamma * rstd if not masked else p.gamma * rstd * masks_f, out=scale)
+        torch.div(n, latent_dim, out=n_mean)
+        residual = latent - x_goal
+        if return_losses:
+            losses.append(planning_loss(latent, x_goal, huber_delta))
+        g = residual.clamp_(-huber_delta, huber_delta)
+        for j in range(steps - 1, -1, -1):
+            gn = g * scale_l[j]
+            qj = torch.addcmul(gn, n_l[j], (gn * n_mean_l[j]).sum(-1, keepdim=True), value=-1, out=q_l[j])
+            if j == 0:
+                break
+            step = torch.mm(qj, c.w_x_c)
+            g = step if j < hmin else torch.lerp(g, step, masks[j])
+        grad_u = torch.mm(q.view(rows, latent_dim), c.w_u_c)
+        na = _normalised(za, mean_a, rstd_a)
+        sig_a = torch.sigmoid(ha)
+        gna = grad_u * ((ha * (1 - sig_a)).add_(1).mul_(sig_a) * p.enc_gamma * rstd_a)
+        qa = torch.addcmul(gna, na, (gna * na).mean(-1, keepdim=True), value=-1)
+        grad = torch.mm(qa, c.enc_w_c)
+        a.add_(grad.clamp_(-grad_clip, grad_clip), alpha=-step_size_at(step_sizes, update))
+    return losses
 
 
 _warned_fallback: set[type] = set()
@@ -403,8 +462,8 @@ def gdp_plan_fast(
     hmin = min(max(int(horizon_t.min()), 0), plan_length) if batch else 0
     hmax = min(max(int(horizon_t.max()), 0), plan_length) if batch else 0
     mask_tm = horizon_mask(horizon_t, hmax, batch, device=init_plan.device).t().unsqueeze(-1)  # [H, B, 1]
-    masks = list(mask_tm.unbind(0))
     masks_f = mask_tm.to(init_plan.dtype)
+    masks = list(masks_f.unbind(0))  # per step [B, 1], 0/1 weights of torch.lerp (cheaper than where)
     losses = []
     # Test time runs in inference mode (less per-op bookkeeping); the result is cloned out of it.
     with torch.enable_grad() if create_graph else torch.inference_mode():
@@ -416,17 +475,17 @@ def gdp_plan_fast(
         c = _consts(p)
         weight = _fc_ln_swish_parts(dynamics.transition)[0].weight  # W = [W_x, W_u], one autograd leaf
         plan = init_plan.transpose(0, 1)[:hmax].contiguous()  # time-major active steps [H, B, A]
-        for update in range(num_steps):
+        if not create_graph and hmax > 0:
+            losses = _plan_inference(p, c, plan, x0, x_goal, masks, masks_f, hmin, num_steps=num_steps,
+                                     step_sizes=step_sizes, huber_delta=huber_delta, grad_clip=grad_clip,
+                                     return_losses=return_losses)
+        for update in range(num_steps if create_graph or hmax == 0 else 0):
             if hmax == 0:
                 latent = x0
             else:
-                if create_graph:
-                    grad, latent = _InnerGradient.apply(
-                        plan, x0, x_goal, p.enc_w, p.enc_b, p.enc_gamma, p.enc_beta, weight, p.bias, p.gamma,
-                        p.beta, p, c, masks, masks_f, hmin, huber_delta)
-                else:
-                    grad, latent, _ = _inner_gradient(p, c, plan, x0, x_goal, masks, masks_f, hmin, huber_delta,
-                                                      save=False)
+                grad, latent = _InnerGradient.apply(
+                    plan, x0, x_goal, p.enc_w, p.enc_b, p.enc_gamma, p.enc_beta, weight, p.bias, p.gamma,
+                    p.beta, p, c, masks, masks_f, hmin, huber_delta)
                 plan = torch.add(plan, grad.clamp(-grad_clip, grad_clip), alpha=-step_size_at(step_sizes, update))
             if return_losses:
                 with torch.no_grad():
