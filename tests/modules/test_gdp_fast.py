@@ -177,3 +177,41 @@ def test_planner_module_fast_impl_forward():
         out[impl] = GDPPlannerModule(upn, planning_horizon=6, optim_steps=5, impl=impl)(td.clone())
     torch.testing.assert_close(out["fast"]["plan"], out["reference"]["plan"], atol=1e-5, rtol=1e-5)
     torch.testing.assert_close(out["fast"]["action"], out["reference"]["action"], atol=1e-5, rtol=1e-5)
+
+
+@pytest.mark.parametrize("horizon", [torch.tensor([4, 2, 0, 3]), torch.tensor([4, 4, 4, 4])])
+def test_inner_gradient_backward_passes_gradcheck(horizon):
+    """The hand-written backward of one plan update (the second-order terms) against finite
+    differences, for every differentiable input at once (float64)."""
+    from upn_trl.modules.gdp import horizon_mask
+    from upn_trl.modules.gdp_fast import _consts, _InnerGradient, _Params
+
+    dynamics = _dynamics(torch.float64, latent_dim=8, embed_dim=4)
+    batch, steps = 4, 4
+    x0, x_goal, init_plan, _ = _inputs(torch.float64, batch, steps, latent_dim=8)
+    plan = init_plan.transpose(0, 1).contiguous().requires_grad_(True)
+    masks_f = horizon_mask(horizon, steps, batch).t().unsqueeze(-1).double()
+    hmin = int(horizon.min())
+    params = [dynamics.action_encoder[0].weight, dynamics.action_encoder[0].bias, dynamics.action_encoder[1].weight,
+              dynamics.action_encoder[1].bias, dynamics.transition[0].weight, dynamics.transition[0].bias,
+              dynamics.transition[1].weight, dynamics.transition[1].bias]
+
+    def inner(plan, x0, x_goal, *tensors):
+        # the derived constants (C W_x, ...) are rebuilt from the perturbed parameters
+        enc_w, enc_b, enc_gamma, enc_beta, weight, bias, gamma, beta = tensors
+        p = _Params(enc_w, enc_b, enc_gamma, enc_beta, 1e-5, weight[:, :8], weight[:, 8:], bias, gamma, beta, 1e-5)
+        return _InnerGradient.apply(plan, x0, x_goal, *tensors, p, _consts(p), list(masks_f.unbind(0)), masks_f,
+                                    hmin, 0.85)[0]
+
+    assert torch.autograd.gradcheck(inner, (plan, x0, x_goal, *params), eps=1e-6, atol=1e-6, rtol=1e-5)
+
+
+def test_test_time_planning_matches_reference_in_float32_with_per_sample_horizons():
+    dynamics = _dynamics(torch.float32, latent_dim=32, embed_dim=16)
+    x0, x_goal, init_plan, _ = _inputs(torch.float32, 5, 12, latent_dim=32)
+    kwargs = dict(horizon=torch.tensor([12, 7, 12, 3, 9]), num_steps=6, return_losses=True)
+    ref, ref_losses = gdp_plan(dynamics, x0, x_goal, init_plan, **kwargs)
+    fast, fast_losses = gdp_plan_fast(dynamics, x0, x_goal, init_plan, **kwargs)
+    torch.testing.assert_close(fast, ref, atol=1e-5, rtol=1e-4)
+    torch.testing.assert_close(fast_losses, ref_losses, atol=1e-5, rtol=1e-4)
+    assert not init_plan.requires_grad and torch.equal(init_plan, _inputs(torch.float32, 5, 12, latent_dim=32)[2])

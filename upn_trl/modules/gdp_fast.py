@@ -251,7 +251,6 @@ class _InnerGradient(torch.autograd.Function):
     def backward(ctx, grad_bar, _latent_bar):
         s = ctx.saved
         p, c, masks, masks_f, hmin = ctx.consts
-        del ctx.saved
         steps, batch, action_dim = grad_bar.shape
         latent_dim, embed_dim = c.w_u.shape
         masked = hmin < steps
