@@ -4,3 +4,4 @@ _target_: upn_trl.modules.UPN
 latent_dim: 128
 action_embed_dim: 64
 bias_transform_dim: 20
+coord_channels: false         # CoordConv x/y channels for the encoder (not in the paper)

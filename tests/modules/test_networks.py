@@ -87,3 +87,10 @@ def test_planner_runs_batched_over_extra_dims():
     planner = GDPPlannerModule(UPN(image_size=48, joint_state_dim=4, action_dim=2), planning_horizon=4, optim_steps=2)
     td = _observation(6).reshape(2, 3)
     assert planner(td)["action"].shape == (2, 3, 2)
+
+
+def test_coord_channels_add_two_input_channels():
+    encoder = ConvEncoder(48, coord_channels=True)
+    assert encoder.convs[0].in_channels == 5
+    assert encoder(torch.zeros(2, 3, 48, 48, dtype=torch.uint8)).shape == (2, 128)
+    assert encoder.coords[0, 0, 0] == -1 and encoder.coords[0, 0, -1] == 1  # x grows to the right

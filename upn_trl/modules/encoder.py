@@ -45,6 +45,9 @@ class ConvEncoder(nn.Module):
         latent_dim (int): output features (128).
         in_channels (int): image channels (3).
         conv_layers: ``(out_channels, kernel, stride)`` per conv layer.
+        coord_channels (bool): append two constant channels holding each pixel's x and y in
+            [-1, 1] (CoordConv, Liu et al. 2018) so the convolutions can tell where things are.
+            Not in the paper; a prototype here placed goals more precisely with it.
 
     Shapes:
         pixels ``[*batch, C, H, W]`` uint8 (or float already in [0, 255]) -> ``[*batch, latent_dim]``.
@@ -62,6 +65,7 @@ class ConvEncoder(nn.Module):
         latent_dim: int = 128,
         in_channels: int = 3,
         conv_layers: Sequence[tuple[int, int, int]] = PAPER_CONV_LAYERS,
+        coord_channels: bool = False,
     ):
         super().__init__()
         side = conv_output_size(image_size, conv_layers)
@@ -73,8 +77,12 @@ class ConvEncoder(nn.Module):
         self.image_size = image_size
         self.in_channels = in_channels
         self.latent_dim = latent_dim
+        self.coord_channels = coord_channels
+        if coord_channels:
+            axis = torch.linspace(-1.0, 1.0, image_size)
+            self.register_buffer("coords", torch.stack(torch.meshgrid(axis, axis, indexing="xy")), persistent=False)
         convs: list[nn.Module] = []
-        channels = in_channels
+        channels = in_channels + (2 if coord_channels else 0)
         for out_channels, kernel, stride in conv_layers:
             convs += [nn.Conv2d(channels, out_channels, kernel, stride), nn.SiLU()]
             channels = out_channels
@@ -99,6 +107,8 @@ class ConvEncoder(nn.Module):
         batch_shape = pixels.shape[:-3]
         dtype = self.fc[0][0].weight.dtype
         images = pixels.reshape(-1, *pixels.shape[-3:]).to(dtype) / 255.0
+        if self.coord_channels:
+            images = torch.cat([images, self.coords.to(dtype).expand(images.shape[0], -1, -1, -1)], dim=1)
         features = self.convs(images).flatten(1)
         return self.fc(features).reshape(*batch_shape, self.latent_dim)
 

@@ -24,6 +24,7 @@ class UPN(nn.Module):
         latent_dim (int): 128 in the paper.
         action_embed_dim (int): 64 in the paper.
         bias_transform_dim (int): 20 in the paper.
+        coord_channels (bool): CoordConv channels in the default encoder (see :class:`ConvEncoder`).
         encoder, projection, dynamics: optional replacements (any modules with the same call
             signatures), for research forks.
 
@@ -44,6 +45,7 @@ class UPN(nn.Module):
         latent_dim: int = 128,
         action_embed_dim: int = 64,
         bias_transform_dim: int = 20,
+        coord_channels: bool = False,
         encoder: nn.Module | None = None,
         projection: nn.Module | None = None,
         dynamics: nn.Module | None = None,
@@ -53,7 +55,7 @@ class UPN(nn.Module):
         self.joint_state_dim = joint_state_dim
         self.action_dim = action_dim
         self.latent_dim = latent_dim
-        self.encoder = encoder if encoder is not None else ConvEncoder(image_size, latent_dim)
+        self.encoder = encoder if encoder is not None else ConvEncoder(image_size, latent_dim, coord_channels=coord_channels)
         self.projection = (
             projection
             if projection is not None
