@@ -84,6 +84,7 @@ def cem_mppi_latency(num_envs, repeats=3, checkpoint=None):
     from tensordict.nn import TensorDictModule
     from torch import nn
     from torchrl.modules.planners import CEMPlanner, MPPIPlanner
+    from torchrl.objectives.value import TDLambdaEstimator
 
     from upn_trl.modules import UPN, LatentPlanningEnv
 
@@ -93,7 +94,16 @@ def cem_mppi_latency(num_envs, repeats=3, checkpoint=None):
         state = torch.load(checkpoint, map_location="cpu")
         upn.load_state_dict(state.get("upn", state))
     env = LatentPlanningEnv(upn.dynamics, 128, 2)
-    value = TensorDictModule(nn.Linear(128, 1), in_keys=["latent"], out_keys=["state_value"])
+    # MPPI weights candidates by an advantage: TD(lambda) with a zero value network, i.e. the
+    # discounted sum of the latent env's rewards (-Huber to the goal) along each candidate.
+    zero_value = nn.Linear(128, 1)
+    nn.init.zeros_(zero_value.weight)
+    nn.init.zeros_(zero_value.bias)
+    value = TDLambdaEstimator(
+        gamma=1.0, lmbda=1.0,
+        value_network=TensorDictModule(zero_value, in_keys=["latent"], out_keys=["state_value"]),
+        time_dim=-1,
+    )
     planners = {
         "cem": CEMPlanner(env, planning_horizon=50, optim_steps=5, num_candidates=100, top_k=10),
         "mppi": MPPIPlanner(env, value, temperature=1.0, planning_horizon=50, optim_steps=5, num_candidates=100, top_k=10),

@@ -73,13 +73,16 @@ def time_updates(impl, size, updates, warmup):
     rss0 = peak_rss_mb()
     for _ in range(warmup):
         update()
-    times = []
+    times, cpu_times = [], []
     for _ in range(updates):
-        t = time.perf_counter()
+        t, c = time.perf_counter(), time.process_time()
         update()
         times.append(time.perf_counter() - t)
+        cpu_times.append(time.process_time() - c)
     med = statistics.median(times)
-    return dict(impl=impl, size=size, seconds=times, updates_per_s=1.0 / med, peak_rss_mb=peak_rss_mb(), rss_before_mb=rss0)
+    # CPU seconds of this process too: on a shared machine wall time includes time descheduled.
+    return dict(impl=impl, size=size, seconds=times, updates_per_s=1.0 / med, cpu_seconds=cpu_times,
+                updates_per_cpu_s=1.0 / statistics.median(cpu_times), peak_rss_mb=peak_rss_mb(), rss_before_mb=rss0)
 
 
 def profile_update(impl, size, num_steps):
@@ -114,13 +117,15 @@ def plan_latency(impl, batch, plan_length=50, num_steps=40, repeats=5):
     init = torch.rand(batch, plan_length, 2) * 2 - 1
     with torch.no_grad():
         planner.plan(x0, x_goal, horizon=plan_length, init_plan=init)
-        times = []
+        times, cpu_times = [], []
         for _ in range(repeats):
-            t = time.perf_counter()
+            t, c = time.perf_counter(), time.process_time()
             planner.plan(x0, x_goal, horizon=plan_length, init_plan=init)
             times.append(time.perf_counter() - t)
+            cpu_times.append(time.process_time() - c)
     return dict(impl=impl, batch=batch, plan_length=plan_length, num_steps=num_steps, seconds=times,
-                ms_per_plan=1000 * statistics.median(times), peak_rss_mb=peak_rss_mb())
+                ms_per_plan=1000 * statistics.median(times), cpu_ms_per_plan=1000 * statistics.median(cpu_times),
+                peak_rss_mb=peak_rss_mb())
 
 
 def main():
