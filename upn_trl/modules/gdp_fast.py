@@ -19,10 +19,13 @@ by the adjoint of the T-step unroll written out as ordinary torch ops:
   and the plan gradient is ``Q @ (C W_u)`` pushed through the action encoder's LayerNorm and
   swish in the same closed form, all steps at once.
 
-Because these are plain differentiable torch ops, ``create_graph=True`` needs nothing special:
-the outer loss (imitation) is back-propagated through them by autograd *once* (first order).
-The reference differentiates autograd's own backward of LayerNorm a second time, which is what
-makes it slow (hundreds of thousands of tiny ops per training update).
+Under ``create_graph=True`` one plan update is one autograd node (:class:`_InnerGradient`) whose
+backward is written by hand as well: the reverse of the adjoint recursion (forward in time), then
+of the unroll (backward in time), each a few ops per step, with every parameter gradient a single
+GEMM over all steps. ``tests/modules/test_gdp_fast.py`` checks it with ``gradcheck``. The
+reference instead differentiates autograd's own backward of LayerNorm a second time. The hold
+past a sample's horizon is ``torch.lerp`` with a 0/1 weight (exact, and cheaper than ``where``).
+Test-time planning (:func:`_plan_inference`) runs in inference mode on buffers allocated once.
 
 Any other dynamics module is planned through with the reference :func:`gdp_plan`; a
 ``UserWarning`` says so once.
