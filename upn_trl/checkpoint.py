@@ -1,12 +1,34 @@
-"""Training checkpoints on ``torchrl.checkpoint`` (atomic directory writes, versioned manifest).
+"""Training checkpoints on ``torchrl.checkpoint``, published atomically and verified on load.
 
 A checkpoint holds the UPN weights, the optimiser, the global RNG states, the trainer's progress
 and the resolved config that built the model, so :func:`load_planner` can rebuild the planner
 without the original config and can refuse a checkpoint from another task or model.
+
+Publishing. ``torchrl.checkpoint.Checkpoint.save`` stages a directory and renames it into place,
+but replacing an existing checkpoint takes two renames (old one aside, new one in) with a moment
+between them when the name is empty, and a process killed there loses both names. So
+:func:`save_checkpoint` publishes in its own steps, each safe to be killed after:
+
+1. torchrl writes the new checkpoint to the hidden sibling ``.<name>.new``;
+2. ``checksums.json`` (size and sha256 of every file) is written into it, everything is fsynced;
+3. ``<name>`` is renamed to ``.<name>.old`` and ``.<name>.new`` to ``<name>``;
+4. ``.<name>.old`` is removed.
+
+:func:`recover_checkpoint` (run by every save and by ``upn_trl.train`` on start) finishes an
+interrupted publish: if ``<name>`` is missing it promotes the verified ``.new``, else the ``.old``;
+leftovers are removed. The previous good checkpoint therefore exists under one of those names
+until the new one is complete and verified.
+
+Loading. Every load first checks each file against ``checksums.json``; a missing, truncated or
+corrupt file raises :class:`CheckpointCorruptError` naming it, and nothing is loaded.
 """
 
 from __future__ import annotations
 
+import hashlib
+import json
+import os
+import shutil
 from pathlib import Path
 from typing import Any
 
@@ -17,9 +39,118 @@ from torchrl.checkpoint import Checkpoint, GlobalRNGState
 from upn_trl.builders import build_planner
 from upn_trl.modules import GDPPlannerModule
 
+CHECKSUMS_NAME = "checksums.json"
+"""File inside each checkpoint directory: ``{"files": {relative path: {"bytes", "sha256"}}}``."""
+
 
 class CheckpointMismatchError(ValueError):
     """A checkpoint was made for another task or model config than the one asked for."""
+
+
+class CheckpointCorruptError(ValueError):
+    """A checkpoint file is missing, truncated or does not match its recorded checksum."""
+
+
+def _sibling(path: Path, kind: str) -> Path:
+    return path.with_name(f".{path.name}.{kind}")
+
+
+def _sha256(path: Path) -> str:
+    digest = hashlib.sha256()
+    with open(path, "rb") as stream:
+        for block in iter(lambda: stream.read(1 << 20), b""):
+            digest.update(block)
+    return digest.hexdigest()
+
+
+def _files(root: Path) -> list[Path]:
+    return sorted(p.relative_to(root) for p in root.rglob("*") if p.is_file() and p.name != CHECKSUMS_NAME)
+
+
+def _fsync(path: Path) -> None:
+    fd = os.open(path, os.O_RDONLY)
+    try:
+        os.fsync(fd)
+    finally:
+        os.close(fd)
+
+
+def _fsync_tree(root: Path) -> None:
+    """fsync every file and folder below ``root`` (a power cut after the rename then cannot leave
+    zero-filled pages behind the recorded checksums)."""
+    for path in [*root.rglob("*"), root]:
+        _fsync(path)
+
+
+def _remove(path: Path) -> None:
+    if path.is_dir() and not path.is_symlink():
+        shutil.rmtree(path, ignore_errors=True)
+    elif path.exists() or path.is_symlink():
+        path.unlink()
+
+
+def _write_checksums(root: Path) -> None:
+    files = {rel.as_posix(): {"bytes": (root / rel).stat().st_size, "sha256": _sha256(root / rel)} for rel in _files(root)}
+    (root / CHECKSUMS_NAME).write_text(json.dumps({"files": files}, indent=2, sort_keys=True) + "\n")
+
+
+def verify_checkpoint(path: str | Path) -> Path:
+    """Checks every file of the checkpoint at ``path`` against its ``checksums.json``.
+
+    Raises:
+        FileNotFoundError: no checkpoint (no ``manifest.json``) at ``path``.
+        CheckpointCorruptError: ``checksums.json`` is missing or unreadable, or a listed file is
+            missing, has another size (truncated) or another sha256 (corrupt); the message names
+            the file.
+    """
+    path = Path(path)
+    if not (path / "manifest.json").is_file():
+        hint = ""
+        if _sibling(path, "old").exists() or _sibling(path, "new").exists():
+            hint = f"; an interrupted save left {_sibling(path, 'old').name}: run upn_trl.train again with the same out_dir to restore it"
+        raise FileNotFoundError(f"checkpoint not found: {path} (expected a checkpoint directory with manifest.json){hint}")
+    sums_path = path / CHECKSUMS_NAME
+    if not sums_path.is_file():
+        raise CheckpointCorruptError(
+            f"{sums_path}: missing; {path} was not completely written by upn_trl.checkpoint.save_checkpoint, "
+            f"refusing to load it unverified"
+        )
+    try:
+        listed = json.loads(sums_path.read_text())["files"]
+        entries = sorted((str(rel), int(entry["bytes"]), str(entry["sha256"])) for rel, entry in listed.items())
+    except (ValueError, KeyError, TypeError, AttributeError, UnicodeDecodeError) as error:
+        raise CheckpointCorruptError(f"{sums_path}: unreadable checksum table ({type(error).__name__}: {error})") from None
+    for rel, size, sha256 in entries:
+        file = path / rel
+        if not file.is_file():
+            raise CheckpointCorruptError(f"{file}: missing (listed in {sums_path})")
+        actual = file.stat().st_size
+        if actual != size:
+            raise CheckpointCorruptError(f"{file}: {actual} bytes, {CHECKSUMS_NAME} says {size} (truncated or overwritten)")
+        if _sha256(file) != sha256:
+            raise CheckpointCorruptError(f"{file}: sha256 differs from {sums_path} (corrupt)")
+    return path
+
+
+def recover_checkpoint(path: str | Path) -> Path | None:
+    """Finishes a publish of ``path`` that a crash interrupted (see the module docstring) and
+    removes the leftovers of interrupted saves. Returns ``path`` if a checkpoint is there now."""
+    path = Path(path).absolute()
+    new, old = _sibling(path, "new"), _sibling(path, "old")
+    if not path.exists():
+        for candidate in (new, old):
+            if not candidate.exists():
+                continue
+            try:
+                verify_checkpoint(candidate)
+            except (FileNotFoundError, CheckpointCorruptError):
+                continue
+            os.replace(candidate, path)
+            break
+    # torchrl's own staging and backup folders for the ``.new`` write: ``..<name>.new.stage-<uuid>``
+    for leftover in (new, old, *path.parent.glob(f".{new.name}.stage-*"), *path.parent.glob(f".{new.name}.backup-*")):
+        _remove(leftover)
+    return path if path.exists() else None
 
 
 def save_checkpoint(
@@ -30,31 +161,50 @@ def save_checkpoint(
     optimizer: torch.optim.Optimizer | None = None,
     progress: dict[str, Any] | None = None,
 ) -> Path:
-    """Writes a checkpoint directory atomically (the previous one at ``path`` stays until the new
-    one is complete). ``config`` must hold ``task``, ``image_size``, ``model`` and ``planner``."""
+    """Writes a checkpoint directory and publishes it atomically (the previous one at ``path``
+    stays until the new one is complete and checksummed; see the module docstring). ``config``
+    must hold ``task``, ``image_size``, ``model`` and ``planner``. With an ``optimizer`` the
+    checkpoint also holds it and the global RNG states (for resuming)."""
+    path = Path(path).absolute()
     components: dict[str, Any] = {"model": planner.upn, "config": config, "progress": progress or {}}
     if optimizer is not None:
         components["optimizer"] = optimizer
         components["rng"] = GlobalRNGState()
-    return Checkpoint(**components).save(Path(path), metadata={"task": config["task"]})
-
-
-def _require(path: str | Path) -> Path:
-    path = Path(path)
-    if not (path / "manifest.json").is_file():
-        raise FileNotFoundError(f"checkpoint not found: {path} (expected a checkpoint directory with manifest.json)")
+    recover_checkpoint(path)
+    new, old = _sibling(path, "new"), _sibling(path, "old")
+    Checkpoint(**components).save(new, metadata={"task": config["task"]})
+    _write_checksums(new)
+    _fsync_tree(new)
+    if path.exists():
+        os.replace(path, old)
+    os.replace(new, path)
+    _fsync(path.parent)
+    _remove(old)
     return path
 
 
+def _load_config_verified(path: Path) -> dict[str, Any]:
+    return Checkpoint(config={}).load(path, components=["config"]).values["config"]
+
+
 def load_config(path: str | Path) -> dict[str, Any]:
-    """The config a checkpoint was trained with."""
-    result = Checkpoint(config={}).load(_require(path), components=["config"])
-    return result.values["config"]
+    """The config a checkpoint was trained with (after verifying the checkpoint's files)."""
+    return _load_config_verified(verify_checkpoint(path))
+
+
+def load_metadata(path: str | Path) -> tuple[dict[str, Any], dict[str, Any]]:
+    """``(config, progress)`` of a checkpoint (after verifying its files), restoring nothing."""
+    path = verify_checkpoint(path)
+    values = Checkpoint(config={}, progress={}).load(path, components=["config", "progress"]).values
+    return values["config"], values["progress"]
 
 
 def load_progress(path: str | Path, planner: GDPPlannerModule, optimizer: torch.optim.Optimizer) -> dict[str, Any]:
-    """Restores weights, optimiser and RNG states in place (for resuming) and returns the progress."""
-    result = Checkpoint(model=planner.upn, optimizer=optimizer, rng=GlobalRNGState(), progress={}).load(_require(path))
+    """Restores weights, optimiser and RNG states in place (for resuming) and returns the progress.
+
+    The RNG states are restored too, so call this last before the training loop."""
+    path = verify_checkpoint(path)
+    result = Checkpoint(model=planner.upn, optimizer=optimizer, rng=GlobalRNGState(), progress={}).load(path)
     return result.values["progress"]
 
 
@@ -70,8 +220,14 @@ def load_planner(path: str | Path, *, task: str | None = None, **planner_overrid
 
     Returns:
         ``(planner, config)``.
+
+    Raises:
+        FileNotFoundError: no checkpoint at ``path``.
+        CheckpointCorruptError: a file of the checkpoint is missing, truncated or corrupt.
+        CheckpointMismatchError: another task, or weights that do not fit the stored config.
     """
-    config = load_config(path)
+    path = verify_checkpoint(path)
+    config = _load_config_verified(path)
     if task is not None and task != config["task"]:
         raise CheckpointMismatchError(
             f"checkpoint {path} was trained on task {config['task']!r}, not {task!r}"
@@ -83,7 +239,7 @@ def load_planner(path: str | Path, *, task: str | None = None, **planner_overrid
         image_size=config["image_size"],
         **planner_overrides,
     )
-    result = Checkpoint(model=planner.upn).load(Path(path), components=["model"], strict="error")
+    result = Checkpoint(model=planner.upn).load(path, components=["model"], strict="error")
     if result.incompatible:
         raise CheckpointMismatchError(f"checkpoint {path} does not match its model config: {result.incompatible}")
     planner.eval()
