@@ -1,0 +1,36 @@
+"""Every top-level training config composes and builds its planner."""
+
+import pytest
+from hydra import compose, initialize_config_dir
+
+from upn_trl.builders import build_planner
+from upn_trl.config_path import config_dir
+
+TRAIN_CONFIGS = [
+    "upn_point", "upn_point_vovg", "upn_reacher", "upn_reacher_vovg",
+    "upn_point_paper", "upn_point_vovg_paper", "upn_reacher_paper", "upn_reacher_vovg_paper",
+]
+
+
+@pytest.mark.parametrize("name", TRAIN_CONFIGS)
+def test_config_composes_and_builds(name):
+    with initialize_config_dir(config_dir=config_dir(), version_base="1.3"):
+        cfg = compose(config_name=name)
+    planner = build_planner(cfg.model, cfg.planner, task=cfg.env.task, image_size=cfg.env.image_size)
+    assert planner.upn.action_dim == (2 if cfg.env.task.startswith("point") else 3)
+    assert planner.planning_horizon == cfg.planner.planning_horizon
+    if name.endswith("_paper"):  # the paper's sizes (supplementary tables)
+        assert cfg.env.image_size == 84 and cfg.planner.optim_steps == 40
+        assert cfg.trainer.batch_size == 128 and cfg.trainer.lr == 3e-4 and cfg.trainer.total_updates == 1_000_000
+        assert cfg.planner.planning_horizon == (50 if "point" in name else 100)
+
+
+@pytest.mark.parametrize("logger", ["csv", "tensorboard", "wandb"])
+def test_logger_is_one_config_line(logger, tmp_path, monkeypatch):
+    from hydra.utils import instantiate
+
+    monkeypatch.setenv("WANDB_MODE", "offline")
+    with initialize_config_dir(config_dir=config_dir(), version_base="1.3"):
+        cfg = compose(config_name="upn_point", overrides=[f"logger={logger}", f"out_dir={tmp_path}"])
+    log = instantiate(cfg.logger)
+    log.log_scalar("train/loss_imitation", 0.5, step=0)
