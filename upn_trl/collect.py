@@ -14,12 +14,14 @@ from __future__ import annotations
 import hydra
 from omegaconf import DictConfig
 
-from upn_trl.config_path import config_dir
+from upn_trl.cli import entry_point
+from upn_trl.config_checks import validate_collect_config
 from upn_trl.data import DemoDataset, collect_demos
 
 
-@hydra.main(config_path=config_dir(), config_name="collect_point_fovg", version_base="1.3")
+@entry_point("collect_point_fovg")
 def main(cfg: DictConfig) -> None:
+    validate_collect_config(cfg)
     path = collect_demos(
         task=cfg.task,
         num_demos=cfg.num_demos,

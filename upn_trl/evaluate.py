@@ -14,7 +14,6 @@ import time
 from pathlib import Path
 from typing import Any
 
-import hydra
 import imageio.v2 as imageio
 import numpy as np
 import torch
@@ -22,8 +21,9 @@ from omegaconf import DictConfig
 from tensordict import TensorDictBase
 
 from upn_trl.checkpoint import load_planner
+from upn_trl.cli import entry_point
+from upn_trl.config_checks import validate_evaluate_config
 from upn_trl.modules.sampling_planners import latent_cem_policy, latent_mppi_policy
-from upn_trl.config_path import config_dir
 from upn_trl.envs import expert_rollout, greedy_rollout, make_env, sample_layouts
 
 SUCCESS_RADIUS = 0.05
@@ -125,8 +125,9 @@ def policy_from_checkpoint(cfg: DictConfig):
     return policy, config, planner.optim_steps
 
 
-@hydra.main(config_path=config_dir(), config_name="evaluate", version_base="1.3")
+@entry_point("evaluate")
 def main(cfg: DictConfig) -> None:
+    validate_evaluate_config(cfg)
     torch.manual_seed(cfg.seed)
     policy, config, plan_steps = policy_from_checkpoint(cfg)
     out_dir = Path(cfg.out_dir or Path(cfg.checkpoint).parent / "eval")

@@ -9,3 +9,4 @@ curriculum_updates: 1000      # Poisson-skewed short horizons for these updates,
 poisson_rate: 3.0
 final_goal_fraction: 0.5      # samples whose goal is the demo's end, beyond the 16-step horizon, as MPC meets it at test time
 log_every: 25
+max_skipped_updates: 20       # consecutive non-finite updates (skipped, no optimiser step) before the run stops
