@@ -11,25 +11,52 @@ collector producing frames from an env; offline imitation from a fixed demonstra
 collector, and the loop below (sample, loss, step, validate, checkpoint) is short enough to read
 whole. The pieces it uses are TorchRL's: the ``LossModule``, ``torchrl.checkpoint`` for atomic
 checkpoints with RNG states, and ``torchrl.record.loggers`` chosen by ``logger=csv|wandb|tensorboard``.
+
+Reliability:
+
+* Resume. ``checkpoints/latest`` (written every ``trainer.val_every`` updates, published atomically
+  and checksummed by :mod:`upn_trl.checkpoint`) holds the weights, the optimiser, the global RNG
+  states and the progress (updates done, best validation loss, skipped updates). The sampler is a
+  pure function of ``(seed, update index)``, so the update index is the whole curriculum position
+  and the logger step. A run killed at any moment and started again with the same ``out_dir``
+  continues from there and ends, on CPU, with the same weights and metrics as an uninterrupted run
+  (``tests/reliability``). A resumed run must build the same model (task, image size, ``model``,
+  ``planner``) as the checkpoint; ``trainer`` values may change (e.g. more ``total_updates``).
+* Guarded updates. An update whose loss, planning-loss diagnostics or total gradient norm is not
+  finite (a non-finite latent shows in all of them) takes no optimiser step and is counted in
+  ``train/skipped_updates``; ``trainer.max_skipped_updates`` of them in a row stop the run with
+  :class:`TrainingDivergedError` (``upn_trl.cli``: one line, exit status 3), the checkpoints as
+  they were after the last validation.
+* The config is checked by :func:`upn_trl.config_checks.validate_train_config` before any work.
 """
 
 from __future__ import annotations
 
 import json
 import math
+import os
 import time
 from pathlib import Path
 from typing import Any
 
-import hydra
 import torch
 from hydra.utils import instantiate
 from omegaconf import DictConfig, OmegaConf
+from tensordict import TensorDictBase
+from torchrl.record.loggers import CSVLogger
 from tqdm.auto import tqdm
 
 from upn_trl.builders import build_planner
-from upn_trl.checkpoint import load_planner, load_progress, save_checkpoint
-from upn_trl.config_path import config_dir
+from upn_trl.checkpoint import (
+    CheckpointMismatchError,
+    load_metadata,
+    load_planner,
+    load_progress,
+    recover_checkpoint,
+    save_checkpoint,
+)
+from upn_trl.cli import RunStoppedError, entry_point
+from upn_trl.config_checks import validate_train_config
 from upn_trl.data import DemoSampler, ensure_dataset
 from upn_trl.envs import get_task
 from upn_trl.evaluate import evaluate, write_json
@@ -61,14 +88,108 @@ def _validation_batches(dataset, cfg: DictConfig) -> list:
     return [sampler.sample(i) for i in range(cfg.trainer.val_batches)]
 
 
-def validate(loss_module, batches) -> float:
-    """Mean imitation loss over the validation batches (the planner still needs gradients inside)."""
-    losses = [float(loss_module(batch)["loss_imitation"].detach()) for batch in batches]
+def validate(loss_module, batches, seed: int) -> float:
+    """Mean imitation loss over the validation batches (the planner still needs gradients inside).
+
+    The planner's random initial plans are drawn from ``seed`` inside a forked RNG, so the score is
+    a function of the weights alone (comparable from one validation to the next, for keeping the
+    best) and the training loop's random stream is left as it was."""
+    with torch.random.fork_rng():
+        torch.manual_seed(seed)
+        losses = [float(loss_module(batch)["loss_imitation"].detach()) for batch in batches]
     return sum(losses) / len(losses)
 
 
+class TrainingDivergedError(RunStoppedError):
+    """``trainer.max_skipped_updates`` consecutive updates had a non-finite loss or gradient."""
+
+
+def update_is_finite(losses: TensorDictBase, grad_norm: torch.Tensor) -> bool:
+    """Whether an update may be applied: every entry of the loss module's output (the imitation loss
+    and the planning-loss diagnostics, which a non-finite latent makes non-finite too) and the total
+    gradient norm (``clip_grad_norm_``'s return value, non-finite if any gradient is) are finite.
+
+    One ``torch.isfinite(...).all()`` over a handful of scalars: a single host sync per update.
+
+    Examples:
+        >>> import torch
+        >>> from tensordict import TensorDict
+        >>> update_is_finite(TensorDict({"loss_imitation": torch.tensor(0.5)}), torch.tensor(1.0))
+        True
+        >>> update_is_finite(TensorDict({"loss_imitation": torch.tensor(0.5)}), torch.tensor(float("nan")))
+        False
+    """
+    values = [value.detach().reshape(-1).float() for value in losses.values(include_nested=True, leaves_only=True)]
+    values.append(grad_norm.detach().reshape(-1).float())
+    return bool(torch.isfinite(torch.cat(values)).all())
+
+
+def _first_difference(saved: Any, current: Any, prefix: str = "") -> str | None:
+    if isinstance(saved, dict) and isinstance(current, dict):
+        for key in sorted(set(saved) | set(current)):
+            found = _first_difference(saved.get(key), current.get(key), f"{prefix}.{key}" if prefix else str(key))
+            if found:
+                return found
+        return None
+    return None if saved == current else f"{prefix}={saved!r} in the checkpoint, {current!r} in this config"
+
+
+def _check_resumable(path: Path, saved_config: dict[str, Any], model_config: dict[str, Any]) -> None:
+    """A resumed run must build the model the checkpoint holds."""
+    current = json.loads(json.dumps(model_config))  # the checkpoint stores JSON (tuples as lists)
+    difference = _first_difference({k: saved_config.get(k) for k in current}, current)
+    if difference:
+        raise CheckpointMismatchError(
+            f"cannot resume from {path}: {difference}; use another out_dir or the checkpoint's config"
+        )
+
+
+def _make_logger(cfg: DictConfig, resumed_at: int):
+    """The configured logger, continuing a resumed run's logs where it can.
+
+    * CSV: the same files, appended to; rows a killed run logged after its last checkpoint (steps
+      ``>= resumed_at``, which this run logs again) are dropped first.
+    * TensorBoard: a new events file in the same folder; the steps continue from ``resumed_at``.
+    * wandb: runs here are offline, and offline runs cannot be resumed (DESIGN.md), so a resumed
+      run logs to a new offline run named ``<exp_name>-resumed-u<resumed_at>``: the name links it to
+      the first run, and its steps continue from ``resumed_at``.
+    """
+    target = str(cfg.logger.get("_target_", ""))
+    if resumed_at and target.endswith("WandbLogger"):
+        logger = instantiate(cfg.logger, exp_name=f"{cfg.logger.exp_name}-resumed-u{resumed_at}")
+    else:
+        logger = instantiate(cfg.logger)
+    if isinstance(logger, CSVLogger):  # also at 0: a run killed before its first checkpoint
+        _truncate_csv_logs(Path(logger.experiment.log_dir) / "scalars", resumed_at)
+    return logger
+
+
+def _truncate_csv_logs(scalars_dir: Path, first_step: int) -> None:
+    """Drops rows with step ``>= first_step`` (and a line a kill cut short) from every CSV file."""
+    for path in scalars_dir.rglob("*.csv"):
+        kept = []
+        for line in path.read_text().splitlines():
+            step, _, value = line.partition(",")
+            try:
+                if int(step) < first_step:
+                    float(value)
+                    kept.append(line + "\n")
+            except ValueError:
+                continue
+        tmp = path.with_suffix(".csv.tmp")
+        tmp.write_text("".join(kept))
+        os.replace(tmp, path)
+
+
 def train(cfg: DictConfig) -> dict[str, Any]:
-    """Runs the training loop of ``cfg`` and returns a summary (paths and the best validation loss)."""
+    """Runs the training loop of ``cfg`` (resuming from ``<out_dir>/checkpoints/latest`` if there is
+    one) and returns a summary (paths and the best validation loss).
+
+    Raises:
+        TrainingDivergedError: ``trainer.max_skipped_updates`` consecutive non-finite updates.
+        CheckpointCorruptError, CheckpointMismatchError: a ``latest`` checkpoint that cannot be
+            resumed from.
+    """
     start = time.time()
     spec = get_task(cfg.env.task)
     out_dir = Path(cfg.out_dir)
@@ -90,15 +211,23 @@ def train(cfg: DictConfig) -> dict[str, Any]:
         final_goal_fraction=cfg.trainer.final_goal_fraction,
     )
     val_batches = _validation_batches(dataset, cfg)
-    logger = instantiate(cfg.logger)
     model_config = _model_config(cfg)
 
-    progress = {"update": 0, "best_val_loss": math.inf, "best_update": -1}
-    if (ckpt_dir / "latest" / "manifest.json").is_file():
-        progress = load_progress(ckpt_dir / "latest", planner, optimizer)
-        print(f"resuming from {ckpt_dir / 'latest'} at update {progress['update']}")
+    progress = {"update": 0, "best_val_loss": math.inf, "best_update": -1, "skipped_updates": 0, "skip_streak": 0}
+    recover_checkpoint(ckpt_dir / "best")
+    latest = recover_checkpoint(ckpt_dir / "latest")  # finishes a save a kill interrupted
+    if latest is not None:
+        saved_config, saved_progress = load_metadata(latest)
+        _check_resumable(latest, saved_config, model_config)
+        progress.update(saved_progress)
+    logger = _make_logger(cfg, progress["update"])
+    if latest is not None:
+        # Last before the loop: this also restores the RNG states saved after that validation.
+        progress.update(load_progress(latest, planner, optimizer))
+        print(f"resuming from {latest} at update {progress['update']}")
 
     total = cfg.trainer.total_updates
+    max_skipped = cfg.trainer.max_skipped_updates
     bar = tqdm(range(progress["update"], total), initial=progress["update"], total=total, desc="train", dynamic_ncols=True, mininterval=2.0)
     for update in bar:
         batch = sampler.sample(update)
@@ -108,19 +237,38 @@ def train(cfg: DictConfig) -> dict[str, Any]:
         grad_norm = torch.nn.utils.clip_grad_norm_(
             loss_module.parameters(), cfg.trainer.max_grad_norm if cfg.trainer.max_grad_norm else math.inf
         )
-        optimizer.step()
+        if update_is_finite(out, grad_norm):
+            optimizer.step()
+            progress["skip_streak"] = 0
+        else:
+            optimizer.zero_grad(set_to_none=True)
+            progress["skipped_updates"] += 1
+            progress["skip_streak"] += 1
+            if update % cfg.trainer.log_every:  # else it is logged with the other scalars below
+                logger.log_scalar("train/skipped_updates", progress["skipped_updates"], step=update)
+            if progress["skip_streak"] == 1:
+                bar.write(f"update {update}: non-finite loss or gradient, update skipped")
 
         if update % cfg.trainer.log_every == 0:
             scalars = {f"train/{key}": float(value.detach()) for key, value in out.items()}
             scalars["train/grad_norm"] = float(grad_norm)
             scalars["train/mean_horizon"] = float(batch["horizon"].float().mean())
+            scalars["train/skipped_updates"] = float(progress["skipped_updates"])
             for key, value in scalars.items():
                 logger.log_scalar(key, value, step=update)
             bar.set_postfix(loss=f"{scalars['train/loss_imitation']:.3f}",
                             plan=f"{scalars['train/plan_loss_first']:.1f}->{scalars['train/plan_loss_last']:.1f}")
 
+        if progress["skip_streak"] >= max_skipped:
+            kept = (f"the last good checkpoint is {ckpt_dir / 'latest'} (update {progress['update']})"
+                    if (ckpt_dir / "latest").exists() else "no checkpoint was written before")
+            raise TrainingDivergedError(
+                f"training stopped at update {update}: {progress['skip_streak']} consecutive updates had a "
+                f"non-finite loss or gradient (trainer.max_skipped_updates={max_skipped}); {kept}"
+            )
+
         if (update + 1) % cfg.trainer.val_every == 0 or update + 1 == total:
-            val_loss = validate(loss_module, val_batches)
+            val_loss = validate(loss_module, val_batches, seed=cfg.seed + 1)
             logger.log_scalar("val/loss_imitation", val_loss, step=update)
             progress["update"] = update + 1
             if val_loss < progress["best_val_loss"]:
@@ -134,12 +282,14 @@ def train(cfg: DictConfig) -> dict[str, Any]:
         "best_val_loss": progress["best_val_loss"],
         "best_update": progress["best_update"],
         "updates": total,
+        "skipped_updates": progress["skipped_updates"],
         "train_wall_s": round(time.time() - start, 1),
     }
 
 
-@hydra.main(config_path=config_dir(), config_name="upn_point", version_base="1.3")
+@entry_point("upn_point")
 def main(cfg: DictConfig) -> None:
+    validate_train_config(cfg)
     start = time.time()
     summary = train(cfg)
     planner, config = load_planner(summary["best_checkpoint"], optim_steps=int(cfg.eval.plan_steps))

@@ -1,0 +1,229 @@
+"""Bad configs and inputs: one ``error:`` line naming the key or file, exit status 2, for every CLI."""
+from __future__ import annotations
+
+import shutil
+import sys
+
+import pytest
+from hydra import compose, initialize_config_dir
+from omegaconf import OmegaConf
+
+from reliability_support import TINY, compose_train, run_clis
+import upn_trl.cli as cli
+from upn_trl.builders import build_planner
+from upn_trl.checkpoint import save_checkpoint
+from upn_trl.config_checks import ConfigError, validate_collect_config, validate_evaluate_config, validate_train_config
+from upn_trl.collect import main as collect_main
+from upn_trl.config_path import CONFIG_DIR, config_dir
+from upn_trl.evaluate import main as evaluate_main
+from upn_trl.train import main as train_main
+
+
+def _compose(name, *overrides):
+    with initialize_config_dir(config_dir=config_dir(), version_base="1.3"):
+        return compose(name, overrides=list(overrides))
+
+
+# ---------------------------------------------------------------- the checks, in process (fast)
+
+@pytest.mark.parametrize("name", sorted(p.stem for p in CONFIG_DIR.glob("upn_*.yaml")))
+def test_shipped_train_configs_pass(name):
+    validate_train_config(_compose(name))
+
+
+@pytest.mark.parametrize("name", sorted(p.stem for p in CONFIG_DIR.glob("collect_*.yaml")))
+def test_shipped_collect_configs_pass(name):
+    validate_collect_config(_compose(name))
+
+
+def test_shipped_evaluate_config_passes():
+    validate_evaluate_config(_compose("evaluate", "checkpoint=outputs/x/checkpoints/best"))
+
+
+@pytest.mark.parametrize(
+    "override, message",
+    [
+        ("planner.planning_horizon=0", "planner.planning_horizon=0: must be >= 1"),
+        ("planner.optim_steps=0", "planner.optim_steps=0: must be >= 1"),
+        ("planner.step_sizes=[0.5,-0.25]", "planner.step_sizes=[0.5, -0.25]: expected a non-empty list of positive"),
+        ("planner.step_sizes=[]", "planner.step_sizes=[]: expected a non-empty list"),
+        ("planner.huber_delta=0", "planner.huber_delta=0: must be > 0"),
+        ("planner.impl=slow", "planner.impl='slow': must be one of"),
+        ("env.image_size=43", "env.image_size=43: must be >= 44"),
+        ("env.image_size=64.0", "env.image_size=64.0: expected an integer"),
+        ("env.task=point_xyz", "env.task='point_xyz': unknown task; known tasks: point_fovg"),
+        ("env.renderer=vulkan", "env.renderer='vulkan': must be one of 'opencv', 'mujoco'"),
+        ("trainer.batch_size=0", "trainer.batch_size=0: must be >= 1"),
+        ("trainer.batch_size=abc", "trainer.batch_size='abc': expected an integer"),
+        ("trainer.batch_size=true", "trainer.batch_size=True: expected an integer"),
+        ("trainer.lr=-1e-3", "trainer.lr=-0.001: must be > 0"),
+        ("trainer.lr=fast", "trainer.lr='fast': expected a number"),
+        ("trainer.max_grad_norm=0", "trainer.max_grad_norm=0: must be > 0"),
+        ("trainer.final_goal_fraction=1.5", "trainer.final_goal_fraction=1.5: must be <= 1"),
+        ("trainer.val_every=0", "trainer.val_every=0: must be >= 1"),
+        ("trainer.max_skipped_updates=0", "trainer.max_skipped_updates=0: must be >= 1"),
+        ("data.num_demos=0", "data.num_demos=0: must be >= 1"),
+        ("data.num_val_demos=0", "data.num_val_demos=0: must be >= 1"),
+        ("eval.episodes=0", "eval.episodes=0: must be >= 1"),
+        ("seed=-1", "seed=-1: must be >= 0"),
+        ("+trainer.lr_decay=0.5", "trainer.lr_decay: unknown key"),
+        ("+extra=1", "extra: unknown key"),
+        ("~trainer.max_skipped_updates", "trainer.max_skipped_updates: missing from the config"),
+    ],
+)
+def test_train_config_errors_name_the_key(override, message):
+    with pytest.raises(ConfigError) as info:
+        validate_train_config(compose_train(override))
+    assert str(info.value).startswith(message) and "\n" not in str(info.value)
+
+
+@pytest.mark.parametrize(
+    "override, message",
+    [
+        ("episodes=0", "episodes=0: must be >= 1"),
+        ("plan_steps=-1", "plan_steps=-1: must be >= 0"),
+        ("sampling.top_k=300", "sampling.top_k=300: must be <= sampling.num_candidates (256)"),
+        ("split=dev", "split='dev': must be one of 'train', 'val', 'test'"),
+        ("baselines=maybe", "baselines='maybe': expected true or false"),
+    ],
+)
+def test_evaluate_config_errors_name_the_key(override, message):
+    with pytest.raises(ConfigError) as info:
+        validate_evaluate_config(_compose("evaluate", "checkpoint=x", override))
+    assert str(info.value).startswith(message)
+
+
+def test_evaluate_planner_choice():
+    # Set after composing: on the command line ``planner=...`` names the planner config group.
+    cfg = _compose("evaluate", "checkpoint=x")
+    cfg.planner = "random"
+    with pytest.raises(ConfigError, match=r"^planner='random': must be one of 'gdp', 'cem', 'mppi'"):
+        validate_evaluate_config(cfg)
+
+
+def test_evaluate_needs_a_checkpoint():
+    with pytest.raises(ConfigError, match=r"^checkpoint: missing mandatory value"):
+        validate_evaluate_config(_compose("evaluate"))
+
+
+@pytest.mark.parametrize(
+    "override, message",
+    [
+        ("num_demos=0", "num_demos=0: must be >= 1"),
+        ("num_val_demos=-1", "num_val_demos=-1: must be >= 0"),
+        ("chunk_size=0", "chunk_size=0: must be >= 1"),
+        ("task=ant", "task='ant': unknown task"),
+    ],
+)
+def test_collect_config_errors_name_the_key(override, message):
+    with pytest.raises(ConfigError) as info:
+        validate_collect_config(_compose("collect_point_fovg", override))
+    assert str(info.value).startswith(message)
+
+
+# ---------------------------------------------------------------- through the CLIs
+
+@pytest.fixture(scope="module")
+def broken(tiny_data, tmp_path_factory):
+    """A dataset with one flipped byte and a checkpoint with one truncated file."""
+    root = tmp_path_factory.mktemp("bad_inputs")
+    corrupt_data = root / "corrupt_data"
+    shutil.copytree(tiny_data, corrupt_data)
+    damaged_data = corrupt_data / "train" / "action.memmap"
+    data = bytearray(damaged_data.read_bytes())
+    data[len(data) // 2] ^= 0xFF
+    damaged_data.write_bytes(bytes(data))
+
+    ckpt = root / "checkpoints" / "best"
+    model = {"_target_": "upn_trl.modules.UPN", "latent_dim": 16, "action_embed_dim": 8, "bias_transform_dim": 4}
+    planner_cfg = {"_target_": "upn_trl.modules.GDPPlannerModule", "planning_horizon": 3, "optim_steps": 1}
+    planner = build_planner(OmegaConf.create(model), OmegaConf.create(planner_cfg), task="point_fovg", image_size=48)
+    save_checkpoint(ckpt, planner, {"task": "point_fovg", "image_size": 48, "max_episode_steps": 4,
+                                    "model": model, "planner": planner_cfg})
+    damaged_ckpt = max(ckpt.rglob("*.memmap"), key=lambda p: p.stat().st_size)
+    damaged_ckpt.write_bytes(damaged_ckpt.read_bytes()[:-4])
+    return {"root": root, "data": corrupt_data, "damaged_data": damaged_data, "ckpt": ckpt,
+            "damaged_ckpt": damaged_ckpt, "missing": root / "nope"}
+
+
+def _call(main, *argv, monkeypatch, capsys):
+    """Runs an entry point in this process exactly as ``python -m upn_trl.<verb> argv`` would
+    (the modules' ``__main__`` block only calls ``main()``); returns (exit status, stdout, stderr)."""
+    monkeypatch.setattr(sys, "argv", ["upn_trl", *argv])
+    monkeypatch.setenv("HYDRA_FULL_ERROR", "0")  # main() sets it; restored afterwards
+    monkeypatch.setattr(cli, "_SHOW_TRACEBACKS", False)
+    capsys.readouterr()
+    with pytest.raises(SystemExit) as info:
+        main()
+        raise SystemExit(0)
+    out, err = capsys.readouterr()
+    return info.value.code, out, err
+
+
+_CASES = {
+    "train: unknown key": (train_main, ("trainer.bacth_size=8",), "trainer.bacth_size"),
+    "train: unknown group option": (train_main, ("trainer=gpu",), "trainer"),
+    "train: malformed override": (train_main, ("trainer.batch_size=[",), "no viable alternative"),
+    "train: wrong type": (train_main, ("trainer.batch_size=abc",), "trainer.batch_size='abc': expected an integer"),
+    "train: impossible value": (train_main, ("planner.planning_horizon=0",), "planner.planning_horizon=0: must be >= 1"),
+    "train: negative step size": (train_main, ("planner.step_sizes=[0.5,-1]",), "planner.step_sizes=[0.5, -1]"),
+    "train: image too small": (train_main, ("env.image_size=32",), "env.image_size=32: must be >= 44"),
+    "train: unknown task": (train_main, ("env.task=point_xyz",), "env.task='point_xyz': unknown task"),
+    "train: zero batch": (train_main, ("trainer.batch_size=0",), "trainer.batch_size=0: must be >= 1"),
+    "train: bad _target_": (train_main, ("model._target_=nope.UPN",), "model._target_='nope.UPN': cannot be imported"),
+    "train: corrupt dataset": (train_main, ("{tiny}", "data.dir={data}"), "{damaged_data}: sha256"),
+    "evaluate: no checkpoint given": (evaluate_main, (), "checkpoint: missing mandatory value"),
+    "evaluate: missing checkpoint": (evaluate_main, ("checkpoint={missing}",), "checkpoint not found: {missing}"),
+    "evaluate: corrupt checkpoint": (evaluate_main, ("checkpoint={ckpt}", "episodes=1", "baselines=false"),
+                                     "{damaged_ckpt}: "),
+    "evaluate: zero episodes": (evaluate_main, ("checkpoint={ckpt}", "episodes=0"), "episodes=0: must be >= 1"),
+    "evaluate: wrong type": (evaluate_main, ("checkpoint={ckpt}", "plan_steps=many"), "plan_steps='many': expected an integer"),
+    "collect: negative demos": (collect_main, ("num_demos=-5",), "num_demos=-5: must be >= 1"),
+    "collect: unknown task": (collect_main, ("task=ant",), "task='ant': unknown task"),
+    "collect: unknown key": (collect_main, ("num_demo=5",), "num_demo"),
+    "collect: existing out_dir": (collect_main, ("out_dir={data}",), "{data}"),
+}
+
+
+@pytest.mark.parametrize("case", list(_CASES))
+def test_cli_input_error_is_one_line_with_status_2(case, broken, tmp_path, monkeypatch, capsys):
+    main, argv, needle = _CASES[case]
+    monkeypatch.chdir(tmp_path)
+    names = {**broken, "tiny": " ".join(TINY)}
+    argv = [a.format(**names) for a in argv]
+    argv = [piece for a in argv for piece in (a.split(" ") if a == names["tiny"] else [a])]
+    if main is not evaluate_main:
+        argv.append(f"out_dir={tmp_path / 'out'}") if not any(a.startswith("out_dir=") for a in argv) else None
+    code, _, err = _call(main, *argv, monkeypatch=monkeypatch, capsys=capsys)
+    lines = err.strip().splitlines()
+    assert code == 2, err[-3000:]
+    assert len(lines) == 1 and lines[0].startswith("error: "), err[-3000:]
+    assert needle.format(**names) in lines[0]
+
+
+@pytest.mark.parametrize("main, groups", [
+    (train_main, ("env", "model", "planner", "loss", "trainer", "logger")),
+    (evaluate_main, ("env", "planner")),
+    (collect_main, ("env",)),
+])
+def test_help_lists_the_config_groups(main, groups, tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    code, out, _ = _call(main, "--help", monkeypatch=monkeypatch, capsys=capsys)
+    assert code == 0
+    assert "== Configuration groups ==" in out
+    for group in groups:
+        assert f"\n{group}: " in out
+
+
+def test_real_processes_exit_2_with_one_line(broken):
+    """The same through ``python -m`` (the in-process tests above cover the cases)."""
+    root = broken["root"]
+    results = run_clis({
+        "train": ("upn_trl.train", "planner.planning_horizon=0", f"out_dir={root / 'out'}"),
+        "train (Hydra's own error)": ("upn_trl.train", "trainer.bacth_size=8", f"out_dir={root / 'out'}"),
+        "evaluate": ("upn_trl.evaluate", f"checkpoint={broken['missing']}"),
+        "collect": ("upn_trl.collect", "num_demos=-5", f"out_dir={root / 'demos'}"),
+    }, cwd=root)
+    for name, result in results.items():
+        lines = result.stderr.strip().splitlines()
+        assert result.returncode == 2 and len(lines) == 1 and lines[0].startswith("error: "), (name, result.stderr[-3000:])

@@ -1,0 +1,109 @@
+"""Non-finite latents, losses or gradients: the update is skipped and counted; a streak stops the run."""
+from __future__ import annotations
+
+import math
+
+import pytest
+import torch
+from tensordict import TensorDict
+
+import upn_trl.train as train_module
+from reliability_support import TINY, compose_train
+from upn_trl.checkpoint import load_metadata, load_planner, load_progress
+from upn_trl.cli import EXIT_RUN_STOPPED, RunStoppedError, _reported
+from upn_trl.data import DemoSampler
+from upn_trl.train import TrainingDivergedError, train, update_is_finite
+
+NAN = float("nan")
+
+
+@pytest.mark.parametrize(
+    "losses, grad_norm, finite",
+    [
+        ({"loss_imitation": 0.3, "plan_loss_first": 2.0, "plan_loss_last": 1.0}, 0.7, True),
+        ({"loss_imitation": NAN, "plan_loss_first": 2.0, "plan_loss_last": 1.0}, 0.7, False),
+        ({"loss_imitation": 0.3, "plan_loss_first": math.inf, "plan_loss_last": 1.0}, 0.7, False),  # latent blew up
+        ({"loss_imitation": 0.3, "plan_loss_first": 2.0, "plan_loss_last": 1.0}, NAN, False),  # one NaN gradient
+        ({"loss_imitation": 0.3, "plan_loss_first": 2.0, "plan_loss_last": 1.0}, -math.inf, False),
+    ],
+)
+def test_update_is_finite(losses, grad_norm, finite):
+    out = TensorDict({k: torch.tensor(v) for k, v in losses.items()}, batch_size=[])
+    assert update_is_finite(out, torch.tensor(grad_norm)) is finite
+
+
+def test_clip_grad_norm_reports_one_nonfinite_gradient():
+    """What the guard relies on: the total norm is non-finite if any single gradient is."""
+    a, b = torch.nn.Parameter(torch.ones(3)), torch.nn.Parameter(torch.ones(2))
+    a.grad, b.grad = torch.ones(3), torch.tensor([1.0, NAN])
+    assert not torch.isfinite(torch.nn.utils.clip_grad_norm_([a, b], 1.0))
+
+
+class _PoisonedSampler(DemoSampler):
+    """Training batches whose joint_state is NaN at the chosen update indices (validation batches
+    use indices 0 .. val_batches-1 and stay clean)."""
+
+    poisoned: set[int] | range = set()
+
+    def sample(self, update_index):
+        batch = super().sample(update_index)
+        if update_index in self.poisoned:
+            batch["joint_state"] = torch.full_like(batch["joint_state"], NAN)
+        return batch
+
+
+def _run(tmp_path, data, monkeypatch, poisoned, *extra):
+    monkeypatch.setattr(_PoisonedSampler, "poisoned", poisoned)
+    monkeypatch.setattr(train_module, "DemoSampler", _PoisonedSampler)
+    cfg = compose_train(*TINY, f"out_dir={tmp_path / 'run'}", f"data.dir={data}", *extra)
+    return cfg, tmp_path / "run" / "checkpoints"
+
+
+def _csv(tmp_path, name):
+    (path,) = (tmp_path / "run" / "logs").rglob(f"train/{name}.csv")
+    return [tuple(float(x) for x in line.split(",")) for line in path.read_text().splitlines()]
+
+
+def test_nan_batches_are_skipped_and_counted(tiny_data, tmp_path, monkeypatch):
+    # log_every=2: the skips at odd updates are logged when they happen, the count at even ones
+    cfg, ckpts = _run(tmp_path, tiny_data, monkeypatch, {1, 3}, "trainer.total_updates=4", "trainer.log_every=2")
+    summary = train(cfg)
+    assert summary["skipped_updates"] == 2
+    assert _csv(tmp_path, "skipped_updates") == [(0, 0), (1, 1), (2, 1), (3, 2)]
+    _, progress = load_metadata(ckpts / "latest")
+    assert progress["update"] == 4 and progress["skipped_updates"] == 2
+    # Skipped updates took no optimiser step: Adam counted 2 steps in 4 updates.
+    planner, _ = load_planner(ckpts / "latest")
+    optimizer = torch.optim.Adam(planner.upn.parameters())
+    load_progress(ckpts / "latest", planner, optimizer)
+    assert {int(state["step"]) for state in optimizer.state.values()} == {2}
+    assert all(torch.isfinite(p).all() for p in planner.upn.parameters())
+
+
+def test_persistent_nans_stop_the_run_and_keep_the_last_good_checkpoint(tiny_data, tmp_path, monkeypatch):
+    cfg, ckpts = _run(tmp_path, tiny_data, monkeypatch, range(2, 10**6), "trainer.max_skipped_updates=3")
+    with pytest.raises(TrainingDivergedError) as info:
+        train(cfg)
+    message = str(info.value)
+    assert "\n" not in message and "3 consecutive updates" in message and "max_skipped_updates=3" in message
+    assert "training stopped at update 4" in message and f"{ckpts / 'latest'} (update 4)" in message
+    # The validation after update 3 fell inside the streak (updates 2, 3, 4): the 'latest' it saved
+    # holds the last good weights, those of update 2, as no step was taken since; 'best' is still
+    # the update-2 one (the same weights score the same).
+    _, progress = load_metadata(ckpts / "latest")
+    assert progress["update"] == 4 and progress["skip_streak"] == 2 and progress["skipped_updates"] == 2
+    assert progress["best_update"] == 2
+    latest, _ = load_planner(ckpts / "latest")
+    best, _ = load_planner(ckpts / "best")
+    for a, b in zip(latest.upn.parameters(), best.upn.parameters()):
+        assert torch.equal(a, b) and torch.isfinite(a).all()
+    assert [v for _, v in _csv(tmp_path, "skipped_updates")][-1] == 3
+
+
+def test_stopped_run_exits_with_status_3_and_one_line(capsys):
+    with pytest.raises(SystemExit) as info, _reported():
+        raise TrainingDivergedError("training stopped at update 7: 3 consecutive updates had a non-finite loss")
+    assert info.value.code == EXIT_RUN_STOPPED == 3
+    assert issubclass(TrainingDivergedError, RunStoppedError)
+    err = capsys.readouterr().err
+    assert err == "error: training stopped at update 7: 3 consecutive updates had a non-finite loss\n"
