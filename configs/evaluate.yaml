@@ -1,7 +1,7 @@
 # python -m upn_trl.evaluate checkpoint=outputs/upn_point-s0/checkpoints/best plan_steps=40 episodes=200
 checkpoint: ???               # a checkpoint directory written by upn_trl.train
 plan_steps: null              # test-time planning updates (null: as trained)
-planner: gdp                  # gdp | cem | mppi (TorchRL's sampling planners on the same latent model)
+method: gdp                   # gdp | cem | mppi (TorchRL's sampling planners on the same latent model)
 sampling:                     # cem / mppi only
   num_candidates: 256
   top_k: 32

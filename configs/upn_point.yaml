@@ -1,7 +1,7 @@
 # python -m upn_trl.train                       (the README's main job: this config, no overrides)
 # python -m upn_trl.train --config-name upn_point trainer.total_updates=500 ...
 #
-# Sized for a 2-core CPU: 64x64 images, plan horizon 16, 8 planning updates, batch 64.
+# Sized for a 2-core CPU: the paper's 84x84 images, plan horizon 16, 8 planning updates, batch 64.
 # The paper's sizes are in upn_point_paper.yaml.
 defaults:
   - env: point_fovg

@@ -81,10 +81,10 @@ def test_evaluate_cli_with_more_plan_steps(trained):
 @pytest.mark.parametrize("planner", ["cem", "mppi"])
 def test_evaluate_cli_with_torchrl_sampling_planners(trained, planner):
     root, _ = trained
-    result = _run("upn_trl.evaluate", f"checkpoint={root}/run/checkpoints/best", f"planner={planner}", "plan_steps=2",
+    result = _run("upn_trl.evaluate", f"checkpoint={root}/run/checkpoints/best", f"method={planner}", "plan_steps=2",
                   "episodes=2", "max_episode_steps=3", "baselines=false", "sampling.num_candidates=8",
                   "sampling.top_k=2", f"out_dir={root}/eval", cwd=root)
     assert result.returncode == 0, result.stderr[-3000:]
     summary = json.loads(result.stdout.strip().splitlines()[-1])
-    assert summary["planner"] == planner
+    assert summary["method"] == planner
     assert 0.0 <= summary["upn"]["success_rate"] <= 1.0

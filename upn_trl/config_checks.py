@@ -193,7 +193,8 @@ def validate_train_config(cfg: DictConfig) -> None:
 
     _known_keys(cfg, "trainer", ("batch_size", "lr", "max_grad_norm", "total_updates", "val_every",
                                  "val_batches", "curriculum_updates", "poisson_rate", "final_goal_fraction",
-                                 "log_every", "max_skipped_updates"))
+                                 "log_every", "max_skipped_updates", "num_threads"))
+    _int(cfg, "trainer.num_threads", min=1)
     _int(cfg, "trainer.batch_size", min=1)
     _number(cfg, "trainer.lr", gt=0)
     _number(cfg, "trainer.max_grad_norm", gt=0, nullable=True)
@@ -226,11 +227,11 @@ def validate_evaluate_config(cfg: DictConfig) -> None:
     Raises:
         ConfigError: naming the first unknown key, missing key, wrong type or impossible value.
     """
-    _known_keys(cfg, None, ("checkpoint", "plan_steps", "planner", "sampling", "impl", "episodes", "split",
+    _known_keys(cfg, None, ("checkpoint", "plan_steps", "method", "sampling", "impl", "episodes", "split",
                             "seed", "max_episode_steps", "baselines", "gif_episodes", "out_dir"))
     _string(cfg, "checkpoint")
     _int(cfg, "plan_steps", min=0, nullable=True)
-    _choice(cfg, "planner", ("gdp", "cem", "mppi"))
+    _choice(cfg, "method", ("gdp", "cem", "mppi"))
     _known_keys(cfg, "sampling", ("num_candidates", "top_k"))
     _int(cfg, "sampling.num_candidates", min=1)
     _int(cfg, "sampling.top_k", min=1)

@@ -109,16 +109,16 @@ SAMPLING_PLANNERS = {"cem": latent_cem_policy, "mppi": latent_mppi_policy}
 
 def policy_from_checkpoint(cfg: DictConfig):
     """The policy to evaluate: the checkpoint's GDP planner, or TorchRL's CEM / MPPI planner on the
-    same latent model (``planner=cem|mppi``), with ``plan_steps`` optimisation steps."""
+    same latent model (``method=cem|mppi``), with ``plan_steps`` optimisation steps."""
     overrides = {"impl": cfg.impl} if cfg.impl else {}
     if cfg.plan_steps is not None:
         overrides["optim_steps"] = int(cfg.plan_steps)
     planner, config = load_planner(cfg.checkpoint, **overrides)
-    if cfg.planner == "gdp":
+    if cfg.method == "gdp":
         return planner, config, planner.optim_steps
-    if cfg.planner not in SAMPLING_PLANNERS:
-        raise ValueError(f"planner must be one of gdp, {', '.join(SAMPLING_PLANNERS)}; got {cfg.planner!r}")
-    policy = SAMPLING_PLANNERS[cfg.planner](
+    if cfg.method not in SAMPLING_PLANNERS:
+        raise ValueError(f"method must be one of gdp, {', '.join(SAMPLING_PLANNERS)}; got {cfg.method!r}")
+    policy = SAMPLING_PLANNERS[cfg.method](
         planner.upn, planning_horizon=planner.planning_horizon, optim_steps=planner.optim_steps,
         huber_delta=planner.huber_delta, **cfg.sampling,
     )
@@ -131,7 +131,7 @@ def main(cfg: DictConfig) -> None:
     torch.manual_seed(cfg.seed)
     policy, config, plan_steps = policy_from_checkpoint(cfg)
     out_dir = Path(cfg.out_dir or Path(cfg.checkpoint).parent / "eval")
-    tag = f"{cfg.split}-{cfg.planner}-steps{plan_steps}"
+    tag = f"{cfg.split}-{cfg.method}-steps{plan_steps}"
     results = evaluate(
         policy,
         config["task"],
@@ -144,7 +144,7 @@ def main(cfg: DictConfig) -> None:
         gif_episodes=cfg.gif_episodes,
         split=cfg.split,
     )
-    results["planner"] = cfg.planner
+    results["method"] = cfg.method
     results["plan_steps"] = plan_steps
     write_json(results, out_dir / f"{tag}.json")
     print(json.dumps(results))

@@ -290,6 +290,7 @@ def train(cfg: DictConfig) -> dict[str, Any]:
 @entry_point("upn_point")
 def main(cfg: DictConfig) -> None:
     validate_train_config(cfg)
+    torch.set_num_threads(cfg.trainer.num_threads)
     start = time.time()
     summary = train(cfg)
     planner, config = load_planner(summary["best_checkpoint"], optim_steps=int(cfg.eval.plan_steps))

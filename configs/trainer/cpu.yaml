@@ -1,8 +1,8 @@
-# Sized to finish the README's main job in about ten minutes on 2 CPU cores.
+# Sized to finish the README's main job in under 15 minutes on a 2-core CPU.
 batch_size: 64
-lr: 5.0e-4
+lr: 3.0e-4                     # the paper's; 5e-4 diverged once here
 max_grad_norm: 1.0            # outer gradient-norm clip; without it a prototype diverged (DESIGN.md)
-total_updates: 3000
+total_updates: 3500
 val_every: 250                # validate on held-out demos and keep the best checkpoint
 val_batches: 4
 curriculum_updates: 1000      # Poisson-skewed short horizons for these updates, then uniform
@@ -10,3 +10,4 @@ poisson_rate: 3.0
 final_goal_fraction: 0.5      # samples whose goal is the demo's end, beyond the 16-step horizon, as MPC meets it at test time
 log_every: 25
 max_skipped_updates: 20       # consecutive non-finite updates (skipped, no optimiser step) before the run stops
+num_threads: 1                # the update is thousands of small ops: 2 OpenMP threads gain little and collapse (10-50x) when another process takes a core

@@ -10,3 +10,4 @@ poisson_rate: 10.0
 final_goal_fraction: 0.0      # the paper's horizons cover whole demos
 log_every: 100
 max_skipped_updates: 20       # consecutive non-finite updates (skipped, no optimiser step) before the run stops
+num_threads: 8

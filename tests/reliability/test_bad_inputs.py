@@ -93,11 +93,9 @@ def test_evaluate_config_errors_name_the_key(override, message):
     assert str(info.value).startswith(message)
 
 
-def test_evaluate_planner_choice():
-    # Set after composing: on the command line ``planner=...`` names the planner config group.
-    cfg = _compose("evaluate", "checkpoint=x")
-    cfg.planner = "random"
-    with pytest.raises(ConfigError, match=r"^planner='random': must be one of 'gdp', 'cem', 'mppi'"):
+def test_evaluate_method_choice():
+    cfg = _compose("evaluate", "checkpoint=x", "method=random")
+    with pytest.raises(ConfigError, match=r"^method='random': must be one of 'gdp', 'cem', 'mppi'"):
         validate_evaluate_config(cfg)
 
 
