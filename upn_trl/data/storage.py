@@ -69,12 +69,9 @@ class DatasetFormatError(ValueError):
     """The dataset was written in a format version this code does not read."""
 
 
-def _sha256(path: Path, block_size: int = 1 << 22) -> str:
-    digest = hashlib.sha256()
+def _sha256(path: Path) -> str:
     with open(path, "rb") as stream:
-        while block := stream.read(block_size):
-            digest.update(block)
-    return digest.hexdigest()
+        return hashlib.file_digest(stream, "sha256").hexdigest()
 
 
 def _data_files(root: Path) -> list[Path]:
