@@ -2,7 +2,7 @@
 batch_size: 64
 lr: 3.0e-4                     # the paper's; 5e-4 diverged once here
 max_grad_norm: 1.0            # outer gradient-norm clip; without it a prototype diverged (DESIGN.md)
-total_updates: 3500
+total_updates: 4500            # 3,500 gave 12% success, 4,500 gave 29%: the loss is still falling at the end
 val_every: 250                # validate on held-out demos and keep the best checkpoint
 val_batches: 4
 curriculum_updates: 1000      # Poisson-skewed short horizons for these updates, then uniform
