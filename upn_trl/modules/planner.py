@@ -154,14 +154,10 @@ class GDPPlannerModule(MPCPlannerBase):
 
     def full_plan(self, tensordict: TensorDictBase) -> torch.Tensor:
         """Encodes the observations of ``tensordict`` and returns the whole plan ``[*B, T, A]``."""
-        pixels = tensordict.get(self.pixels_key)
-        batch_shape = pixels.shape[:-3]
-        flat = lambda t, n: t.reshape(-1, *t.shape[len(batch_shape):]) if n else t  # noqa: E731
-        pixels = flat(pixels, True)
-        goal_pixels = flat(tensordict.get(self.goal_pixels_key), True)
-        joint_state = flat(tensordict.get(self.joint_state_key), True)
+        batch_shape = tensordict.get(self.pixels_key).shape[:-3]
         with torch.no_grad():
-            x0, x_goal = self.upn.encode(pixels, goal_pixels, joint_state)
+            x0, x_goal = self.upn.encode(*(tensordict.get(key) for key in self.in_keys))
+        x0, x_goal = x0.reshape(-1, x0.shape[-1]), x_goal.reshape(-1, x_goal.shape[-1])
         init_plan = self._warm_start_plan(tensordict, x0.shape[0], x0)
         plan = self.plan(x0, x_goal, horizon=self.planning_horizon, init_plan=init_plan, plan_length=self.planning_horizon)
         return plan.reshape(*batch_shape, self.planning_horizon, -1)

@@ -31,13 +31,9 @@ class LatentObservationEncoder(TensorDictModuleBase):
 
     @torch.no_grad()
     def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
-        pixels, goal_pixels, joint_state = (tensordict.get(key) for key in self.in_keys)
-        batch_shape = pixels.shape[:-3]
-        flat = lambda t, n: t.reshape(-1, *t.shape[n:])  # noqa: E731
-        latent, goal_latent = self.upn.encode(flat(pixels, len(batch_shape)), flat(goal_pixels, len(batch_shape)),
-                                              flat(joint_state, len(batch_shape)))
-        tensordict.set(self.out_keys[0], latent.reshape(*batch_shape, -1))
-        tensordict.set(self.out_keys[1], goal_latent.reshape(*batch_shape, -1))
+        latent, goal_latent = self.upn.encode(*(tensordict.get(key) for key in self.in_keys))
+        tensordict.set(self.out_keys[0], latent)
+        tensordict.set(self.out_keys[1], goal_latent)
         return tensordict
 
 

@@ -66,12 +66,14 @@ class UPN(nn.Module):
     def encode(
         self, pixels: torch.Tensor, goal_pixels: torch.Tensor, joint_state: torch.Tensor
     ) -> tuple[torch.Tensor, torch.Tensor]:
-        """Returns ``(x̂_t, x_g)``, both ``[B, latent_dim]``. Both images go through the same
-        encoder in one batched call."""
+        """Returns ``(x̂_t, x_g)``, both ``[*batch, latent_dim]`` for images ``[*batch, C, H, W]``.
+        Both images go through the same encoder in one batched call."""
         if pixels.shape != goal_pixels.shape:
             raise ValueError(
                 f"pixels {list(pixels.shape)} and goal_pixels {list(goal_pixels.shape)} must have the same shape"
             )
-        latents = self.encoder(torch.cat([pixels, goal_pixels], dim=0))
-        latent, goal_latent = latents.chunk(2, dim=0)
-        return self.projection(latent, joint_state), goal_latent
+        batch_shape = pixels.shape[:-3]
+        images = torch.cat([pixels.reshape(-1, *pixels.shape[-3:]), goal_pixels.reshape(-1, *pixels.shape[-3:])])
+        latent, goal_latent = self.encoder(images).chunk(2, dim=0)
+        latent = self.projection(latent, joint_state.reshape(-1, joint_state.shape[-1]))
+        return latent.reshape(*batch_shape, -1), goal_latent.reshape(*batch_shape, -1)
