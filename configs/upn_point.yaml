@@ -31,6 +31,6 @@ eval:
 hydra:
   run:
     dir: ${out_dir}
-  output_subdir: .hydra
+  output_subdir: .hydra/${now:%Y-%m-%d_%H-%M-%S_%f}   # one per start: a resumed or refused rerun never overwrites the first run's config record
   job:
     chdir: false

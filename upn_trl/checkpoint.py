@@ -37,6 +37,7 @@ from omegaconf import OmegaConf
 from torchrl.checkpoint import Checkpoint, GlobalRNGState
 
 from upn_trl.builders import build_planner
+from upn_trl.io import fsync
 from upn_trl.modules import GDPPlannerModule
 
 CHECKSUMS_NAME = "checksums.json"
@@ -64,19 +65,11 @@ def _files(root: Path) -> list[Path]:
     return sorted(p.relative_to(root) for p in root.rglob("*") if p.is_file() and p.name != CHECKSUMS_NAME)
 
 
-def _fsync(path: Path) -> None:
-    fd = os.open(path, os.O_RDONLY)
-    try:
-        os.fsync(fd)
-    finally:
-        os.close(fd)
-
-
 def _fsync_tree(root: Path) -> None:
     """fsync every file and folder below ``root`` (a power cut after the rename then cannot leave
     zero-filled pages behind the recorded checksums)."""
     for path in [*root.rglob("*"), root]:
-        _fsync(path)
+        fsync(path)
 
 
 def _remove(path: Path) -> None:
@@ -175,7 +168,7 @@ def save_checkpoint(
     if path.exists():
         os.replace(path, old)
     os.replace(new, path)
-    _fsync(path.parent)
+    fsync(path.parent)
     _remove(old)
     return path
 

@@ -193,10 +193,14 @@ def validate_train_config(cfg: DictConfig) -> None:
 
     _known_keys(cfg, "trainer", ("batch_size", "lr", "max_grad_norm", "total_updates", "val_every",
                                  "val_batches", "curriculum_updates", "poisson_rate", "final_goal_fraction",
-                                 "log_every", "max_skipped_updates", "num_threads"))
+                                 "log_every", "max_skipped_updates", "num_threads",
+                                 "lr_schedule", "warmup_updates", "final_lr_ratio", "checkpoint_every_s"))
     _int(cfg, "trainer.num_threads", min=1)
     _int(cfg, "trainer.batch_size", min=1)
     _number(cfg, "trainer.lr", gt=0)
+    _choice(cfg, "trainer.lr_schedule", ("constant", "cosine"), required=False)
+    _int(cfg, "trainer.warmup_updates", min=0, required=False)
+    _number(cfg, "trainer.final_lr_ratio", ge=0, le=1, required=False)
     _number(cfg, "trainer.max_grad_norm", gt=0, nullable=True)
     _int(cfg, "trainer.total_updates", min=1)
     _int(cfg, "trainer.val_every", min=1)
@@ -206,6 +210,7 @@ def validate_train_config(cfg: DictConfig) -> None:
     _number(cfg, "trainer.final_goal_fraction", ge=0, le=1)
     _int(cfg, "trainer.log_every", min=1)
     _int(cfg, "trainer.max_skipped_updates", min=1)
+    _number(cfg, "trainer.checkpoint_every_s", gt=0)
 
     _known_keys(cfg, "eval", ("episodes", "max_episode_steps", "plan_steps", "gif_episodes"))
     _int(cfg, "eval.episodes", min=1)

@@ -9,7 +9,6 @@ controller and a random policy run on the same tasks for reference.
 from __future__ import annotations
 
 import json
-import os
 import time
 from pathlib import Path
 from typing import Any
@@ -25,6 +24,7 @@ from upn_trl.cli import entry_point
 from upn_trl.config_checks import validate_evaluate_config
 from upn_trl.modules.sampling_planners import latent_cem_policy, latent_mppi_policy
 from upn_trl.envs import expert_rollout, greedy_rollout, make_env, sample_layouts
+from upn_trl.io import atomic_path, write_json  # noqa: F401  (write_json: results written here, importable from here)
 
 SUCCESS_RADIUS = 0.05
 
@@ -51,12 +51,9 @@ def save_rollout_gif(rollout: TensorDictBase, path: str | Path, num_episodes: in
     frames = torch.cat([pixels, goals], dim=-1)  # side by side
     frames = frames.permute(1, 0, 3, 4, 2)  # [T, k, H, 2W, 3]
     frames = frames.reshape(frames.shape[0], -1, *frames.shape[3:]).cpu().numpy().astype(np.uint8)
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_suffix(".tmp.gif")
-    imageio.mimsave(tmp, list(frames), duration=1.0 / fps, loop=0)
-    os.replace(tmp, path)
-    return path
+    with atomic_path(path) as tmp:
+        imageio.mimsave(tmp, list(frames), duration=1.0 / fps, loop=0)
+    return Path(path)
 
 
 def evaluate(
@@ -92,16 +89,6 @@ def evaluate(
     results["episodes"] = episodes
     results["eval_wall_s"] = round(time.time() - start, 1)
     return results
-
-
-def write_json(results: dict, path: str | Path) -> Path:
-    """Writes ``results`` as JSON atomically."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_suffix(".json.tmp")
-    tmp.write_text(json.dumps(results, indent=2))
-    os.replace(tmp, path)
-    return path
 
 
 SAMPLING_PLANNERS = {"cem": latent_cem_policy, "mppi": latent_mppi_policy}

@@ -14,7 +14,8 @@ checkpoints with RNG states, and ``torchrl.record.loggers`` chosen by ``logger=c
 
 Reliability:
 
-* Resume. ``checkpoints/latest`` (written every ``trainer.val_every`` updates, published atomically
+* Resume. ``checkpoints/latest`` (written every ``trainer.val_every`` updates and at least every
+  ``trainer.checkpoint_every_s`` seconds, published atomically
   and checksummed by :mod:`upn_trl.checkpoint`) holds the weights, the optimiser, the global RNG
   states and the progress (updates done, best validation loss, skipped updates). The sampler is a
   pure function of ``(seed, update index)``, so the update index is the whole curriculum position
@@ -34,7 +35,6 @@ from __future__ import annotations
 
 import json
 import math
-import os
 import time
 from pathlib import Path
 from typing import Any
@@ -59,7 +59,8 @@ from upn_trl.cli import RunStoppedError, entry_point
 from upn_trl.config_checks import validate_train_config
 from upn_trl.data import DemoSampler, ensure_dataset
 from upn_trl.envs import get_task
-from upn_trl.evaluate import evaluate, write_json
+from upn_trl.evaluate import evaluate
+from upn_trl.io import write_json, write_text
 
 
 def _model_config(cfg: DictConfig) -> dict[str, Any]:
@@ -98,6 +99,32 @@ def validate(loss_module, batches, seed: int) -> float:
         torch.manual_seed(seed)
         losses = [float(loss_module(batch)["loss_imitation"].detach()) for batch in batches]
     return sum(losses) / len(losses)
+
+
+def learning_rate(trainer_cfg: DictConfig, update: int) -> float:
+    """The learning rate for ``update``: a linear warm-up over ``warmup_updates``, then ``lr`` held
+    (``lr_schedule=constant``, the paper's) or decayed along a half cosine to
+    ``final_lr_ratio * lr`` at ``total_updates`` (``lr_schedule=cosine``).
+
+    A pure function of the update index, like the sampler, so a resumed run continues the schedule
+    with no scheduler state to save (a resume that changes ``total_updates`` stretches the cosine).
+
+    Examples:
+        >>> from omegaconf import OmegaConf
+        >>> t = OmegaConf.create({"lr": 1.0, "lr_schedule": "cosine", "warmup_updates": 10,
+        ...                       "final_lr_ratio": 0.0, "total_updates": 110})
+        >>> [round(learning_rate(t, u), 3) for u in (0, 9, 10, 60, 110)]
+        [0.1, 1.0, 1.0, 0.5, 0.0]
+    """
+    lr = float(trainer_cfg.lr)
+    warmup = int(trainer_cfg.get("warmup_updates", 0))
+    if update < warmup:
+        return lr * (update + 1) / warmup
+    if trainer_cfg.get("lr_schedule", "constant") == "constant":
+        return lr
+    final = lr * float(trainer_cfg.get("final_lr_ratio", 0.0))
+    progress = min(1.0, (update - warmup) / max(1, int(trainer_cfg.total_updates) - warmup))
+    return final + (lr - final) * 0.5 * (1.0 + math.cos(math.pi * progress))
 
 
 class TrainingDivergedError(RunStoppedError):
@@ -176,9 +203,7 @@ def _truncate_csv_logs(scalars_dir: Path, first_step: int) -> None:
                     kept.append(line + "\n")
             except ValueError:
                 continue
-        tmp = path.with_suffix(".csv.tmp")
-        tmp.write_text("".join(kept))
-        os.replace(tmp, path)
+        write_text("".join(kept), path)
 
 
 def train(cfg: DictConfig) -> dict[str, Any]:
@@ -229,7 +254,10 @@ def train(cfg: DictConfig) -> dict[str, Any]:
     total = cfg.trainer.total_updates
     max_skipped = cfg.trainer.max_skipped_updates
     bar = tqdm(range(progress["update"], total), initial=progress["update"], total=total, desc="train", dynamic_ncols=True, mininterval=2.0)
+    last_save = time.monotonic()
     for update in bar:
+        for group in optimizer.param_groups:
+            group["lr"] = learning_rate(cfg.trainer, update)
         batch = sampler.sample(update)
         out = loss_module(batch)
         optimizer.zero_grad(set_to_none=True)
@@ -252,6 +280,7 @@ def train(cfg: DictConfig) -> dict[str, Any]:
         if update % cfg.trainer.log_every == 0:
             scalars = {f"train/{key}": float(value.detach()) for key, value in out.items()}
             scalars["train/grad_norm"] = float(grad_norm)
+            scalars["train/lr"] = optimizer.param_groups[0]["lr"]
             scalars["train/mean_horizon"] = float(batch["horizon"].float().mean())
             scalars["train/skipped_updates"] = float(progress["skipped_updates"])
             for key, value in scalars.items():
@@ -275,7 +304,14 @@ def train(cfg: DictConfig) -> dict[str, Any]:
                 progress.update(best_val_loss=val_loss, best_update=update + 1)
                 save_checkpoint(ckpt_dir / "best", planner, model_config, progress=dict(progress))
             save_checkpoint(ckpt_dir / "latest", planner, model_config, optimizer=optimizer, progress=dict(progress))
+            last_save = time.monotonic()
             bar.write(f"update {update + 1}: val loss {val_loss:.4f} (best {progress['best_val_loss']:.4f} at {progress['best_update']})")
+        elif time.monotonic() - last_save >= cfg.trainer.checkpoint_every_s:
+            # Between validations too, so a kill loses at most this many seconds of a long run
+            # (the paper's config validates every 10,000 updates).
+            progress["update"] = update + 1
+            save_checkpoint(ckpt_dir / "latest", planner, model_config, optimizer=optimizer, progress=dict(progress))
+            last_save = time.monotonic()
 
     return {
         "best_checkpoint": str(ckpt_dir / "best"),

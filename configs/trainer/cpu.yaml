@@ -1,6 +1,9 @@
 # Sized to finish the README's main job in under 15 minutes on a 2-core CPU.
 batch_size: 64
 lr: 3.0e-4                     # the paper's; 5e-4 diverged once here
+lr_schedule: constant          # constant (the paper's) | cosine (to final_lr_ratio * lr at total_updates)
+warmup_updates: 0              # linear warm-up of the learning rate
+final_lr_ratio: 0.0
 max_grad_norm: 1.0            # outer gradient-norm clip; without it a prototype diverged (DESIGN.md)
 total_updates: 4500            # 3,500 gave 12% success, 4,500 gave 29%: the loss is still falling at the end
 val_every: 250                # validate on held-out demos and keep the best checkpoint
@@ -9,5 +12,6 @@ curriculum_updates: 1000      # Poisson-skewed short horizons for these updates,
 poisson_rate: 3.0
 final_goal_fraction: 0.5      # samples whose goal is the demo's end, beyond the 16-step horizon, as MPC meets it at test time
 log_every: 25
+checkpoint_every_s: 300        # 'latest' also written this often between validations (seconds)
 max_skipped_updates: 20       # consecutive non-finite updates (skipped, no optimiser step) before the run stops
 num_threads: 1                # the update is thousands of small ops: 2 OpenMP threads gain little and collapse (10-50x) when another process takes a core

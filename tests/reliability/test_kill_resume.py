@@ -88,6 +88,8 @@ def test_sigkill_then_resume_matches_uninterrupted_run(tiny_data, tmp_path):
         load_metadata(tmp_path / "reference" / "checkpoints" / "latest")[1]
     # The CSV log continued in place: every step once, the same values as the reference's.
     assert _csv_steps(tmp_path / "victim") == list(range(6))
+    # Each of the three starts kept its own Hydra config record; none overwrote another's.
+    assert len(list((run / ".hydra").glob("*/config.yaml"))) == 3
     for csv in (tmp_path / "reference" / "logs").rglob("*.csv"):
         twin = tmp_path / "victim" / csv.relative_to(tmp_path / "reference")
         assert twin.read_text() == csv.read_text(), csv.name
