@@ -158,6 +158,7 @@ def _planner(cfg, prefix: str = "planner") -> None:
     _number(cfg, f"{prefix}.huber_delta", gt=0, required=False)
     _number(cfg, f"{prefix}.grad_clip", gt=0, nullable=True, required=False)
     _bool(cfg, f"{prefix}.warm_start", required=False)
+    _number(cfg, f"{prefix}.init_scale", ge=0, required=False)
     _choice(cfg, f"{prefix}.impl", sorted(PLAN_IMPLS), required=False)
 
 

@@ -6,4 +6,5 @@ step_sizes: [0.5, 0.25]       # 0.5 for the first update, 0.25 after
 huber_delta: 0.85
 grad_clip: 25.0
 warm_start: false
+init_scale: 1.0               # initial plan U(-init_scale, init_scale), the paper's U(-1, 1)
 impl: fast                    # fast (hand-written inner gradient, tested equal to the reference) | reference (autograd, Algorithm 1 as written)

@@ -28,3 +28,12 @@ def test_planner_in_collector():
     for batch in collector:
         assert batch["action"].shape[-1] == 2 and batch.numel() == 4
     collector.shutdown()
+
+
+def test_initial_plan_scale():
+    like = torch.zeros(1)
+    paper = _planner().initial_plan(256, 4, like=like)
+    assert paper.shape == (256, 4, 2) and paper.abs().max() <= 1 and paper.abs().max() > 0.9
+    half = _planner(init_scale=0.5).initial_plan(256, 4, like=like)
+    assert half.abs().max() <= 0.5 and half.abs().max() > 0.45
+    assert not _planner(init_scale=0.0).initial_plan(8, 4, like=like).any()

@@ -43,6 +43,7 @@ class GDPPlannerModule(MPCPlannerBase):
         impl (str): ``"reference"`` (:func:`~upn_trl.modules.gdp.gdp_plan`, autograd, the readable
             transcription of Algorithm 1) or ``"fast"`` (:func:`~upn_trl.modules.gdp_fast.gdp_plan_fast`,
             the same math with a hand-written inner gradient; tested equal to the reference).
+        init_scale (float): initial plans are ``U(-init_scale, init_scale)``; the paper's is 1.
         action_key, plan_key, pixels_key, goal_pixels_key, joint_state_key: tensordict keys.
 
     Examples:
@@ -67,6 +68,7 @@ class GDPPlannerModule(MPCPlannerBase):
         grad_clip: float = 25.0,
         warm_start: bool = False,
         impl: str = "reference",
+        init_scale: float = 1.0,
         action_key: str = "action",
         plan_key: str = "plan",
         pixels_key: str = "pixels",
@@ -79,6 +81,8 @@ class GDPPlannerModule(MPCPlannerBase):
             raise ValueError(f"optim_steps must be >= 0, got {optim_steps}")
         if not step_sizes or any(s <= 0 for s in step_sizes):
             raise ValueError(f"step_sizes must be a non-empty list of positive numbers, got {list(step_sizes)}")
+        if init_scale < 0:
+            raise ValueError(f"init_scale must be >= 0, got {init_scale}")
         if impl not in PLAN_IMPLS:
             raise ValueError(f"planner impl must be one of {sorted(PLAN_IMPLS)}, got {impl!r}")
         env = LatentPlanningEnv(upn.dynamics, upn.latent_dim, upn.action_dim, huber_delta)
@@ -91,6 +95,7 @@ class GDPPlannerModule(MPCPlannerBase):
         self.grad_clip = grad_clip
         self.warm_start = warm_start
         self.impl = impl
+        self.init_scale = float(init_scale)
         self.plan_key = plan_key
         self.pixels_key, self.goal_pixels_key, self.joint_state_key = pixels_key, goal_pixels_key, joint_state_key
         # MPCPlannerBase reads the latent env's observation keys; GDP reads images.
@@ -98,9 +103,10 @@ class GDPPlannerModule(MPCPlannerBase):
         self.out_keys = [action_key, plan_key]
 
     def initial_plan(self, batch_size: int, plan_length: int, *, like: torch.Tensor, generator=None) -> torch.Tensor:
-        """The paper's element-wise ``U(-1, 1)`` initial plan, ``[B, T, A]``."""
+        """The paper's element-wise ``U(-1, 1)`` initial plan, ``[B, T, A]``, scaled by ``init_scale``
+        (0: every plan starts at zero actions)."""
         shape = (batch_size, plan_length, self.upn.action_dim)
-        return torch.rand(shape, generator=generator, device=like.device, dtype=like.dtype) * 2 - 1
+        return (torch.rand(shape, generator=generator, device=like.device, dtype=like.dtype) * 2 - 1) * self.init_scale
 
     def plan(
         self,
