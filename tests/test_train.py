@@ -88,3 +88,23 @@ def test_evaluate_cli_with_torchrl_sampling_planners(trained, planner):
     summary = json.loads(result.stdout.strip().splitlines()[-1])
     assert summary["method"] == planner
     assert 0.0 <= summary["upn"]["success_rate"] <= 1.0
+
+
+def test_weight_average_is_an_ema_with_a_short_start():
+    from upn_trl.modules import UPN, GDPPlannerModule
+    from upn_trl.train import WeightAverage
+
+    torch.manual_seed(0)
+    planner = GDPPlannerModule(UPN(image_size=48, joint_state_dim=4, action_dim=2), planning_horizon=3, optim_steps=1)
+    average = WeightAverage(planner, decay=0.9)
+    weight = planner.upn.dynamics.parameters().__next__()
+    kept = average.planner.upn.dynamics.parameters().__next__()
+    start = kept.detach().clone()
+    with torch.no_grad():
+        weight.add_(1.0)
+    average.update(0)  # d = min(0.9, 1/10) = 0.1: mostly the new weights
+    assert torch.allclose(kept, 0.1 * start + 0.9 * weight)
+    before = kept.detach().clone()
+    average.update(1000)  # d = 0.9
+    assert torch.allclose(kept, 0.9 * before + 0.1 * weight)
+    assert not kept.requires_grad and weight.requires_grad

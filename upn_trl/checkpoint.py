@@ -150,16 +150,20 @@ def save_checkpoint(
     *,
     optimizer: torch.optim.Optimizer | None = None,
     progress: dict[str, Any] | None = None,
+    averaged_model: torch.nn.Module | None = None,
 ) -> Path:
     """Writes a checkpoint directory and publishes it atomically (the previous one at ``path``
     stays until the new one is complete and checksummed; see the module docstring). ``config``
     must hold ``task``, ``image_size``, ``model`` and ``planner``. With an ``optimizer`` the
-    checkpoint also holds it and the global RNG states (for resuming)."""
+    checkpoint also holds it and the global RNG states (for resuming), and ``averaged_model``
+    (the trainer's moving average of the weights) when there is one."""
     path = Path(path).absolute()
     components: dict[str, Any] = {"model": planner.upn, "config": config, "progress": progress or {}}
     if optimizer is not None:
         components["optimizer"] = optimizer
         components["rng"] = GlobalRNGState()
+    if averaged_model is not None:
+        components["averaged_model"] = averaged_model
     recover_checkpoint(path)
     new, old = _sibling(path, "new"), _sibling(path, "old")
     Checkpoint(**components).save(new, metadata={"task": config["task"]})
@@ -189,12 +193,17 @@ def load_metadata(path: str | Path) -> tuple[dict[str, Any], dict[str, Any]]:
     return values["config"], values["progress"]
 
 
-def load_progress(path: str | Path, planner: GDPPlannerModule, optimizer: torch.optim.Optimizer) -> dict[str, Any]:
-    """Restores weights, optimiser and RNG states in place (for resuming) and returns the progress.
+def load_progress(path: str | Path, planner: GDPPlannerModule, optimizer: torch.optim.Optimizer,
+                  averaged_model: torch.nn.Module | None = None) -> dict[str, Any]:
+    """Restores weights, optimiser, RNG states (and the averaged weights, if given) in place, for
+    resuming, and returns the progress.
 
     The RNG states are restored too, so call this last before the training loop."""
     path = verify_checkpoint(path)
-    result = Checkpoint(model=planner.upn, optimizer=optimizer, rng=GlobalRNGState(), progress={}).load(path)
+    components: dict[str, Any] = {"model": planner.upn, "optimizer": optimizer, "rng": GlobalRNGState(), "progress": {}}
+    if averaged_model is not None:
+        components["averaged_model"] = averaged_model
+    result = Checkpoint(**components).load(path, components=list(components))
     return result.values["progress"]
 
 

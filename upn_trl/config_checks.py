@@ -195,7 +195,8 @@ def validate_train_config(cfg: DictConfig) -> None:
     _known_keys(cfg, "trainer", ("batch_size", "lr", "max_grad_norm", "total_updates", "val_every",
                                  "val_batches", "curriculum_updates", "poisson_rate", "final_goal_fraction",
                                  "log_every", "max_skipped_updates", "num_threads",
-                                 "lr_schedule", "warmup_updates", "final_lr_ratio", "checkpoint_every_s"))
+                                 "lr_schedule", "warmup_updates", "final_lr_ratio", "checkpoint_every_s",
+                                 "ema_decay"))
     _int(cfg, "trainer.num_threads", min=1)
     _int(cfg, "trainer.batch_size", min=1)
     _number(cfg, "trainer.lr", gt=0)
@@ -212,6 +213,7 @@ def validate_train_config(cfg: DictConfig) -> None:
     _int(cfg, "trainer.log_every", min=1)
     _int(cfg, "trainer.max_skipped_updates", min=1)
     _number(cfg, "trainer.checkpoint_every_s", gt=0)
+    _number(cfg, "trainer.ema_decay", ge=0, le=0.99999, nullable=True, required=False)
 
     _known_keys(cfg, "eval", ("episodes", "max_episode_steps", "plan_steps", "gif_episodes"))
     _int(cfg, "eval.episodes", min=1)
@@ -221,6 +223,7 @@ def validate_train_config(cfg: DictConfig) -> None:
 
     _planner(cfg)
     _model(cfg)
+    _number(cfg, "loss.first_action_weight", gt=0, required=False)
     for section in ("model", "planner", "loss", "logger"):
         _target(cfg, section)
 

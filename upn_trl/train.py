@@ -33,6 +33,7 @@ Reliability:
 
 from __future__ import annotations
 
+import copy
 import json
 import math
 import time
@@ -125,6 +126,27 @@ def learning_rate(trainer_cfg: DictConfig, update: int) -> float:
     final = lr * float(trainer_cfg.get("final_lr_ratio", 0.0))
     progress = min(1.0, (update - warmup) / max(1, int(trainer_cfg.total_updates) - warmup))
     return final + (lr - final) * 0.5 * (1.0 + math.cos(math.pi * progress))
+
+
+class WeightAverage:
+    """An exponential moving average of a planner's weights, kept in a second planner of the same
+    config (so it validates, saves and plans like the trained one).
+
+    ``update(k)`` after optimiser step ``k`` applies ``avg <- d avg + (1 - d) w`` with
+    ``d = min(decay, (k + 1) / (k + 10))``: a short memory at first, so the average is not
+    dominated by the random initial weights.
+    """
+
+    def __init__(self, planner, decay: float):
+        self.planner = copy.deepcopy(planner).requires_grad_(False)
+        self.decay = float(decay)
+        self._trained = [p for p in planner.upn.parameters()]
+        self._averaged = [p for p in self.planner.upn.parameters()]
+
+    @torch.no_grad()
+    def update(self, step: int) -> None:
+        decay = min(self.decay, (step + 1) / (step + 10))
+        torch._foreach_lerp_(self._averaged, self._trained, 1.0 - decay)
 
 
 class TrainingDivergedError(RunStoppedError):
@@ -224,6 +246,12 @@ def train(cfg: DictConfig) -> dict[str, Any]:
     dataset = ensure_dataset(cfg.env.task, cfg.data.num_demos, cfg.data.num_val_demos, cfg.data.seed, cfg.data.dir)
     planner = build_planner(cfg.model, cfg.planner, task=spec.name, image_size=cfg.env.image_size)
     loss_module = instantiate(cfg.loss, planner=planner)
+    # The validated, kept and evaluated weights: an exponential moving average of the trained ones
+    # when trainer.ema_decay is set (it averages out the update-to-update noise without slowing
+    # training as a decaying learning rate does), else the trained weights themselves.
+    averaged = WeightAverage(planner, cfg.trainer.ema_decay) if cfg.trainer.get("ema_decay") else None
+    kept_planner = averaged.planner if averaged else planner
+    kept_loss = instantiate(cfg.loss, planner=kept_planner) if averaged else loss_module
     optimizer = torch.optim.Adam(loss_module.parameters(), lr=cfg.trainer.lr)
     sampler = DemoSampler(
         dataset.split("train"),
@@ -248,12 +276,16 @@ def train(cfg: DictConfig) -> dict[str, Any]:
     logger = _make_logger(cfg, progress["update"])
     if latest is not None:
         # Last before the loop: this also restores the RNG states saved after that validation.
-        progress.update(load_progress(latest, planner, optimizer))
+        progress.update(load_progress(latest, planner, optimizer, averaged.planner.upn if averaged else None))
         print(f"resuming from {latest} at update {progress['update']}")
 
     total = cfg.trainer.total_updates
     max_skipped = cfg.trainer.max_skipped_updates
     bar = tqdm(range(progress["update"], total), initial=progress["update"], total=total, desc="train", dynamic_ncols=True, mininterval=2.0)
+    def save_latest() -> None:
+        save_checkpoint(ckpt_dir / "latest", planner, model_config, optimizer=optimizer, progress=dict(progress),
+                        averaged_model=averaged.planner.upn if averaged else None)
+
     last_save = time.monotonic()
     for update in bar:
         for group in optimizer.param_groups:
@@ -267,6 +299,8 @@ def train(cfg: DictConfig) -> dict[str, Any]:
         )
         if update_is_finite(out, grad_norm):
             optimizer.step()
+            if averaged:
+                averaged.update(update)
             progress["skip_streak"] = 0
         else:
             optimizer.zero_grad(set_to_none=True)
@@ -297,20 +331,20 @@ def train(cfg: DictConfig) -> dict[str, Any]:
             )
 
         if (update + 1) % cfg.trainer.val_every == 0 or update + 1 == total:
-            val_loss = validate(loss_module, val_batches, seed=cfg.seed + 1)
+            val_loss = validate(kept_loss, val_batches, seed=cfg.seed + 1)
             logger.log_scalar("val/loss_imitation", val_loss, step=update)
             progress["update"] = update + 1
             if val_loss < progress["best_val_loss"]:
                 progress.update(best_val_loss=val_loss, best_update=update + 1)
-                save_checkpoint(ckpt_dir / "best", planner, model_config, progress=dict(progress))
-            save_checkpoint(ckpt_dir / "latest", planner, model_config, optimizer=optimizer, progress=dict(progress))
+                save_checkpoint(ckpt_dir / "best", kept_planner, model_config, progress=dict(progress))
+            save_latest()
             last_save = time.monotonic()
             bar.write(f"update {update + 1}: val loss {val_loss:.4f} (best {progress['best_val_loss']:.4f} at {progress['best_update']})")
         elif time.monotonic() - last_save >= cfg.trainer.checkpoint_every_s:
             # Between validations too, so a kill loses at most this many seconds of a long run
             # (the paper's config validates every 10,000 updates).
             progress["update"] = update + 1
-            save_checkpoint(ckpt_dir / "latest", planner, model_config, optimizer=optimizer, progress=dict(progress))
+            save_latest()
             last_save = time.monotonic()
 
     return {

@@ -4,6 +4,7 @@ lr: 3.0e-4                     # the paper's; 5e-4 diverged once here
 lr_schedule: constant          # constant (the paper's) | cosine (to final_lr_ratio * lr at total_updates)
 warmup_updates: 0              # linear warm-up of the learning rate
 final_lr_ratio: 0.0
+ema_decay: null                # moving average of the weights (validated, kept, evaluated); null: off
 max_grad_norm: 1.0            # outer gradient-norm clip; without it a prototype diverged (DESIGN.md)
 total_updates: 4500            # 3,500 gave 12% success, 4,500 gave 29%: the loss is still falling at the end
 val_every: 250                # validate on held-out demos and keep the best checkpoint

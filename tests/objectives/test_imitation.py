@@ -78,3 +78,20 @@ def test_a_few_updates_lower_the_loss_on_a_fixed_batch():
         value.backward()
         optimizer.step()
     assert float(value.detach()) < 0.7 * first
+
+
+def test_first_action_weight_reweights_the_executed_step_only():
+    batch = _batch()
+    loss = _loss(first_action_weight=3.0)
+    torch.manual_seed(5)
+    out = loss(batch)
+    torch.manual_seed(5)  # the same initial plan
+    x0, x_goal = loss.planner.upn.encode(batch["pixels"], batch["goal_pixels"], batch["joint_state"])
+    plan = loss.planner.plan(x0, x_goal, horizon=batch["horizon"], plan_length=5)
+    error = (plan - batch["expert_action"]).pow(2) * batch["mask"][..., None]
+    weight = torch.ones(4, 5, 1)
+    weight[:, 0] = 3.0
+    expected = (error * weight).sum() / ((batch["mask"][..., None] * weight).sum() * 2)
+    torch.testing.assert_close(out["loss_imitation"], expected)
+    # the reported action MSE stays the unweighted mean, comparable across weights
+    torch.testing.assert_close(out["action_mse"], error.sum() / (batch["mask"].sum() * 2))

@@ -34,8 +34,9 @@ def _record_latest_saves(monkeypatch, kill_after: int | None = None) -> list[int
     return saved_at
 
 
-def test_latest_is_saved_on_the_clock_and_resumes_exactly(tiny_data, tmp_path, monkeypatch):
-    base = [*BASE, f"data.dir={tiny_data}"]
+@pytest.mark.parametrize("ema", ["null", "0.9"])
+def test_latest_is_saved_on_the_clock_and_resumes_exactly(ema, tiny_data, tmp_path, monkeypatch):
+    base = [*BASE, f"data.dir={tiny_data}", f"trainer.ema_decay={ema}"]
     saved_at = _record_latest_saves(monkeypatch)
     train(compose_train(*base, f"out_dir={tmp_path / 'reference'}"))
     assert saved_at == [4]  # the default interval (minutes) never fires in a run of seconds
@@ -51,7 +52,12 @@ def test_latest_is_saved_on_the_clock_and_resumes_exactly(tiny_data, tmp_path, m
     train(compose_train(*base, f"out_dir={victim}"))
     assert load_metadata(victim / "checkpoints" / "latest")[1] == \
         load_metadata(tmp_path / "reference" / "checkpoints" / "latest")[1]
-    a, _ = load_planner(tmp_path / "reference" / "checkpoints" / "latest")
-    b, _ = load_planner(victim / "checkpoints" / "latest")
-    for (key, x), y in zip(a.upn.state_dict().items(), b.upn.state_dict().values()):
-        assert torch.equal(x, y), key
+    for name in ("latest", "best"):  # best holds the averaged weights when ema_decay is set
+        a, _ = load_planner(tmp_path / "reference" / "checkpoints" / name)
+        b, _ = load_planner(victim / "checkpoints" / name)
+        for (key, x), y in zip(a.upn.state_dict().items(), b.upn.state_dict().values()):
+            assert torch.equal(x, y), f"{name}: {key}"
+    if ema != "null":  # and the average is not the trained weights
+        trained, _ = load_planner(victim / "checkpoints" / "latest")
+        kept, _ = load_planner(victim / "checkpoints" / "best")
+        assert not torch.equal(trained.upn.encoder.convs[0].weight, kept.upn.encoder.convs[0].weight)

@@ -27,6 +27,10 @@ class ImitationLoss(LossModule):
         planner (GDPPlannerModule): holds the UPN and the planner's hyperparameters.
         num_steps (int, optional): plan updates during training (the planner's
             ``optim_steps`` by default).
+        first_action_weight (float): weight of the plan's first step in the mean (1: the paper's
+            uniform mean). MPC executes only the first action, and later steps' targets are
+            noisier (the further future of one demonstration), so a weight above 1 spends more of
+            the gradient on what is executed; the later steps still shape the latent space.
 
     Returns, from ``forward``: a TensorDict with ``loss_imitation`` (to minimise) and detached
     diagnostics: ``plan_loss_first`` / ``plan_loss_last`` (mean planning loss at the first and the
@@ -71,10 +75,13 @@ class ImitationLoss(LossModule):
     default_keys = _AcceptedKeys
     out_keys = ["loss_imitation", "plan_loss_first", "plan_loss_last", "action_mse"]
 
-    def __init__(self, planner: GDPPlannerModule, *, num_steps: int | None = None):
+    def __init__(self, planner: GDPPlannerModule, *, num_steps: int | None = None, first_action_weight: float = 1.0):
         super().__init__()
+        if first_action_weight <= 0:
+            raise ValueError(f"first_action_weight must be > 0, got {first_action_weight}")
         self.planner = planner
         self.num_steps = num_steps
+        self.first_action_weight = float(first_action_weight)
 
     def _forward_value_estimator_keys(self, **kwargs) -> None:
         pass
@@ -106,13 +113,19 @@ class ImitationLoss(LossModule):
         )
         valid = mask.unsqueeze(-1).to(plan.dtype)
         squared_error = (plan - expert_action.to(plan.dtype)).pow(2) * valid
-        loss = squared_error.sum() / (valid.sum() * plan.shape[-1]).clamp_min(1.0)
+        action_mse = squared_error.sum() / (valid.sum() * plan.shape[-1]).clamp_min(1.0)
+        if self.first_action_weight == 1.0:
+            loss = action_mse
+        else:
+            step_weight = torch.ones_like(valid)
+            step_weight[:, 0] = self.first_action_weight
+            loss = (squared_error * step_weight).sum() / ((valid * step_weight).sum() * plan.shape[-1]).clamp_min(1.0)
         return TensorDict(
             {
                 "loss_imitation": loss,
                 "plan_loss_first": plan_losses[0].mean() if len(plan_losses) else loss.new_zeros(()),
                 "plan_loss_last": plan_losses[-1].mean() if len(plan_losses) else loss.new_zeros(()),
-                "action_mse": loss.detach(),
+                "action_mse": action_mse.detach(),
             },
             [],
         )
