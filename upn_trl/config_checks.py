@@ -196,7 +196,7 @@ def validate_train_config(cfg: DictConfig) -> None:
                                  "val_batches", "curriculum_updates", "poisson_rate", "final_goal_fraction",
                                  "log_every", "max_skipped_updates", "num_threads",
                                  "lr_schedule", "warmup_updates", "final_lr_ratio", "checkpoint_every_s",
-                                 "ema_decay"))
+                                 "ema_decay", "hold_fraction"))
     _int(cfg, "trainer.num_threads", min=1)
     _int(cfg, "trainer.batch_size", min=1)
     _number(cfg, "trainer.lr", gt=0)
@@ -210,6 +210,7 @@ def validate_train_config(cfg: DictConfig) -> None:
     _int(cfg, "trainer.curriculum_updates", min=0)
     _number(cfg, "trainer.poisson_rate", ge=0)
     _number(cfg, "trainer.final_goal_fraction", ge=0, le=1)
+    _number(cfg, "trainer.hold_fraction", ge=0, le=1, required=False)
     _int(cfg, "trainer.log_every", min=1)
     _int(cfg, "trainer.max_skipped_updates", min=1)
     _number(cfg, "trainer.checkpoint_every_s", gt=0)

@@ -86,6 +86,7 @@ def _validation_batches(dataset, cfg: DictConfig) -> list:
         poisson_rate=cfg.trainer.poisson_rate,
         seed=cfg.seed + 1,
         final_goal_fraction=cfg.trainer.final_goal_fraction,
+        hold_fraction=cfg.trainer.get("hold_fraction", 0.0),
     )
     return [sampler.sample(i) for i in range(cfg.trainer.val_batches)]
 
@@ -262,6 +263,7 @@ def train(cfg: DictConfig) -> dict[str, Any]:
         poisson_rate=cfg.trainer.poisson_rate,
         seed=cfg.seed,
         final_goal_fraction=cfg.trainer.final_goal_fraction,
+        hold_fraction=cfg.trainer.get("hold_fraction", 0.0),
     )
     val_batches = _validation_batches(dataset, cfg)
     model_config = _model_config(cfg)

@@ -12,6 +12,7 @@ val_batches: 4
 curriculum_updates: 1000      # Poisson-skewed short horizons for these updates, then uniform
 poisson_rate: 3.0
 final_goal_fraction: 0.5      # samples whose goal is the demo's end, beyond the 16-step horizon, as MPC meets it at test time
+hold_fraction: 0.0            # of those, the share starting after the demo's end (settled at the goal, expert holding still)
 log_every: 25
 checkpoint_every_s: 300        # 'latest' also written this often between validations (seconds)
 max_skipped_updates: 20       # consecutive non-finite updates (skipped, no optimiser step) before the run stops

@@ -12,6 +12,7 @@ val_batches: 8
 curriculum_updates: 300000
 poisson_rate: 10.0
 final_goal_fraction: 0.0      # the paper's horizons cover whole demos
+hold_fraction: 0.0            # of those, the share starting after the demo's end (settled at the goal, expert holding still)
 log_every: 100
 checkpoint_every_s: 600        # 'latest' also written this often between validations (seconds)
 max_skipped_updates: 20       # consecutive non-finite updates (skipped, no optimiser step) before the run stops

@@ -87,3 +87,20 @@ def test_min_horizon_and_bad_arguments(point_dataset):
         _sampler(split, max_horizon=10_000, min_horizon=10_000)
     with pytest.raises(ValueError, match="update_index"):
         _sampler(split).sample(-1)
+
+
+def test_hold_samples_start_settled_at_the_goal(point_dataset):
+    split = point_dataset.split("train")
+    sampler = _sampler(split, batch_size=512, curriculum_updates=0, final_goal_fraction=1.0, hold_fraction=0.5)
+    batch = sampler.sample(60)
+    length = split.demos["length"][batch["demo_index"]]
+    held = batch["start_step"] >= length
+    assert 0.4 < held.float().mean() < 0.6
+    stored_steps = split.demos["qpos"].shape[1]
+    assert (batch["start_step"][held] < stored_steps).all()
+    assert (batch["goal_step"] == length).all() and (batch["horizon"] == MAX_HORIZON).all()
+    assert (batch["expert_action"][held] == 0).all()  # the expert holds still for the whole plan
+    assert torch.equal(batch["pixels"][held], batch["goal_pixels"][held])  # settled at the goal
+    assert (batch["expert_action"][~held].abs().sum((-1, -2)) > 0).any()
+    with pytest.raises(ValueError, match="hold_fraction"):
+        _sampler(split, hold_fraction=1.5)

@@ -64,6 +64,9 @@ class DemoSampler:
         min_horizon: shortest horizon sampled (>= 1).
         render_backend: ``backend`` argument of ``render_scenes``.
         final_goal_fraction: share of samples whose goal is the demo's final state (see above).
+        hold_fraction: share of those final-goal samples that start after the demo's end, with
+            the robot settled at the goal and the expert holding still (action 0) for the whole
+            plan: what MPC meets for the rest of an episode once it has arrived.
 
     Returns of :meth:`sample`: TensorDict, batch [B], with
 
@@ -98,6 +101,7 @@ class DemoSampler:
         min_horizon: int = 1,
         render_backend: str = "opencv",
         final_goal_fraction: float = 0.0,
+        hold_fraction: float = 0.0,
     ) -> None:
         if batch_size < 1:
             raise ValueError(f"batch_size must be >= 1, got {batch_size}")
@@ -107,6 +111,8 @@ class DemoSampler:
             raise ValueError(f"poisson_rate must be >= 0, got {poisson_rate}")
         if not 0.0 <= final_goal_fraction <= 1.0:
             raise ValueError(f"final_goal_fraction must be in [0, 1], got {final_goal_fraction}")
+        if not 0.0 <= hold_fraction <= 1.0:
+            raise ValueError(f"hold_fraction must be in [0, 1], got {hold_fraction}")
         if curriculum_updates < 0:
             raise ValueError(f"curriculum_updates must be >= 0, got {curriculum_updates}")
         demos = dataset_split.demos
@@ -120,6 +126,7 @@ class DemoSampler:
         self.min_horizon = min_horizon
         self.render_backend = render_backend
         self.final_goal_fraction = final_goal_fraction
+        self.hold_fraction = hold_fraction
 
         self._lengths = _plain(demos["length"]).numpy().astype(np.int64)
         self._eligible = np.flatnonzero(self._lengths >= min_horizon)
@@ -155,6 +162,10 @@ class DemoSampler:
         if self.final_goal_fraction > 0:
             final = rng.random(self.batch_size) < self.final_goal_fraction
             final_start = rng.integers(0, length - self.min_horizon + 1)
+            if self.hold_fraction > 0:
+                # stored states run to the episode's end (the settled last state repeated)
+                hold = rng.random(self.batch_size) < self.hold_fraction
+                final_start = np.where(hold, rng.integers(length, self._qpos.shape[1]), final_start)
             start_step = np.where(final, final_start, start_step)
             horizon = np.where(final, self.max_horizon, horizon)
             goal_step = np.where(final, length, goal_step)
@@ -197,5 +208,5 @@ class DemoSampler:
             f"DemoSampler(task={self.task!r}, num_demos={self._eligible.size}, batch_size={self.batch_size}, "
             f"max_horizon={self.max_horizon}, image_size={self.image_size}, "
             f"curriculum_updates={self.curriculum_updates}, poisson_rate={self.poisson_rate}, "
-            f"final_goal_fraction={self.final_goal_fraction}, seed={self.seed})"
+            f"final_goal_fraction={self.final_goal_fraction}, hold_fraction={self.hold_fraction}, seed={self.seed})"
         )
