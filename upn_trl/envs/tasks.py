@@ -5,6 +5,11 @@ discs, the goal marker's colour). Task distributions (Srinivas et al. 2018, Sec.
 
 * ``point_fovg`` / ``reacherN_fovg``: one fixed obstacle layout; starts and goals vary.
 * ``point_vovg`` / ``reacherN_vovg``: obstacle layouts and goals vary.
+* ``reacher3_hard_vg`` / ``reacher3_hard_fg``: the harder fixed obstacle layout of the paper's
+  "Transfer to Harder Scenarios" (its Figure 2d and the RL table), with varying goals (``_vg``) or
+  one fixed goal and varying starts (``_fg``). Four boxes close around the base leave narrow
+  passages, so the privileged expert often runs out of its 100 steps or finds no collision-free
+  path at its grid resolution: it is the task where RL on a latent-distance reward can beat it.
 
 Train / val / test tasks come from independent seed streams (``numpy.random.SeedSequence`` with
 the split in the spawn key), so they are disjoint and fixed by the seed; task ``i`` of a split
@@ -54,6 +59,9 @@ class TaskSpec:
         damping: joint damping.
         planner_cells: C-space grid cells per axis used by the expert.
         clearance: robot radius plus margin kept from obstacles by the planner (metres).
+        fixed_layout: key of the fixed obstacle layout (in ``_FIXED_OBSTACLES``) the FOVG-style
+            tasks use; the robot's name unless a task has its own.
+        fixed_goal: every task of every split has the same goal (only the start varies).
     """
 
     name: str
@@ -69,6 +77,8 @@ class TaskSpec:
     damping: float
     planner_cells: int
     clearance: float
+    fixed_layout: str = ""
+    fixed_goal: bool = False
 
     @property
     def action_dim(self) -> int:
@@ -96,6 +106,18 @@ class TaskSpec:
         return np.full(self.num_links, scene.REACH / max(self.num_links, 1))
 
 
+# The fixed layouts of the FOVG tasks: (centre, half size) per box, metres.
+_FIXED_OBSTACLES = {
+    "point": (((-0.05, 0.12), (0.25, 0.04)), ((0.2, -0.18), (0.04, 0.2)), ((-0.27, -0.22), (0.1, 0.04))),
+    "reacher": (((0.22, 0.1), (0.065, 0.06)), ((-0.15, -0.2), (0.07, 0.05))),
+    # reacher3_hard_*: four boxes close around the base, narrow passages between them
+    # reacher3_hard_*: four boxes in a pinwheel around the base; the passages between them are
+    # about one link wide, so most paths fold the arm through them
+    "reacher_hard": (((0.12, 0.23), (0.12, 0.055)), ((-0.25, 0.12), (0.055, 0.12)),
+                     ((-0.12, -0.25), (0.12, 0.055)), ((0.25, -0.12), (0.055, 0.12))),
+}
+
+
 def _point_spec(name: str, varying: bool) -> TaskSpec:
     return TaskSpec(
         name=name, robot="point", num_links=0, varying_obstacles=varying, max_episode_steps=50,
@@ -104,12 +126,14 @@ def _point_spec(name: str, varying: bool) -> TaskSpec:
     )
 
 
-def _reacher_spec(name: str, num_links: int, varying: bool) -> TaskSpec:
+def _reacher_spec(name: str, num_links: int, varying: bool, *, fixed_layout: str = "reacher",
+                  fixed_goal: bool = False) -> TaskSpec:
     cells = {3: 40, 4: 16, 5: 10}[num_links]
     return TaskSpec(
         name=name, robot="reacher", num_links=num_links, varying_obstacles=varying,
-        max_episode_steps=100, num_obstacles=2, num_distractors=3, timestep=0.01, frame_skip=5,
-        gear=1.0, damping=0.5, planner_cells=cells, clearance=scene.TIP_RADIUS + 0.01,
+        max_episode_steps=100, num_obstacles=len(_FIXED_OBSTACLES[fixed_layout]), num_distractors=3,
+        timestep=0.01, frame_skip=5, gear=1.0, damping=0.5, planner_cells=cells,
+        clearance=scene.TIP_RADIUS + 0.01, fixed_layout=fixed_layout, fixed_goal=fixed_goal,
     )
 
 
@@ -118,6 +142,9 @@ for _varying, _suffix in ((False, "fovg"), (True, "vovg")):
     _REGISTRY[f"point_{_suffix}"] = _point_spec(f"point_{_suffix}", _varying)
     for _n in _REACHER_LINKS:
         _REGISTRY[f"reacher{_n}_{_suffix}"] = _reacher_spec(f"reacher{_n}_{_suffix}", _n, _varying)
+for _fixed_goal, _suffix in ((False, "vg"), (True, "fg")):
+    _REGISTRY[f"reacher3_hard_{_suffix}"] = _reacher_spec(
+        f"reacher3_hard_{_suffix}", 3, False, fixed_layout="reacher_hard", fixed_goal=_fixed_goal)
 
 #: every registered task name
 TASK_NAMES = tuple(_REGISTRY)
@@ -136,15 +163,8 @@ def get_task(name: str | TaskSpec) -> TaskSpec:
     return _REGISTRY[name]
 
 
-# The fixed layouts of the FOVG tasks: (centre, half size) per box, metres.
-_FIXED_OBSTACLES = {
-    "point": (((-0.05, 0.12), (0.25, 0.04)), ((0.2, -0.18), (0.04, 0.2)), ((-0.27, -0.22), (0.1, 0.04))),
-    "reacher": (((0.22, 0.1), (0.065, 0.06)), ((-0.15, -0.2), (0.07, 0.05))),
-}
-
-
 def _fixed_obstacles(spec: TaskSpec) -> tuple[np.ndarray, np.ndarray]:
-    boxes = np.asarray(_FIXED_OBSTACLES[spec.robot], dtype=np.float64)
+    boxes = np.asarray(_FIXED_OBSTACLES[spec.fixed_layout or spec.robot], dtype=np.float64)
     return boxes[:, 0], boxes[:, 1]
 
 
@@ -224,7 +244,8 @@ def _point_start_goal(spec, centers, halves, rng, want_blocked, num_candidates=2
     return None if i is None else (start[i], goal[i], start[i], goal[i])
 
 
-def _reacher_start_goal(spec, centers, halves, rng, want_blocked, num_candidates=256):
+def _reacher_start_goal(spec, centers, halves, rng, want_blocked, num_candidates=256, goal_qpos=None):
+    """A start / goal pair (or a start for the given ``goal_qpos``) in one free component."""
     free, labels = _free_space(spec, centers, halves)
     cells = np.argwhere(free)
     if len(cells) < 2:
@@ -235,6 +256,10 @@ def _reacher_start_goal(spec, centers, halves, rng, want_blocked, num_candidates
     cell_pairs = cells[idx]
     qpos = angles[cell_pairs] + rng.uniform(-half_cell, half_cell, cell_pairs.shape)
     qpos = np.mod(qpos + np.pi, 2 * np.pi) - np.pi
+    if goal_qpos is not None:
+        qpos[1] = goal_qpos
+        goal_cell = np.mod(np.round((goal_qpos + np.pi) / (2 * np.pi) * spec.planner_cells), spec.planner_cells)
+        cell_pairs[1] = goal_cell.astype(cell_pairs.dtype)
     ok = labels[tuple(cell_pairs[0].T)] == labels[tuple(cell_pairs[1].T)]
     ok &= arm_collision_free(qpos, centers, halves, spec.link_lengths, spec.clearance - 0.005).all(0)
     ee = arm_end_effector(qpos, spec.link_lengths)
@@ -246,9 +271,24 @@ def _reacher_start_goal(spec, centers, halves, rng, want_blocked, num_candidates
     return None if i is None else (qpos[0, i], qpos[1, i], ee[0, i], ee[1, i])
 
 
+# The one goal (joint angles) of each ``fixed_goal`` layout: of 16 goals drawn from
+# reacher3_hard_vg's val split (seed 7), the one the expert reached least often from 40 random
+# starts (55%); its end-effector sits at (0.080, -0.339) m, behind the lower box.
+_FIXED_GOALS: dict[str, tuple[float, ...]] = {"reacher_hard": (-0.4744, -1.1668, -0.1803)}
+
+
+def _fixed_goal_qpos(spec: TaskSpec) -> np.ndarray:
+    return np.asarray(_FIXED_GOALS[spec.fixed_layout], dtype=np.float64)
+
+
 def _sample_task(spec: TaskSpec, rng: np.random.Generator) -> dict:
     want_blocked = bool(rng.random() < BLOCKED_FRACTION)
     sample_pair = _point_start_goal if spec.robot == "point" else _reacher_start_goal
+    if spec.fixed_goal:
+        if spec.robot != "reacher" or spec.varying_obstacles:
+            raise ValueError(f"{spec.name}: a fixed goal needs the reacher with fixed obstacles")
+        goal_qpos = _fixed_goal_qpos(spec)
+        sample_pair = lambda *args: _reacher_start_goal(*args, goal_qpos=goal_qpos)  # noqa: E731
     for _ in range(100):
         centers, halves = _random_obstacles(spec, rng) if spec.varying_obstacles else _fixed_obstacles(spec)
         pair = sample_pair(spec, centers, halves, rng, want_blocked)
