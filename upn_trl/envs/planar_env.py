@@ -23,7 +23,8 @@ class PlanarTaskEnv(EnvBase):
 
     Observations: ``pixels`` and ``goal_pixels`` (uint8 ``[*B, 3, H, W]``, top-down), ``joint_state``
     (float32 ``[*B, nq + nv]``, positions then velocities), ``goal_distance`` (float32 ``[*B, 1]``,
-    metres) and ``success`` (bool ``[*B, 1]``, ``goal_distance < 0.05``). Reward: ``-goal_distance``.
+    metres), ``goal_position`` (float32 ``[*B, 2]``, metres: privileged, for the spatial-reward
+    baseline) and ``success`` (bool ``[*B, 1]``, ``goal_distance < 0.05``). Reward: ``-goal_distance``.
     Action: forces / torques in ``[-1, 1]^action_dim`` (scaled by the actuator gear).
 
     Args:
@@ -79,6 +80,7 @@ class PlanarTaskEnv(EnvBase):
             goal_pixels=image.clone(),
             joint_state=Unbounded(shape=(*b, s.joint_state_dim), dtype=torch.float32, device=self.device),
             goal_distance=Unbounded(shape=(*b, 1), dtype=torch.float32, device=self.device),
+            goal_position=Unbounded(shape=(*b, 2), dtype=torch.float32, device=self.device),
             success=Binary(n=1, shape=(*b, 1), dtype=torch.bool, device=self.device),
             shape=b, device=self.device,
         )
@@ -101,6 +103,7 @@ class PlanarTaskEnv(EnvBase):
             "goal_pixels": self._goal_pixels,
             "joint_state": torch.from_numpy(np.concatenate([qpos, qvel], -1)).float(),
             "goal_distance": torch.from_numpy(distance).float(),
+            "goal_position": self.layouts["goal_position"].float(),
             "success": torch.from_numpy(distance < SUCCESS_DISTANCE),
         }
         return TensorDict({k: self._flat(v) for k, v in obs.items()}, batch_size=self.batch_size).to(self.device)

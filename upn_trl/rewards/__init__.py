@@ -1,0 +1,6 @@
+"""Goal-reaching rewards as TorchRL transforms: latent distance (any frozen encoder) and spatial distance."""
+from upn_trl.rewards.goal_reward import GoalReward
+from upn_trl.rewards.latent_distance import REWARD_FORMS, LatentDistanceReward, reward_form
+from upn_trl.rewards.spatial import SpatialDistanceReward
+
+__all__ = ["GoalReward", "LatentDistanceReward", "REWARD_FORMS", "SpatialDistanceReward", "reward_form"]

@@ -1,0 +1,26 @@
+"""Frozen feature encoders for the latent-distance rewards, loaded from training checkpoints."""
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+from torch import nn
+
+from upn_trl.checkpoint import load_config, load_planner
+
+
+def load_feature_encoder(path: str | Path) -> tuple[nn.Module, dict[str, Any]]:
+    """The image encoder ``f`` of a checkpoint (uint8 ``[N, 3, H, W]`` -> ``[N, D]``, frozen, eval
+    mode) and the config it was trained with (``task``, ``image_size``, ...).
+
+    A UPN's ``f`` is ``UPN.encoder``, the goal branch of ``UPN.encode`` (``x_g = f(o_g)``).
+
+    Raises:
+        FileNotFoundError, CheckpointCorruptError, CheckpointMismatchError: see
+            :func:`upn_trl.checkpoint.load_planner`.
+    """
+    # The one place that knows how to get an encoder out of a checkpoint: switch to
+    # upn_trl.checkpoint.load_encoder (any model: UPN, RIL, AIL, VAE) once it exists.
+    config = load_config(path)
+    planner, _ = load_planner(path)
+    return planner.upn.encoder.requires_grad_(False).eval(), config
