@@ -241,3 +241,39 @@ def load_planner(path: str | Path, *, task: str | None = None, **planner_overrid
         raise CheckpointMismatchError(f"checkpoint {path} does not match its model config: {result.incompatible}")
     planner.eval()
     return planner, config
+
+
+def save_components(path: str | Path, components: dict[str, Any], *, metadata: dict[str, Any] | None = None) -> Path:
+    """Publishes any ``torchrl.checkpoint.Checkpoint`` components (modules, optimisers,
+    ``GlobalRNGState()``, plain dicts) at ``path`` with :func:`save_checkpoint`'s steps: written to
+    ``.<name>.new``, checksummed, fsynced, then renamed into place, the previous checkpoint kept as
+    ``.<name>.old`` until then. For checkpoints that are not a planner's (``upn_trl.train_rl``);
+    :func:`verify_checkpoint`, :func:`recover_checkpoint` and :func:`load_components` read them."""
+    path = Path(path).absolute()
+    recover_checkpoint(path)
+    new, old = _sibling(path, "new"), _sibling(path, "old")
+    Checkpoint(**components).save(new, metadata=metadata or {})
+    _write_checksums(new)
+    _fsync_tree(new)
+    if path.exists():
+        os.replace(path, old)
+    os.replace(new, path)
+    _fsync(path.parent)
+    _remove(old)
+    return path
+
+
+def load_components(path: str | Path, components: dict[str, Any], *, names: list[str] | None = None) -> dict[str, Any]:
+    """Verifies the checkpoint at ``path`` (:func:`verify_checkpoint`) and restores ``components``
+    (all, or the ``names`` given) in place; returns the loaded values by name (plain dicts are
+    returned, modules / optimisers / RNG states are restored).
+
+    Raises:
+        FileNotFoundError, CheckpointCorruptError: see :func:`verify_checkpoint`.
+        CheckpointMismatchError: module weights that do not fit the modules given.
+    """
+    path = verify_checkpoint(path)
+    result = Checkpoint(**components).load(path, components=names, strict="error")
+    if result.incompatible:
+        raise CheckpointMismatchError(f"checkpoint {path} does not match the modules it is loaded into: {result.incompatible}")
+    return result.values

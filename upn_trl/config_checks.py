@@ -35,7 +35,8 @@ from upn_trl.envs.render import BACKENDS
 from upn_trl.modules import min_image_size
 from upn_trl.modules.planner import PLAN_IMPLS
 
-__all__ = ["ConfigError", "validate_train_config", "validate_evaluate_config", "validate_collect_config"]
+__all__ = ["ConfigError", "validate_train_config", "validate_evaluate_config", "validate_collect_config",
+           "validate_train_rl_config"]
 
 _ABSENT = object()
 
@@ -261,3 +262,47 @@ def validate_collect_config(cfg: DictConfig) -> None:
     _int(cfg, "seed", min=0)
     _string(cfg, "out_dir")
     _int(cfg, "chunk_size", min=1)
+
+
+def validate_train_rl_config(cfg: DictConfig) -> None:
+    """Checks the composed ``upn_trl.train_rl`` config (``configs/ppo_*.yaml``).
+
+    The ``reward.transform``, ``agent``, ``loss`` and ``logger`` sections take whatever arguments
+    their ``_target_`` takes; their targets must import. A latent reward's checkpoint is checked
+    when it is loaded (missing / corrupt / other image size: one line, exit status 2).
+
+    Raises:
+        ConfigError: naming the first unknown key, missing key, wrong type or impossible value.
+    """
+    _known_keys(cfg, None, ("name", "seed", "out_dir", "goal_conditioned", "env", "reward", "agent", "loss", "ppo",
+                            "logger", "eval"))
+    _string(cfg, "name")
+    _int(cfg, "seed", min=0)
+    _string(cfg, "out_dir")
+    _bool(cfg, "goal_conditioned")
+    _known_keys(cfg, "env", ("task", "image_size", "renderer", "max_episode_steps"))
+    _task(cfg, "env.task")
+    _int(cfg, "env.image_size", min=min_image_size())
+    _choice(cfg, "env.renderer", BACKENDS)
+    _int(cfg, "env.max_episode_steps", min=1)
+    _known_keys(cfg, "reward", ("name", "transform"))
+    _string(cfg, "reward.name")
+    _number(cfg, "reward.transform.huber_delta", gt=0, required=False)
+    _number(cfg, "reward.transform.sigma", gt=0, required=False)
+    _known_keys(cfg, "ppo", ("num_envs", "frames_per_batch", "total_frames", "epochs", "minibatch_size", "lr",
+                             "max_grad_norm", "gamma", "gae_lambda", "checkpoint_every", "num_threads"))
+    for key in ("num_envs", "frames_per_batch", "total_frames", "epochs", "minibatch_size", "checkpoint_every",
+                "num_threads"):
+        _int(cfg, f"ppo.{key}", min=1)
+    if _get(cfg, "ppo.frames_per_batch") % _get(cfg, "ppo.num_envs"):
+        raise ConfigError(f"ppo.frames_per_batch={_get(cfg, 'ppo.frames_per_batch')}: must be a multiple of "
+                          f"ppo.num_envs ({_get(cfg, 'ppo.num_envs')})")
+    _number(cfg, "ppo.lr", gt=0)
+    _number(cfg, "ppo.max_grad_norm", gt=0, nullable=True)
+    _number(cfg, "ppo.gamma", gt=0, le=1)
+    _number(cfg, "ppo.gae_lambda", ge=0, le=1)
+    _known_keys(cfg, "eval", ("episodes", "max_episode_steps"))
+    _int(cfg, "eval.episodes", min=1)
+    _int(cfg, "eval.max_episode_steps", min=1)
+    for section in ("reward.transform", "agent", "loss", "logger"):
+        _target(cfg, section)

@@ -2,5 +2,7 @@
 from upn_trl.rewards.goal_reward import GoalReward
 from upn_trl.rewards.latent_distance import REWARD_FORMS, LatentDistanceReward, reward_form
 from upn_trl.rewards.spatial import SpatialDistanceReward
+from upn_trl.rewards.encoders import latent_reward_from_checkpoint, load_feature_encoder
 
-__all__ = ["GoalReward", "LatentDistanceReward", "REWARD_FORMS", "SpatialDistanceReward", "reward_form"]
+__all__ = ["GoalReward", "LatentDistanceReward", "REWARD_FORMS", "SpatialDistanceReward", "latent_reward_from_checkpoint",
+           "load_feature_encoder", "reward_form"]

@@ -24,3 +24,15 @@ def load_feature_encoder(path: str | Path) -> tuple[nn.Module, dict[str, Any]]:
     config = load_config(path)
     planner, _ = load_planner(path)
     return planner.upn.encoder.requires_grad_(False).eval(), config
+
+
+def latent_reward_from_checkpoint(checkpoint: str | Path, **reward_kwargs):
+    """A :class:`~upn_trl.rewards.LatentDistanceReward` on the frozen encoder of ``checkpoint``
+    (the ``reward=upn|ril|ail|vae`` configs' target). The checkpoint's config is kept as
+    ``transform.encoder_config`` (``image_size``: the env must render images of that size)."""
+    from upn_trl.rewards.latent_distance import LatentDistanceReward
+
+    encoder, config = load_feature_encoder(checkpoint)
+    transform = LatentDistanceReward(encoder, **reward_kwargs)
+    transform.encoder_config = config
+    return transform

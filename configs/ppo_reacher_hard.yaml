@@ -1,0 +1,22 @@
+# python -m upn_trl.train_rl --config-name ppo_reacher_hard            (varying goals, UPN reward)
+# python -m upn_trl.train_rl --config-name ppo_reacher_hard reward=spatial   (or ril / ail / vae / env)
+#
+# PPO on the hard reacher layout with a reward from a frozen encoder; the policy sees joint_state ++
+# f(o_g). CPU-sized (ppo=cpu: 200,000 env steps); the paper's sizes are ppo_reacher_hard_paper.yaml.
+defaults:
+  - env: reacher3_hard_vg
+  - reward: upn
+  - agent: mlp_gaussian
+  - loss: clip_ppo
+  - ppo: cpu
+  - logger: csv
+  - _self_
+
+name: ppo_reacher_hard
+seed: 0
+out_dir: outputs/${name}-${reward.name}-s${seed}   # checkpoints, logs, eval.json; rerun with the same folder to resume
+goal_conditioned: true        # the policy sees f(o_g); false drops it (enough for one fixed goal)
+
+eval:
+  episodes: 100               # held-out test tasks (test split), one batched env, mean action
+  max_episode_steps: ${env.max_episode_steps}

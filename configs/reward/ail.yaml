@@ -1,0 +1,10 @@
+# Latent-distance reward on a trained AIL encoder: exp(-Huber(f(o_t), f(o_g))), the paper's form for
+# the reacher (supplementary, "Exponential of distance metrics for rewards"). The encoder is trained
+# on the reacher VOVG demonstrations and transferred to the hard layout.
+name: ail
+transform:
+  _target_: upn_trl.rewards.latent_reward_from_checkpoint
+  checkpoint: outputs/ail_reacher_vovg-s0/checkpoints/best
+  form: sigma1                # or sigma2.5 / mixture (0.6 e^{-H} + 0.4 e^{-2.5 H}), or sigmas=[...] weights=[...]
+  huber_delta: 0.85           # the planner's
+  goal_feature_key: goal_feature

@@ -1,0 +1,257 @@
+"""PPO on a goal-reaching reward: ``python -m upn_trl.train_rl --config-name ppo_reacher_hard``.
+
+The paper's RL experiments (Sec. 4.2, 5.3; supplementary "PPO Parameters"): the env's own reward is
+replaced by a reward transform chosen with ``reward=`` (``upn`` / ``ril`` / ``ail`` / ``vae``: the
+latent distance on that model's frozen encoder, :class:`~upn_trl.rewards.LatentDistanceReward`;
+``spatial``: ``exp(-sigma * distance)``; ``env``: ``-distance``), and the policy sees
+``joint_state ++ goal_feature`` (``goal_conditioned=false``: ``joint_state`` only, for one fixed
+goal). TorchRL components throughout: a ``Collector``, ``GAE``, ``ClipPPOLoss`` (``loss=``), the
+actor and critic of ``agent=``, a ``torchrl.record.loggers`` logger (``logger=``, CSV by default).
+At the end the mean action is evaluated on ``eval.episodes`` held-out test tasks beside the expert
+on the same tasks; ``<out_dir>/eval.json`` (written atomically) and the last printed line hold the
+result.
+
+Metrics (logger step = environment steps collected before the iteration): ``train/success_rate``
+(episodes ending within 0.05 m of the goal), ``train/episode_reward`` (return of the reward the
+agent learns from), ``train/episode_env_reward`` (the env's own, for analysis), the PPO losses and
+``train/policy_std``.
+
+Reliability (issue 7):
+
+* Resume. ``<out_dir>/checkpoints/latest`` (every ``ppo.checkpoint_every`` iterations and at the
+  end; published atomically and checksummed by :func:`upn_trl.checkpoint.save_components`) holds
+  the actor and critic, the optimiser, the global RNG states and the progress (iterations, env
+  steps). The collector's position is a function of the iteration alone: every iteration resets the
+  envs (``reset_at_each_iter``) after seeding them with ``seed`` and the iteration index, so a run
+  killed at any moment and started again with the same ``out_dir`` continues from its last
+  checkpoint and ends, on CPU, with the same metrics as an uninterrupted run. The CSV log
+  continues in place (rows past the checkpoint are dropped first), as in ``upn_trl.train``.
+* The config is checked by :func:`upn_trl.config_checks.validate_train_rl_config` before any work;
+  a missing or corrupt encoder checkpoint, or one trained on other image sizes, is one
+  ``error:`` line with exit status 2 (``upn_trl.cli``).
+"""
+from __future__ import annotations
+
+import json
+import math
+import time
+from pathlib import Path
+from typing import Any
+
+import torch
+from hydra.utils import instantiate
+from omegaconf import DictConfig, OmegaConf
+from tensordict import TensorDictBase
+from torch import nn
+from torchrl.checkpoint import GlobalRNGState
+from torchrl.collectors import Collector
+from torchrl.envs import Compose, ExcludeTransform, RewardSum, TransformedEnv
+from torchrl.envs.utils import ExplorationType, set_exploration_type
+from torchrl.objectives.value import GAE
+from tqdm.auto import tqdm
+
+from upn_trl.checkpoint import load_components, recover_checkpoint, save_components
+from upn_trl.cli import entry_point
+from upn_trl.config_checks import ConfigError, validate_train_rl_config
+from upn_trl.envs import expert_rollout, make_env, sample_layouts
+from upn_trl.evaluate import write_json
+from upn_trl.train import _check_resumable, _make_logger
+
+#: observation keys of the policy's input
+POLICY_KEYS = ("joint_state", "goal_feature")
+
+
+def build_reward(cfg: DictConfig):
+    """The reward transform of ``cfg.reward`` (a new, stateless instance per env), after checking
+    that a latent reward's encoder was trained on the env's image size."""
+    transform = instantiate(cfg.reward.transform)
+    encoder_config = getattr(transform, "encoder_config", None)
+    if encoder_config is not None and int(encoder_config["image_size"]) != int(cfg.env.image_size):
+        raise ConfigError(
+            f"env.image_size={cfg.env.image_size}: the reward encoder ({cfg.reward.transform.checkpoint}) was "
+            f"trained on {encoder_config['image_size']} px images; set env.image_size={encoder_config['image_size']}"
+        )
+    return transform
+
+
+def make_rl_env(cfg: DictConfig, *, num_envs: int, split: str, seed: int, layouts=None) -> TransformedEnv:
+    """The task env with the configured reward, the episode return (``episode_reward``) and no
+    pixels in the output (the reward has used them; they would fill the batch)."""
+    env = make_env(cfg.env.task, seed=seed, image_size=cfg.env.image_size, batch_size=(num_envs,), split=split,
+                   renderer=cfg.env.renderer, max_episode_steps=cfg.env.max_episode_steps, layouts=layouts)
+    return TransformedEnv(env, Compose(
+        build_reward(cfg),
+        RewardSum(in_keys=["reward"], out_keys=["episode_reward"]),
+        ExcludeTransform("pixels", "goal_pixels"),
+    ))
+
+
+def policy_input_dims(env: TransformedEnv, goal_conditioned: bool) -> dict[str, int]:
+    keys = POLICY_KEYS if goal_conditioned else POLICY_KEYS[:1]
+    return {key: int(env.observation_spec[key].shape[-1]) for key in keys}
+
+
+def _run_config(cfg: DictConfig) -> dict[str, Any]:
+    """What a resumed run must share with its checkpoint."""
+    return json.loads(json.dumps({
+        "task": cfg.env.task,
+        "image_size": int(cfg.env.image_size),
+        "reward": OmegaConf.to_container(cfg.reward, resolve=True),
+        "agent": OmegaConf.to_container(cfg.agent, resolve=True),
+        "goal_conditioned": bool(cfg.goal_conditioned),
+        "num_envs": int(cfg.ppo.num_envs),
+        "frames_per_batch": int(cfg.ppo.frames_per_batch),
+    }))
+
+
+def _iteration_seed(seed: int, iteration: int) -> int:
+    """The env seed of an iteration: the collector's position is a function of (seed, iteration)."""
+    return seed * 1_000_003 + iteration
+
+
+def _episode_metrics(batch: TensorDictBase) -> dict[str, float]:
+    done = batch["next", "done"].squeeze(-1)
+    if not bool(done.any()):
+        return {}
+    return {
+        "train/success_rate": float(batch["next", "success"].squeeze(-1)[done].float().mean()),
+        "train/episode_reward": float(batch["next", "episode_reward"].squeeze(-1)[done].mean()),
+        "train/final_distance": float(batch["next", "goal_distance"].squeeze(-1)[done].mean()),
+        "train/episodes": float(done.sum()),
+    }
+
+
+def ppo_update(batch: TensorDictBase, loss_module, advantage: GAE, optimizer, *, epochs: int,
+               minibatch_size: int, max_grad_norm: float | None) -> dict[str, float]:
+    """GAE on the batch, then ``epochs`` passes of shuffled minibatches (global torch RNG)."""
+    with torch.no_grad():
+        advantage(batch)
+    flat = batch.reshape(-1)
+    sums: dict[str, float] = {}
+    count = 0
+    for _ in range(epochs):
+        order = torch.randperm(flat.shape[0])
+        for start in range(0, flat.shape[0], minibatch_size):
+            losses = loss_module(flat[order[start:start + minibatch_size]])
+            total = sum(value for key, value in losses.items() if key.startswith("loss_"))
+            optimizer.zero_grad(set_to_none=True)
+            total.backward()
+            grad_norm = torch.nn.utils.clip_grad_norm_(loss_module.parameters(), max_grad_norm or math.inf)
+            optimizer.step()
+            for key, value in losses.items():
+                if value.numel() == 1:
+                    sums[key] = sums.get(key, 0.0) + float(value.detach())
+            sums["grad_norm"] = sums.get("grad_norm", 0.0) + float(grad_norm)
+            count += 1
+    return {f"train/{key}": value / count for key, value in sums.items()}
+
+
+@torch.no_grad()
+def evaluate_policy(cfg: DictConfig, actor, *, episodes: int, seed: int) -> dict[str, Any]:
+    """Success of the mean action on ``episodes`` held-out test tasks, beside the expert's on the same ones."""
+    layouts = sample_layouts(cfg.env.task, split="test", num=episodes, seed=seed)
+    env = make_rl_env(cfg, num_envs=episodes, split="test", seed=seed, layouts=layouts)
+    with set_exploration_type(ExplorationType.DETERMINISTIC):
+        rollout = env.rollout(cfg.eval.max_episode_steps, actor, break_when_any_done=False)
+    env.close()
+    expert = expert_rollout(cfg.env.task, layouts, seed=seed)
+    return {
+        "success_rate": float(rollout["next", "success"][:, -1].float().mean()),
+        "final_distance": float(rollout["next", "goal_distance"][:, -1].mean()),
+        "episode_reward": float(rollout["next", "episode_reward"][:, -1].mean()),
+        "episode_env_reward": float(rollout["next", "env_reward"].sum(1).mean()),
+        "expert_success_rate": float(expert["success"].float().mean()),
+        "episodes": episodes,
+        "split": "test",
+    }
+
+
+def train_rl(cfg: DictConfig) -> dict[str, Any]:
+    """Runs PPO as configured (resuming from ``<out_dir>/checkpoints/latest``), evaluates, writes
+    ``<out_dir>/eval.json`` and returns its content."""
+    start = time.time()
+    out_dir = Path(cfg.out_dir)
+    ckpt = out_dir / "checkpoints" / "latest"
+    torch.manual_seed(cfg.seed)
+    env = make_rl_env(cfg, num_envs=cfg.ppo.num_envs, split="train", seed=_iteration_seed(cfg.seed, 0))
+    # _partial_: the specs and modules passed in are objects, not config values
+    actor, critic = instantiate(cfg.agent, _partial_=True)(action_spec=env.action_spec_unbatched,
+                                                           input_dims=policy_input_dims(env, cfg.goal_conditioned))
+    agent = nn.ModuleDict({"actor": actor, "critic": critic})
+    loss_module = instantiate(cfg.loss, _partial_=True)(actor_network=actor, critic_network=critic)
+    advantage = GAE(gamma=cfg.ppo.gamma, lmbda=cfg.ppo.gae_lambda, value_network=critic, average_gae=False)
+    optimizer = torch.optim.Adam(loss_module.parameters(), lr=cfg.ppo.lr)
+    run_config = _run_config(cfg)
+
+    progress = {"iteration": 0, "frames": 0}
+    latest = recover_checkpoint(ckpt)  # finishes a save a kill interrupted
+    if latest is not None:
+        saved = load_components(latest, {"config": {}, "progress": {}}, names=["config", "progress"])
+        _check_resumable(latest, saved["config"], run_config)
+        progress.update(saved["progress"])
+    logger = _make_logger(cfg, progress["frames"])
+    if latest is not None:
+        # Last before the loop: this also restores the RNG states saved after that iteration.
+        load_components(latest, {"agent": agent, "optimizer": optimizer, "rng": GlobalRNGState()},
+                        names=["agent", "optimizer", "rng"])
+        print(f"resuming from {latest} at iteration {progress['iteration']} ({progress['frames']} env steps)")
+
+    fpb = cfg.ppo.frames_per_batch
+    iterations = max(1, cfg.ppo.total_frames // fpb)
+    collector = Collector(env, actor, frames_per_batch=fpb, total_frames=-1, reset_at_each_iter=True,
+                          auto_register_policy_transforms=False)  # the MLP policy keeps no state
+    batches = iter(collector)
+    first_iteration = progress["iteration"]
+    bar = tqdm(total=iterations * fpb, initial=progress["frames"], desc="ppo", unit="step", dynamic_ncols=True,
+               mininterval=2.0)
+    collect_s = collect_cpu_s = update_cpu_s = 0.0  # CPU seconds too: wall time on a shared machine says little
+    for iteration in range(progress["iteration"], iterations):
+        tick, cpu_tick = time.perf_counter(), time.process_time()
+        collector.set_seed(_iteration_seed(cfg.seed, iteration))
+        batch = next(batches)
+        collect_s += time.perf_counter() - tick
+        collect_cpu_s += time.process_time() - cpu_tick
+        cpu_tick = time.process_time()
+        scalars = _episode_metrics(batch)
+        scalars.update(ppo_update(batch, loss_module, advantage, optimizer, epochs=cfg.ppo.epochs,
+                                  minibatch_size=cfg.ppo.minibatch_size, max_grad_norm=cfg.ppo.max_grad_norm))
+        update_cpu_s += time.process_time() - cpu_tick
+        scalars["train/policy_std"] = float(batch["scale"].mean())
+        for key, value in scalars.items():
+            logger.log_scalar(key, value, step=progress["frames"])
+        progress = {"iteration": iteration + 1, "frames": progress["frames"] + batch.numel()}
+        bar.update(batch.numel())
+        if "train/success_rate" in scalars:
+            bar.set_postfix(success=f"{scalars['train/success_rate']:.2f}", ret=f"{scalars['train/episode_reward']:.1f}")
+        if (iteration + 1) % cfg.ppo.checkpoint_every == 0 or iteration + 1 == iterations:
+            save_components(ckpt, {"agent": agent, "optimizer": optimizer, "rng": GlobalRNGState(),
+                                   "progress": dict(progress), "config": run_config},
+                            metadata={"task": cfg.env.task})
+    bar.close()
+    collector.shutdown()
+    train_wall_s = time.time() - start
+    done_here = progress["iteration"] - first_iteration
+    timing = {
+        "collect_env_steps_per_s": round(done_here * fpb / collect_s, 1) if collect_s else None,
+        "collect_env_steps_per_cpu_s": round(done_here * fpb / collect_cpu_s, 1) if collect_cpu_s else None,
+        "ppo_iterations_per_cpu_s": round(done_here / (collect_cpu_s + update_cpu_s), 4) if done_here else None,
+    }
+
+    results = {"task": cfg.env.task, "reward": cfg.reward.name, "goal_conditioned": bool(cfg.goal_conditioned),
+               **evaluate_policy(cfg, actor, episodes=cfg.eval.episodes, seed=cfg.seed),
+               "env_steps": progress["frames"], "iterations": progress["iteration"],
+               **timing,
+               "train_wall_s": round(train_wall_s, 1), "wall_s": round(time.time() - start, 1)}
+    write_json(results, out_dir / "eval.json")
+    return results
+
+
+@entry_point("ppo_reacher_hard")
+def main(cfg: DictConfig) -> None:
+    validate_train_rl_config(cfg)
+    torch.set_num_threads(cfg.ppo.num_threads)
+    print(json.dumps(train_rl(cfg)))
+
+
+if __name__ == "__main__":
+    main()
