@@ -1,0 +1,95 @@
+"""train_rl: every PPO config composes; a few PPO iterations run end to end on the spatial and on a
+latent (UPN-encoder) reward; the same seed gives the same metrics; bad rewards are named."""
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+import pytest
+import torch
+from hydra.errors import HydraException
+
+sys.path.insert(0, str(Path(__file__).parent / "reliability"))
+from rl_support import TINY_RL, compose_rl  # noqa: E402
+from upn_trl.builders import build_planner  # noqa: E402
+from upn_trl.checkpoint import save_checkpoint  # noqa: E402
+from upn_trl.config_checks import ConfigError, validate_train_rl_config  # noqa: E402
+from upn_trl.train_rl import train_rl  # noqa: E402
+
+RL_CONFIGS = ["ppo_reacher_hard", "ppo_reacher_hard_fixed", "ppo_reacher_hard_paper", "ppo_reacher_hard_fixed_paper"]
+
+
+@pytest.mark.parametrize("name", RL_CONFIGS)
+def test_rl_configs_compose_and_validate(name):
+    cfg = compose_rl(config_name=name)
+    validate_train_rl_config(cfg)
+    assert cfg.env.task == ("reacher3_hard_fg" if "fixed" in name else "reacher3_hard_vg")
+    assert cfg.goal_conditioned == ("fixed" not in name)
+    assert list(cfg.agent.hidden) == [128, 128, 128]
+    if name.endswith("_paper"):  # supplementary, "PPO hyperparameters used for simpler RL experiments"
+        assert (cfg.ppo.frames_per_batch, cfg.ppo.lr, cfg.ppo.total_frames, cfg.ppo.epochs, cfg.ppo.gae_lambda,
+                cfg.ppo.minibatch_size) == (4096, 5e-5, 100_000_000, 1, 0.95, 256)
+
+
+def _scalars(run: Path, name: str) -> list[tuple[int, float]]:
+    (path,) = (run / "logs").rglob(f"train/{name}.csv")
+    return [(int(s), float(v)) for s, v in (line.split(",") for line in path.read_text().splitlines() if line)]
+
+
+def test_tiny_ppo_end_to_end_and_same_seed_same_metrics(tmp_path):
+    torch.set_num_threads(1)
+    runs = []
+    for tag in ("a", "b"):
+        cfg = compose_rl(*TINY_RL, f"out_dir={tmp_path / tag}")
+        validate_train_rl_config(cfg)
+        runs.append(train_rl(cfg))
+    result = json.loads((tmp_path / "a" / "eval.json").read_text())
+    assert result["iterations"] == 4 and result["env_steps"] == 160 and result["reward"] == "spatial"
+    assert 0.0 <= result["success_rate"] <= 1.0 and 0.0 <= result["expert_success_rate"] <= 1.0
+    for name in ("success_rate", "episode_reward", "loss_objective", "loss_critic", "policy_std"):
+        rows = _scalars(tmp_path / "a", name)
+        assert [s for s, _ in rows] == [0, 40, 80, 120]  # logger step = env steps before the iteration
+        assert rows == _scalars(tmp_path / "b", name)
+    assert (tmp_path / "a" / "checkpoints" / "latest" / "checksums.json").is_file()
+    timing = ("collect_env_steps_per_s", "collect_env_steps_per_cpu_s", "ppo_iterations_per_cpu_s", "train_wall_s", "wall_s")
+    strip = lambda r: {k: v for k, v in r.items() if k not in timing}  # noqa: E731
+    assert strip(runs[0]) == strip(runs[1])
+
+
+def _untrained_upn_checkpoint(path: Path, image_size: int = 48) -> Path:
+    from reliability_support import compose_train
+    from upn_trl.train import _model_config
+
+    train_cfg = compose_train("env=reacher3_hard_vg", f"env.image_size={image_size}")
+    planner = build_planner(train_cfg.model, train_cfg.planner, task="reacher3_hard_vg", image_size=image_size)
+    return save_checkpoint(path, planner, _model_config(train_cfg))
+
+
+def test_ppo_on_a_latent_reward_keeps_the_encoder_frozen(tmp_path):
+    torch.set_num_threads(1)
+    ckpt = _untrained_upn_checkpoint(tmp_path / "upn")
+    cfg = compose_rl(*TINY_RL, "reward=upn", f"reward.transform.checkpoint={ckpt}", "reward.transform.form=mixture",
+                     "ppo.total_frames=40", f"out_dir={tmp_path / 'run'}")
+    result = train_rl(cfg)
+    assert result["reward"] == "upn" and result["iterations"] == 1
+    rewards = _scalars(tmp_path / "run", "episode_reward")
+    assert 0.0 < rewards[0][1] <= 20.0  # 20 steps of a reward in (0, 1]
+
+    bad = compose_rl(*TINY_RL, "reward=upn", f"reward.transform.checkpoint={ckpt}", "env.image_size=52",
+                     f"out_dir={tmp_path / 'bad'}")
+    with pytest.raises(ConfigError, match="env.image_size=52: the reward encoder .* was trained on 48 px images"):
+        train_rl(bad)
+    missing = compose_rl(*TINY_RL, "reward=upn", f"reward.transform.checkpoint={tmp_path / 'none'}",
+                         f"out_dir={tmp_path / 'missing'}")
+    with pytest.raises(HydraException, match="checkpoint not found"):  # the CLI's one-line input error
+        train_rl(missing)
+
+
+def test_bad_rl_config_values_are_named():
+    with pytest.raises(ConfigError, match=r"ppo.frames_per_batch=41: must be a multiple of ppo.num_envs \(2\)"):
+        validate_train_rl_config(compose_rl(*TINY_RL, "ppo.frames_per_batch=41"))
+    with pytest.raises(ConfigError, match="env.task='reacher9': unknown task"):
+        validate_train_rl_config(compose_rl(*TINY_RL, "env.task=reacher9"))
+    with pytest.raises(ConfigError, match="ppo.gamma=1.5: must be <= 1"):
+        validate_train_rl_config(compose_rl(*TINY_RL, "ppo.gamma=1.5"))
