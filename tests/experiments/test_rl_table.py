@@ -1,0 +1,40 @@
+"""rl_table: cells written once and skipped on rerun; missing encoders reported with their command."""
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import torch
+from hydra import compose, initialize_config_dir
+
+sys.path.insert(0, str(Path(__file__).parents[1] / "reliability"))
+from rl_support import TINY_RL  # noqa: E402
+from upn_trl.config_path import config_dir  # noqa: E402
+from upn_trl.experiments.rl_table import run_table  # noqa: E402
+
+
+def test_table_cells_skip_on_rerun_and_missing_encoders_name_their_command(tmp_path, capsys):
+    torch.set_num_threads(1)
+    overrides = [f"out_dir={tmp_path}", "rl_rows=[spatial,upn]", "expert_episodes=4",
+                 f"imitation.checkpoint={tmp_path / 'no_upn'}"]
+    with initialize_config_dir(config_dir=config_dir(), version_base="1.3"):
+        cfg = compose("rl_table", overrides=overrides)
+    cfg.rl_overrides = [o for o in TINY_RL if not o.startswith("reward=")]  # reward= is the row
+    summary = run_table(cfg)
+    cells = summary["cells"]
+    assert cells["varying"]["spatial"]["status"] == "done" and cells["fixed"]["spatial"]["task"] == "reacher3_hard_fg"
+    assert not cells["fixed"]["spatial"]["goal_conditioned"] and cells["varying"]["spatial"]["goal_conditioned"]
+    assert cells["varying"]["upn"]["status"] == "missing"
+    assert 0.0 <= cells["fixed"]["expert"]["success_rate"] <= 1.0
+    table = (tmp_path / "table.md").read_text()
+    assert "| UPN-RL | missing | 69.84% | missing | 71.12% |" in table
+    assert "| Expert | " in table and "46.77%" in table
+    assert "`python -m upn_trl.train --config-name upn_reacher_vovg`" in table
+    assert not (tmp_path / "cells" / "varying-upn.json").exists()  # tried again next time
+
+    done = tmp_path / "cells" / "varying-spatial.json"
+    stamp = done.stat().st_mtime_ns
+    capsys.readouterr()
+    run_table(cfg)
+    assert "varying/spatial: done before, skipped" in capsys.readouterr().out
+    assert done.stat().st_mtime_ns == stamp

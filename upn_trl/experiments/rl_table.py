@@ -1,0 +1,158 @@
+"""The hard-reacher RL table: ``python -m upn_trl.experiments.rl_table``.
+
+Reproduces the paper's table "Average Success Rate % in solving the task described in Figure 2d
+for fixed and varying goals" (Sec. 5.3) on ``reacher3_hard_fg`` / ``reacher3_hard_vg``: PPO on
+latent-distance rewards from RIL, AIL, VAE and UPN encoders and on the spatial distance
+(``upn_trl.train_rl``), UPN imitation by MPC with 160 planning steps (``upn_trl.evaluate``), and the
+expert, all on held-out test tasks.
+
+Every cell is a JSON file ``<out_dir>/cells/<column>-<row>.json`` written atomically; a rerun skips
+finished cells (and a PPO cell killed half-way resumes from its checkpoint). A cell whose encoder
+checkpoint is missing is reported as missing, with the command that makes it, and is tried again
+on the next run. ``<out_dir>/table.md`` (the paper's layout, its numbers beside ours) and
+``<out_dir>/table.json`` are rewritten at the end; the last printed line is the JSON.
+"""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+import torch
+from hydra import compose, initialize_config_dir
+from omegaconf import DictConfig, OmegaConf
+
+from upn_trl.checkpoint import load_planner, verify_checkpoint
+from upn_trl.cli import entry_point
+from upn_trl.config_checks import ConfigError, validate_train_rl_config
+from upn_trl.config_path import config_dir
+from upn_trl.envs import expert_rollout, sample_layouts
+from upn_trl.evaluate import evaluate, write_json
+from upn_trl.train_rl import train_rl
+
+#: rows in the paper's order: (row key, label, paper's fixed %, paper's varying %)
+PAPER_ROWS = (
+    ("ril", "RIL-RL", 0.0, 0.01),
+    ("ail", "AIL-RL", 0.0, 4.72),
+    ("vae", "VAE-RL", 20.23, 24.67),
+    ("spatial", "Spatial-RL", None, None),  # in the paper's transfer plots, not in this table
+    ("upn_imitation", "UPN-160 Imitation", 45.82, 47.99),
+    ("expert", "Expert", 46.77, 51.1),
+    ("upn", "UPN-RL", 69.84, 71.12),
+)
+
+
+def _rl_config(cfg: DictConfig, column: str, row: str) -> DictConfig:
+    overrides = [f"reward={row}", f"seed={cfg.seed}", f"out_dir={Path(cfg.out_dir) / 'runs' / f'{column}-{row}'}",
+                 *cfg.rl_overrides]
+    with initialize_config_dir(config_dir=config_dir(), version_base="1.3"):
+        return compose(cfg.variants[column], overrides=overrides)
+
+
+def _missing(checkpoint: str, command: str) -> dict[str, Any]:
+    return {"status": "missing", "checkpoint": checkpoint, "command": command}
+
+
+def run_cell(cfg: DictConfig, column: str, row: str) -> dict[str, Any]:
+    """One cell's result (``status`` ``done`` with ``success_rate``, or ``missing``)."""
+    if row == "expert":
+        task = OmegaConf.select(_rl_config(cfg, column, "spatial"), "env.task")
+        layouts = sample_layouts(task, split="test", num=cfg.expert_episodes, seed=cfg.seed)
+        success = float(expert_rollout(task, layouts, seed=cfg.seed)["success"].float().mean())
+        return {"status": "done", "success_rate": success, "episodes": cfg.expert_episodes, "task": task}
+    if row == "upn_imitation":
+        rl_cfg = _rl_config(cfg, column, "spatial")
+        try:
+            verify_checkpoint(cfg.imitation.checkpoint)
+        except FileNotFoundError:
+            return _missing(cfg.imitation.checkpoint, cfg.encoders.upn)
+        planner, config = load_planner(cfg.imitation.checkpoint, optim_steps=int(cfg.imitation.plan_steps))
+        result = evaluate(planner, rl_cfg.env.task, episodes=cfg.imitation.episodes, seed=cfg.seed,
+                          image_size=config["image_size"], max_episode_steps=rl_cfg.env.max_episode_steps,
+                          renderer=rl_cfg.env.renderer, baselines=False)
+        return {"status": "done", "success_rate": result["upn"]["success_rate"], "plan_steps": planner.optim_steps,
+                "episodes": cfg.imitation.episodes, "task": rl_cfg.env.task}
+    rl_cfg = _rl_config(cfg, column, row)
+    validate_train_rl_config(rl_cfg)
+    checkpoint = OmegaConf.select(rl_cfg, "reward.transform.checkpoint")
+    if checkpoint is not None:
+        try:
+            verify_checkpoint(checkpoint)
+        except FileNotFoundError:
+            return _missing(checkpoint, cfg.encoders[row])
+    result = train_rl(rl_cfg)
+    return {"status": "done", **result}
+
+
+def markdown_table(cells: dict[str, dict[str, dict[str, Any]]], budget: str) -> str:
+    """The paper's table with its numbers beside ours (``missing`` cells name their command)."""
+    def ours(cell):
+        if cell is None:
+            return "not run"
+        if cell["status"] == "missing":
+            return "missing"
+        return f"{100 * cell['success_rate']:.2f}%"
+
+    def paper(value):
+        return "—" if value is None else f"{value:g}%"
+
+    lines = ["| Feature space | Fixed (ours) | Fixed (paper) | Varying (ours) | Varying (paper) |",
+             "|---|---|---|---|---|"]
+    missing = []
+    for row, label, paper_fixed, paper_varying in PAPER_ROWS:
+        fixed, varying = cells.get("fixed", {}).get(row), cells.get("varying", {}).get(row)
+        lines.append(f"| {label} | {ours(fixed)} | {paper(paper_fixed)} | {ours(varying)} | {paper(paper_varying)} |")
+        for cell in (fixed, varying):
+            if cell and cell["status"] == "missing" and cell["checkpoint"] not in [m[0] for m in missing]:
+                missing.append((cell["checkpoint"], cell["command"]))
+    lines += ["", f"Budget: {budget}."]
+    if missing:
+        lines += ["", "Missing encoder checkpoints (make them, then rerun this command):"]
+        lines += [f"- `{path}`: `{command}`" for path, command in missing]
+    return "\n".join(lines) + "\n"
+
+
+def run_table(cfg: DictConfig) -> dict[str, Any]:
+    out_dir = Path(cfg.out_dir)
+    rows = [*cfg.rl_rows, "upn_imitation", "expert"]
+    unknown = [row for row in cfg.rl_rows if row not in {r for r, *_ in PAPER_ROWS}]
+    if unknown:
+        raise ConfigError(f"rl_rows: unknown row(s) {unknown}; known: {[r for r, *_ in PAPER_ROWS]}")
+    cells: dict[str, dict[str, Any]] = {}
+    for column in cfg.variants:
+        cells[column] = {}
+        for row in rows:
+            path = out_dir / "cells" / f"{column}-{row}.json"
+            if path.is_file():
+                cells[column][row] = json.loads(path.read_text())
+                print(f"{column}/{row}: done before, skipped")
+                continue
+            print(f"{column}/{row}: running")
+            cell = run_cell(cfg, column, row)
+            if cell["status"] == "done":
+                write_json(cell, path)
+            else:
+                print(f"{column}/{row}: missing {cell['checkpoint']} (make it with: {cell['command']})")
+            cells[column][row] = cell
+    budget = (f"{', '.join(cfg.rl_overrides)} per RL cell (env steps); test-split episodes: "
+              f"expert {cfg.expert_episodes}, imitation {cfg.imitation.episodes} at {cfg.imitation.plan_steps} plan steps")
+    table = markdown_table(cells, budget)
+    tmp = out_dir / "table.md.tmp"
+    tmp.write_text(table)
+    tmp.replace(out_dir / "table.md")
+    summary = {"cells": cells, "budget": budget, "table": str(out_dir / "table.md")}
+    write_json(summary, out_dir / "table.json")
+    print(table)
+    return summary
+
+
+@entry_point("rl_table")
+def main(cfg: DictConfig) -> None:
+    torch.set_num_threads(1)
+    summary = run_table(cfg)
+    print(json.dumps({column: {row: cell.get("success_rate", cell["status"]) for row, cell in cells.items()}
+                      for column, cells in summary["cells"].items()}))
+
+
+if __name__ == "__main__":
+    main()
