@@ -164,17 +164,7 @@ def save_checkpoint(
         components["rng"] = GlobalRNGState()
     if averaged_model is not None:
         components["averaged_model"] = averaged_model
-    recover_checkpoint(path)
-    new, old = _sibling(path, "new"), _sibling(path, "old")
-    Checkpoint(**components).save(new, metadata={"task": config["task"]})
-    _write_checksums(new)
-    _fsync_tree(new)
-    if path.exists():
-        os.replace(path, old)
-    os.replace(new, path)
-    fsync(path.parent)
-    _remove(old)
-    return path
+    return save_components(path, components, metadata={"task": config["task"]})
 
 
 def _load_config_verified(path: Path) -> dict[str, Any]:
@@ -249,8 +239,9 @@ def save_components(path: str | Path, components: dict[str, Any], *, metadata: d
     """Publishes any ``torchrl.checkpoint.Checkpoint`` components (modules, optimisers,
     ``GlobalRNGState()``, plain dicts) at ``path`` with :func:`save_checkpoint`'s steps: written to
     ``.<name>.new``, checksummed, fsynced, then renamed into place, the previous checkpoint kept as
-    ``.<name>.old`` until then. For checkpoints that are not a planner's (``upn_trl.train_rl``);
-    :func:`verify_checkpoint`, :func:`recover_checkpoint` and :func:`load_components` read them."""
+    ``.<name>.old`` until then. :func:`save_checkpoint` (a planner's) and ``upn_trl.train_rl`` (an
+    agent's) publish through this; :func:`verify_checkpoint`, :func:`recover_checkpoint` and
+    :func:`load_components` read them."""
     path = Path(path).absolute()
     recover_checkpoint(path)
     new, old = _sibling(path, "new"), _sibling(path, "old")
@@ -260,7 +251,7 @@ def save_components(path: str | Path, components: dict[str, Any], *, metadata: d
     if path.exists():
         os.replace(path, old)
     os.replace(new, path)
-    _fsync(path.parent)
+    fsync(path.parent)
     _remove(old)
     return path
 
