@@ -13,6 +13,13 @@ defaults:
   - _self_
 
 name: upn_point
+
+# Deviations from the paper that make the most of a short CPU run (each measured on this job at
+# 4,500 updates, one thread: 28% success without them; see README). The *_paper configs undo them.
+planner:
+  init_scale: 0.0               # plans start at zero actions, not U(-1, 1): less noise for the network to cancel (+0-8 pts)
+loss:
+  first_action_weight: 4.0      # the executed action weighs 4x in the imitation mean (+8 pts)
 seed: 0
 out_dir: outputs/${name}-s${seed}       # checkpoints, logs, eval results; rerun with the same folder to resume
 

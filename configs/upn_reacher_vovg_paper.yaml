@@ -10,6 +10,9 @@ env:
 planner:
   planning_horizon: 100
   optim_steps: 40
+  init_scale: 1.0             # the paper's U(-1, 1) initial plan (the CPU configs start from zeros)
+loss:
+  first_action_weight: 1.0    # the paper's uniform mean over the plan
 data:
   num_demos: 40000
   num_val_demos: 1000

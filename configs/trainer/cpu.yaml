@@ -1,19 +1,22 @@
-# Sized to finish the README's main job in under 15 minutes on a 2-core CPU.
+# Sized to finish the README's main job in under 15 minutes on a 2-core CPU. Measured on that job
+# (point_fovg, 4,500 updates, one thread, success within 0.05 m on 200 test tasks): the paper's
+# recipe 28%; + first_action_weight 4 (upn_point.yaml) 36%; + hold_fraction 0.3 44%; + ema_decay
+# 0.995 53% (lr cosine decay instead: 7%; batch 32 or 128 at equal time: worse).
 batch_size: 64
 lr: 3.0e-4                     # the paper's; 5e-4 diverged once here
-lr_schedule: constant          # constant (the paper's) | cosine (to final_lr_ratio * lr at total_updates)
+lr_schedule: constant          # constant (the paper's) | cosine (to final_lr_ratio * lr at total_updates): cosine gave 7% vs 28% here (progress is optimisation-limited)
 warmup_updates: 0              # linear warm-up of the learning rate
 final_lr_ratio: 0.0
-ema_decay: null                # moving average of the weights (validated, kept, evaluated); null: off
+ema_decay: 0.995               # moving average of the weights (validated, kept, evaluated); null: off (the paper's)
 max_grad_norm: 1.0            # outer gradient-norm clip; without it a prototype diverged (DESIGN.md)
-total_updates: 4500            # 3,500 gave 12% success, 4,500 gave 29%: the loss is still falling at the end
+total_updates: 6300            # about 11.5 min at 2 threads; success is still rising at the end
 val_every: 250                # validate on held-out demos and keep the best checkpoint
 val_batches: 4
 curriculum_updates: 1000      # Poisson-skewed short horizons for these updates, then uniform
 poisson_rate: 3.0
 final_goal_fraction: 0.5      # samples whose goal is the demo's end, beyond the 16-step horizon, as MPC meets it at test time
-hold_fraction: 0.0            # of those, the share starting after the demo's end (settled at the goal, expert holding still)
+hold_fraction: 0.3            # of those, the share starting after the demo's end (settled at the goal, expert holding still): MPC reached the goal and drifted off it without them
 log_every: 25
 checkpoint_every_s: 300        # 'latest' also written this often between validations (seconds)
 max_skipped_updates: 20       # consecutive non-finite updates (skipped, no optimiser step) before the run stops
-num_threads: 1                # the update is thousands of small ops: 2 OpenMP threads gain little and collapse (10-50x) when another process takes a core
+num_threads: 2                # 1.4x the updates/s of one thread on 2 idle cores (110 vs 157 ms); with another busy process on the machine, 2 threads ran about 1.2x slower than 1

@@ -17,6 +17,7 @@ TINY = [
     "data.num_demos=24",
     "data.num_val_demos=8",
     "trainer.batch_size=8",
+    "trainer.num_threads=1",  # tiny ops; and two CLI runs go side by side on two cores
     "trainer.total_updates=6",
     "trainer.val_every=2",
     "trainer.val_batches=1",

@@ -81,7 +81,9 @@ def test_nan_batches_are_skipped_and_counted(tiny_data, tmp_path, monkeypatch):
 
 
 def test_persistent_nans_stop_the_run_and_keep_the_last_good_checkpoint(tiny_data, tmp_path, monkeypatch):
-    cfg, ckpts = _run(tmp_path, tiny_data, monkeypatch, range(2, 10**6), "trainer.max_skipped_updates=3")
+    # No weight average here: 'best' and 'latest' then both hold the trained weights, to compare.
+    cfg, ckpts = _run(tmp_path, tiny_data, monkeypatch, range(2, 10**6), "trainer.max_skipped_updates=3",
+                      "trainer.ema_decay=null")
     with pytest.raises(TrainingDivergedError) as info:
         train(cfg)
     message = str(info.value)
