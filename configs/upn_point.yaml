@@ -3,12 +3,14 @@
 #
 # Sized for a 2-core CPU: the paper's 84x84 images, plan horizon 16, 8 planning updates, batch 64.
 # The paper's sizes are in upn_point_paper.yaml.
+# The groups come in this order because a model config may set the loss and trainer values its
+# method needs (configs/model/ril.yaml): what comes later in the list wins.
 defaults:
   - env: point_fovg
+  - trainer: cpu
+  - loss: imitation
   - model: upn
   - planner: gdp
-  - loss: imitation
-  - trainer: cpu
   - logger: csv
   - _self_
 
@@ -24,6 +26,7 @@ data:
 
 eval:
   episodes: 200                  # held-out test tasks, run as one batched env
+  seed: ${seed}                  # which test tasks (the experiment runners fix it: every cell meets the same tasks)
   max_episode_steps: ${env.max_episode_steps}
   plan_steps: ${planner.optim_steps}
   gif_episodes: 4                # rollouts saved as a GIF beside the JSON

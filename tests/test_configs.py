@@ -34,3 +34,17 @@ def test_logger_is_one_config_line(logger, tmp_path, monkeypatch):
         cfg = compose(config_name="upn_point", overrides=[f"logger={logger}", f"out_dir={tmp_path}"])
     log = instantiate(cfg.logger)
     log.log_scalar("train/loss_imitation", 0.5, step=0)
+
+
+@pytest.mark.parametrize("model", ["ril", "ail", "vae"])
+@pytest.mark.parametrize("name", ["upn_point", "upn_reacher_vovg_paper"])
+def test_baseline_models_compose_and_build_from_any_training_config(name, model):
+    from upn_trl.builders import build_policy
+    from upn_trl.config_checks import validate_train_config
+
+    with initialize_config_dir(config_dir=config_dir(), version_base="1.3"):
+        cfg = compose(config_name=name, overrides=[f"model={model}"])
+    validate_train_config(cfg)
+    policy = build_policy(cfg.model, cfg.planner, task=cfg.env.task, image_size=cfg.env.image_size)
+    assert policy.short_name == model and policy.image_size == cfg.env.image_size
+

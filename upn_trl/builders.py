@@ -2,6 +2,13 @@
 
 A research fork swaps a component by pointing its config's ``_target_`` elsewhere; the sizes that
 follow from the task (image size, joint-state and action dimensions) are filled here, in one place.
+
+Two kinds of model config (``configs/model/``):
+
+* a model the planner plans with: ``_target_`` builds plain networks (``upn_trl.modules.UPN``) and
+  the ``planner`` config wraps them into the policy (``GDPPlannerModule``);
+* a self-contained TensorDict module (``_target_`` a :class:`~tensordict.nn.TensorDictModuleBase`:
+  the RIL and AIL policies, the VAE), used as it is; the ``planner`` config does not apply.
 """
 
 from __future__ import annotations
@@ -9,8 +16,11 @@ from __future__ import annotations
 from collections.abc import Mapping
 from typing import Any
 
-from hydra.utils import instantiate
+from hydra.utils import get_object, instantiate
 from omegaconf import DictConfig, OmegaConf
+from tensordict.nn import TensorDictModuleBase
+from torch import nn
+from torchrl.modules.planners import MPCPlannerBase
 
 from upn_trl.envs import get_task
 from upn_trl.modules import GDPPlannerModule, min_image_size
@@ -32,15 +42,62 @@ def _as_config(cfg: Mapping[str, Any] | DictConfig) -> DictConfig:
     return cfg if isinstance(cfg, DictConfig) else OmegaConf.create(dict(cfg))
 
 
-def build_planner(model_cfg, planner_cfg, *, task: str, image_size: int, **planner_overrides) -> GDPPlannerModule:
-    """Instantiates the UPN (``model_cfg``) and the planner around it (``planner_cfg``).
+def uses_planner(model_cfg) -> bool:
+    """Whether the model config builds networks for a planner (UPN) rather than a self-contained
+    TensorDict module (RIL, AIL, VAE); decided from its ``_target_`` without building it."""
+    target = get_object(str(_as_config(model_cfg)["_target_"]))
+    return not (isinstance(target, type) and issubclass(target, TensorDictModuleBase))
+
+
+def model_name(model_cfg) -> str:
+    """The short name of a model config's class (``upn``, ``ril``, ``ail``, ``vae``: its
+    ``short_name`` attribute, else the lower-cased class name), used for result keys."""
+    target = get_object(str(_as_config(model_cfg)["_target_"]))
+    return str(getattr(target, "short_name", getattr(target, "__name__", "model").lower()))
+
+
+def build_model(model_cfg, *, task: str, image_size: int) -> nn.Module:
+    """Instantiates ``model_cfg`` with the task's sizes: the module a checkpoint stores the weights of."""
+    return instantiate(_as_config(model_cfg), **task_dims(task, image_size))
+
+
+def build_policy(model_cfg, planner_cfg, *, task: str, image_size: int, **planner_overrides) -> nn.Module:
+    """The policy a model config describes: the planner (``planner_cfg``) around the model's networks
+    for a planner-based model (UPN), else the model's own TensorDict module (RIL, AIL; a VAE is
+    returned as it is, having no policy).
 
     Args:
-        model_cfg: config with ``_target_`` (default ``upn_trl.modules.UPN``) and its sizes.
-        planner_cfg: config with ``_target_`` (default ``upn_trl.modules.GDPPlannerModule``).
+        model_cfg: config with ``_target_`` and its sizes.
+        planner_cfg: config with ``_target_`` (default ``upn_trl.modules.GDPPlannerModule``); unused,
+            and may be None, for a self-contained model.
         task: task name, which fixes the joint-state and action sizes.
         image_size: side of the images.
         planner_overrides: replace planner arguments (e.g. ``optim_steps`` at test time).
+
+    Raises:
+        ValueError: ``planner_overrides`` for a model that has no planner.
     """
-    upn = instantiate(_as_config(model_cfg), **task_dims(task, image_size))
-    return instantiate(_as_config(planner_cfg), upn=upn, **planner_overrides)
+    if not uses_planner(model_cfg):
+        if planner_overrides:
+            raise ValueError(
+                f"a {model_name(model_cfg)} model has no planner: {', '.join(sorted(planner_overrides))} does not apply"
+            )
+        return build_model(model_cfg, task=task, image_size=image_size)
+    if planner_cfg is None:
+        raise ValueError(f"a {model_name(model_cfg)} model needs a planner config")
+    model = build_model(model_cfg, task=task, image_size=image_size)
+    return instantiate(_as_config(planner_cfg), upn=model, **planner_overrides)
+
+
+def build_planner(model_cfg, planner_cfg, *, task: str, image_size: int, **planner_overrides) -> GDPPlannerModule:
+    """Instantiates the UPN (``model_cfg``) and the planner around it (``planner_cfg``); see
+    :func:`build_policy` for the same with any model."""
+    if not uses_planner(model_cfg):
+        raise ValueError(f"a {model_name(model_cfg)} model has no planner")
+    return build_policy(model_cfg, planner_cfg, task=task, image_size=image_size, **planner_overrides)
+
+
+def trained_module(policy: nn.Module) -> nn.Module:
+    """The module whose weights training changes and a checkpoint stores: a planner's model
+    (``planner.upn``; the planner itself holds no weights of its own), else the policy itself."""
+    return policy.upn if isinstance(policy, MPCPlannerBase) else policy

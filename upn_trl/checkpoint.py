@@ -1,8 +1,10 @@
 """Training checkpoints on ``torchrl.checkpoint``, published atomically and verified on load.
 
-A checkpoint holds the UPN weights, the optimiser, the global RNG states, the trainer's progress
-and the resolved config that built the model, so :func:`load_planner` can rebuild the planner
-without the original config and can refuse a checkpoint from another task or model.
+A checkpoint holds the model's weights (the UPN's, or a baseline's: RIL, AIL, VAE), the optimiser,
+the global RNG states, the trainer's progress and the resolved config that built the model, so
+:func:`load_policy` (:func:`load_planner` for a UPN) can rebuild the policy without the original
+config and can refuse a checkpoint from another task or model, and :func:`load_encoder` can hand
+out any checkpoint's image encoder as a frozen feature map.
 
 Publishing. ``torchrl.checkpoint.Checkpoint.save`` stages a directory and renames it into place,
 but replacing an existing checkpoint takes two renames (old one aside, new one in) with a moment
@@ -36,8 +38,8 @@ import torch
 from omegaconf import OmegaConf
 from torchrl.checkpoint import Checkpoint, GlobalRNGState
 
-from upn_trl.builders import build_planner
-from upn_trl.modules import GDPPlannerModule
+from upn_trl.builders import build_model, build_policy, model_name, trained_module
+from upn_trl.modules import FrozenImageEncoder, GDPPlannerModule
 
 CHECKSUMS_NAME = "checksums.json"
 """File inside each checkpoint directory: ``{"files": {relative path: {"bytes", "sha256"}}}``."""
@@ -152,18 +154,20 @@ def recover_checkpoint(path: str | Path) -> Path | None:
 
 def save_checkpoint(
     path: str | Path,
-    planner: GDPPlannerModule,
+    policy: torch.nn.Module,
     config: dict[str, Any],
     *,
     optimizer: torch.optim.Optimizer | None = None,
     progress: dict[str, Any] | None = None,
 ) -> Path:
     """Writes a checkpoint directory and publishes it atomically (the previous one at ``path``
-    stays until the new one is complete and checksummed; see the module docstring). ``config``
-    must hold ``task``, ``image_size``, ``model`` and ``planner``. With an ``optimizer`` the
-    checkpoint also holds it and the global RNG states (for resuming)."""
+    stays until the new one is complete and checksummed; see the module docstring). ``policy`` is
+    what :func:`~upn_trl.builders.build_policy` built (a planner's weights are its ``upn``'s).
+    ``config`` must hold ``task``, ``image_size``, ``model`` and ``planner`` (None for a model
+    without a planner). With an ``optimizer`` the checkpoint also holds it and the global RNG
+    states (for resuming)."""
     path = Path(path).absolute()
-    components: dict[str, Any] = {"model": planner.upn, "config": config, "progress": progress or {}}
+    components: dict[str, Any] = {"model": trained_module(policy), "config": config, "progress": progress or {}}
     if optimizer is not None:
         components["optimizer"] = optimizer
         components["rng"] = GlobalRNGState()
@@ -196,17 +200,70 @@ def load_metadata(path: str | Path) -> tuple[dict[str, Any], dict[str, Any]]:
     return values["config"], values["progress"]
 
 
-def load_progress(path: str | Path, planner: GDPPlannerModule, optimizer: torch.optim.Optimizer) -> dict[str, Any]:
+def load_progress(path: str | Path, policy: torch.nn.Module, optimizer: torch.optim.Optimizer) -> dict[str, Any]:
     """Restores weights, optimiser and RNG states in place (for resuming) and returns the progress.
 
     The RNG states are restored too, so call this last before the training loop."""
     path = verify_checkpoint(path)
-    result = Checkpoint(model=planner.upn, optimizer=optimizer, rng=GlobalRNGState(), progress={}).load(path)
+    result = Checkpoint(model=trained_module(policy), optimizer=optimizer, rng=GlobalRNGState(), progress={}).load(path)
     return result.values["progress"]
 
 
+def _load_weights(path: Path, module: torch.nn.Module) -> None:
+    result = Checkpoint(model=module).load(path, components=["model"], strict="error")
+    if result.incompatible:
+        raise CheckpointMismatchError(f"checkpoint {path} does not match its model config: {result.incompatible}")
+
+
+def _verified_config(path: str | Path, task: str | None) -> tuple[Path, dict[str, Any]]:
+    path = verify_checkpoint(path)
+    config = _load_config_verified(path)
+    if task is not None and task != config["task"]:
+        raise CheckpointMismatchError(
+            f"checkpoint {path} was trained on task {config['task']!r}, not {task!r}"
+        )
+    return path, config
+
+
+def load_policy(path: str | Path, *, task: str | None = None, **planner_overrides) -> tuple[torch.nn.Module, dict]:
+    """Rebuilds whichever policy a checkpoint holds and loads its weights, in eval mode: the GDP
+    planner of a UPN, the RIL or AIL policy, or (no policy) the VAE.
+
+    Args:
+        path: checkpoint directory.
+        task: if given, the task the caller will run the policy on; a checkpoint trained on another
+            task (other action or joint-state sizes, other images) raises
+            :class:`CheckpointMismatchError`.
+        planner_overrides: replace planner arguments (``optim_steps=160``, ``impl="fast"`` ...);
+            only for a checkpoint with a planner.
+
+    Returns:
+        ``(policy, config)``; ``model_name(config["model"])`` says which model it is.
+
+    Raises:
+        FileNotFoundError: no checkpoint at ``path``.
+        CheckpointCorruptError: a file of the checkpoint is missing, truncated or corrupt.
+        CheckpointMismatchError: another task, weights that do not fit the stored config, or
+            planner overrides for a model without a planner.
+    """
+    path, config = _verified_config(path, task)
+    model_cfg = OmegaConf.create(config["model"])
+    planner_cfg = OmegaConf.create(config["planner"]) if config.get("planner") is not None else None
+    if planner_overrides and planner_cfg is None:
+        raise CheckpointMismatchError(
+            f"checkpoint {path} holds a {model_name(model_cfg)} model, which has no planner: "
+            f"{', '.join(sorted(planner_overrides))} does not apply"
+        )
+    policy = build_policy(model_cfg, planner_cfg, task=config["task"], image_size=config["image_size"],
+                          **planner_overrides)
+    _load_weights(path, trained_module(policy))
+    policy.eval()
+    return policy, config
+
+
 def load_planner(path: str | Path, *, task: str | None = None, **planner_overrides) -> tuple[GDPPlannerModule, dict]:
-    """Rebuilds the planner a checkpoint was trained with and loads its weights.
+    """Rebuilds the planner a UPN checkpoint was trained with and loads its weights
+    (:func:`load_policy`, for a checkpoint that must hold a planner).
 
     Args:
         path: checkpoint directory.
@@ -221,23 +278,42 @@ def load_planner(path: str | Path, *, task: str | None = None, **planner_overrid
     Raises:
         FileNotFoundError: no checkpoint at ``path``.
         CheckpointCorruptError: a file of the checkpoint is missing, truncated or corrupt.
-        CheckpointMismatchError: another task, or weights that do not fit the stored config.
+        CheckpointMismatchError: another task, weights that do not fit the stored config, or a
+            checkpoint of a model without a planner (RIL, AIL, VAE).
     """
-    path = verify_checkpoint(path)
-    config = _load_config_verified(path)
-    if task is not None and task != config["task"]:
+    path, config = _verified_config(path, task)
+    if config.get("planner") is None:
         raise CheckpointMismatchError(
-            f"checkpoint {path} was trained on task {config['task']!r}, not {task!r}"
+            f"checkpoint {path} holds a {model_name(config['model'])} model, which has no planner (use load_policy)"
         )
-    planner = build_planner(
-        OmegaConf.create(config["model"]),
-        OmegaConf.create(config["planner"]),
-        task=config["task"],
-        image_size=config["image_size"],
-        **planner_overrides,
-    )
-    result = Checkpoint(model=planner.upn).load(path, components=["model"], strict="error")
-    if result.incompatible:
-        raise CheckpointMismatchError(f"checkpoint {path} does not match its model config: {result.incompatible}")
-    planner.eval()
-    return planner, config
+    return load_policy(path, **planner_overrides)
+
+
+def load_encoder(path: str | Path) -> FrozenImageEncoder:
+    """The image encoder of any checkpoint (UPN, RIL, AIL, VAE) as a frozen feature map.
+
+    The returned module is in eval mode and stays there, no parameter requires grad, and it maps
+    uint8 pixels ``[..., 3, H, W]`` (``H = W = .image_size``) to float features
+    ``[..., .feature_dim]``:
+
+    * UPN: ``f_phi(o)``, the latent the planner compares with the goal latent ``x_g = f_phi(o_g)``
+      (before the embodiment projection, which also needs the joint state);
+    * RIL, AIL: their copy of the same conv encoder, applied to one image;
+    * VAE: the posterior mean ``μ(o)``.
+
+    Raises:
+        FileNotFoundError, CheckpointCorruptError, CheckpointMismatchError: as :func:`load_policy`.
+
+    Examples:
+        >>> encoder = load_encoder("outputs/upn_point-s0/checkpoints/best")     # doctest: +SKIP
+        >>> encoder(env.reset()["goal_pixels"]).shape                          # doctest: +SKIP
+        torch.Size([1, 128])
+    """
+    path, config = _verified_config(path, None)
+    model = build_model(OmegaConf.create(config["model"]), task=config["task"], image_size=config["image_size"])
+    _load_weights(path, model)
+    encoder = model.image_encoder()
+    with torch.no_grad():
+        probe = torch.zeros(1, 3, config["image_size"], config["image_size"], dtype=torch.uint8)
+        feature_dim = encoder.eval()(probe).shape[-1]
+    return FrozenImageEncoder(encoder, image_size=config["image_size"], feature_dim=feature_dim)

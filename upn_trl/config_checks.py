@@ -162,9 +162,11 @@ def _planner(cfg, prefix: str = "planner") -> None:
 
 
 def _model(cfg) -> None:
-    for key in ("latent_dim", "action_embed_dim", "bias_transform_dim"):
+    """The sizes the shipped models (UPN, RIL, AIL, VAE) take, where the model has them."""
+    for key in ("latent_dim", "action_embed_dim", "bias_transform_dim", "hidden_dim", "planning_horizon"):
         _int(cfg, f"model.{key}", min=1, required=False)
     _bool(cfg, "model.coord_channels", required=False)
+    _number(cfg, "loss.kl_weight", ge=0, required=False)
 
 
 def validate_train_config(cfg: DictConfig) -> None:
@@ -207,8 +209,9 @@ def validate_train_config(cfg: DictConfig) -> None:
     _int(cfg, "trainer.log_every", min=1)
     _int(cfg, "trainer.max_skipped_updates", min=1)
 
-    _known_keys(cfg, "eval", ("episodes", "max_episode_steps", "plan_steps", "gif_episodes"))
+    _known_keys(cfg, "eval", ("episodes", "seed", "max_episode_steps", "plan_steps", "gif_episodes"))
     _int(cfg, "eval.episodes", min=1)
+    _int(cfg, "eval.seed", min=0, required=False)
     _int(cfg, "eval.max_episode_steps", min=1)
     _int(cfg, "eval.plan_steps", min=0)
     _int(cfg, "eval.gif_episodes", min=0)

@@ -1,5 +1,11 @@
 """Train a UPN by imitation through its planner: ``python -m upn_trl.train [--config-name upn_point]``.
 
+The paper's comparisons train with the same loop, data and validation, selected by one config line:
+``model=ril`` (reactive imitation, uniform horizons), ``model=ail`` (autoregressive imitation,
+the same curriculum as UPN), ``model=vae`` (a VAE on the demonstration images; it has no policy,
+so the MPC evaluation is skipped). The loss minimised is the sum of the loss module's ``loss_*``
+entries.
+
 With no overrides this is the README's main job: collect the default demonstrations if they are
 missing, train, validate on held-out demonstrations every ``trainer.val_every`` updates keeping the
 best checkpoint, then evaluate the best checkpoint by MPC on held-out test tasks beside the expert,
@@ -43,14 +49,16 @@ import torch
 from hydra.utils import instantiate
 from omegaconf import DictConfig, OmegaConf
 from tensordict import TensorDictBase
+from tensordict.nn import TensorDictModuleBase
+from torchrl.modules.planners import MPCPlannerBase
 from torchrl.record.loggers import CSVLogger
 from tqdm.auto import tqdm
 
-from upn_trl.builders import build_planner
+from upn_trl.builders import build_policy, model_name, uses_planner
 from upn_trl.checkpoint import (
     CheckpointMismatchError,
     load_metadata,
-    load_planner,
+    load_policy,
     load_progress,
     recover_checkpoint,
     save_checkpoint,
@@ -63,14 +71,30 @@ from upn_trl.evaluate import evaluate, write_json
 
 
 def _model_config(cfg: DictConfig) -> dict[str, Any]:
-    """What a checkpoint needs to rebuild the planner (and to refuse another task's)."""
+    """What a checkpoint needs to rebuild the policy (and to refuse another task's). ``planner`` is
+    None for a model without one (RIL, AIL, VAE), so planner settings do not block their resume."""
     return {
         "task": cfg.env.task,
         "image_size": int(cfg.env.image_size),
         "max_episode_steps": int(cfg.env.max_episode_steps),
         "model": OmegaConf.to_container(cfg.model, resolve=True),
-        "planner": OmegaConf.to_container(cfg.planner, resolve=True),
+        "planner": OmegaConf.to_container(cfg.planner, resolve=True) if uses_planner(cfg.model) else None,
     }
+
+
+def total_loss(losses: TensorDictBase) -> torch.Tensor:
+    """The quantity minimised: the sum of the loss module's ``loss_*`` entries (TorchRL's convention;
+    UPN, RIL and AIL have one, ``loss_imitation``, returned as it is; the VAE two)."""
+    terms = [value for key, value in losses.items() if str(key).startswith("loss_")]
+    if not terms:
+        raise ValueError(f"the loss module returned no loss_* entry (got {sorted(map(str, losses.keys()))})")
+    return terms[0] if len(terms) == 1 else torch.stack(terms).sum()
+
+
+def _validation_name(loss_module) -> str:
+    """``val/loss_imitation`` for a single-term loss (UPN, RIL, AIL), ``val/loss`` for a sum."""
+    terms = [key for key in loss_module.out_keys if str(key).startswith("loss_")]
+    return f"val/{terms[0]}" if len(terms) == 1 else "val/loss"
 
 
 def _validation_batches(dataset, cfg: DictConfig) -> list:
@@ -89,14 +113,15 @@ def _validation_batches(dataset, cfg: DictConfig) -> list:
 
 
 def validate(loss_module, batches, seed: int) -> float:
-    """Mean imitation loss over the validation batches (the planner still needs gradients inside).
+    """Mean loss (:func:`total_loss`) over the validation batches (the planner still needs
+    gradients inside).
 
     The planner's random initial plans are drawn from ``seed`` inside a forked RNG, so the score is
     a function of the weights alone (comparable from one validation to the next, for keeping the
     best) and the training loop's random stream is left as it was."""
     with torch.random.fork_rng():
         torch.manual_seed(seed)
-        losses = [float(loss_module(batch)["loss_imitation"].detach()) for batch in batches]
+        losses = [float(total_loss(loss_module(batch)).detach()) for batch in batches]
     return sum(losses) / len(losses)
 
 
@@ -197,8 +222,8 @@ def train(cfg: DictConfig) -> dict[str, Any]:
     torch.manual_seed(cfg.seed)
 
     dataset = ensure_dataset(cfg.env.task, cfg.data.num_demos, cfg.data.num_val_demos, cfg.data.seed, cfg.data.dir)
-    planner = build_planner(cfg.model, cfg.planner, task=spec.name, image_size=cfg.env.image_size)
-    loss_module = instantiate(cfg.loss, planner=planner)
+    policy = build_policy(cfg.model, cfg.planner, task=spec.name, image_size=cfg.env.image_size)
+    loss_module = instantiate(cfg.loss, policy)
     optimizer = torch.optim.Adam(loss_module.parameters(), lr=cfg.trainer.lr)
     sampler = DemoSampler(
         dataset.split("train"),
@@ -223,17 +248,18 @@ def train(cfg: DictConfig) -> dict[str, Any]:
     logger = _make_logger(cfg, progress["update"])
     if latest is not None:
         # Last before the loop: this also restores the RNG states saved after that validation.
-        progress.update(load_progress(latest, planner, optimizer))
+        progress.update(load_progress(latest, policy, optimizer))
         print(f"resuming from {latest} at update {progress['update']}")
 
     total = cfg.trainer.total_updates
+    val_name = _validation_name(loss_module)
     max_skipped = cfg.trainer.max_skipped_updates
     bar = tqdm(range(progress["update"], total), initial=progress["update"], total=total, desc="train", dynamic_ncols=True, mininterval=2.0)
     for update in bar:
         batch = sampler.sample(update)
         out = loss_module(batch)
         optimizer.zero_grad(set_to_none=True)
-        out["loss_imitation"].backward()
+        total_loss(out).backward()
         grad_norm = torch.nn.utils.clip_grad_norm_(
             loss_module.parameters(), cfg.trainer.max_grad_norm if cfg.trainer.max_grad_norm else math.inf
         )
@@ -256,8 +282,10 @@ def train(cfg: DictConfig) -> dict[str, Any]:
             scalars["train/skipped_updates"] = float(progress["skipped_updates"])
             for key, value in scalars.items():
                 logger.log_scalar(key, value, step=update)
-            bar.set_postfix(loss=f"{scalars['train/loss_imitation']:.3f}",
-                            plan=f"{scalars['train/plan_loss_first']:.1f}->{scalars['train/plan_loss_last']:.1f}")
+            postfix = {"loss": f"{float(total_loss(out).detach()):.3f}"}
+            if "train/plan_loss_first" in scalars:
+                postfix["plan"] = f"{scalars['train/plan_loss_first']:.1f}->{scalars['train/plan_loss_last']:.1f}"
+            bar.set_postfix(postfix)
 
         if progress["skip_streak"] >= max_skipped:
             kept = (f"the last good checkpoint is {ckpt_dir / 'latest'} (update {progress['update']})"
@@ -269,12 +297,12 @@ def train(cfg: DictConfig) -> dict[str, Any]:
 
         if (update + 1) % cfg.trainer.val_every == 0 or update + 1 == total:
             val_loss = validate(loss_module, val_batches, seed=cfg.seed + 1)
-            logger.log_scalar("val/loss_imitation", val_loss, step=update)
+            logger.log_scalar(val_name, val_loss, step=update)
             progress["update"] = update + 1
             if val_loss < progress["best_val_loss"]:
                 progress.update(best_val_loss=val_loss, best_update=update + 1)
-                save_checkpoint(ckpt_dir / "best", planner, model_config, progress=dict(progress))
-            save_checkpoint(ckpt_dir / "latest", planner, model_config, optimizer=optimizer, progress=dict(progress))
+                save_checkpoint(ckpt_dir / "best", policy, model_config, progress=dict(progress))
+            save_checkpoint(ckpt_dir / "latest", policy, model_config, optimizer=optimizer, progress=dict(progress))
             bar.write(f"update {update + 1}: val loss {val_loss:.4f} (best {progress['best_val_loss']:.4f} at {progress['best_update']})")
 
     return {
@@ -287,29 +315,53 @@ def train(cfg: DictConfig) -> dict[str, Any]:
     }
 
 
+def train_and_evaluate(cfg: DictConfig, *, baselines: bool = True) -> dict[str, Any]:
+    """:func:`train`, then the MPC evaluation of the best checkpoint on held-out test tasks; writes
+    ``<out_dir>/eval.json`` and returns its content. What ``python -m upn_trl.train`` runs, and
+    what the experiment runners run per cell (they evaluate the expert once per task, so they pass
+    ``baselines=False``).
+
+    The policy's success rates are under its model's name (``upn``, ``ril``, ``ail``). A VAE has no
+    policy: its results hold the training summary and ``evaluation: skipped (...)``.
+    """
+    start = time.time()
+    summary = train(cfg)
+    name = model_name(cfg.model)
+    if uses_planner(cfg.model):
+        policy, config = load_policy(summary["best_checkpoint"], optim_steps=int(cfg.eval.plan_steps))
+    else:
+        policy, config = load_policy(summary["best_checkpoint"])
+    if not isinstance(policy, TensorDictModuleBase) or "action" not in policy.out_keys:
+        results: dict[str, Any] = {"task": config["task"], "model": name,
+                                   "evaluation": f"skipped: a {name} model has no policy to run by MPC"}
+        print(f"{name}: no policy, MPC evaluation skipped")
+    else:
+        results = evaluate(
+            policy,
+            config["task"],
+            episodes=cfg.eval.episodes,
+            seed=int(cfg.eval.get("seed", cfg.seed)),
+            image_size=config["image_size"],
+            max_episode_steps=cfg.eval.max_episode_steps,
+            renderer=cfg.env.renderer,
+            baselines=baselines,
+            gif_path=Path(cfg.out_dir) / "eval_rollouts.gif",
+            gif_episodes=cfg.eval.gif_episodes,
+            policy_name=name,
+        )
+        if isinstance(policy, MPCPlannerBase):
+            results["plan_steps"] = policy.optim_steps
+    results["train"] = summary
+    results["wall_s"] = round(time.time() - start, 1)
+    write_json(results, Path(cfg.out_dir) / "eval.json")
+    return results
+
+
 @entry_point("upn_point")
 def main(cfg: DictConfig) -> None:
     validate_train_config(cfg)
     torch.set_num_threads(cfg.trainer.num_threads)
-    start = time.time()
-    summary = train(cfg)
-    planner, config = load_planner(summary["best_checkpoint"], optim_steps=int(cfg.eval.plan_steps))
-    results = evaluate(
-        planner,
-        config["task"],
-        episodes=cfg.eval.episodes,
-        seed=cfg.seed,
-        image_size=config["image_size"],
-        max_episode_steps=cfg.eval.max_episode_steps,
-        renderer=cfg.env.renderer,
-        gif_path=Path(cfg.out_dir) / "eval_rollouts.gif",
-        gif_episodes=cfg.eval.gif_episodes,
-    )
-    results["plan_steps"] = planner.optim_steps
-    results["train"] = summary
-    results["wall_s"] = round(time.time() - start, 1)
-    write_json(results, Path(cfg.out_dir) / "eval.json")
-    print(json.dumps(results))
+    print(json.dumps(train_and_evaluate(cfg)))
 
 
 if __name__ == "__main__":

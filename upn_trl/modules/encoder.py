@@ -153,3 +153,44 @@ class EncoderModule(TensorDictModuleBase):
             self.encoder.check_pixels(pixels, name=str(in_key))
             tensordict.set(out_key, self.encoder(pixels))
         return tensordict
+
+
+class FrozenImageEncoder(nn.Module):
+    """A trained image encoder as a fixed feature map: eval mode, no parameter requires grad, and
+    ``train()`` leaves it in eval mode (a parent module switching to training, e.g. a transform
+    inside a collector, cannot turn dropout or normalisation statistics back on).
+
+    What :func:`upn_trl.checkpoint.load_encoder` returns, for any model's checkpoint.
+
+    Args:
+        encoder (nn.Module): pixels ``[*B, C, H, W]`` (uint8, or float in [0, 255]) -> ``[*B, D]``.
+        image_size (int): the side of the images it was trained on.
+        feature_dim (int): D.
+
+    Examples:
+        >>> import torch
+        >>> frozen = FrozenImageEncoder(ConvEncoder(48), image_size=48, feature_dim=128)
+        >>> frozen(torch.zeros(2, 5, 3, 48, 48, dtype=torch.uint8)).shape
+        torch.Size([2, 5, 128])
+        >>> any(p.requires_grad for p in frozen.parameters())
+        False
+    """
+
+    def __init__(self, encoder: nn.Module, image_size: int, feature_dim: int):
+        super().__init__()
+        self.encoder = encoder
+        self.image_size = int(image_size)
+        self.feature_dim = int(feature_dim)
+        self.encoder.requires_grad_(False)
+        super().train(False)
+
+    def train(self, mode: bool = True) -> "FrozenImageEncoder":
+        return super().train(False)
+
+    def forward(self, pixels: torch.Tensor) -> torch.Tensor:
+        if pixels.dim() < 3 or tuple(pixels.shape[-2:]) != (self.image_size, self.image_size):
+            raise ValueError(
+                f"pixels must have shape [..., 3, {self.image_size}, {self.image_size}] (channels first), "
+                f"got {list(pixels.shape)}"
+            )
+        return self.encoder(pixels)

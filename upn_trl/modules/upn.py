@@ -37,6 +37,8 @@ class UPN(nn.Module):
         (torch.Size([2, 128]), torch.Size([2, 128]))
     """
 
+    short_name = "upn"
+
     def __init__(
         self,
         image_size: int = 84,
@@ -62,6 +64,11 @@ class UPN(nn.Module):
             else EmbodimentProjection(latent_dim, joint_state_dim, bias_transform_dim)
         )
         self.dynamics = dynamics if dynamics is not None else LatentDynamics(latent_dim, action_dim, action_embed_dim)
+
+    def image_encoder(self) -> nn.Module:
+        """The encoder ``f_phi``: pixels ``[*B, 3, H, W]`` -> ``[*B, latent_dim]``, the space where the
+        planner compares the plan's final latent with the goal latent ``x_g = f_phi(o_g)``."""
+        return self.encoder
 
     def encode(
         self, pixels: torch.Tensor, goal_pixels: torch.Tensor, joint_state: torch.Tensor

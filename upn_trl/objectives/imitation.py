@@ -12,6 +12,21 @@ from torchrl.objectives.common import LossModule
 from upn_trl.modules.planner import GDPPlannerModule
 
 
+def masked_action_mse(plan: torch.Tensor, expert_action: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
+    """``Σ_valid ||â_j - a*_j||² / (#valid · A)``: the mean squared action error over the valid steps
+    of plans ``[B, T, A]`` (``mask`` ``[B, T]``); padded steps do not count.
+
+    Examples:
+        >>> import torch
+        >>> plan, expert = torch.zeros(1, 3, 2), torch.tensor([[[1.0, 1.0], [2.0, 2.0], [9.0, 9.0]]])
+        >>> float(masked_action_mse(plan, expert, torch.tensor([[True, True, False]])))
+        2.5
+    """
+    valid = mask.unsqueeze(-1).to(plan.dtype)
+    squared_error = (plan - expert_action.to(plan.dtype)).pow(2) * valid
+    return squared_error.sum() / (valid.sum() * plan.shape[-1]).clamp_min(1.0)
+
+
 class ImitationLoss(LossModule):
     """Mean squared error between GDP's plan and the expert's actions over the valid steps,
     back-propagated through every planning update (``create_graph=True``) into the encoder,
@@ -104,9 +119,7 @@ class ImitationLoss(LossModule):
             create_graph=True,
             return_losses=True,
         )
-        valid = mask.unsqueeze(-1).to(plan.dtype)
-        squared_error = (plan - expert_action.to(plan.dtype)).pow(2) * valid
-        loss = squared_error.sum() / (valid.sum() * plan.shape[-1]).clamp_min(1.0)
+        loss = masked_action_mse(plan, expert_action, mask)
         return TensorDict(
             {
                 "loss_imitation": loss,

@@ -1,0 +1,77 @@
+"""The observation features the imitation baselines share with UPN: one conv encoder applied to
+the current and the goal image, fused with the joint state (supplementary, "Details relevant to
+RIL and AIL training": "we retain the f_phi described in the UPN architecture for fair
+comparisons ... we fuse the convolutional encoding with the joint information s_t")."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import torch
+from torch import nn
+
+from upn_trl.modules.blocks import FCLayerNormSwish
+from upn_trl.modules.encoder import ConvEncoder
+
+
+class GoalConditionedFeatures(nn.Module):
+    """``swish(LN(W [f(o_t), f(o_g), s_t]))`` through ``hidden_dims`` FC + LayerNorm + swish layers.
+
+    ``f`` is one :class:`ConvEncoder` (tied weights: the same network encodes the current and the
+    goal image, in one batched call), so the per-image features ``f(o)`` are a feature space of
+    their own (what :func:`upn_trl.checkpoint.load_encoder` returns for RIL and AIL).
+
+    Args:
+        image_size (int): side of the square images.
+        joint_state_dim (int): joint positions and velocities ``s_t``.
+        latent_dim (int): features per image (128, the paper's).
+        hidden_dims: sizes of the fusing layers (RIL: two of 128; AIL: one, its initial hidden state).
+        coord_channels (bool): CoordConv channels for the encoder (see :class:`ConvEncoder`).
+        encoder (nn.Module, optional): a replacement image encoder ``[*B, C, H, W] -> [*B, latent_dim]``.
+
+    Shapes:
+        pixels, goal_pixels ``[*B, 3, H, W]`` uint8, joint_state ``[*B, joint_state_dim]`` ->
+        ``[*B, hidden_dims[-1]]``.
+
+    Examples:
+        >>> import torch
+        >>> features = GoalConditionedFeatures(48, joint_state_dim=4, hidden_dims=(128, 128))
+        >>> pixels = torch.zeros(2, 3, 48, 48, dtype=torch.uint8)
+        >>> features(pixels, pixels, torch.zeros(2, 4)).shape
+        torch.Size([2, 128])
+    """
+
+    def __init__(
+        self,
+        image_size: int,
+        joint_state_dim: int,
+        latent_dim: int = 128,
+        hidden_dims: Sequence[int] = (128, 128),
+        coord_channels: bool = False,
+        encoder: nn.Module | None = None,
+    ):
+        super().__init__()
+        if not hidden_dims:
+            raise ValueError("hidden_dims must name at least one fusing layer")
+        self.joint_state_dim = joint_state_dim
+        self.encoder = encoder if encoder is not None else ConvEncoder(image_size, latent_dim, coord_channels=coord_channels)
+        sizes = [2 * latent_dim + joint_state_dim, *hidden_dims]
+        self.fuse = nn.Sequential(*(FCLayerNormSwish(a, b) for a, b in zip(sizes[:-1], sizes[1:])))
+        self.out_features = int(hidden_dims[-1])
+
+    def forward(self, pixels: torch.Tensor, goal_pixels: torch.Tensor, joint_state: torch.Tensor) -> torch.Tensor:
+        if pixels.shape != goal_pixels.shape:
+            raise ValueError(
+                f"pixels {list(pixels.shape)} and goal_pixels {list(goal_pixels.shape)} must have the same shape"
+            )
+        if joint_state.shape[-1] != self.joint_state_dim:
+            raise ValueError(
+                f"joint_state must have {self.joint_state_dim} features (joint positions and velocities), "
+                f"got shape {list(joint_state.shape)}"
+            )
+        batch_shape = pixels.shape[:-3]
+        images = torch.cat([pixels.reshape(-1, *pixels.shape[-3:]), goal_pixels.reshape(-1, *pixels.shape[-3:])])
+        latent, goal_latent = self.encoder(images).chunk(2, dim=0)
+        joint_state = joint_state.reshape(-1, joint_state.shape[-1]).to(latent.dtype)
+        fused = self.fuse(torch.cat([latent, goal_latent, joint_state], dim=-1))
+        return fused.reshape(*batch_shape, -1)
