@@ -48,3 +48,35 @@ def test_baseline_models_compose_and_build_from_any_training_config(name, model)
     policy = build_policy(cfg.model, cfg.planner, task=cfg.env.task, image_size=cfg.env.image_size)
     assert policy.short_name == model and policy.image_size == cfg.env.image_size
 
+
+@pytest.mark.parametrize("name", ["data_efficiency", "data_efficiency_paper", "planning_steps", "planning_steps_paper",
+                                  "latent_map"])
+def test_experiment_configs_compose_and_pass_their_checks(name):
+    from upn_trl import config_checks
+
+    with initialize_config_dir(config_dir=config_dir(), version_base="1.3"):
+        cfg = compose(config_name=f"experiments/{name}")
+    getattr(config_checks, f"validate_{name.removesuffix('_paper')}_config")(cfg)
+    if name.endswith("_paper"):  # the paper's sizes (supplementary, "Hyperparameters for Imitation Learning Tasks")
+        from upn_trl.experiments import data_efficiency, planning_steps
+
+        if name.startswith("data"):
+            assert {task: max(sizes) for task, sizes in cfg.num_demos.items()} == {
+                "point_fovg": 10000, "point_vovg": 20000, "reacher3_fovg": 20000, "reacher3_vovg": 40000}
+            _, upn = data_efficiency.method_cell(cfg, "reacher3_vovg", "upn", 40000, 0)
+            _, ril = data_efficiency.method_cell(cfg, "reacher3_vovg", "ril", 40000, 0)
+            assert ril.trainer.curriculum_updates == 0 and upn.trainer.curriculum_updates == 300_000
+        else:
+            assert cfg.task == "reacher3_vovg" and list(cfg.num_demos) == [20000, 40000] and 160 in cfg.test_plan_steps
+            upn = planning_steps.cell_train_config(cfg, 20000, 0, "x")
+        assert upn.trainer.total_updates == 1_000_000 and upn.trainer.batch_size == 128 and upn.env.image_size == 84
+        assert upn.planner.optim_steps == 40 and upn.planner.planning_horizon == 100
+
+
+def test_report_config_composes_and_passes_its_checks():
+    from upn_trl.config_checks import validate_report_config
+
+    with initialize_config_dir(config_dir=config_dir(), version_base="1.3"):
+        cfg = compose(config_name="report")
+    validate_report_config(cfg)
+    assert list(cfg.sections) == ["data_efficiency", "planning_steps", "latent_map"]

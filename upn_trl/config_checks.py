@@ -35,7 +35,9 @@ from upn_trl.envs.render import BACKENDS
 from upn_trl.modules import min_image_size
 from upn_trl.modules.planner import PLAN_IMPLS
 
-__all__ = ["ConfigError", "validate_train_config", "validate_evaluate_config", "validate_collect_config"]
+__all__ = ["ConfigError", "first_difference", "validate_collect_config", "validate_data_efficiency_config", "validate_evaluate_config",
+           "validate_latent_map_config", "validate_planning_steps_config", "validate_report_config",
+           "validate_train_config"]
 
 _ABSENT = object()
 
@@ -57,6 +59,24 @@ def _get(cfg: DictConfig, key: str, *, required: bool = True) -> Any:
     if isinstance(value, (DictConfig, ListConfig)):
         return OmegaConf.to_container(value, resolve=True)
     return value
+
+
+def first_difference(saved: Any, current: Any, *, where: str = "the checkpoint", prefix: str = "") -> str | None:
+    """The first key (dotted, sorted order) where two nested configs differ, as
+    ``"<key>=<saved> in <where>, <current> in this config"``; None when they are equal.
+
+    Examples:
+        >>> first_difference({"planner": {"optim_steps": 2}}, {"planner": {"optim_steps": 3}})
+        'planner.optim_steps=2 in the checkpoint, 3 in this config'
+    """
+    if isinstance(saved, dict) and isinstance(current, dict):
+        for key in sorted(set(saved) | set(current)):
+            found = first_difference(saved.get(key), current.get(key), where=where,
+                                     prefix=f"{prefix}.{key}" if prefix else str(key))
+            if found:
+                return found
+        return None
+    return None if saved == current else f"{prefix}={saved!r} in {where}, {current!r} in this config"
 
 
 def _is_int(value: Any) -> bool:
@@ -264,3 +284,177 @@ def validate_collect_config(cfg: DictConfig) -> None:
     _int(cfg, "seed", min=0)
     _string(cfg, "out_dir")
     _int(cfg, "chunk_size", min=1)
+
+
+def _int_list(cfg, key, *, min: int, unique: bool = True) -> list[int]:
+    value = _get(cfg, key)
+    if not isinstance(value, list) or not value or not all(_is_int(v) and v >= min for v in value):
+        raise ConfigError(f"{key}={value!r}: expected a non-empty list of integers >= {min}")
+    if unique and len(set(value)) != len(value):
+        raise ConfigError(f"{key}={value!r}: has repeated values")
+    return value
+
+
+def _string_list(cfg, key, *, empty: bool = True) -> list[str]:
+    value = _get(cfg, key)
+    if not isinstance(value, list) or (not empty and not value) or not all(isinstance(v, str) and v for v in value):
+        raise ConfigError(f"{key}={value!r}: expected a {'' if empty else 'non-empty '}list of strings")
+    return value
+
+
+def _tasks(cfg, key) -> list[str]:
+    tasks = _string_list(cfg, key, empty=False)
+    for task in tasks:
+        if task not in TASK_NAMES:
+            raise ConfigError(f"{key}: unknown task {task!r}; known tasks: {', '.join(TASK_NAMES)}")
+    return tasks
+
+
+def _per_task(cfg, key, tasks: Sequence[str]) -> dict:
+    value = _get(cfg, key)
+    if not isinstance(value, dict):
+        raise ConfigError(f"{key}={value!r}: expected a mapping from task name to a value")
+    for task in tasks:
+        if task not in value:
+            raise ConfigError(f"{key}.{task}: missing (every task in tasks needs one)")
+    return value
+
+
+def _mapping(cfg, key) -> dict:
+    value = _get(cfg, key)
+    if not isinstance(value, dict):
+        raise ConfigError(f"{key}={value!r}: expected a mapping (config values merged into the training configs)")
+    return value
+
+
+#: Training-config keys an experiment runner sets per cell, which its ``train`` values may not set.
+RUNNER_KEYS = ("name", "seed", "out_dir", "data.num_demos", "data.seed", "data.dir", "eval.episodes", "eval.seed")
+
+
+def _train_values(cfg, key) -> dict:
+    values = _mapping(cfg, key)
+    for reserved in RUNNER_KEYS:
+        if OmegaConf.select(OmegaConf.create(values), reserved, default=_ABSENT) is not _ABSENT:
+            raise ConfigError(f"{key}.{reserved}: set by the experiment runner for each cell (use the experiment's own keys)")
+    return values
+
+
+def _train_config_name(cfg, key) -> None:
+    from upn_trl.config_path import CONFIG_DIR
+
+    name = _get(cfg, key)
+    if not isinstance(name, str) or not (CONFIG_DIR / f"{name}.yaml").is_file():
+        raise ConfigError(f"{key}={name!r}: no such training config in {CONFIG_DIR}")
+
+
+def _policy_methods(cfg, key) -> list[str]:
+    """Model config options that have a policy to evaluate (``configs/model/<name>.yaml``, not vae)."""
+    from upn_trl.config_path import CONFIG_DIR
+
+    methods = _string_list(cfg, key, empty=False)
+    known = sorted(p.stem for p in (CONFIG_DIR / "model").glob("*.yaml"))
+    for method in methods:
+        if method not in known:
+            raise ConfigError(f"{key}: unknown method {method!r}; model configs: {', '.join(known)}")
+        if method == "vae":
+            raise ConfigError(f"{key}: 'vae' has no policy to evaluate (train it with upn_trl.train model=vae)")
+    if len(set(methods)) != len(methods):
+        raise ConfigError(f"{key}={methods!r}: has repeated values")
+    return methods
+
+
+def validate_data_efficiency_config(cfg: DictConfig) -> None:
+    """Checks the composed ``upn_trl.experiments.data_efficiency`` config
+    (``configs/experiments/data_efficiency*.yaml``); each cell's training config is then checked by
+    :func:`validate_train_config` before any cell runs.
+
+    Raises:
+        ConfigError: naming the first unknown key, missing key, wrong type or impossible value.
+    """
+    _known_keys(cfg, None, ("name", "out_dir", "seed", "num_threads", "tasks", "methods", "num_demos", "seeds",
+                            "episodes", "train_configs", "train", "task_train", "method_train"))
+    _string(cfg, "name")
+    _string(cfg, "out_dir")
+    _int(cfg, "seed", min=0)
+    _int(cfg, "num_threads", min=1)
+    tasks = _tasks(cfg, "tasks")
+    _policy_methods(cfg, "methods")
+    _per_task(cfg, "num_demos", tasks)
+    _per_task(cfg, "train_configs", tasks)
+    for task in tasks:
+        _int_list(cfg, f"num_demos.{task}", min=1)
+        _train_config_name(cfg, f"train_configs.{task}")
+    _int_list(cfg, "seeds", min=0)
+    _int(cfg, "episodes", min=1)
+    _train_values(cfg, "train")
+    task_train = _mapping(cfg, "task_train")
+    for task in task_train:
+        _train_values(cfg, f"task_train.{task}")
+    method_train = _mapping(cfg, "method_train")
+    for method in method_train:
+        _train_values(cfg, f"method_train.{method}")
+    # A curriculum set for every method would also replace the uniform sampling model=ril selects.
+    if "ril" in _get(cfg, "methods"):
+        for key in ("train", *(f"task_train.{task}" for task in task_train)):
+            if OmegaConf.select(OmegaConf.create(_get(cfg, key)), "trainer.curriculum_updates", default=None) is not None:
+                raise ConfigError(f"{key}.trainer.curriculum_updates: would replace RIL's uniform sampling too; "
+                                  f"set it per method in method_train")
+
+
+def validate_planning_steps_config(cfg: DictConfig) -> None:
+    """Checks the composed ``upn_trl.experiments.planning_steps`` config
+    (``configs/experiments/planning_steps*.yaml``); the training configs are then checked by
+    :func:`validate_train_config`.
+
+    Raises:
+        ConfigError: naming the first unknown key, missing key, wrong type or impossible value.
+    """
+    _known_keys(cfg, None, ("name", "out_dir", "seed", "num_threads", "task", "train_config", "num_demos", "seeds",
+                            "test_plan_steps", "episodes", "train"))
+    _string(cfg, "name")
+    _string(cfg, "out_dir")
+    _int(cfg, "seed", min=0)
+    _int(cfg, "num_threads", min=1)
+    _task(cfg, "task")
+    _train_config_name(cfg, "train_config")
+    _int_list(cfg, "num_demos", min=1)
+    _int_list(cfg, "seeds", min=0)
+    _int_list(cfg, "test_plan_steps", min=1)
+    _int(cfg, "episodes", min=1)
+    _train_values(cfg, "train")
+
+
+def validate_latent_map_config(cfg: DictConfig) -> None:
+    """Checks the composed ``upn_trl.experiments.latent_map`` config
+    (``configs/experiments/latent_map.yaml``); the checkpoints' existence and integrity are checked
+    when they are read.
+
+    Raises:
+        ConfigError: naming the first unknown key, missing key, wrong type or impossible value.
+    """
+    _known_keys(cfg, None, ("name", "out_dir", "checkpoints", "num_poses", "seed", "layout_index", "huber_delta",
+                            "num_threads"))
+    _string(cfg, "name")
+    _string(cfg, "out_dir")
+    _string_list(cfg, "checkpoints", empty=False)
+    _int(cfg, "num_poses", min=3)
+    _int(cfg, "seed", min=0)
+    _int(cfg, "layout_index", min=0)
+    _number(cfg, "huber_delta", gt=0)
+    _int(cfg, "num_threads", min=1)
+
+
+def validate_report_config(cfg: DictConfig) -> None:
+    """Checks the composed ``upn_trl.report`` config (``configs/report.yaml``).
+
+    Raises:
+        ConfigError: naming the first unknown key, missing key, wrong type or impossible value.
+    """
+    _known_keys(cfg, None, ("out_dir", "sections"))
+    _string(cfg, "out_dir")
+    sections = _mapping(cfg, "sections")
+    if not sections:
+        raise ConfigError("sections: empty (the report needs at least one section)")
+    for name in sections:
+        _target(cfg, f"sections.{name}")
+        _string(cfg, f"sections.{name}.results")

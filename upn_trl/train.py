@@ -64,7 +64,7 @@ from upn_trl.checkpoint import (
     save_checkpoint,
 )
 from upn_trl.cli import RunStoppedError, entry_point
-from upn_trl.config_checks import validate_train_config
+from upn_trl.config_checks import first_difference, validate_train_config
 from upn_trl.data import DemoSampler, ensure_dataset
 from upn_trl.envs import get_task
 from upn_trl.evaluate import evaluate, write_json
@@ -149,20 +149,10 @@ def update_is_finite(losses: TensorDictBase, grad_norm: torch.Tensor) -> bool:
     return bool(torch.isfinite(torch.cat(values)).all())
 
 
-def _first_difference(saved: Any, current: Any, prefix: str = "") -> str | None:
-    if isinstance(saved, dict) and isinstance(current, dict):
-        for key in sorted(set(saved) | set(current)):
-            found = _first_difference(saved.get(key), current.get(key), f"{prefix}.{key}" if prefix else str(key))
-            if found:
-                return found
-        return None
-    return None if saved == current else f"{prefix}={saved!r} in the checkpoint, {current!r} in this config"
-
-
 def _check_resumable(path: Path, saved_config: dict[str, Any], model_config: dict[str, Any]) -> None:
     """A resumed run must build the model the checkpoint holds."""
     current = json.loads(json.dumps(model_config))  # the checkpoint stores JSON (tuples as lists)
-    difference = _first_difference({k: saved_config.get(k) for k in current}, current)
+    difference = first_difference({k: saved_config.get(k) for k in current}, current)
     if difference:
         raise CheckpointMismatchError(
             f"cannot resume from {path}: {difference}; use another out_dir or the checkpoint's config"

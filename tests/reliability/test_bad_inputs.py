@@ -16,6 +16,10 @@ from upn_trl.config_checks import ConfigError, validate_collect_config, validate
 from upn_trl.collect import main as collect_main
 from upn_trl.config_path import CONFIG_DIR, config_dir
 from upn_trl.evaluate import main as evaluate_main
+from upn_trl.experiments.data_efficiency import main as data_efficiency_main
+from upn_trl.experiments.latent_map import main as latent_map_main
+from upn_trl.experiments.planning_steps import main as planning_steps_main
+from upn_trl.report import main as report_main
 from upn_trl.train import main as train_main
 
 
@@ -180,6 +184,23 @@ _CASES = {
     "collect: unknown task": (collect_main, ("task=ant",), "task='ant': unknown task"),
     "collect: unknown key": (collect_main, ("num_demo=5",), "num_demo"),
     "collect: existing out_dir": (collect_main, ("out_dir={data}",), "{data}"),
+    "data_efficiency: a model without a policy": (data_efficiency_main, ("methods=[vae]",), "methods: 'vae' has no policy"),
+    "data_efficiency: unknown task": (data_efficiency_main, ("tasks=[ant]",), "tasks: unknown task 'ant'"),
+    "data_efficiency: a size for a task missing": (data_efficiency_main, ("tasks=[point_fovg,reacher4_fovg]",),
+                                                   "num_demos.reacher4_fovg: missing"),
+    "data_efficiency: a typo in the training values": (data_efficiency_main, ("+train.trainer.bacth_size=8",),
+                                                       "trainer.bacth_size: not a key of the training config"),
+    "data_efficiency: a runner key in the training values": (data_efficiency_main, ("+train.seed=3",),
+                                                             "train.seed: set by the experiment runner"),
+    "data_efficiency: a curriculum that would reach RIL": (data_efficiency_main, ("+train.trainer.curriculum_updates=5",),
+                                                           "train.trainer.curriculum_updates: would replace RIL's uniform"),
+    "planning_steps: zero planning steps": (planning_steps_main, ("test_plan_steps=[0,40]",),
+                                            "test_plan_steps=[0, 40]: expected a non-empty list of integers >= 1"),
+    "planning_steps: unknown training config": (planning_steps_main, ("train_config=upn_ant",), "train_config='upn_ant'"),
+    "latent_map: missing checkpoint": (latent_map_main, ("checkpoints=[{missing}]",), "checkpoint not found: {missing}"),
+    "latent_map: corrupt checkpoint": (latent_map_main, ("checkpoints=[{ckpt}]",), "{damaged_ckpt}: "),
+    "report: a section that cannot be imported": (report_main, ("sections.latent_map._target_=nope.section",),
+                                                  "sections.latent_map._target_='nope.section': cannot be imported"),
 }
 
 

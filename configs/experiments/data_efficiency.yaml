@@ -1,0 +1,54 @@
+# @package _global_
+# python -m upn_trl.experiments.data_efficiency           (the paper's sizes: --config-name experiments/data_efficiency_paper)
+#
+# Success on test tasks vs number of demonstrations for UPN, RIL and AIL beside the expert.
+# Sized for a 2-core CPU: the two point tasks in about an hour on one idle core (one torch thread).
+# Measured here (process CPU time, 84 px, batch 64, plan horizon 16): UPN 0.21 s per update (8
+# planning steps), RIL 0.11 s, AIL 0.08 s; an MPC evaluation on 100 test tasks 3-4 s. 1,500
+# updates per cell -> about 10 minutes per (task, size) for the three methods, x 3 sizes x 2 tasks
+# = about 61 minutes, plus under a minute of demo collection. More seeds: seeds=[0,1,2] adds one
+# hour per seed and reruns nothing. (The main job trains 4,500 updates for 29% on point_fovg, so
+# these short runs rank the methods early in training, not at convergence.)
+# Values under train / task_train / method_train are merged into the cells' training configs;
+# a key the default does not list needs Hydra's '+', e.g. +train.trainer.batch_size=32.
+name: data_efficiency
+out_dir: outputs/experiments/${name}    # cells/, runs/, data/, results.json, data_efficiency.png; rerun to resume or extend
+seed: 0                  # the test tasks every cell is evaluated on (each cell's eval.seed)
+num_threads: 1           # torch threads (see configs/trainer/cpu.yaml)
+tasks: [point_fovg, point_vovg]
+methods: [upn, ril, ail] # model= choices; the expert, greedy and random run once per task
+num_demos:               # training demonstrations per task (x axis)
+  point_fovg: [300, 1000, 3000]
+  point_vovg: [300, 1000, 3000]
+  reacher3_fovg: [300, 1000, 3000]
+  reacher3_vovg: [300, 1000, 3000]
+seeds: [0]               # one run per (method, size) and seed (model init, batches and dataset)
+episodes: 100            # held-out test tasks per cell
+train_configs:           # the upn_trl.train config each task's cells start from
+  point_fovg: upn_point
+  point_vovg: upn_point_vovg
+  reacher3_fovg: upn_reacher
+  reacher3_vovg: upn_reacher_vovg
+train:                   # merged into every cell's training config (after model= and the data size)
+  trainer:
+    total_updates: 1500
+    val_every: 250
+  data:
+    num_val_demos: 100
+  eval:
+    gif_episodes: 0
+task_train: {}           # task -> more of the same for that task's cells only
+method_train:            # method -> more of the same for that method's cells only (merged last)
+  upn:
+    trainer:
+      curriculum_updates: 400   # Poisson-short horizons for the first quarter, as the main job (1,000 of 4,500)
+  ail:
+    trainer:
+      curriculum_updates: 400   # AIL takes UPN's curriculum (the paper); RIL keeps model=ril's uniform sampling
+
+hydra:
+  run:
+    dir: ${out_dir}
+  output_subdir: .hydra
+  job:
+    chdir: false

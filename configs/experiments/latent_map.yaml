@@ -1,0 +1,22 @@
+# @package _global_
+# python -m upn_trl.experiments.latent_map checkpoints=[<a point checkpoint>,<a reacher checkpoint>]
+#
+# The latent distance from a fixed initial pose to random final poses, on the arena image, beside
+# the Euclidean distance and the obstacle-aware path length. One cell per checkpoint (its own task).
+name: latent_map
+out_dir: outputs/experiments/${name}
+checkpoints:             # the main job's UPN and the planning-steps experiment's (3,000 demos) by default
+  - outputs/upn_point-s0/checkpoints/best
+  - outputs/experiments/planning_steps/runs/reacher3_fovg/n3000-s0/checkpoints/best
+num_poses: 150           # the paper's
+seed: 0                  # the test layout's split seed and the random poses'
+layout_index: 0          # which test task's layout and initial pose
+huber_delta: 0.85        # the planner's Huber delta (the paper's)
+num_threads: 1
+
+hydra:
+  run:
+    dir: ${out_dir}
+  output_subdir: .hydra
+  job:
+    chdir: false

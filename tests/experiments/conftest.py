@@ -1,0 +1,27 @@
+"""Tiny runs of the three experiments (seconds, nothing trained to convergence), shared by the
+runner and report tests: their results files are real, only small."""
+from __future__ import annotations
+
+import pytest
+
+from experiment_support import tiny_experiment
+
+
+@pytest.fixture(scope="session")
+def experiment_runs(tmp_path_factory):
+    """Runs the tiny experiments once: data efficiency (UPN and RIL, 16 demos, 2 test tasks),
+    planning steps (point robot, 1 and 3 steps) and the latent map of the planning-steps UPN."""
+    from upn_trl.experiments import data_efficiency, latent_map, planning_steps
+
+    root = tmp_path_factory.mktemp("experiments")
+    runs = {}
+    cfg = tiny_experiment("data_efficiency", root / "data_efficiency", "tasks=[point_fovg]", "methods=[upn,ril]",
+                          "num_demos.point_fovg=[16]", "episodes=2")
+    runs["data_efficiency"] = (cfg, data_efficiency.run(cfg))
+    cfg = tiny_experiment("planning_steps", root / "planning_steps", "task=point_fovg", "train_config=upn_point",
+                          "num_demos=[16]", "test_plan_steps=[1,3]", "episodes=2")
+    runs["planning_steps"] = (cfg, planning_steps.run(cfg))
+    checkpoint = root / "planning_steps" / "runs" / "point_fovg" / "n16-s0" / "checkpoints" / "best"
+    cfg = tiny_experiment("latent_map", root / "latent_map", f"checkpoints=[{checkpoint}]", "num_poses=8")
+    runs["latent_map"] = (cfg, latent_map.run(cfg))
+    return runs

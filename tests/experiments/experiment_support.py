@@ -1,0 +1,40 @@
+"""Helpers of the experiment tests (imported by their modules; fixtures are in conftest.py)."""
+from __future__ import annotations
+
+from pathlib import Path
+
+from omegaconf import OmegaConf, open_dict
+
+from upn_trl.experiments.grid import compose_config
+
+#: Training values merged into every cell: 48 px, batch 8, 2 updates, plan horizon 5 with 2 steps.
+TINY_TRAIN = {
+    "env": {"image_size": 48},
+    "data": {"num_val_demos": 8},
+    "trainer": {"batch_size": 8, "total_updates": 2, "val_every": 2, "val_batches": 1, "log_every": 1},
+    "planner": {"planning_horizon": 5, "optim_steps": 2},
+    "eval": {"max_episode_steps": 4, "gif_episodes": 0},
+}
+
+
+def tiny_experiment(name: str, out_dir: Path, *overrides: str):
+    """The composed ``experiments/<name>`` config with ``overrides`` and :data:`TINY_TRAIN` merged
+    into its training values (tests cannot use Hydra's command-line ``+train...`` syntax)."""
+    cfg = compose_config(f"experiments/{name}", [f"out_dir={out_dir}", *overrides])
+    if "train" in cfg:
+        with open_dict(cfg):
+            cfg.train = OmegaConf.merge(cfg.train, TINY_TRAIN)
+    return cfg
+
+
+def extra_section(results: str, figures_dir: Path):
+    """A section from another results folder (as the RL experiments' would plug in): one claim
+    whose verdict is computed from the file's ``success_rate``."""
+    import json
+
+    from upn_trl.report import Claim, Section
+
+    value = json.loads(Path(results).read_text())["success_rate"]
+    verdict = "supported" if value > 0.5 else "not supported"
+    return Section("Extra results", f"success {value:.2f}", [Claim("extra claim", verdict, f"success {value:.2f}")],
+                   {"success_rate": value})

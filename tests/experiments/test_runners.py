@@ -1,0 +1,77 @@
+"""The experiment runners end to end on tiny sizes: cells, resume, results JSON and plots."""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from upn_trl.config_checks import ConfigError
+from upn_trl.experiments import data_efficiency, planning_steps
+
+from experiment_support import tiny_experiment
+
+
+def test_data_efficiency_runs_its_cells_and_writes_results_and_plot(experiment_runs):
+    cfg, results = experiment_runs["data_efficiency"]
+    out = Path(cfg.out_dir)
+    assert results["ran"] == ["point_fovg/expert", "point_fovg/upn/n16-s0", "point_fovg/ril/n16-s0"]
+    saved = json.loads((out / "results.json").read_text())
+    entry = saved["summary"]["tasks"]["point_fovg"]
+    assert set(entry["methods"]) == {"upn", "ril"} and entry["expert"]["success_rate"] == 1.0
+    point = entry["methods"]["upn"][0]
+    assert point["num_demos"] == 16 and point["success_rate"]["n"] == 1
+    assert (out / "data_efficiency.png").stat().st_size > 1000
+    cell = json.loads((out / "cells" / "point_fovg" / "ril" / "n16-s0.json").read_text())
+    assert cell["cell"]["method"] == "ril" and (out / "runs" / "point_fovg" / "ril" / "n16-s0" / "eval.json").exists()
+    assert cell["cpu_s"] > 0
+    # the methods of one (size, seed) shared one dataset, and met the expert's test tasks
+    assert [p.name for p in (out / "data").iterdir()] == ["point_fovg-n16-s0"]
+
+
+def test_a_rerun_does_not_retrain_and_a_lost_cell_resumes_from_its_checkpoint(experiment_runs, monkeypatch, capsys):
+    cfg, first = experiment_runs["data_efficiency"]
+    cells = Path(cfg.out_dir) / "cells"
+    written = {p: p.stat().st_mtime_ns for p in cells.rglob("*.json")}
+    calls = []
+    real = data_efficiency.train_and_evaluate
+    monkeypatch.setattr(data_efficiency, "train_and_evaluate", lambda *a, **k: calls.append(a) or real(*a, **k))
+    again = data_efficiency.run(cfg)
+    assert calls == [] and again["skipped"] == first["ran"] and not again["ran"]
+    assert {p: p.stat().st_mtime_ns for p in cells.rglob("*.json")} == written
+    assert again["summary"] == first["summary"]
+    # a cell killed after its training, before its JSON: it runs again and its training resumes, done
+    (cells / "point_fovg" / "upn" / "n16-s0.json").unlink()
+    capsys.readouterr()
+    redone = data_efficiency.run(cfg)
+    assert redone["ran"] == ["point_fovg/upn/n16-s0"] and len(calls) == 1
+    assert "at update 2" in capsys.readouterr().out  # resumed from checkpoints/latest, no update left
+    assert redone["summary"] == first["summary"]
+
+
+def test_planning_steps_evaluates_one_checkpoint_at_each_step_count(experiment_runs):
+    cfg, results = experiment_runs["planning_steps"]
+    assert results["ran"] == ["point_fovg/expert", "point_fovg/train/n16-s0", "point_fovg/eval/n16-s0/steps1",
+                              "point_fovg/eval/n16-s0/steps3"]
+    summary = results["summary"]
+    assert summary["train_plan_steps"] == 2 and [p["plan_steps"] for p in summary["sizes"][0]["points"]] == [1, 3]
+    assert (Path(cfg.out_dir) / "planning_steps.png").stat().st_size > 1000
+    assert planning_steps.comparison_steps({"sizes": [{"points": [{"plan_steps": s} for s in (10, 40, 80, 160)]}]}) == (40, 160)
+
+
+def test_latent_map_writes_distances_correlations_and_a_png(experiment_runs):
+    cfg, results = experiment_runs["latent_map"]
+    (record,) = results["cells"]
+    result = record["result"]
+    assert result["task"] == "point_fovg" and len(result["latent_distance"]) == 8
+    assert all(d >= 0 for d in result["latent_distance"])
+    # every final pose is reachable, and a path is never shorter than the straight line
+    assert all(p >= e - 0.02 for p, e in zip(result["path_length"], result["euclidean_distance"]))
+    assert -1 <= result["spearman_latent_vs_path"] <= 1
+    assert Path(results["plots"]["point_fovg"]).stat().st_size > 1000
+
+
+def test_runner_values_are_refused_in_train(tmp_path):
+    cfg = tiny_experiment("data_efficiency", tmp_path, "+train.data.num_demos=5")
+    with pytest.raises(ConfigError, match=r"^train.data.num_demos: set by the experiment runner"):
+        data_efficiency.run(cfg)

@@ -1,0 +1,9 @@
+"""The paper's imitation experiments as resumable grids of cells: ``python -m upn_trl.experiments.<name>``.
+
+* :mod:`~upn_trl.experiments.data_efficiency`: success vs number of demonstrations (UPN, RIL, AIL, expert);
+* :mod:`~upn_trl.experiments.planning_steps`: success vs test-time planning steps for a UPN trained with 40;
+* :mod:`~upn_trl.experiments.latent_map`: the latent distance to random final poses, on the arena.
+
+Each writes one JSON file per finished cell (:mod:`~upn_trl.experiments.grid`), then ``results.json``
+and PNG plots in its ``out_dir``; ``python -m upn_trl.report`` gathers them.
+"""

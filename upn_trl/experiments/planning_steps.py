@@ -1,0 +1,174 @@
+"""Success vs planning steps at test time for a UPN trained with 40 (the paper's "Planning more
+helps" figure: on reacher VOVG, 38.1% with 40 steps vs 64.44% with 160 for 20k demos).
+
+    python -m upn_trl.experiments.planning_steps                       # CPU-sized (see the config)
+    python -m upn_trl.experiments.planning_steps --config-name experiments/planning_steps_paper
+
+Cells: one ``expert`` cell (the reference controllers on the test tasks); per (number of demos,
+seed) one ``train`` cell (:func:`upn_trl.train.train` of the task's training config with the
+experiment's ``train`` values, 40 planning updates by default) and one ``eval`` cell per number of
+test-time planning updates (the best checkpoint's planner rebuilt with ``optim_steps=k``, MPC on
+the same ``episodes`` test tasks). Results: ``<out_dir>/cells/*.json``, ``results.json`` and
+``planning_steps.png``.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+from omegaconf import DictConfig, OmegaConf
+
+from upn_trl.checkpoint import load_planner
+from upn_trl.cli import entry_point
+from upn_trl.config_checks import validate_planning_steps_config, validate_train_config
+from upn_trl.evaluate import evaluate
+from upn_trl.experiments.data_efficiency import TITLES, expert_cell, spread
+from upn_trl.experiments.grid import Cell, compose_config, merge_into, print_outcome, run_experiment
+from upn_trl.experiments.plots import save_figure
+from upn_trl.train import train
+
+
+def cell_train_config(cfg: DictConfig, num_demos: int, seed: int, run_id: str) -> DictConfig:
+    out_dir = Path(cfg.out_dir)
+    overrides = [
+        f"seed={seed}",
+        f"data.num_demos={num_demos}",
+        f"data.seed={seed}",
+        f"data.dir={out_dir / 'data' / f'{cfg.task}-n{num_demos}-s{seed}'}",
+        f"eval.episodes={int(cfg.episodes)}",
+        f"eval.seed={int(cfg.seed)}",
+        f"name={cfg.name}-{run_id.replace('/', '-')}",
+        f"out_dir={out_dir / 'runs' / run_id}",
+    ]
+    train_cfg = merge_into(compose_config(cfg.train_config, overrides), cfg.train)
+    validate_train_config(train_cfg)
+    return train_cfg
+
+
+def build_cells(cfg: DictConfig) -> list[Cell]:
+    """Every cell, in run order: the expert, then per (size, seed) its training and its evaluations."""
+    task = str(cfg.task)
+    settings = OmegaConf.to_container(cfg.train, resolve=True)
+    first = None
+    cells: list[Cell] = []
+    for n in cfg.num_demos:
+        for seed in cfg.seeds:
+            run_id = f"{task}/n{n}-s{seed}"
+            train_cfg = cell_train_config(cfg, int(n), int(seed), run_id)
+            first = first or train_cfg
+            base = {"task": task, "num_demos": int(n), "seed": int(seed), "train_config": str(cfg.train_config),
+                    "settings": settings}
+            checkpoint = Path(train_cfg.out_dir) / "checkpoints" / "best"
+
+            def run_train(train_cfg=train_cfg) -> dict[str, Any]:
+                return train(train_cfg)
+
+            cells.append(Cell(f"{task}/train/n{n}-s{seed}", {**base, "stage": "train",
+                                                              "train_plan_steps": int(train_cfg.planner.optim_steps)}, run_train))
+            for steps in cfg.test_plan_steps:
+                def run_eval(steps=int(steps), checkpoint=checkpoint, train_cfg=train_cfg) -> dict[str, Any]:
+                    planner, config = load_planner(checkpoint, optim_steps=steps)
+                    results = evaluate(planner, config["task"], episodes=int(cfg.episodes), seed=int(cfg.seed),
+                                       image_size=config["image_size"],
+                                       max_episode_steps=int(train_cfg.eval.max_episode_steps),
+                                       renderer=str(train_cfg.env.renderer), baselines=False, gif_path=None)
+                    return {"plan_steps": steps, "success_rate": results["upn"]["success_rate"],
+                            "final_distance": results["upn"]["final_distance"], "eval_wall_s": results["eval_wall_s"]}
+
+                key = {**base, "stage": "eval", "train_plan_steps": int(train_cfg.planner.optim_steps),
+                       "plan_steps": int(steps), "episodes": int(cfg.episodes), "eval_seed": int(cfg.seed)}
+                cells.append(Cell(f"{task}/eval/n{n}-s{seed}/steps{steps}", key, run_eval))
+    return [expert_cell(cfg, task, first), *cells]
+
+
+def summarize(records) -> dict[str, Any]:
+    """``{"task", "expert": {...}, "train_plan_steps", "sizes": [{"num_demos", "points": [{"plan_steps",
+    "success_rate": spread, "final_distance": spread}]}]}`` (spreads over seeds)."""
+    summary: dict[str, Any] = {"sizes": []}
+    evals: dict[int, dict[int, list]] = {}
+    for record in records:
+        key, result = record["cell"], record["result"]
+        summary["task"] = key["task"]
+        if key.get("method") == "expert":
+            summary.update({name: result[name] for name in ("expert", "greedy", "random")})
+        elif key.get("stage") == "eval":
+            summary["train_plan_steps"] = key["train_plan_steps"]
+            evals.setdefault(key["num_demos"], {}).setdefault(key["plan_steps"], []).append((key["seed"], result))
+    for n in sorted(evals):
+        points = []
+        for steps in sorted(evals[n]):
+            runs = [r for _, r in sorted(evals[n][steps], key=lambda item: item[0])]
+            points.append({"plan_steps": steps, "success_rate": spread([r["success_rate"] for r in runs]),
+                           "final_distance": spread([r["final_distance"] for r in runs])})
+        summary["sizes"].append({"num_demos": n, "points": points})
+    return summary
+
+
+def plot(summary: dict[str, Any], path: str | Path) -> Path:
+    """The paper's two panels: (a) success vs test-time planning steps per dataset size, the expert
+    dashed; (b) success with 40 vs 160 steps (the two nearest swept values) per dataset size. A
+    third panel shows the mean final distance, which still moves when success rates are near 0."""
+    import matplotlib.pyplot as plt
+
+    fig, (ax_a, ax_b, ax_c) = plt.subplots(1, 3, figsize=(11, 3.3))
+    for entry in summary["sizes"]:
+        steps = [p["plan_steps"] for p in entry["points"]]
+        ax_a.plot(steps, [100 * p["success_rate"]["mean"] for p in entry["points"]], marker="o",
+                  label=f"{entry['num_demos']} demos")
+        ax_c.plot(steps, [p["final_distance"]["mean"] for p in entry["points"]], marker="o",
+                  label=f"{entry['num_demos']} demos")
+    if "expert" in summary:
+        ax_a.axhline(100 * summary["expert"]["success_rate"], color="k", linestyle="--", label="Expert")
+    for ax in (ax_a, ax_c):
+        ax.set_xscale("log", base=2)
+        ax.set_xlabel("planning steps at test time")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8)
+    ax_a.set_ylabel("success on test tasks (%)")
+    ax_a.set_ylim(0, 100)
+    ax_a.set_title(f"(a) {TITLES.get(summary.get('task'), summary.get('task'))}, trained with {summary.get('train_plan_steps')}")
+    ax_c.set_ylabel("mean final distance (m)")
+    ax_c.set_title("final distance to the goal")
+    pair = comparison_steps(summary)
+    if pair:
+        low, high = pair
+        sizes = [str(e["num_demos"]) for e in summary["sizes"]]
+        x = range(len(sizes))
+        for offset, steps, color in ((-0.2, low, "tab:gray"), (0.2, high, "tab:blue")):
+            values = [100 * next(p["success_rate"]["mean"] for p in e["points"] if p["plan_steps"] == steps)
+                      for e in summary["sizes"]]
+            ax_b.bar([i + offset for i in x], values, width=0.4, color=color, label=f"{steps} steps")
+        ax_b.set_xticks(list(x), sizes)
+        ax_b.set_xlabel("demonstrations")
+        ax_b.set_ylim(0, 100)
+        ax_b.legend(fontsize=8)
+    ax_b.set_title(f"(b) {pair[0]} vs {pair[1]} steps" if pair else "(b)")
+    ax_b.set_ylabel("success on test tasks (%)")
+    return save_figure(fig, path)
+
+
+def comparison_steps(summary: dict[str, Any]) -> tuple[int, int] | None:
+    """The paper's comparison, 40 vs 160 steps, or the swept values nearest to them (None with
+    fewer than two)."""
+    swept = sorted({p["plan_steps"] for e in summary["sizes"] for p in e["points"]})
+    if len(swept) < 2:
+        return None
+    low = min(swept, key=lambda s: abs(s - 40))
+    high = min((s for s in swept if s > low), key=lambda s: abs(s - 160), default=None)
+    return (low, high) if high is not None else None
+
+
+def run(cfg: DictConfig) -> dict[str, Any]:
+    """Runs (or resumes, or extends) the experiment of ``cfg`` and writes its results; returns them."""
+    validate_planning_steps_config(cfg)
+    return run_experiment(cfg, "planning_steps", build_cells(cfg), summarize,
+                          lambda results, out: {"planning_steps": plot(results["summary"], out / "planning_steps.png")})
+
+
+@entry_point("experiments/planning_steps")
+def main(cfg: DictConfig) -> None:
+    print_outcome(cfg, run(cfg))
+
+
+if __name__ == "__main__":
+    main()
