@@ -1,0 +1,21 @@
+# python -m upn_trl.report                      -> report/README.md and its PNGs
+# Each section: a function (results: str, figures_dir: Path) -> upn_trl.report.Section, in this order.
+# Add one with +sections.<name>={_target_: ..., results: ...}; drop one with ~sections.<name>.
+out_dir: report
+sections:
+  data_efficiency:
+    _target_: upn_trl.report.data_efficiency_section
+    results: outputs/experiments/data_efficiency/results.json
+  planning_steps:
+    _target_: upn_trl.report.planning_steps_section
+    results: outputs/experiments/planning_steps/results.json
+  latent_map:
+    _target_: upn_trl.report.latent_map_section
+    results: outputs/experiments/latent_map/results.json
+
+hydra:
+  run:
+    dir: .
+  output_subdir: null
+  job:
+    chdir: false

@@ -1,0 +1,100 @@
+"""The report on the tiny experiments' results: tables, plots, computed verdicts, pluggable sections."""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from upn_trl import report
+from upn_trl.config_checks import ConfigError
+from upn_trl.experiments.grid import compose_config
+
+
+def _report_config(out_dir, results, *extra):
+    overrides = [f"out_dir={out_dir}"] + [f"sections.{name}.results={path}" for name, path in results.items()]
+    return compose_config("report", [*overrides, *extra])
+
+
+def _results_paths(experiment_runs):
+    return {name: Path(cfg.out_dir) / "results.json" for name, (cfg, _) in experiment_runs.items()}
+
+
+def _claims(readme: str) -> dict[str, str]:
+    rows = [line.split(" | ") for line in readme.splitlines() if line.startswith("| ") and "**" in line]
+    return {row[0].lstrip("| "): row[1].strip("*") for row in rows}
+
+
+def test_report_from_the_tiny_runs(experiment_runs, tmp_path):
+    path = report.build_report(_report_config(tmp_path / "report", _results_paths(experiment_runs)))
+    readme = path.read_text()
+    for figure in ("data_efficiency.png", "planning_steps.png", "latent_map_point_fovg.png"):
+        assert (tmp_path / "report" / figure).stat().st_size > 1000 and f"({figure})" in readme
+    for name in ("data_efficiency", "planning_steps", "latent_map"):
+        assert json.loads((tmp_path / "report" / f"{name}.json").read_text())
+    claims = _claims(readme)
+    assert len(claims) == 4 and set(claims.values()) <= {"supported", "partly supported", "not supported", "inconclusive"}
+    # the latent-map verdict follows the numbers in the results file
+    result = experiment_runs["latent_map"][1]["cells"][0]["result"]
+    obstacle_aware = result["spearman_latent_vs_path"] > max(result["spearman_latent_vs_euclidean"], 0)
+    assert claims[report.LATENT_MAP_CLAIM] == ("supported" if obstacle_aware else "not supported")
+    assert "| demos | UPN | RIL |" in readme and "| 16 |" in readme
+
+
+def _with_success(results_path: Path, out: Path, values: dict[str, float]) -> Path:
+    """A copy of a real data-efficiency results file with the methods' success rates replaced."""
+    results = json.loads(results_path.read_text())
+    for method, value in values.items():
+        point = results["summary"]["tasks"]["point_fovg"]["methods"][method][0]["success_rate"]
+        point.update(values=[value], mean=value, min=value, max=value)
+    out.write_text(json.dumps(results))
+    return out
+
+
+@pytest.mark.parametrize("upn, ril, verdict", [(0.6, 0.2, "supported"), (0.1, 0.4, "not supported"),
+                                              (0.0, 0.0, "inconclusive")])
+def test_data_efficiency_verdict_is_computed_from_the_numbers(experiment_runs, tmp_path, upn, ril, verdict):
+    paths = _results_paths(experiment_runs)
+    paths["data_efficiency"] = _with_success(paths["data_efficiency"], tmp_path / "de.json", {"upn": upn, "ril": ril})
+    readme = report.build_report(_report_config(tmp_path / "report", paths)).read_text()
+    assert _claims(readme)[report.DATA_EFFICIENCY_CLAIMS[0]] == verdict
+    assert f"| 16 | {100 * upn:.1f}% | {100 * ril:.1f}% |" in readme
+
+
+def test_planning_steps_verdict_compares_160_with_40_steps(experiment_runs, tmp_path):
+    paths = _results_paths(experiment_runs)
+    results = json.loads(paths["planning_steps"].read_text())
+    points = results["summary"]["sizes"][0]["points"]
+    for point, steps, success in zip(points, (40, 160), (0.381, 0.6444)):
+        point["plan_steps"] = steps
+        point["success_rate"].update(values=[success], mean=success, min=success, max=success)
+    paths["planning_steps"] = tmp_path / "ps.json"
+    paths["planning_steps"].write_text(json.dumps(results))
+    readme = report.build_report(_report_config(tmp_path / "report", paths)).read_text()
+    assert _claims(readme)[report.PLANNING_STEPS_CLAIM] == "supported"
+    assert "16 demos: 38.1% with 40 vs 64.4% with 160 steps" in readme
+
+
+def test_missing_results_say_how_to_make_them_and_other_sections_plug_in(experiment_runs, tmp_path):
+    extra = tmp_path / "extra.json"
+    extra.write_text(json.dumps({"success_rate": 0.7}))
+    paths = {"data_efficiency": tmp_path / "nope.json"}
+    cfg = _report_config(tmp_path / "report", paths, "~sections.latent_map",
+                         f"+sections.rl={{_target_: experiment_support.extra_section, results: {extra}}}")
+    readme = report.build_report(cfg).read_text()
+    assert f"_Not run yet: no `{tmp_path / 'nope.json'}`. Produce it with `python -m upn_trl.experiments.data_efficiency`._" in readme
+    claims = _claims(readme)
+    assert claims[report.DATA_EFFICIENCY_CLAIMS[0]] == "not run" and claims["extra claim"] == "supported"
+    assert readme.index("## Planning steps") < readme.index("## Extra results") and "Latent distance" not in readme
+    assert json.loads((tmp_path / "report" / "rl.json").read_text()) == {"success_rate": 0.7}
+
+
+def test_an_unreadable_results_file_is_named_and_the_previous_report_kept(experiment_runs, tmp_path):
+    paths = _results_paths(experiment_runs)
+    path = report.build_report(_report_config(tmp_path / "report", paths))
+    before = path.read_text()
+    broken = tmp_path / "broken.json"
+    broken.write_text(paths["planning_steps"].read_text()[:50])
+    with pytest.raises(ConfigError, match=f"^sections.planning_steps.results: {broken}: unreadable results"):
+        report.build_report(_report_config(tmp_path / "report", {**paths, "planning_steps": broken}))
+    assert path.read_text() == before

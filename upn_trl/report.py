@@ -1,0 +1,317 @@
+"""The results report: ``python -m upn_trl.report`` writes ``report/README.md`` and its PNG plots.
+
+The report is a list of sections (``configs/report.yaml``), each built by a function named by its
+``_target_`` from one experiment's ``results.json``:
+
+* :func:`data_efficiency_section`, :func:`planning_steps_section`, :func:`latent_map_section`: the
+  imitation experiments (:mod:`upn_trl.experiments`);
+* another results folder plugs in as one more entry of ``sections``, e.g. the RL experiments'
+  ``+sections.rl={_target_: my_module.rl_section, results: outputs/rl/results.json}``: any callable
+  ``(results: str, figures_dir: Path) -> Section``.
+
+A section has a markdown body (tables in the layout of the paper's figures, the paper's reported
+numbers beside ours where its text gives them, :data:`PAPER`), its figures (written into the report
+folder) and its :class:`Claim` s: the paper's claim, a verdict computed from our numbers and a
+sentence with the numbers behind it; the report opens with all the claims in one table. A section
+whose results file does not exist yet says how to produce it, and its claims read "not run".
+The README and the plots are written atomically, with each section's summary as ``<name>.json``
+beside them (``name``: the section's key in ``sections``).
+"""
+from __future__ import annotations
+
+import json
+import os
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from hydra.utils import instantiate
+from omegaconf import DictConfig
+
+from upn_trl.cli import entry_point
+from upn_trl.config_checks import ConfigError, validate_report_config
+from upn_trl.evaluate import write_json
+from upn_trl.experiments import data_efficiency, latent_map, planning_steps
+
+#: Numbers the paper's text reports (figures without numbers are not transcribed). Success rates.
+PAPER: dict[str, Any] = {
+    "reacher3_vovg": {
+        "expert": 0.7312,  # "expert performance is only 73.12%" (Experiments, "UPNs Learn Effective Imitation Policies")
+        # "Planning more helps": 20000 demos, 38.1% with 40 planning steps, 64.44% with 160;
+        # 40000 demos: 64.78% with 40 steps.
+        "upn_plan_steps": {20000: {40: 0.381, 160: 0.6444}, 40000: {40: 0.6478}},
+    },
+}
+
+
+@dataclass
+class Claim:
+    """A claim of the paper and what our runs say about it.
+
+    Attributes:
+        text: the claim, in the paper's words or close to them.
+        verdict: ``supported``, ``partly supported``, ``not supported``, ``inconclusive`` or ``not run``.
+        evidence: one sentence with the numbers the verdict was computed from.
+    """
+
+    text: str
+    verdict: str
+    evidence: str
+
+
+@dataclass
+class Section:
+    """One part of the report: ``title``, markdown ``body``, its ``claims`` and ``summary`` (JSON)."""
+
+    title: str
+    body: str
+    claims: list[Claim] = field(default_factory=list)
+    summary: dict[str, Any] | None = None
+
+
+def _pct(value: float | None) -> str:
+    return "—" if value is None else f"{100 * value:.1f}%"
+
+
+def _spread(entry: dict[str, Any]) -> str:
+    """``mean`` or ``mean ± std (min–max, n seeds)`` of a success-rate spread."""
+    if entry["n"] == 1:
+        return _pct(entry["mean"])
+    return f"{_pct(entry['mean'])} ± {100 * entry['std']:.1f} ({_pct(entry['min'])}–{_pct(entry['max'])}, {entry['n']} seeds)"
+
+
+def _table(header: list[str], rows: list[list[str]]) -> str:
+    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    lines += ["| " + " | ".join(row) + " |" for row in rows]
+    return "\n".join(lines)
+
+
+def _verdict(hits: int, total: int) -> str:
+    if total == 0:
+        return "inconclusive"
+    return "supported" if hits == total else "not supported" if hits == 0 else "partly supported"
+
+
+class UnreadableResultsError(ValueError):
+    """A section's results file exists but is not the JSON its experiment writes."""
+
+
+def _load(results: str | Path) -> dict[str, Any] | None:
+    path = Path(results)
+    if not path.exists():
+        return None
+    try:
+        loaded = json.loads(path.read_text())
+        if not isinstance(loaded, dict) or "summary" not in loaded:
+            raise ValueError("no 'summary' entry")
+        return loaded
+    except (ValueError, UnicodeDecodeError) as error:
+        raise UnreadableResultsError(f"{path}: unreadable results ({error}); rerun the experiment to rewrite it") from None
+
+
+def _not_run(title: str, command: str, results: str | Path, claims: list[str]) -> Section:
+    body = f"_Not run yet: no `{results}`. Produce it with `{command}`._"
+    return Section(title, body, [Claim(text, "not run", f"no results at {results}") for text in claims])
+
+
+DATA_EFFICIENCY_CLAIMS = (
+    "UPN outperforms RIL and AIL at every dataset size, in every setting",
+    "AIL improves with more demonstrations",
+)
+
+
+def data_efficiency_section(results: str, figures_dir: Path) -> Section:
+    """Success vs number of demonstrations (the paper's four-panel figure)."""
+    title = "Imitation: success vs number of demonstrations"
+    loaded = _load(results)
+    if loaded is None:
+        return _not_run(title, "python -m upn_trl.experiments.data_efficiency", results, list(DATA_EFFICIENCY_CLAIMS))
+    summary = loaded["summary"]
+    figure = data_efficiency.plot(summary, Path(figures_dir) / "data_efficiency.png")
+    parts = [f"![success vs demonstrations]({figure.name})", "",
+             "Success within 0.05 m on held-out test tasks (mean over seeds; ± std, range). The paper gives "
+             "these curves as a figure only; the one number its text states is the expert's on reacher VOVG."]
+    wins = comparisons = 0
+    all_zero = True
+    improved = ail_tasks = 0
+    examples = []
+    for task in [t for t in data_efficiency.PAPER_PANELS if t in summary["tasks"]] + \
+            [t for t in summary["tasks"] if t not in data_efficiency.PAPER_PANELS]:
+        entry = summary["tasks"][task]
+        methods = [m for m in ("upn", "ail", "ril") if m in entry["methods"]] + \
+                  [m for m in entry["methods"] if m not in ("upn", "ail", "ril")]
+        sizes = sorted({p["num_demos"] for m in methods for p in entry["methods"][m]})
+        by = {m: {p["num_demos"]: p for p in entry["methods"][m]} for m in methods}
+        rows = []
+        for n in sizes:
+            rows.append([str(n)] + [_spread(by[m][n]["success_rate"]) if n in by[m] else "—" for m in methods])
+            means = {m: by[m][n]["success_rate"]["mean"] for m in methods if n in by[m]}
+            all_zero &= not any(means.values())
+            if "upn" in means and len(means) > 1:
+                comparisons += 1
+                others = max(v for m, v in means.items() if m != "upn")
+                wins += means["upn"] > others
+                examples.append(f"{task} n={n}: UPN {_pct(means['upn'])} vs best baseline {_pct(others)}")
+        paper_expert = PAPER.get(task, {}).get("expert")
+        references = ", ".join(f"{name} {_pct(entry[name]['success_rate'])}" for name in ("expert", "greedy", "random")
+                               if name in entry)
+        if paper_expert is not None:
+            references += f"; paper's expert {_pct(paper_expert)}"
+        parts += ["", f"**{data_efficiency.TITLES.get(task, task)}** ({references})", "",
+                  _table(["demos", *[m.upper() for m in methods]], rows)]
+        if "ail" in by and len(by["ail"]) > 1:
+            ail_tasks += 1
+            first, last = by["ail"][min(by["ail"])], by["ail"][max(by["ail"])]
+            improved += last["success_rate"]["mean"] > first["success_rate"]["mean"]
+    if all_zero:
+        verdict_1, verdict_2 = "inconclusive", "inconclusive"
+        evidence_1 = evidence_2 = "every method scored 0% at every size: the runs are too short to rank them"
+    else:
+        verdict_1 = _verdict(wins, comparisons)
+        evidence_1 = (f"UPN's mean success is above both baselines' at {wins} of {comparisons} (setting, size) points"
+                      + (f" ({'; '.join(examples[:4])})" if examples else ""))
+        verdict_2 = _verdict(improved, ail_tasks)
+        evidence_2 = f"AIL's success at the largest size exceeds its success at the smallest in {improved} of {ail_tasks} settings"
+    claims = [Claim(DATA_EFFICIENCY_CLAIMS[0], verdict_1, evidence_1),
+              Claim(DATA_EFFICIENCY_CLAIMS[1], verdict_2, evidence_2)]
+    return Section(title, "\n".join(parts), claims, summary)
+
+
+PLANNING_STEPS_CLAIM = "More planning steps at test time help: 160 steps beat 40 (for a UPN trained with 40)"
+
+
+def planning_steps_section(results: str, figures_dir: Path) -> Section:
+    """Success vs test-time planning steps (the paper's planning-steps figure, both panels)."""
+    title = "Planning steps at test time"
+    loaded = _load(results)
+    if loaded is None:
+        return _not_run(title, "python -m upn_trl.experiments.planning_steps", results, [PLANNING_STEPS_CLAIM])
+    summary = loaded["summary"]
+    figure = planning_steps.plot(summary, Path(figures_dir) / "planning_steps.png")
+    task = summary.get("task")
+    steps = sorted({p["plan_steps"] for e in summary["sizes"] for p in e["points"]})
+    rows = []
+    for entry in summary["sizes"]:
+        points = {p["plan_steps"]: p for p in entry["points"]}
+        rows.append([str(entry["num_demos"])] + [
+            f"{_spread(points[s]['success_rate'])} ({points[s]['final_distance']['mean']:.3f} m)" if s in points else "—"
+            for s in steps])
+    paper = PAPER.get(task, {}).get("upn_plan_steps", {})
+    for n, values in sorted(paper.items()):
+        rows.append([f"{n} (paper)"] + [_pct(values.get(s)) if s in values else "" for s in steps])
+    parts = [f"![success vs planning steps]({figure.name})", "",
+             f"{data_efficiency.TITLES.get(task, task)}, UPN trained with {summary.get('train_plan_steps')} planning "
+             f"updates; success on held-out test tasks (mean final distance in brackets) for each number of "
+             f"planning updates at test time. Expert: {_pct(summary.get('expert', {}).get('success_rate'))}"
+             + (f" (paper: {_pct(PAPER[task]['expert'])})" if "expert" in PAPER.get(task, {}) else "")
+             + ". The paper's rows are its reacher VOVG numbers.", "",
+             _table(["demos", *[f"{s} steps" for s in steps]], rows)]
+    pair = planning_steps.comparison_steps(summary)
+    if pair is None:
+        claim = Claim(PLANNING_STEPS_CLAIM, "inconclusive", "fewer than two planning-step values were swept")
+    else:
+        low, high = pair
+        better = decided = 0
+        notes = []
+        for entry in summary["sizes"]:
+            points = {p["plan_steps"]: p for p in entry["points"]}
+            a, b = points[low], points[high]
+            sa, sb = a["success_rate"]["mean"], b["success_rate"]["mean"]
+            if sa == sb == 0:
+                notes.append(f"{entry['num_demos']} demos: 0% with both; final distance {a['final_distance']['mean']:.3f} m "
+                             f"with {low} vs {b['final_distance']['mean']:.3f} m with {high}")
+                continue
+            decided += 1
+            better += sb > sa
+            notes.append(f"{entry['num_demos']} demos: {_pct(sa)} with {low} vs {_pct(sb)} with {high} steps")
+        verdict = _verdict(better, decided) if decided else "inconclusive"
+        claim = Claim(PLANNING_STEPS_CLAIM, verdict, "; ".join(notes))
+    return Section(title, "\n".join(parts), [claim], summary)
+
+
+LATENT_MAP_CLAIM = "The learned latent distance is obstacle-aware"
+
+
+def latent_map_section(results: str, figures_dir: Path) -> Section:
+    """The latent distance on the arena (the paper's latent-space visualisation), per robot."""
+    title = "Latent distance on the arena"
+    loaded = _load(results)
+    if loaded is None:
+        return _not_run(title, "python -m upn_trl.experiments.latent_map checkpoints=[...]", results, [LATENT_MAP_CLAIM])
+    summary = loaded["summary"]
+    parts = ["Latent distance from the starred initial pose to random final poses, colour-mapped at each final "
+             "end-effector position (lighter: larger), beside the Euclidean distance and the length of the "
+             "shortest collision-free path. An obstacle-aware latent distance ranks the poses like the path length "
+             "(a positive Spearman rank correlation) more than like the Euclidean distance; the claim is counted "
+             "as supported for a robot when ρ(latent, path) > max(ρ(latent, Euclidean), 0)."]
+    rows, hits, notes = [], 0, []
+    for record in loaded["cells"]:
+        result = record["result"]
+        task = result["task"]
+        image = latent_map.background(task, result, int(record["cell"]["seed"]), int(record["cell"]["layout_index"]))
+        figure = latent_map.plot(result, image, Path(figures_dir) / f"latent_map_{task}.png")
+        parts += ["", f"![latent map {task}]({figure.name})"]
+        path_rho, euclid_rho = result["spearman_latent_vs_path"], result["spearman_latent_vs_euclidean"]
+        rows.append([data_efficiency.TITLES.get(task, task), str(len(result["latent_distance"])), f"{path_rho:.2f}",
+                     f"{euclid_rho:.2f}", f"{result['spearman_path_vs_euclidean']:.2f}"])
+        hits += path_rho > max(euclid_rho, 0.0)
+        notes.append(f"{task}: ρ(latent, path) = {path_rho:.2f} vs ρ(latent, Euclidean) = {euclid_rho:.2f}")
+    parts += ["", _table(["robot", "poses", "ρ(latent, path length)", "ρ(latent, Euclidean)", "ρ(path, Euclidean)"], rows)]
+    claim = Claim(LATENT_MAP_CLAIM, _verdict(hits, len(rows)), "; ".join(notes) or "no checkpoints")
+    return Section(title, "\n".join(parts), [claim], summary)
+
+
+def render(sections: Mapping[str, Section]) -> str:
+    """The report's markdown: the claims table, then each section."""
+    claims = [c for s in sections.values() for c in s.claims]
+    lines = ["# Results", "", "Written by `python -m upn_trl.report` from the experiments' results "
+             "(`configs/report.yaml` lists the sections). Verdicts are computed from the numbers below.", "",
+             _table(["claim (paper)", "our runs", "evidence"], [[c.text, f"**{c.verdict}**", c.evidence] for c in claims])]
+    for section in sections.values():
+        lines += ["", f"## {section.title}", "", section.body]
+    return "\n".join(lines) + "\n"
+
+
+def write_report(sections: Mapping[str, Section], out_dir: str | Path) -> Path:
+    """Writes ``README.md`` (atomically) and each section's summary as ``<name>.json`` into ``out_dir``."""
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    for name, section in sections.items():
+        if section.summary is not None:
+            write_json(section.summary, out_dir / f"{name}.json")
+    path = out_dir / "README.md"
+    tmp = path.with_name(".README.md.tmp")
+    tmp.write_text(render(sections))
+    os.replace(tmp, path)
+    return path
+
+
+def build_report(cfg: DictConfig) -> Path:
+    """Builds every section of ``cfg.sections`` (in order) and writes the report to ``cfg.out_dir``;
+    nothing is written if a section fails.
+
+    Raises:
+        ConfigError: a section's results file is unreadable (named, with the section's key).
+    """
+    out_dir = Path(cfg.out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    sections = {}
+    for name, section_cfg in cfg.sections.items():
+        build = instantiate(section_cfg, _partial_=True)  # called here, so its errors are not wrapped by Hydra
+        try:
+            sections[str(name)] = build(figures_dir=out_dir)
+        except UnreadableResultsError as error:
+            raise ConfigError(f"sections.{name}.results: {error}") from None
+    return write_report(sections, out_dir)
+
+
+@entry_point("report")
+def main(cfg: DictConfig) -> None:
+    validate_report_config(cfg)
+    path = build_report(cfg)
+    print(path)
+
+
+if __name__ == "__main__":
+    main()
