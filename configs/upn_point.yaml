@@ -3,23 +3,24 @@
 #
 # Sized for a 2-core CPU: the paper's 84x84 images, plan horizon 16, 8 planning updates, batch 64.
 # The paper's sizes are in upn_point_paper.yaml.
+# The groups come in this order because a model config may set the loss and trainer values its
+# method needs (configs/model/ril.yaml): what comes later in the list wins.
 defaults:
   - env: point_fovg
+  - trainer: cpu
+  - loss: imitation
   - model: upn
   - planner: gdp
-  - loss: imitation
-  - trainer: cpu
   - logger: csv
   - _self_
 
 name: upn_point
 
 # Deviations from the paper that make the most of a short CPU run (each measured on this job at
-# 4,500 updates, one thread: 28% success without them; see README). The *_paper configs undo them.
+# 4,500 updates, one thread: 28% success without them; see README), with the trainer=cpu
+# settings. The *_paper configs undo them.
 planner:
   init_scale: 0.0               # plans start at zero actions, not U(-1, 1): less noise for the network to cancel (+0-8 pts)
-loss:
-  first_action_weight: 4.0      # the executed action weighs 4x in the imitation mean (+8 pts)
 seed: 0
 out_dir: outputs/${name}-s${seed}       # checkpoints, logs, eval results; rerun with the same folder to resume
 
@@ -31,6 +32,7 @@ data:
 
 eval:
   episodes: 200                  # held-out test tasks, run as one batched env
+  seed: ${seed}                  # which test tasks (the experiment runners fix it: every cell meets the same tasks)
   max_episode_steps: ${env.max_episode_steps}
   plan_steps: ${planner.optim_steps}
   gif_episodes: 4                # rollouts saved as a GIF beside the JSON

@@ -99,7 +99,7 @@ def test_weight_average_is_an_ema_with_a_short_start():
     planner = GDPPlannerModule(UPN(image_size=48, joint_state_dim=4, action_dim=2), planning_horizon=3, optim_steps=1)
     average = WeightAverage(planner, decay=0.9)
     weight = planner.upn.dynamics.parameters().__next__()
-    kept = average.planner.upn.dynamics.parameters().__next__()
+    kept = average.policy.upn.dynamics.parameters().__next__()
     start = kept.detach().clone()
     with torch.no_grad():
         weight.add_(1.0)

@@ -1,12 +1,13 @@
 # Sized to finish the README's main job in under 15 minutes on a 2-core CPU. Measured on that job
 # (point_fovg, 4,500 updates, one thread, success within 0.05 m on 200 test tasks): the paper's
-# recipe 28%; + first_action_weight 4 (upn_point.yaml) 36%; + hold_fraction 0.3 44%; + ema_decay
+# recipe with plans starting at zero (upn_point.yaml) 28%; + first_action_weight 4 36%; + hold_fraction 0.3 44%; + ema_decay
 # 0.995 53% (lr cosine decay instead: 7%; batch 32 or 128 at equal time: worse).
 batch_size: 64
 lr: 3.0e-4                     # the paper's; 5e-4 diverged once here
 lr_schedule: constant          # constant (the paper's) | cosine (to final_lr_ratio * lr at total_updates): cosine gave 7% vs 28% here (progress is optimisation-limited)
 warmup_updates: 0              # linear warm-up of the learning rate
 final_lr_ratio: 0.0
+first_action_weight: 4.0       # the executed action weighs 4x in the imitation mean (loss/imitation.yaml reads it)
 ema_decay: 0.995               # moving average of the weights (validated, kept, evaluated); null: off (the paper's)
 max_grad_norm: 1.0            # outer gradient-norm clip; without it a prototype diverged (DESIGN.md)
 total_updates: 6300            # about 11.5 min at 2 threads; success is still rising at the end

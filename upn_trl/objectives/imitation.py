@@ -12,6 +12,29 @@ from torchrl.objectives.common import LossModule
 from upn_trl.modules.planner import GDPPlannerModule
 
 
+def masked_action_mse(plan: torch.Tensor, expert_action: torch.Tensor, mask: torch.Tensor,
+                      first_step_weight: float = 1.0) -> torch.Tensor:
+    """``Σ_valid w_j ||â_j - a*_j||² / (Σ_valid w_j · A)``: the mean squared action error over the
+    valid steps of plans ``[B, T, A]`` (``mask`` ``[B, T]``); padded steps do not count. Every
+    ``w_j`` is 1 except the first step's, ``first_step_weight``.
+
+    Examples:
+        >>> import torch
+        >>> plan, expert = torch.zeros(1, 3, 2), torch.tensor([[[1.0, 1.0], [2.0, 2.0], [9.0, 9.0]]])
+        >>> float(masked_action_mse(plan, expert, torch.tensor([[True, True, False]])))
+        2.5
+        >>> float(masked_action_mse(plan, expert, torch.tensor([[True, True, False]]), first_step_weight=3.0))
+        1.75
+    """
+    valid = mask.unsqueeze(-1).to(plan.dtype)
+    squared_error = (plan - expert_action.to(plan.dtype)).pow(2) * valid
+    if first_step_weight != 1.0:
+        step_weight = torch.ones_like(valid)
+        step_weight[:, 0] = first_step_weight
+        squared_error, valid = squared_error * step_weight, valid * step_weight
+    return squared_error.sum() / (valid.sum() * plan.shape[-1]).clamp_min(1.0)
+
+
 class ImitationLoss(LossModule):
     """Mean squared error between GDP's plan and the expert's actions over the valid steps,
     back-propagated through every planning update (``create_graph=True``) into the encoder,
@@ -111,15 +134,9 @@ class ImitationLoss(LossModule):
             create_graph=True,
             return_losses=True,
         )
-        valid = mask.unsqueeze(-1).to(plan.dtype)
-        squared_error = (plan - expert_action.to(plan.dtype)).pow(2) * valid
-        action_mse = squared_error.sum() / (valid.sum() * plan.shape[-1]).clamp_min(1.0)
-        if self.first_action_weight == 1.0:
-            loss = action_mse
-        else:
-            step_weight = torch.ones_like(valid)
-            step_weight[:, 0] = self.first_action_weight
-            loss = (squared_error * step_weight).sum() / ((valid * step_weight).sum() * plan.shape[-1]).clamp_min(1.0)
+        action_mse = masked_action_mse(plan, expert_action, mask)
+        loss = action_mse if self.first_action_weight == 1.0 else masked_action_mse(
+            plan, expert_action, mask, first_step_weight=self.first_action_weight)
         return TensorDict(
             {
                 "loss_imitation": loss,

@@ -6,24 +6,22 @@ from typing import Any
 
 from torch import nn
 
-from upn_trl.checkpoint import load_config, load_planner
+from upn_trl.checkpoint import load_config, load_encoder
 
 
 def load_feature_encoder(path: str | Path) -> tuple[nn.Module, dict[str, Any]]:
     """The image encoder ``f`` of a checkpoint (uint8 ``[N, 3, H, W]`` -> ``[N, D]``, frozen, eval
     mode) and the config it was trained with (``task``, ``image_size``, ...).
 
-    A UPN's ``f`` is ``UPN.encoder``, the goal branch of ``UPN.encode`` (``x_g = f(o_g)``).
+    Any model's checkpoint (:func:`upn_trl.checkpoint.load_encoder`): a UPN's ``f`` is the goal
+    branch of ``UPN.encode`` (``x_g = f(o_g)``); RIL's and AIL's their conv encoder; a VAE's the
+    posterior mean.
 
     Raises:
         FileNotFoundError, CheckpointCorruptError, CheckpointMismatchError: see
-            :func:`upn_trl.checkpoint.load_planner`.
+            :func:`upn_trl.checkpoint.load_encoder`.
     """
-    # The one place that knows how to get an encoder out of a checkpoint: switch to
-    # upn_trl.checkpoint.load_encoder (any model: UPN, RIL, AIL, VAE) once it exists.
-    config = load_config(path)
-    planner, _ = load_planner(path)
-    return planner.upn.encoder.requires_grad_(False).eval(), config
+    return load_encoder(path), load_config(path)
 
 
 def latent_reward_from_checkpoint(checkpoint: str | Path, **reward_kwargs):
