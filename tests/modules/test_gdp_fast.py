@@ -215,3 +215,20 @@ def test_test_time_planning_matches_reference_in_float32_with_per_sample_horizon
     torch.testing.assert_close(fast, ref, atol=1e-5, rtol=1e-4)
     torch.testing.assert_close(fast_losses, ref_losses, atol=1e-5, rtol=1e-4)
     assert not init_plan.requires_grad and torch.equal(init_plan, _inputs(torch.float32, 5, 12, latent_dim=32)[2])
+
+
+@pytest.mark.parametrize("dtype,tol", [(torch.float64, 1e-10), (torch.float32, 1e-5)])
+@pytest.mark.parametrize("horizon", [12, 7])
+def test_test_time_planning_of_one_plan_matches_reference(dtype, tol, horizon):
+    """B=1 takes its own adjoint step (t_j as a [1, D] x [D, 1] GEMM); it must also leave the caller's
+    init_plan alone (for B=1 the time-major view of it is contiguous, so a careless copy aliases it)."""
+    dynamics = _dynamics(dtype, latent_dim=32, embed_dim=16)
+    x0, x_goal, init_plan, _ = _inputs(dtype, 1, 12, latent_dim=32)
+    before = init_plan.clone()
+    kwargs = dict(horizon=horizon, num_steps=6, return_losses=True)
+    ref, ref_losses = gdp_plan(dynamics, x0.detach(), x_goal.detach(), init_plan, **kwargs)
+    fast, fast_losses = gdp_plan_fast(dynamics, x0.detach(), x_goal.detach(), init_plan, **kwargs)
+    assert torch.equal(init_plan, before)
+    assert (ref - init_plan).abs().max() > 0.1  # the plan moved: the comparison is not vacuous
+    torch.testing.assert_close(fast, ref, atol=tol, rtol=tol)
+    torch.testing.assert_close(fast_losses, ref_losses, atol=tol, rtol=tol)

@@ -373,6 +373,14 @@ def _plan_inference(p: _Params, c: _Consts, plan, x0, x_goal, masks, masks_f, hm
     a = plan.view(rows, action_dim)
     means, rstds = [None] * steps, [None] * steps
     losses = []
+    # The adjoint's per-step buffers: g_j (the GEMM's output) and a scratch gn.
+    g_buf, gn = new(steps, batch, latent_dim), new(batch, latent_dim)
+    g_l = g_buf.unbind(0)
+    # For one plan (B=1) t_j = gn . m_j is a [1, D] x [D, 1] GEMM, one op instead of mul + sum.
+    single = batch == 1
+    if single:
+        t_buf = new(steps, 1, 1)
+        t_l, n_mean_cols = t_buf.unbind(0), [m.t() for m in n_mean_l]
     for update in range(num_steps):
         za = torch.addmm(p.enc_b, a, c.enc_w_t)
         ha, mean_a, rstd_a = torch.native_layer_norm(za, (embed_dim,), p.enc_gamma, p.enc_beta, p.enc_eps)
@@ -390,17 +398,18 @@ def _plan_inference(p: _Params, c: _Consts, plan, x0, x_goal, masks, masks_f, hm
         sig = torch.sigmoid(h)
         d1 = (h * (1 - sig)).add_(1).mul_(sig)
         torch.mul(d1, p.gamma * rstd if not masked else p.gamma * rstd * masks_f, out=scale)
-        torch.div(n, latent_dim, out=n_mean)
         residual = latent - x_goal
         if return_losses:
             losses.append(planning_loss(latent, x_goal, huber_delta))
         g = residual.clamp_(-huber_delta, huber_delta)
+        torch.div(n, latent_dim, out=n_mean)
         for j in range(steps - 1, -1, -1):
-            gn = g * scale_l[j]
-            qj = torch.addcmul(gn, n_l[j], (gn * n_mean_l[j]).sum(-1, keepdim=True), value=-1, out=q_l[j])
+            torch.mul(g, scale_l[j], out=gn)
+            t = torch.mm(gn, n_mean_cols[j], out=t_l[j]) if single else (gn * n_mean_l[j]).sum(-1, keepdim=True)
+            qj = torch.addcmul(gn, n_l[j], t, value=-1, out=q_l[j])
             if j == 0:
                 break
-            step = torch.mm(qj, c.w_x_c)
+            step = torch.mm(qj, c.w_x_c, out=g_l[j])
             g = step if j < hmin else torch.lerp(g, step, masks[j])
         grad_u = torch.mm(q.view(rows, latent_dim), c.w_u_c)
         na = _normalised(za, mean_a, rstd_a)
@@ -476,7 +485,10 @@ def gdp_plan_fast(
             p = _Params(*(t.detach() if isinstance(t, torch.Tensor) else t for t in p))
         c = _consts(p)
         weight = _fc_ln_swish_parts(dynamics.transition)[0].weight  # W = [W_x, W_u], one autograd leaf
-        plan = init_plan.transpose(0, 1)[:hmax].contiguous()  # time-major active steps [H, B, A]
+        plan = init_plan.transpose(0, 1)[:hmax]  # time-major active steps [H, B, A]
+        # The inference path updates the plan in place: copy it, since for B=1 (or a single step)
+        # the transposed slice is already contiguous and .contiguous() would alias init_plan.
+        plan = plan.contiguous() if create_graph else plan.clone(memory_format=torch.contiguous_format)
         if not create_graph and hmax > 0:
             losses = _plan_inference(p, c, plan, x0, x_goal, masks, masks_f, hmin, num_steps=num_steps,
                                      step_sizes=step_sizes, huber_delta=huber_delta, grad_clip=grad_clip,
