@@ -56,6 +56,27 @@ class _ZeroValue(nn.Module):
         return latent.new_zeros(*latent.shape[:-1], 1)
 
 
+class _ShiftedAdvantage(TensorDictModuleBase):
+    """Runs an advantage module and subtracts, per env, the largest first-step advantage over the
+    candidates (dim -3 of ``[*B, K, T, 1]``). TorchRL's ``MPPIPlanner`` weights the top candidates by
+    ``exp(temperature * advantage)`` without that shift, and a sum of -Huber rewards over the
+    horizon is easily below -100: every weight underflows to 0 and the action is 0/0 = NaN. The
+    shift leaves the top-k and the normalised weights unchanged (log-sum-exp stabilisation)."""
+
+    def __init__(self, advantage: TensorDictModuleBase, advantage_key: str = "advantage"):
+        super().__init__()
+        self.advantage = advantage
+        self.advantage_key = advantage_key
+        self.in_keys = list(advantage.in_keys)
+        self.out_keys = list(advantage.out_keys)
+
+    def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
+        tensordict = self.advantage(tensordict)
+        adv = tensordict.get(self.advantage_key)
+        tensordict.set(self.advantage_key, adv - adv[..., :1, :].amax(dim=-3, keepdim=True))
+        return tensordict
+
+
 def latent_cem_policy(
     upn: UPN,
     planning_horizon: int = 16,
@@ -96,6 +117,6 @@ def latent_mppi_policy(
     sum of rewards, as CEM scores its candidates)."""
     env = LatentPlanningEnv(upn.dynamics, upn.latent_dim, upn.action_dim, huber_delta)
     value = TensorDictModule(_ZeroValue(), in_keys=["latent"], out_keys=["state_value"])
-    advantage = TDLambdaEstimator(gamma=1.0, lmbda=1.0, value_network=value)
+    advantage = _ShiftedAdvantage(TDLambdaEstimator(gamma=1.0, lmbda=1.0, value_network=value))
     planner = MPPIPlanner(env, advantage, temperature, planning_horizon, optim_steps, num_candidates, top_k)
     return TensorDictSequential(LatentObservationEncoder(upn), _NoGrad(planner))
