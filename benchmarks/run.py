@@ -5,8 +5,10 @@ In one run (same seed): training updates/s of ImitationLoss + Adam with the naiv
 the default CPU config; ATen op events and GEMM FLOPs per update (torch.profiler, measured at two
 small n_p and extrapolated linearly to the configured n_p: every per-update cost is affine in n_p);
 achieved GFLOP/s against this machine's sgemm rate for the same GEMM shapes; test-time planning
-latency; CEM/MPPI latency per action on the same latent model; renderer frames/s when
-``benchmarks/render.py`` provides ``frames_per_second()``. Every measured section runs in its own
+latency; GDP vs TorchRL's CEM / MPPI latency per action on the same latent model (1 and 64 envs,
+image encoding included) and, with ``--checkpoint``, their MPC success rates vs planning time per
+action (:mod:`benchmarks.planners`, plot ``success_vs_time.png`` beside the JSON); renderer frames/s
+when ``benchmarks/render.py`` provides ``frames_per_second()``. Every measured section runs in its own
 process (its peak RSS is its own). Writes ``benchmarks/results/run.json`` and prints a table.
 
 All subprocesses get ``MALLOC_MMAP_THRESHOLD_``/``MALLOC_TRIM_THRESHOLD_`` so glibc keeps freed
@@ -28,13 +30,14 @@ from pathlib import Path
 import torch
 
 from benchmarks.train_step import SIZES
+from upn_trl.io import write_text
 
 RESULTS = Path(__file__).parent / "results" / "run.json"
 ENV = dict(os.environ, MALLOC_MMAP_THRESHOLD_="33554432", MALLOC_TRIM_THRESHOLD_="68719476736")
 
 
-def section(*args, timeout=1800):
-    cmd = [sys.executable, "-m", "benchmarks.train_step", *map(str, args)]
+def section(*args, timeout=1800, module="benchmarks.train_step"):
+    cmd = [sys.executable, "-m", module, *map(str, args)]
     t = time.perf_counter()
     proc = subprocess.run(cmd, capture_output=True, text=True, env=ENV, timeout=timeout)
     if proc.returncode != 0:
@@ -44,6 +47,11 @@ def section(*args, timeout=1800):
     out["command"] = " ".join(cmd[1:])
     print(f"  {out['command']}: {out['wall_s']:.1f} s", flush=True)
     return out
+
+
+def save(results, path):
+    Path(path).parent.mkdir(parents=True, exist_ok=True)
+    write_text(json.dumps(results, indent=1, default=str), path)
 
 
 def extrapolate(a, b, key, n):
@@ -78,49 +86,6 @@ def gemm_model(p_lo, p_hi, num_steps, cache):
     return flops, seconds
 
 
-def cem_mppi_latency(num_envs, repeats=3, checkpoint=None):
-    """Latency per action of torchrl's CEM and MPPI on the same latent model (T=50)."""
-    from tensordict import TensorDict
-    from tensordict.nn import TensorDictModule
-    from torch import nn
-    from torchrl.modules.planners import CEMPlanner, MPPIPlanner
-    from torchrl.objectives.value import TDLambdaEstimator
-
-    from upn_trl.modules import UPN, LatentPlanningEnv
-
-    torch.manual_seed(0)
-    upn = UPN(image_size=64, joint_state_dim=4, action_dim=2)
-    if checkpoint:
-        state = torch.load(checkpoint, map_location="cpu")
-        upn.load_state_dict(state.get("upn", state))
-    env = LatentPlanningEnv(upn.dynamics, 128, 2)
-    # MPPI weights candidates by an advantage: TD(lambda) with a zero value network, i.e. the
-    # discounted sum of the latent env's rewards (-Huber to the goal) along each candidate.
-    zero_value = nn.Linear(128, 1)
-    nn.init.zeros_(zero_value.weight)
-    nn.init.zeros_(zero_value.bias)
-    value = TDLambdaEstimator(
-        gamma=1.0, lmbda=1.0,
-        value_network=TensorDictModule(zero_value, in_keys=["latent"], out_keys=["state_value"]),
-        time_dim=-1,
-    )
-    planners = {
-        "cem": CEMPlanner(env, planning_horizon=50, optim_steps=5, num_candidates=100, top_k=10),
-        "mppi": MPPIPlanner(env, value, temperature=1.0, planning_horizon=50, optim_steps=5, num_candidates=100, top_k=10),
-    }
-    td = TensorDict({"latent": torch.randn(num_envs, 128), "goal_latent": torch.randn(num_envs, 128)}, [num_envs])
-    out = {}
-    for name, planner in planners.items():
-        with torch.no_grad():
-            planner(td.clone())
-            t = time.perf_counter()
-            for _ in range(repeats):
-                planner(td.clone())
-        out[name] = dict(ms_per_action=1000 * (time.perf_counter() - t) / repeats,
-                         config="T=50, 5 iterations, 100 candidates, top 10")
-    return out
-
-
 def optional_hooks(args):
     hooks = {}
     render_file = Path(__file__).parent / "render.py"
@@ -134,21 +99,44 @@ def optional_hooks(args):
             hooks["render"] = f"failed: {type(err).__name__}: {err}"
     else:
         hooks["render"] = "benchmarks/render.py not present; not run"
-    hooks["sampling_planners"] = {}
-    for n in (1, 64):
-        try:
-            hooks["sampling_planners"][n] = cem_mppi_latency(n, checkpoint=args.checkpoint)
-        except Exception as err:  # reported in the results, not hidden
-            hooks["sampling_planners"][n] = f"failed: {type(err).__name__}: {err}"
-    if not args.checkpoint:
-        hooks["success_rates"] = "needs --checkpoint (a trained model); not run"
     return hooks
+
+
+def planner_sections(args):
+    """GDP vs TorchRL's CEM / MPPI (:mod:`benchmarks.planners`): latency per action always, success
+    at equal time budgets with ``--checkpoint``, each in its own process."""
+    ckpt = ["--checkpoint", args.checkpoint] if args.checkpoint else []
+    out = {}
+    print("[planners] latency", flush=True)
+    try:
+        out["latency"] = section("latency", *ckpt, "--num-envs", args.latency_envs, module="benchmarks.planners")
+    except Exception as err:  # reported in the results, not hidden
+        out["latency"] = f"failed: {type(err).__name__}: {err}"
+    if not args.checkpoint:
+        out["success"] = "needs --checkpoint (a trained model); not run"
+        return out
+    print("[planners] success at equal time budgets", flush=True)
+    try:
+        out["success"] = section("success", *ckpt, "--episodes", args.episodes, "--gdp-steps", args.gdp_steps,
+                                 "--sampling-settings", args.sampling_settings,
+                                 "--plot", Path(args.out).with_name("success_vs_time.png"), module="benchmarks.planners")
+    except Exception as err:
+        out["success"] = f"failed: {type(err).__name__}: {err}"
+    return out
 
 
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="the CPU config only, 2 timed updates")
-    parser.add_argument("--checkpoint", default=None, help="a trained UPN state dict, for the CEM/MPPI hooks")
+    parser.add_argument("--checkpoint", default=None,
+                        help="a trained checkpoint folder (e.g. outputs/upn_point-s0/checkpoints/best): planner "
+                             "latency with its weights, and success at equal time budgets")
+    parser.add_argument("--episodes", type=int, default=64, help="test tasks per success-rate measurement")
+    parser.add_argument("--gdp-steps", default="1,2,4,8", help="GDP planning-step counts for the success table")
+    parser.add_argument("--sampling-settings", default="1x8,2x16,4x32",
+                        help="CEM / MPPI iterations x candidates for the success table")
+    parser.add_argument("--latency-envs", default="1,64", help="env counts of the planner latency section")
+    parser.add_argument("--planners-only", action="store_true", help="only the GDP / CEM / MPPI sections")
     parser.add_argument("--out", default=str(RESULTS))
     args = parser.parse_args()
     impls = ["naive", "reference", "fast"]
@@ -157,7 +145,7 @@ def main():
                                 threads=torch.get_num_threads()), sizes={s: SIZES[s] for s in sizes},
                    train={}, profile={}, plan={})
     cache = {}
-    for size in sizes:
+    for size in [] if args.planners_only else sizes:
         updates, warmup = (2, 1) if size == "paper" or args.quick else (4, 1)
         for impl in impls:
             key = f"{size}/{impl}"
@@ -180,16 +168,17 @@ def main():
                 sgemm_gflops_same_shapes=gemm_flops / 1e9 / gemm_s,
                 gemm_only_updates_per_s=1.0 / gemm_s,
             )
-            Path(args.out).parent.mkdir(parents=True, exist_ok=True)
-            Path(args.out).write_text(json.dumps(results, indent=1, default=str))  # partial results survive
-    for impl in ["reference", "fast"]:
+            save(results, args.out)  # partial results survive
+    for impl in [] if args.planners_only else ["reference", "fast"]:
         for batch in (1, 64):
             print(f"[plan] {impl} B={batch}", flush=True)
             results["plan"][f"{impl}/B{batch}"] = section("plan", "--impl", impl, "--batch", batch)
-    print("[hooks]", flush=True)
-    results["hooks"] = optional_hooks(args)
-    Path(args.out).parent.mkdir(parents=True, exist_ok=True)
-    Path(args.out).write_text(json.dumps(results, indent=1, default=str))
+    results["planners"] = planner_sections(args)
+    save(results, args.out)
+    if not args.planners_only:
+        print("[hooks]", flush=True)
+        results["hooks"] = optional_hooks(args)
+        save(results, args.out)
     print_table(results)
     print(f"\nwrote {args.out}")
 
@@ -204,10 +193,49 @@ def print_table(r):
               f"{prof['aten_events_per_update']:12.0f} {prof['aten_top_level_per_update']:10.0f} "
               f"{prof['gemm_gflop_per_update']:11.1f} {prof['achieved_gemm_gflops']:7.1f} "
               f"{prof['sgemm_gflops_same_shapes']:10.1f} {prof['gemm_only_updates_per_s']:15.2f}")
-    print("\ntest-time planning, T=50, 40 updates (ms per plan, median):")
+    if r["plan"]:
+        print("\ntest-time planning, T=50, 40 updates (ms per plan, median; target <= 35 ms at B=1):")
     for key, plan in r["plan"].items():
-        print(f"  {key:14} {plan['ms_per_plan']:9.1f} ms   peak {plan['peak_rss_mb']:.0f} MB")
-    print("\nhooks:", json.dumps(r["hooks"], default=str)[:2000])
+        print(f"  {key:14} {plan['ms_per_plan']:9.1f} ms  (CPU {plan['cpu_ms_per_plan']:.1f} ms)   "
+              f"peak {plan['peak_rss_mb']:.0f} MB")
+    print_planners(r.get("planners", {}))
+    if "hooks" in r:
+        print("\nhooks:", json.dumps(r["hooks"], default=str)[:2000])
+
+
+def print_planners(p):
+    """The GDP / CEM / MPPI latency and success-vs-time tables."""
+    lat = p.get("latency")
+    if isinstance(lat, dict):
+        print(f"\nplanning latency per action, encoding included (weights: {lat['weights']}); wall ms (CPU ms):")
+        for n in [k for k in lat if k.isdigit()]:
+            for name, row in lat[n].items():
+                print(f"  {n:>3} env(s)  {name:5} {row['ms_per_action']:10.1f} ({row['cpu_ms_per_action']:.1f})  {row['config']}")
+    elif lat is not None:
+        print(f"\nplanning latency: {lat}")
+    suc = p.get("success")
+    if isinstance(suc, dict):
+        print(f"\nsuccess vs planning time ({suc['episodes']} test tasks of {suc['task']}, T={suc['planning_horizon']}):")
+        print(f"  {'planner':7} {'setting':26} {'success':>8} {'ms/action 1 env (CPU)':>22} "
+              f"{'ms/batched action (CPU)':>24}")
+        for row in suc["runs"]:
+            setting = ", ".join(f"{k}={v}" for k, v in row["setting"].items())
+            print(f"  {row['planner']:7} {setting:26} {row['success_rate']:8.3f} "
+                  f"{row['ms_per_action_1env']:13.1f} ({row['cpu_ms_per_action_1env']:6.1f}) "
+                  f"{row['ms_per_batched_action']:15.1f} ({row['cpu_ms_per_batched_action']:6.1f})")
+        for key, clock in (("target", "wall"), ("target_cpu", "CPU")):
+            t = suc.get(key, {})
+            if t.get("gdp_ms") is not None:
+                print(f"  target ({clock}, 1 env): GDP reaches CEM's best success {t['cem_best_success']:.3f} in "
+                      f"{t['gdp_ms']:.1f} ms vs CEM's {t['cem_ms']:.1f} ms per action = "
+                      f"{t['gdp_fraction_of_cem_time']:.3f} of CEM's time (target <= {t['target_fraction']}): "
+                      f"{'met' if t['reached'] else 'not met'}")
+            elif "cem_best_success" in t:
+                print(f"  target ({clock}): no GDP setting reaches CEM's best success {t['cem_best_success']:.3f}: not met")
+        if "plot" in suc:
+            print(f"  plot: {suc['plot']}")
+    elif suc is not None:
+        print(f"\nsuccess at equal time budgets: {suc}")
 
 
 if __name__ == "__main__":
