@@ -389,7 +389,7 @@ def _plan_inference(p: _Params, c: _Consts, plan, x0, x_goal, masks, masks_f, hm
         for j in range(steps):
             h, means[j], rstds[j] = torch.native_layer_norm(torch.addmm(pre_l[j], latent, c.w_x_t, out=z_l[j]),
                                                             (latent_dim,), p.gamma, p.beta, p.eps)
-            nxt = F.silu(h)
+            nxt = F.silu(h, inplace=True)  # h is not needed again: it is rebuilt from n below
             latent = nxt if j < hmin else torch.lerp(latent, nxt, masks[j])
         torch.cat(means, out=mean.view(rows, 1))
         torch.cat(rstds, out=rstd.view(rows, 1))
