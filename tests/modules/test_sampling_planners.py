@@ -20,7 +20,8 @@ def test_mppi_actions_are_finite_when_every_return_is_very_negative():
                      "goal_pixels": torch.full((2, 3, 48, 48), 255, dtype=torch.uint8),
                      "joint_state": torch.zeros(2, 4)}, [2])
     # the premise: 8 steps at the start's distance sum to a return below log(float32 tiny) ~ -104
-    latent, goal = upn.encode(td["pixels"], td["goal_pixels"], td["joint_state"])
+    with torch.no_grad():
+        latent, goal = upn.encode(td["pixels"], td["goal_pixels"], td["joint_state"])
     assert float(torch.nn.functional.huber_loss(latent, goal, reduction="none", delta=0.85).sum(-1).min()) * 8 > 104
     action = policy(td)["action"]
     assert action.shape == (2, 2) and torch.isfinite(action).all()
