@@ -109,7 +109,8 @@ def planner_sections(args):
     out = {}
     print("[planners] latency", flush=True)
     try:
-        out["latency"] = section("latency", *ckpt, "--num-envs", args.latency_envs, module="benchmarks.planners")
+        sampling = ["--sampling", args.latency_sampling] if args.latency_sampling else []
+        out["latency"] = section("latency", *ckpt, "--num-envs", args.latency_envs, *sampling, module="benchmarks.planners")
     except Exception as err:  # reported in the results, not hidden
         out["latency"] = f"failed: {type(err).__name__}: {err}"
     if not args.checkpoint:
@@ -136,6 +137,9 @@ def main():
     parser.add_argument("--sampling-settings", default="1x8,2x16,4x32",
                         help="CEM / MPPI iterations x candidates for the success table")
     parser.add_argument("--latency-envs", default="1,64", help="env counts of the planner latency section")
+    parser.add_argument("--latency-sampling", default=None,
+                        help="CEM / MPPI iterations x candidates of the latency section (default: what "
+                             "upn_trl.evaluate method=cem runs, 8x256: over a minute per call at 64 envs)")
     parser.add_argument("--planners-only", action="store_true", help="only the GDP / CEM / MPPI sections")
     parser.add_argument("--out", default=str(RESULTS))
     args = parser.parse_args()
