@@ -207,6 +207,7 @@ def equal_time_target(runs: list[dict], key: str = "ms_per_action_1env") -> dict
 def plot_success(result: dict, path: str | Path, key: str = "ms_per_action_1env") -> Path:
     """Success rate vs ms per action, one line per planner (log time axis), written atomically."""
     import matplotlib
+    import matplotlib.ticker
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -220,6 +221,7 @@ def plot_success(result: dict, path: str | Path, key: str = "ms_per_action_1env"
                 label = "x".join(str(v) for v in r["setting"].values())
                 ax.annotate(label, (r[key], r["success_rate"]), fontsize=6, textcoords="offset points", xytext=(3, 3))
     ax.set_xscale("log")
+    ax.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())  # minor labels overlap on a short range
     ax.set_xlabel(f"planning ms per action ({'1 env' if key.endswith('1env') else 'batched'})")
     ax.set_ylabel(f"success rate ({result['episodes']} test tasks)")
     ax.set_title(f"{result['task']}: success vs planning time", fontsize=9)

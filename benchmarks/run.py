@@ -188,8 +188,9 @@ def main():
 
 
 def print_table(r):
-    print(f"\n{'config/impl':18} {'upd/s':>8} {'x naive':>8} {'peakMB':>8} {'ATen ev/upd':>12} {'top-lvl':>10} "
-          f"{'GEMM GF/upd':>11} {'GF/s':>7} {'sgemm GF/s':>10} {'GEMM-only upd/s':>15}")
+    if r["train"]:
+        print(f"\n{'config/impl':18} {'upd/s':>8} {'x naive':>8} {'peakMB':>8} {'ATen ev/upd':>12} {'top-lvl':>10} "
+              f"{'GEMM GF/upd':>11} {'GF/s':>7} {'sgemm GF/s':>10} {'GEMM-only upd/s':>15}")
     for key, train in r["train"].items():
         prof = r["profile"][key]
         naive = r["train"][key.split("/")[0] + "/naive"]["updates_per_s"]
