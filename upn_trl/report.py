@@ -20,6 +20,7 @@ beside them (``name``: the section's key in ``sections``).
 from __future__ import annotations
 
 import json
+import math
 import os
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -93,6 +94,36 @@ def _verdict(hits: int, total: int) -> str:
     return "supported" if hits == total else "not supported" if hits == 0 else "partly supported"
 
 
+def compare(a: float, b: float, trials_a: int | None, trials_b: int | None) -> int:
+    """+1 if success rate ``a`` is above ``b`` by more than two standard errors of their difference
+    (two proportions from ``trials_a`` and ``trials_b`` test episodes, pooled), -1 if below, 0 if
+    the difference is within that noise. Without trial counts, a plain comparison.
+
+    Examples:
+        >>> compare(0.01, 0.0, 100, 100), compare(0.40, 0.20, 100, 100), compare(0.2, 0.4, None, None)
+        (0, 1, -1)
+    """
+    if not trials_a or not trials_b:
+        return (a > b) - (a < b)
+    pooled = (a * trials_a + b * trials_b) / (trials_a + trials_b)
+    noise = 2 * math.sqrt(max(pooled * (1 - pooled), 0.0) * (1 / trials_a + 1 / trials_b))
+    return 0 if abs(a - b) <= noise else (1 if a > b else -1)
+
+
+def _tally(outcomes: list[int]) -> tuple[str, str]:
+    """Verdict and counts for comparisons that should all come out +1 (the paper's claim)."""
+    wins, losses, ties = outcomes.count(1), outcomes.count(-1), outcomes.count(0)
+    if not outcomes or ties == len(outcomes):
+        verdict = "inconclusive"
+    elif wins == len(outcomes):
+        verdict = "supported"
+    elif wins:
+        verdict = "partly supported"
+    else:
+        verdict = "not supported"
+    return verdict, f"{wins} of {len(outcomes)} comparisons in favour, {losses} against, {ties} within the sampling noise"
+
+
 class UnreadableResultsError(ValueError):
     """A section's results file exists but is not the JSON its experiment writes."""
 
@@ -132,49 +163,43 @@ def data_efficiency_section(results: str, figures_dir: Path) -> Section:
     parts = [f"![success vs demonstrations]({figure.name})", "",
              "Success within 0.05 m on held-out test tasks (mean over seeds; ± std, range). The paper gives "
              "these curves as a figure only; the one number its text states is the expert's on reacher VOVG."]
-    wins = comparisons = 0
-    all_zero = True
-    improved = ail_tasks = 0
+    upn_vs_best: list[int] = []
+    ail_growth: list[int] = []
     examples = []
     for task in [t for t in data_efficiency.PAPER_PANELS if t in summary["tasks"]] + \
             [t for t in summary["tasks"] if t not in data_efficiency.PAPER_PANELS]:
         entry = summary["tasks"][task]
+        episodes = entry.get("episodes")
         methods = [m for m in ("upn", "ail", "ril") if m in entry["methods"]] + \
                   [m for m in entry["methods"] if m not in ("upn", "ail", "ril")]
         sizes = sorted({p["num_demos"] for m in methods for p in entry["methods"][m]})
-        by = {m: {p["num_demos"]: p for p in entry["methods"][m]} for m in methods}
+        by = {m: {p["num_demos"]: p["success_rate"] for p in entry["methods"][m]} for m in methods}
         rows = []
         for n in sizes:
-            rows.append([str(n)] + [_spread(by[m][n]["success_rate"]) if n in by[m] else "—" for m in methods])
-            means = {m: by[m][n]["success_rate"]["mean"] for m in methods if n in by[m]}
-            all_zero &= not any(means.values())
-            if "upn" in means and len(means) > 1:
-                comparisons += 1
-                others = max(v for m, v in means.items() if m != "upn")
-                wins += means["upn"] > others
-                examples.append(f"{task} n={n}: UPN {_pct(means['upn'])} vs best baseline {_pct(others)}")
+            rows.append([str(n)] + [_spread(by[m][n]) if n in by[m] else "—" for m in methods])
+            if "upn" in by and n in by["upn"] and any(n in by[m] for m in methods if m != "upn"):
+                upn = by["upn"][n]
+                best = max((by[m][n] for m in methods if m != "upn" and n in by[m]), key=lambda e: e["mean"])
+                trials = (episodes * upn["n"] if episodes else None, episodes * best["n"] if episodes else None)
+                upn_vs_best.append(compare(upn["mean"], best["mean"], *trials))
+                examples.append(f"{task} n={n}: UPN {_pct(upn['mean'])} vs best baseline {_pct(best['mean'])}")
         paper_expert = PAPER.get(task, {}).get("expert")
         references = ", ".join(f"{name} {_pct(entry[name]['success_rate'])}" for name in ("expert", "greedy", "random")
                                if name in entry)
         if paper_expert is not None:
             references += f"; paper's expert {_pct(paper_expert)}"
-        parts += ["", f"**{data_efficiency.TITLES.get(task, task)}** ({references})", "",
+        parts += ["", f"**{data_efficiency.TITLES.get(task, task)}** ({references}; {episodes} test tasks per cell)", "",
                   _table(["demos", *[m.upper() for m in methods]], rows)]
         if "ail" in by and len(by["ail"]) > 1:
-            ail_tasks += 1
             first, last = by["ail"][min(by["ail"])], by["ail"][max(by["ail"])]
-            improved += last["success_rate"]["mean"] > first["success_rate"]["mean"]
-    if all_zero:
-        verdict_1, verdict_2 = "inconclusive", "inconclusive"
-        evidence_1 = evidence_2 = "every method scored 0% at every size: the runs are too short to rank them"
-    else:
-        verdict_1 = _verdict(wins, comparisons)
-        evidence_1 = (f"UPN's mean success is above both baselines' at {wins} of {comparisons} (setting, size) points"
-                      + (f" ({'; '.join(examples[:4])})" if examples else ""))
-        verdict_2 = _verdict(improved, ail_tasks)
-        evidence_2 = f"AIL's success at the largest size exceeds its success at the smallest in {improved} of {ail_tasks} settings"
-    claims = [Claim(DATA_EFFICIENCY_CLAIMS[0], verdict_1, evidence_1),
-              Claim(DATA_EFFICIENCY_CLAIMS[1], verdict_2, evidence_2)]
+            ail_growth.append(compare(last["mean"], first["mean"], episodes and episodes * last["n"],
+                                      episodes and episodes * first["n"]))
+    verdict_1, counts_1 = _tally(upn_vs_best)
+    verdict_2, counts_2 = _tally(ail_growth)
+    claims = [Claim(DATA_EFFICIENCY_CLAIMS[0], verdict_1,
+                    f"UPN vs the better baseline at each (setting, size): {counts_1}"
+                    + (f" ({'; '.join(examples[:4])})" if examples else "")),
+              Claim(DATA_EFFICIENCY_CLAIMS[1], verdict_2, f"AIL at its largest vs smallest size, per setting: {counts_2}")]
     return Section(title, "\n".join(parts), claims, summary)
 
 
@@ -212,21 +237,17 @@ def planning_steps_section(results: str, figures_dir: Path) -> Section:
         claim = Claim(PLANNING_STEPS_CLAIM, "inconclusive", "fewer than two planning-step values were swept")
     else:
         low, high = pair
-        better = decided = 0
-        notes = []
+        episodes = summary.get("episodes")
+        outcomes, notes = [], []
         for entry in summary["sizes"]:
             points = {p["plan_steps"]: p for p in entry["points"]}
-            a, b = points[low], points[high]
-            sa, sb = a["success_rate"]["mean"], b["success_rate"]["mean"]
-            if sa == sb == 0:
-                notes.append(f"{entry['num_demos']} demos: 0% with both; final distance {a['final_distance']['mean']:.3f} m "
-                             f"with {low} vs {b['final_distance']['mean']:.3f} m with {high}")
-                continue
-            decided += 1
-            better += sb > sa
-            notes.append(f"{entry['num_demos']} demos: {_pct(sa)} with {low} vs {_pct(sb)} with {high} steps")
-        verdict = _verdict(better, decided) if decided else "inconclusive"
-        claim = Claim(PLANNING_STEPS_CLAIM, verdict, "; ".join(notes))
+            a, b = points[low]["success_rate"], points[high]["success_rate"]
+            outcomes.append(compare(b["mean"], a["mean"], episodes and episodes * b["n"], episodes and episodes * a["n"]))
+            notes.append(f"{entry['num_demos']} demos: {_pct(a['mean'])} with {low} vs {_pct(b['mean'])} with {high} steps "
+                         f"(final distance {points[low]['final_distance']['mean']:.3f} vs "
+                         f"{points[high]['final_distance']['mean']:.3f} m)")
+        verdict, counts = _tally(outcomes)
+        claim = Claim(PLANNING_STEPS_CLAIM, verdict, f"{counts}: " + "; ".join(notes))
     return Section(title, "\n".join(parts), [claim], summary)
 
 

@@ -2,13 +2,15 @@
 # python -m upn_trl.experiments.data_efficiency           (the paper's sizes: --config-name experiments/data_efficiency_paper)
 #
 # Success on test tasks vs number of demonstrations for UPN, RIL and AIL beside the expert.
-# Sized for a 2-core CPU: the two point tasks in about an hour on one idle core (one torch thread).
-# Measured here (process CPU time, 84 px, batch 64, plan horizon 16): UPN 0.21 s per update (8
-# planning steps), RIL 0.11 s, AIL 0.08 s; an MPC evaluation on 100 test tasks 3-4 s. 1,500
-# updates per cell -> about 10 minutes per (task, size) for the three methods, x 3 sizes x 2 tasks
-# = about 61 minutes, plus under a minute of demo collection. More seeds: seeds=[0,1,2] adds one
-# hour per seed and reruns nothing. (The main job trains 4,500 updates for 29% on point_fovg, so
-# these short runs rank the methods early in training, not at convergence.)
+# Sized for a 2-core CPU: the two point tasks in about an hour on one otherwise idle core (one
+# torch thread). Measured here, process CPU time per cell of a 300-update check run (84 px, batch
+# 64, plan horizon 16, 100 test tasks): UPN 52 s, RIL 23 s, AIL 24 s, i.e. about 0.16 s per UPN
+# update (8 planning steps), 0.07 s per RIL or AIL update and 4 s per evaluation (under a second
+# CPU job the per-update times rose to 0.21 / 0.11 / 0.08 s). 2,000 updates per cell -> about
+# 10 minutes per (task, size) for the three methods, x 3 sizes x 2 tasks = about 60 minutes, plus
+# under a minute of demo collection. More seeds: seeds=[0,1,2] adds an hour per seed and reruns
+# nothing. (The main job trains 4,500 updates for 29% on point_fovg: these shorter runs rank the
+# methods early in training, not at convergence.)
 # Values under train / task_train / method_train are merged into the cells' training configs;
 # a key the default does not list needs Hydra's '+', e.g. +train.trainer.batch_size=32.
 name: data_efficiency
@@ -31,7 +33,7 @@ train_configs:           # the upn_trl.train config each task's cells start from
   reacher3_vovg: upn_reacher_vovg
 train:                   # merged into every cell's training config (after model= and the data size)
   trainer:
-    total_updates: 1500
+    total_updates: 2000
     val_every: 250
   data:
     num_val_demos: 100
@@ -41,10 +43,10 @@ task_train: {}           # task -> more of the same for that task's cells only
 method_train:            # method -> more of the same for that method's cells only (merged last)
   upn:
     trainer:
-      curriculum_updates: 400   # Poisson-short horizons for the first quarter, as the main job (1,000 of 4,500)
+      curriculum_updates: 500   # Poisson-short horizons for the first quarter, as the main job (1,000 of 4,500)
   ail:
     trainer:
-      curriculum_updates: 400   # AIL takes UPN's curriculum (the paper); RIL keeps model=ril's uniform sampling
+      curriculum_updates: 500   # AIL takes UPN's curriculum (the paper); RIL keeps model=ril's uniform sampling
 
 hydra:
   run:

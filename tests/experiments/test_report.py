@@ -41,9 +41,15 @@ def test_report_from_the_tiny_runs(experiment_runs, tmp_path):
     assert "| demos | UPN | RIL |" in readme and "| 16 |" in readme
 
 
+def test_differences_within_the_sampling_noise_decide_nothing():
+    assert report.compare(0.02, 0.0, 100, 100) == 0 and report.compare(0.02, 0.0, 10_000, 10_000) == 1
+    assert report.compare(0.3, 0.5, 200, 200) == -1
+
+
 def _with_success(results_path: Path, out: Path, values: dict[str, float]) -> Path:
     """A copy of a real data-efficiency results file with the methods' success rates replaced."""
     results = json.loads(results_path.read_text())
+    results["summary"]["tasks"]["point_fovg"]["episodes"] = 1000  # enough test tasks for 0.02 to be a difference
     for method, value in values.items():
         point = results["summary"]["tasks"]["point_fovg"]["methods"][method][0]["success_rate"]
         point.update(values=[value], mean=value, min=value, max=value)
@@ -52,7 +58,7 @@ def _with_success(results_path: Path, out: Path, values: dict[str, float]) -> Pa
 
 
 @pytest.mark.parametrize("upn, ril, verdict", [(0.6, 0.2, "supported"), (0.1, 0.4, "not supported"),
-                                              (0.0, 0.0, "inconclusive")])
+                                              (0.0, 0.0, "inconclusive"), (0.21, 0.2, "inconclusive")])
 def test_data_efficiency_verdict_is_computed_from_the_numbers(experiment_runs, tmp_path, upn, ril, verdict):
     paths = _results_paths(experiment_runs)
     paths["data_efficiency"] = _with_success(paths["data_efficiency"], tmp_path / "de.json", {"upn": upn, "ril": ril})
@@ -64,6 +70,7 @@ def test_data_efficiency_verdict_is_computed_from_the_numbers(experiment_runs, t
 def test_planning_steps_verdict_compares_160_with_40_steps(experiment_runs, tmp_path):
     paths = _results_paths(experiment_runs)
     results = json.loads(paths["planning_steps"].read_text())
+    results["summary"]["episodes"] = 1000
     points = results["summary"]["sizes"][0]["points"]
     for point, steps, success in zip(points, (40, 160), (0.381, 0.6444)):
         point["plan_steps"] = steps

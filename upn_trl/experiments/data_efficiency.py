@@ -111,12 +111,13 @@ def spread(values: Sequence[float]) -> dict[str, Any]:
 
 def summarize(records: Sequence[dict[str, Any]]) -> dict[str, Any]:
     """Per task: the reference controllers and, per method, one point per number of demos with the
-    spread of the success rate over seeds. ``{"tasks": {task: {"expert": {...}, "greedy": {...},
+    spread of the success rate over seeds. ``{"tasks": {task: {"episodes", "expert": {...}, "greedy": {...},
     "random": {...}, "methods": {method: [{"num_demos", "success_rate": spread, "final_distance": spread}]}}}}``."""
     tasks: dict[str, Any] = {}
     for record in records:
         key, result = record["cell"], record["result"]
         entry = tasks.setdefault(key["task"], {"methods": {}})
+        entry["episodes"] = int(key["episodes"])  # test tasks per evaluation (the same in every cell of a task)
         if key["method"] == "expert":
             entry.update({name: result[name] for name in ("expert", "greedy", "random") if name in result})
             continue

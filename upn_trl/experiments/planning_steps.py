@@ -82,13 +82,14 @@ def build_cells(cfg: DictConfig) -> list[Cell]:
 
 
 def summarize(records) -> dict[str, Any]:
-    """``{"task", "expert": {...}, "train_plan_steps", "sizes": [{"num_demos", "points": [{"plan_steps",
+    """``{"task", "episodes", "expert": {...}, "train_plan_steps", "sizes": [{"num_demos", "points": [{"plan_steps",
     "success_rate": spread, "final_distance": spread}]}]}`` (spreads over seeds)."""
     summary: dict[str, Any] = {"sizes": []}
     evals: dict[int, dict[int, list]] = {}
     for record in records:
         key, result = record["cell"], record["result"]
         summary["task"] = key["task"]
+        summary["episodes"] = int(key.get("episodes", 0)) or summary.get("episodes")
         if key.get("method") == "expert":
             summary.update({name: result[name] for name in ("expert", "greedy", "random")})
         elif key.get("stage") == "eval":
