@@ -157,7 +157,10 @@ def plot(summary: dict[str, Any], path: str | Path) -> Path:
         if "expert" in entry:
             ax.axhline(100 * entry["expert"]["success_rate"], color="k", linestyle="--", label="Expert")
         ax.set_xscale("log")
-        ax.set_ylim(0, 100)
+        sizes = sorted({p["num_demos"] for points in entry["methods"].values() for p in points})
+        ax.set_xticks(sizes, [str(n) for n in sizes])
+        ax.minorticks_off()
+        ax.set_ylim(-2, 105)  # the expert's line at 100% stays visible
         ax.set_title(TITLES.get(task, task))
         ax.set_xlabel("demonstrations")
         ax.set_ylabel("success on test tasks (%)")
