@@ -82,13 +82,14 @@ def build_cells(cfg: DictConfig) -> list[Cell]:
 
 
 def summarize(records) -> dict[str, Any]:
-    """``{"task", "expert": {...}, "train_plan_steps", "sizes": [{"num_demos", "points": [{"plan_steps",
+    """``{"task", "episodes", "expert": {...}, "train_plan_steps", "sizes": [{"num_demos", "points": [{"plan_steps",
     "success_rate": spread, "final_distance": spread}]}]}`` (spreads over seeds)."""
     summary: dict[str, Any] = {"sizes": []}
     evals: dict[int, dict[int, list]] = {}
     for record in records:
         key, result = record["cell"], record["result"]
         summary["task"] = key["task"]
+        summary["episodes"] = int(key.get("episodes", 0)) or summary.get("episodes")
         if key.get("method") == "expert":
             summary.update({name: result[name] for name in ("expert", "greedy", "random")})
         elif key.get("stage") == "eval":
@@ -121,11 +122,14 @@ def plot(summary: dict[str, Any], path: str | Path) -> Path:
         ax_a.axhline(100 * summary["expert"]["success_rate"], color="k", linestyle="--", label="Expert")
     for ax in (ax_a, ax_c):
         ax.set_xscale("log", base=2)
+        swept = sorted({p["plan_steps"] for e in summary["sizes"] for p in e["points"]})
+        ax.set_xticks(swept, [str(s) for s in swept])
+        ax.minorticks_off()
         ax.set_xlabel("planning steps at test time")
         ax.grid(alpha=0.3)
         ax.legend(fontsize=8)
     ax_a.set_ylabel("success on test tasks (%)")
-    ax_a.set_ylim(0, 100)
+    ax_a.set_ylim(-2, 105)
     ax_a.set_title(f"(a) {TITLES.get(summary.get('task'), summary.get('task'))}, trained with {summary.get('train_plan_steps')}")
     ax_c.set_ylabel("mean final distance (m)")
     ax_c.set_title("final distance to the goal")
@@ -140,8 +144,11 @@ def plot(summary: dict[str, Any], path: str | Path) -> Path:
             ax_b.bar([i + offset for i in x], values, width=0.4, color=color, label=f"{steps} steps")
         ax_b.set_xticks(list(x), sizes)
         ax_b.set_xlabel("demonstrations")
-        ax_b.set_ylim(0, 100)
+        ax_b.set_ylim(0, 105)
         ax_b.legend(fontsize=8)
+    else:
+        ax_b.text(0.5, 0.5, "no swept values near 40 and 160", ha="center", va="center", transform=ax_b.transAxes)
+        ax_b.set_axis_off()
     ax_b.set_title(f"(b) {pair[0]} vs {pair[1]} steps" if pair else "(b)")
     ax_b.set_ylabel("success on test tasks (%)")
     return save_figure(fig, path)
