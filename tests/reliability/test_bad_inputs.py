@@ -21,6 +21,7 @@ from upn_trl.experiments.latent_map import main as latent_map_main
 from upn_trl.experiments.planning_steps import main as planning_steps_main
 from upn_trl.report import main as report_main
 from upn_trl.train import main as train_main
+from upn_trl.train_rl import main as train_rl_main
 
 
 def _compose(name, *overrides):
@@ -224,6 +225,11 @@ def test_cli_input_error_is_one_line_with_status_2(case, broken, tmp_path, monke
     (train_main, ("env", "model", "planner", "loss", "trainer", "logger")),
     (evaluate_main, ("env", "planner")),
     (collect_main, ("env",)),
+    (train_rl_main, ("env", "reward", "agent", "loss", "ppo", "logger")),
+    (data_efficiency_main, ("trainer", "model")),
+    (planning_steps_main, ("trainer", "model")),
+    (latent_map_main, ("experiments",)),
+    (report_main, ("experiments",)),
 ])
 def test_help_lists_the_config_groups(main, groups, tmp_path, monkeypatch, capsys):
     monkeypatch.chdir(tmp_path)
