@@ -182,6 +182,15 @@ def _planner(cfg, prefix: str = "planner") -> None:
     _choice(cfg, f"{prefix}.impl", sorted(PLAN_IMPLS), required=False)
 
 
+def _env(cfg) -> None:
+    """The ``env`` section of the training configs (``upn_trl.train``, ``upn_trl.train_rl``)."""
+    _known_keys(cfg, "env", ("task", "image_size", "renderer", "max_episode_steps"))
+    _task(cfg, "env.task")
+    _int(cfg, "env.image_size", min=min_image_size())
+    _choice(cfg, "env.renderer", BACKENDS)
+    _int(cfg, "env.max_episode_steps", min=1)
+
+
 def _model(cfg) -> None:
     """The sizes the shipped models (UPN, RIL, AIL, VAE) take, where the model has them."""
     for key in ("latent_dim", "action_embed_dim", "bias_transform_dim", "hidden_dim", "planning_horizon"):
@@ -202,11 +211,7 @@ def validate_train_config(cfg: DictConfig) -> None:
     _int(cfg, "seed", min=0)
     _string(cfg, "out_dir")
 
-    _known_keys(cfg, "env", ("task", "image_size", "renderer", "max_episode_steps"))
-    _task(cfg, "env.task")
-    _int(cfg, "env.image_size", min=min_image_size())
-    _choice(cfg, "env.renderer", BACKENDS)
-    _int(cfg, "env.max_episode_steps", min=1)
+    _env(cfg)
 
     _known_keys(cfg, "data", ("num_demos", "num_val_demos", "seed", "dir"))
     _int(cfg, "data.num_demos", min=1)
@@ -313,11 +318,7 @@ def validate_train_rl_config(cfg: DictConfig) -> None:
     _int(cfg, "seed", min=0)
     _string(cfg, "out_dir")
     _bool(cfg, "goal_conditioned")
-    _known_keys(cfg, "env", ("task", "image_size", "renderer", "max_episode_steps"))
-    _task(cfg, "env.task")
-    _int(cfg, "env.image_size", min=min_image_size())
-    _choice(cfg, "env.renderer", BACKENDS)
-    _int(cfg, "env.max_episode_steps", min=1)
+    _env(cfg)
     _known_keys(cfg, "reward", ("name", "transform"))
     _string(cfg, "reward.name")
     _number(cfg, "reward.transform.huber_delta", gt=0, required=False)
