@@ -12,6 +12,9 @@ sections:
   latent_map:
     _target_: upn_trl.report.latent_map_section
     results: outputs/experiments/latent_map/results.json
+  rl_table:
+    _target_: upn_trl.report.rl_table_section
+    results: outputs/rl_table-s0/results.json      # python -m upn_trl.experiments.rl_table (seed 0)
 
 hydra:
   run:

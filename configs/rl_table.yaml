@@ -16,9 +16,9 @@ rl_overrides:                   # applied to every RL cell (the CPU budget)
   - eval.episodes=200
 encoders:                       # the command that makes each reward's encoder checkpoint
   upn: python -m upn_trl.train --config-name upn_reacher_vovg
-  ril: python -m upn_trl.train --config-name ril_reacher_vovg
-  ail: python -m upn_trl.train --config-name ail_reacher_vovg
-  vae: python -m upn_trl.train --config-name vae_reacher_vovg
+  ril: python -m upn_trl.train --config-name upn_reacher_vovg model=ril name=ril_reacher_vovg
+  ail: python -m upn_trl.train --config-name upn_reacher_vovg model=ail name=ail_reacher_vovg
+  vae: python -m upn_trl.train --config-name upn_reacher_vovg model=vae name=vae_reacher_vovg
 imitation:                      # UPN imitation by MPC with 160 planning steps
   checkpoint: outputs/upn_reacher_vovg-s0/checkpoints/best
   plan_steps: 160

@@ -5,6 +5,7 @@ The report is a list of sections (``configs/report.yaml``), each built by a func
 
 * :func:`data_efficiency_section`, :func:`planning_steps_section`, :func:`latent_map_section`: the
   imitation experiments (:mod:`upn_trl.experiments`);
+* :func:`rl_table_section`: the hard-reacher RL table (:mod:`upn_trl.experiments.rl_table`);
 * another results folder plugs in as one more entry of ``sections``, e.g. the RL experiments'
   ``+sections.rl={_target_: my_module.rl_section, results: outputs/rl/results.json}``: any callable
   ``(results: str, figures_dir: Path) -> Section``.
@@ -33,7 +34,7 @@ from omegaconf import DictConfig
 from upn_trl.cli import entry_point
 from upn_trl.config_checks import ConfigError, validate_report_config
 from upn_trl.evaluate import write_json
-from upn_trl.experiments import data_efficiency, latent_map, planning_steps
+from upn_trl.experiments import data_efficiency, latent_map, planning_steps, rl_table
 
 #: Numbers the paper's text reports (figures without numbers are not transcribed). Success rates.
 PAPER: dict[str, Any] = {
@@ -281,6 +282,53 @@ def latent_map_section(results: str, figures_dir: Path) -> Section:
     parts += ["", _table(["robot", "poses", "ρ(latent, path length)", "ρ(latent, Euclidean)", "ρ(path, Euclidean)"], rows)]
     claim = Claim(LATENT_MAP_CLAIM, _verdict(hits, len(rows)), "; ".join(notes) or "no checkpoints")
     return Section(title, "\n".join(parts), [claim], summary)
+
+
+RL_TABLE_CLAIMS = (
+    "PPO on the UPN latent distance beats PPO on RIL, AIL and VAE features, for fixed and varying goals",
+    "UPN-RL solves the hard layout more often than the expert and than UPN imitation",
+)
+
+
+def rl_table_section(results: str, figures_dir: Path) -> Section:
+    """The hard-reacher table (the paper's "Average Success Rate %" table), its bars and PPO curves."""
+    title = "Reinforcement learning with latent-distance rewards (hard reacher)"
+    loaded = _load(results)
+    if loaded is None:
+        return _not_run(title, "python -m upn_trl.experiments.rl_table", results, list(RL_TABLE_CLAIMS))
+    summary = loaded["summary"]
+    cells = summary["cells"]
+    figure = rl_table.plot(cells, Path(figures_dir) / "rl_table.png")
+    parts = [f"![RL table and PPO curves]({figure.name})", "",
+             "Success within 0.05 m on held-out test tasks of the hard layout (`reacher3_hard_fg` / `_vg`); the "
+             "encoders were trained on reacher VOVG demonstrations and are frozen. The curves are the share of "
+             "training episodes ending at the goal in each collected batch.", "",
+             rl_table.markdown_table(cells, summary["budget"]).rstrip()]
+
+    def done(column: str, row: str) -> dict[str, Any] | None:
+        cell = cells.get(column, {}).get(row)
+        return cell if cell and cell.get("status") == "done" else None
+
+    def versus(claim_rows: tuple[str, ...]) -> tuple[list[int], list[str]]:
+        outcomes, notes = [], []
+        for column in cells:
+            upn = done(column, "upn")
+            for row in claim_rows:
+                other = done(column, row)
+                if upn is None or other is None:
+                    continue
+                outcomes.append(compare(upn["success_rate"], other["success_rate"], upn.get("episodes"),
+                                        other.get("episodes")))
+                notes.append(f"{column}: UPN-RL {_pct(upn['success_rate'])} vs {row} {_pct(other['success_rate'])}")
+        return outcomes, notes
+
+    claims = []
+    for text, rows in zip(RL_TABLE_CLAIMS, (("ril", "ail", "vae"), ("expert", "upn_imitation"))):
+        outcomes, notes = versus(rows)
+        verdict, counts = _tally(outcomes)
+        claims.append(Claim(text, verdict if outcomes else "not run",
+                            f"{counts}" + (f" ({'; '.join(notes)})" if notes else "; the cells have not run")))
+    return Section(title, "\n".join(parts), claims, summary)
 
 
 def render(sections: Mapping[str, Section]) -> str:

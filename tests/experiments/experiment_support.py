@@ -27,6 +27,21 @@ def tiny_experiment(name: str, out_dir: Path, *overrides: str):
     return cfg
 
 
+def tiny_rl_table(out_dir: Path, encoder_checkpoint: Path):
+    """The ``rl_table`` config at the tiny PPO sizes of ``tests/reliability/rl_support.py``, every
+    latent reward on ``encoder_checkpoint``, UPN imitation left missing."""
+    import sys
+
+    sys.path.insert(0, str(Path(__file__).parents[1] / "reliability"))
+    from rl_support import TINY_RL
+
+    cfg = compose_config("rl_table", [f"out_dir={out_dir}", "rl_rows=[ril,upn]", "expert_episodes=4",
+                                      f"imitation.checkpoint={out_dir / 'no_upn'}"])
+    cfg.rl_overrides = [o for o in TINY_RL if not o.startswith("reward=")]  # reward= is the row
+    cfg.rl_overrides.append(f"++reward.transform.checkpoint={encoder_checkpoint}")  # ++: the expert cell composes the spatial row
+    return cfg
+
+
 def extra_section(results: str, figures_dir: Path):
     """A section from another results folder (as the RL experiments' would plug in): one claim
     whose verdict is computed from the file's ``success_rate``."""

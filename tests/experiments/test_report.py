@@ -28,17 +28,39 @@ def _claims(readme: str) -> dict[str, str]:
 def test_report_from_the_tiny_runs(experiment_runs, tmp_path):
     path = report.build_report(_report_config(tmp_path / "report", _results_paths(experiment_runs)))
     readme = path.read_text()
-    for figure in ("data_efficiency.png", "planning_steps.png", "latent_map_point_fovg.png"):
+    for figure in ("data_efficiency.png", "planning_steps.png", "latent_map_point_fovg.png", "rl_table.png"):
         assert (tmp_path / "report" / figure).stat().st_size > 1000 and f"({figure})" in readme
-    for name in ("data_efficiency", "planning_steps", "latent_map"):
+    for name in ("data_efficiency", "planning_steps", "latent_map", "rl_table"):
         assert json.loads((tmp_path / "report" / f"{name}.json").read_text())
     claims = _claims(readme)
-    assert len(claims) == 4 and set(claims.values()) <= {"supported", "partly supported", "not supported", "inconclusive"}
+    assert len(claims) == 6 and set(claims.values()) <= {"supported", "partly supported", "not supported", "inconclusive"}
     # the latent-map verdict follows the numbers in the results file
     result = experiment_runs["latent_map"][1]["cells"][0]["result"]
     obstacle_aware = result["spearman_latent_vs_path"] > max(result["spearman_latent_vs_euclidean"], 0)
     assert claims[report.LATENT_MAP_CLAIM] == ("supported" if obstacle_aware else "not supported")
     assert "| demos | UPN | RIL |" in readme and "| 16 |" in readme
+
+
+def test_rl_verdicts_are_computed_from_the_cells(experiment_runs, tmp_path):
+    paths = _results_paths(experiment_runs)
+    results = json.loads(paths["rl_table"].read_text())
+    cells = results["summary"]["cells"]
+    assert cells["varying"]["upn"]["status"] == "done" and cells["fixed"]["upn_imitation"]["status"] == "missing"
+    assert cells["varying"]["upn"]["curve"] and all(0 <= success <= 1 for _, success in cells["varying"]["upn"]["curve"])
+    for column in cells:  # UPN-RL far above RIL-RL and the expert, on enough test tasks to tell
+        for row, success in (("upn", 0.7), ("ril", 0.1), ("expert", 0.45)):
+            cells[column][row].update(success_rate=success, episodes=1000)
+    paths["rl_table"] = tmp_path / "rl.json"
+    paths["rl_table"].write_text(json.dumps(results))
+    readme = report.build_report(_report_config(tmp_path / "report", paths)).read_text()
+    claims = _claims(readme)
+    assert claims[report.RL_TABLE_CLAIMS[0]] == "supported" and claims[report.RL_TABLE_CLAIMS[1]] == "supported"
+    assert "| UPN-RL | 70.00% | 69.84% | 70.00% | 71.12% |" in readme and "| RIL-RL | 10.00% | 0% |" in readme
+    assert "| UPN-160 Imitation | missing |" in readme
+    cells["fixed"]["upn"]["success_rate"] = 0.05  # below RIL-RL in one column: only partly
+    paths["rl_table"].write_text(json.dumps(results))
+    readme = report.build_report(_report_config(tmp_path / "report", paths)).read_text()
+    assert _claims(readme)[report.RL_TABLE_CLAIMS[0]] == "partly supported"
 
 
 def test_differences_within_the_sampling_noise_decide_nothing():

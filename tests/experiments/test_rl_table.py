@@ -13,8 +13,9 @@ from upn_trl.config_path import config_dir  # noqa: E402
 from upn_trl.experiments.rl_table import run_table  # noqa: E402
 
 
-def test_table_cells_skip_on_rerun_and_missing_encoders_name_their_command(tmp_path, capsys):
+def test_table_cells_skip_on_rerun_and_missing_encoders_name_their_command(tmp_path, capsys, monkeypatch):
     torch.set_num_threads(1)
+    monkeypatch.chdir(tmp_path)  # the rewards' relative checkpoint paths: missing here, whatever ./outputs holds
     overrides = [f"out_dir={tmp_path}", "rl_rows=[spatial,upn]", "expert_episodes=4",
                  f"imitation.checkpoint={tmp_path / 'no_upn'}"]
     with initialize_config_dir(config_dir=config_dir(), version_base="1.3"):
@@ -38,3 +39,22 @@ def test_table_cells_skip_on_rerun_and_missing_encoders_name_their_command(tmp_p
     run_table(cfg)
     assert "varying/spatial: done before, skipped" in capsys.readouterr().out
     assert done.stat().st_mtime_ns == stamp
+
+
+def test_each_encoder_command_makes_the_checkpoint_its_reward_reads():
+    """The table names a command per missing encoder: it must compose, train the model the reward
+    expects, and write where ``configs/reward/<row>.yaml`` looks."""
+    from upn_trl.config_checks import validate_train_config
+    from upn_trl.experiments.grid import compose_config
+
+    table = compose_config("rl_table")
+    targets = {"upn": "UPN", "ril": "ReactiveImitationPolicy", "ail": "AutoregressiveImitationPolicy", "vae": "VAE"}
+    for row, command in table.encoders.items():
+        words = command.split()
+        assert words[:5] == ["python", "-m", "upn_trl.train", "--config-name", words[4]]
+        train_cfg = compose_config(words[4], words[5:])
+        validate_train_config(train_cfg)
+        assert train_cfg.model._target_.endswith(targets[row]) and train_cfg.env.task == "reacher3_vovg"
+        reward = compose_config("ppo_reacher_hard", [f"reward={row}"]).reward
+        assert reward.transform.checkpoint == f"{train_cfg.out_dir}/checkpoints/best"
+    assert table.imitation.checkpoint == f"{compose_config(table.encoders.upn.split()[4]).out_dir}/checkpoints/best"

@@ -9,11 +9,14 @@ expert, all on held-out test tasks.
 Every cell is a JSON file ``<out_dir>/cells/<column>-<row>.json`` written atomically; a rerun skips
 finished cells (and a PPO cell killed half-way resumes from its checkpoint). A cell whose encoder
 checkpoint is missing is reported as missing, with the command that makes it, and is tried again
-on the next run. ``<out_dir>/table.md`` (the paper's layout, its numbers beside ours) and
-``<out_dir>/table.json`` are rewritten at the end; the last printed line is the JSON.
+on the next run. ``<out_dir>/table.md`` (the paper's layout, its numbers beside ours),
+``<out_dir>/results.json`` (``{"summary": {"cells", "budget"}}``, read by ``upn_trl.report``) and
+``<out_dir>/rl_table.png`` (the table as bars and each PPO run's training success curve) are
+rewritten at the end; the last printed line is the JSON.
 """
 from __future__ import annotations
 
+import csv
 import json
 from pathlib import Path
 from typing import Any
@@ -28,6 +31,7 @@ from upn_trl.config_checks import ConfigError, validate_train_rl_config
 from upn_trl.config_path import config_dir
 from upn_trl.envs import expert_rollout, sample_layouts
 from upn_trl.evaluate import evaluate, write_json
+from upn_trl.experiments.plots import save_figure
 from upn_trl.train_rl import train_rl
 
 #: rows in the paper's order: (row key, label, paper's fixed %, paper's varying %)
@@ -81,7 +85,17 @@ def run_cell(cfg: DictConfig, column: str, row: str) -> dict[str, Any]:
         except FileNotFoundError:
             return _missing(checkpoint, cfg.encoders[row])
     result = train_rl(rl_cfg)
-    return {"status": "done", **result}
+    return {"status": "done", **result, "curve": training_curve(rl_cfg)}
+
+
+def training_curve(rl_cfg: DictConfig) -> list[list[float]]:
+    """``[[env_steps, success_rate], ...]`` of a PPO run, from its CSV log (the episodes that ended in
+    each collected batch); empty for another logger."""
+    path = Path(rl_cfg.out_dir) / "logs" / str(rl_cfg.name) / "scalars" / "train" / "success_rate.csv"
+    if OmegaConf.select(rl_cfg, "logger._target_", default="") != "torchrl.record.loggers.CSVLogger" or not path.is_file():
+        return []
+    with path.open() as rows:
+        return [[float(step), float(value)] for step, value in csv.reader(rows)]
 
 
 def markdown_table(cells: dict[str, dict[str, dict[str, Any]]], budget: str) -> str:
@@ -110,6 +124,44 @@ def markdown_table(cells: dict[str, dict[str, dict[str, Any]]], budget: str) -> 
         lines += ["", "Missing encoder checkpoints (make them, then rerun this command):"]
         lines += [f"- `{path}`: `{command}`" for path, command in missing]
     return "\n".join(lines) + "\n"
+
+
+def plot(cells: dict[str, dict[str, dict[str, Any]]], path: str | Path) -> Path:
+    """(a) the table as bars, ours beside the paper's, per column; (b) each PPO cell's training
+    success (episodes ending at the goal per collected batch) against environment steps."""
+    import matplotlib.pyplot as plt
+
+    columns = list(cells)
+    fig, axes = plt.subplots(1, 1 + len(columns), figsize=(4.2 * (1 + len(columns)), 3.4))
+    bars, curves = axes[0], axes[1:]
+    labels = [label for row, label, *_ in PAPER_ROWS]
+    width = 0.8 / (2 * len(columns))
+    for c, column in enumerate(columns):
+        paper_index = 2 if column == "fixed" else 3
+        ours = [100 * cells[column][row]["success_rate"] if cells[column].get(row, {}).get("status") == "done" else 0.0
+                for row, *_ in PAPER_ROWS]
+        paper = [row[paper_index] or 0.0 for row in PAPER_ROWS]  # Spatial-RL: not in the paper's table
+        x = [i + (2 * c - len(columns) + 0.5) * width for i in range(len(labels))]
+        bars.barh(x, ours, height=width, label=f"{column} (ours)")
+        bars.barh([v + width for v in x], paper, height=width, alpha=0.35, label=f"{column} (paper)")
+        for row, label, *_ in PAPER_ROWS:
+            cell = cells[column].get(row, {})
+            if cell.get("curve"):
+                steps, success = zip(*cell["curve"])
+                curves[c].plot(steps, [100 * v for v in success], label=label)
+        curves[c].set_title(f"PPO training success, {column} goals")
+        curves[c].set_xlabel("environment steps")
+        curves[c].set_ylabel("success (%)")
+        curves[c].set_ylim(-2, 102)
+        curves[c].grid(alpha=0.3)
+        curves[c].legend(fontsize=7)
+    bars.set_yticks(range(len(labels)), labels, fontsize=8)
+    bars.invert_yaxis()
+    bars.set_xlabel("success on test tasks (%)")
+    bars.set_xlim(0, 100)
+    bars.legend(fontsize=7)
+    bars.set_title("hard reacher: success by feature space")
+    return save_figure(fig, path)
 
 
 def run_table(cfg: DictConfig) -> dict[str, Any]:
@@ -141,7 +193,8 @@ def run_table(cfg: DictConfig) -> dict[str, Any]:
     tmp.write_text(table)
     tmp.replace(out_dir / "table.md")
     summary = {"cells": cells, "budget": budget, "table": str(out_dir / "table.md")}
-    write_json(summary, out_dir / "table.json")
+    write_json({"summary": summary}, out_dir / "results.json")
+    plot(cells, out_dir / "rl_table.png")
     print(table)
     return summary
 
