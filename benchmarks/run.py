@@ -1,7 +1,8 @@
 """The side-by-side benchmark of the planners: ``python -m benchmarks.run [--quick] [--checkpoint PATH]``.
 
 In one run (same seed): training updates/s of ImitationLoss + Adam with the naive transcription
-(:mod:`benchmarks.naive_upn`), ``impl="reference"`` and ``impl="fast"`` at the paper's size and at
+(:mod:`benchmarks.naive_upn`), ``impl="reference"``, ``impl="fast"`` with its fused CPU kernels and without them
+(torch ops, as on a GPU) at the paper's size and at
 the default CPU config; ATen op events and GEMM FLOPs per update (torch.profiler, measured at two
 small n_p and extrapolated linearly to the configured n_p: every per-update cost is affine in n_p);
 achieved GFLOP/s against this machine's sgemm rate for the same GEMM shapes; test-time planning
@@ -143,16 +144,21 @@ def main():
     parser.add_argument("--planners-only", action="store_true", help="only the GDP / CEM / MPPI sections")
     parser.add_argument("--out", default=str(RESULTS))
     args = parser.parse_args()
-    impls = ["naive", "reference", "fast"]
+    impls = ["naive", "reference", "fast-torch-ops", "fast"]
     sizes = ["cpu"] if args.quick else ["cpu", "paper"]
     results = dict(machine=dict(platform=platform.platform(), cpus=os.cpu_count(), torch=torch.__version__,
                                 threads=torch.get_num_threads()), sizes={s: SIZES[s] for s in sizes},
                    train={}, profile={}, plan={})
     cache = {}
+    if not args.planners_only:
+        print("[compile] fused planner kernels", flush=True)
+        results["compile"] = section("compile", "--impl", "fast")
     for size in [] if args.planners_only else sizes:
         updates, warmup = (2, 1) if size == "paper" or args.quick else (4, 1)
         for impl in impls:
             key = f"{size}/{impl}"
+            if impl == "fast-torch-ops":
+                key = f"{size}/fast (torch ops)"
             print(f"[train] {key}", flush=True)
             train = section("train", "--impl", impl, "--size", size, "--updates", updates, "--warmup", warmup)
             p_lo = section("profile", "--impl", impl, "--size", size, "--num-steps", 1)
@@ -189,15 +195,19 @@ def main():
 
 def print_table(r):
     if r["train"]:
-        print(f"\n{'config/impl':18} {'upd/s':>8} {'x naive':>8} {'peakMB':>8} {'ATen ev/upd':>12} {'top-lvl':>10} "
+        print(f"\n{'config/impl':24} {'upd/s':>8} {'x naive':>8} {'peakMB':>8} {'ATen ev/upd':>12} {'top-lvl':>10} "
               f"{'GEMM GF/upd':>11} {'GF/s':>7} {'sgemm GF/s':>10} {'GEMM-only upd/s':>15}")
     for key, train in r["train"].items():
         prof = r["profile"][key]
         naive = r["train"][key.split("/")[0] + "/naive"]["updates_per_s"]
-        print(f"{key:18} {train['updates_per_s']:8.3f} {train['updates_per_s'] / naive:8.2f} {train['peak_rss_mb']:8.0f} "
+        print(f"{key:24} {train['updates_per_s']:8.3f} {train['updates_per_s'] / naive:8.2f} {train['peak_rss_mb']:8.0f} "
               f"{prof['aten_events_per_update']:12.0f} {prof['aten_top_level_per_update']:10.0f} "
               f"{prof['gemm_gflop_per_update']:11.1f} {prof['achieved_gemm_gflops']:7.1f} "
               f"{prof['sgemm_gflops_same_shapes']:10.1f} {prof['gemm_only_updates_per_s']:15.2f}")
+    if "compile" in r:
+        c = r["compile"]
+        print(f"\nfused planner kernels (impl=fast on CPU): build {c['cold_build_s']:.2f} s cold, "
+              f"{c['warm_load_s']:.3f} s cached (no torch.compile is used)")
     if r["plan"]:
         print("\ntest-time planning, T=50, 40 updates (ms per plan, median; target <= 35 ms at B=1):")
     for key, plan in r["plan"].items():

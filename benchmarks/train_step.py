@@ -5,10 +5,12 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import resource
 import statistics
 import time
 from collections import Counter
+from pathlib import Path
 
 import torch
 from tensordict import TensorDict
@@ -128,18 +130,41 @@ def plan_latency(impl, batch, plan_length=50, num_steps=40, repeats=5):
                 peak_rss_mb=peak_rss_mb())
 
 
+def kernel_build_seconds():
+    """Cold (empty cache) and warm (cached) build-and-load time of the fused planner kernels."""
+    import tempfile
+
+    from upn_trl.modules import gdp_kernels
+
+    with tempfile.TemporaryDirectory() as cache:
+        times = []
+        for _ in range(2):
+            gdp_kernels._loaded = None
+            t = time.perf_counter()
+            gdp_kernels._build(Path(cache))
+            gdp_kernels.FusedKernels(gdp_kernels._build(Path(cache)))
+            times.append(time.perf_counter() - t)
+    return dict(impl="fast", cold_build_s=times[0], warm_load_s=times[1], peak_rss_mb=peak_rss_mb())
+
+
 def main():
     parser = argparse.ArgumentParser()
-    parser.add_argument("section", choices=["train", "profile", "plan"])
-    parser.add_argument("--impl", required=True)
+    parser.add_argument("section", choices=["train", "profile", "plan", "compile"])
+    parser.add_argument("--impl", required=True,
+                        help="naive | reference | fast | fast-torch-ops (fast without the fused CPU kernels)")
     parser.add_argument("--size", default="cpu")
     parser.add_argument("--updates", type=int, default=3)
     parser.add_argument("--warmup", type=int, default=1)
     parser.add_argument("--num-steps", type=int, default=2)
     parser.add_argument("--batch", type=int, default=1)
     args = parser.parse_args()
+    if args.impl == "fast-torch-ops":  # the fast planner's recursions as torch ops, as on a GPU
+        os.environ["UPN_TRL_FUSED_KERNELS"] = "0"
+        args.impl = "fast"
     torch.manual_seed(0)
-    if args.section == "train":
+    if args.section == "compile":
+        out = kernel_build_seconds()
+    elif args.section == "train":
         out = time_updates(args.impl, args.size, args.updates, args.warmup)
     elif args.section == "profile":
         out = profile_update(args.impl, args.size, args.num_steps)

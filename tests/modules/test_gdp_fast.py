@@ -52,14 +52,27 @@ def _assert_same(dynamics, inputs, atol, rtol, **kwargs):
     return ref
 
 
+@pytest.fixture(params=["fused_kernels", "torch_ops"])
+def recursions(request, monkeypatch):
+    """Run a test with the per-step recursions as fused CPU kernels (the default where they build)
+    and as torch ops (UPN_TRL_FUSED_KERNELS=0: the GPU's path, and any machine without a compiler)."""
+    if request.param == "torch_ops":
+        monkeypatch.setenv("UPN_TRL_FUSED_KERNELS", "0")
+    else:
+        from upn_trl.modules.gdp_kernels import kernels
+
+        assert kernels() is not None, "the fused kernels did not build here"
+    return request.param
+
+
 @pytest.mark.parametrize("horizon", [torch.tensor([6, 3, 1, 5]), torch.tensor([4, 2, 0, 3]), 6])
-def test_float64_plans_and_gradients_match_reference(horizon):
+def test_float64_plans_and_gradients_match_reference(horizon, recursions):
     dynamics = _dynamics(torch.float64)
     _assert_same(dynamics, _inputs(torch.float64, 4, 6), atol=1e-8, rtol=1e-8,
                  horizon=horizon, num_steps=5, step_sizes=(0.5, 0.25))
 
 
-def test_float64_with_clipping_active():
+def test_float64_with_clipping_active(recursions):
     dynamics = _dynamics(torch.float64, weight_scale=4.0)
     inputs = _inputs(torch.float64, 4, 6)
     horizon = torch.tensor([6, 2, 4, 5])
@@ -77,7 +90,7 @@ def test_float64_with_clipping_active():
     _assert_same(dynamics, inputs, atol=1e-8, rtol=1e-8, horizon=horizon, num_steps=5, grad_clip=grad_clip)
 
 
-def test_float32_matches_reference():
+def test_float32_matches_reference(recursions):
     dynamics = _dynamics(torch.float32, latent_dim=32, embed_dim=16)
     inputs = _inputs(torch.float32, 5, 12, latent_dim=32)
     _assert_same(dynamics, inputs, atol=1e-5, rtol=1e-4, horizon=torch.tensor([12, 7, 12, 3, 9]), num_steps=6)
@@ -179,18 +192,24 @@ def test_planner_module_fast_impl_forward():
     torch.testing.assert_close(out["fast"]["action"], out["reference"]["action"], atol=1e-5, rtol=1e-5)
 
 
+@pytest.mark.parametrize("fused", [False, True], ids=["torch_ops", "fused_kernels"])
 @pytest.mark.parametrize("horizon", [torch.tensor([4, 2, 0, 3]), torch.tensor([4, 4, 4, 4])])
-def test_inner_gradient_backward_passes_gradcheck(horizon):
+def test_inner_gradient_backward_passes_gradcheck(horizon, fused):
     """The hand-written backward of one plan update (the second-order terms) against finite
-    differences, for every differentiable input at once (float64)."""
+    differences, for every differentiable input at once (float64), with the per-step recursions
+    as torch ops and as the fused kernels."""
     from upn_trl.modules.gdp import horizon_mask
     from upn_trl.modules.gdp_fast import _consts, _InnerGradient, _Params
+    from upn_trl.modules.gdp_kernels import kernels
+
+    fused_kernels = kernels() if fused else None
+    assert fused_kernels is not None or not fused, "the fused kernels did not build here"
 
     dynamics = _dynamics(torch.float64, latent_dim=8, embed_dim=4)
     batch, steps = 4, 4
     x0, x_goal, init_plan, _ = _inputs(torch.float64, batch, steps, latent_dim=8)
     plan = init_plan.transpose(0, 1).contiguous().requires_grad_(True)
-    masks_f = horizon_mask(horizon, steps, batch).t().unsqueeze(-1).double()
+    masks_f = horizon_mask(horizon, steps, batch).t().unsqueeze(-1).double().contiguous()
     hmin = int(horizon.min())
     params = [dynamics.action_encoder[0].weight, dynamics.action_encoder[0].bias, dynamics.action_encoder[1].weight,
               dynamics.action_encoder[1].bias, dynamics.transition[0].weight, dynamics.transition[0].bias,
@@ -201,7 +220,7 @@ def test_inner_gradient_backward_passes_gradcheck(horizon):
         enc_w, enc_b, enc_gamma, enc_beta, weight, bias, gamma, beta = tensors
         p = _Params(enc_w, enc_b, enc_gamma, enc_beta, 1e-5, weight[:, :8], weight[:, 8:], bias, gamma, beta, 1e-5)
         return _InnerGradient.apply(plan, x0, x_goal, *tensors, p, _consts(p), list(masks_f.unbind(0)), masks_f,
-                                    hmin, 0.85)[0]
+                                    hmin, 0.85, fused_kernels)[0]
 
     assert torch.autograd.gradcheck(inner, (plan, x0, x_goal, *params), eps=1e-6, atol=1e-6, rtol=1e-5)
 

@@ -27,6 +27,13 @@ reference instead differentiates autograd's own backward of LayerNorm a second t
 past a sample's horizon is ``torch.lerp`` with a 0/1 weight (exact, and cheaper than ``where``).
 Test-time planning (:func:`_plan_inference`) runs in inference mode on buffers allocated once.
 
+On the CPU, training's per-step recursions (the unroll, the adjoint and the two reversed
+recursions of the backward) and the backward's batched statistics path run as fused C kernels
+(:mod:`upn_trl.modules.gdp_kernels`): each step is then one ATen GEMM and one kernel call instead
+of a dozen elementwise ops. The torch-op recursions (``_unroll``, ``_adjoint``, ...) are the
+readable statement of the same math and what runs on a GPU or without a C compiler
+(``UPN_TRL_FUSED_KERNELS=0`` selects them).
+
 Any other dynamics module is planned through with the reference :func:`gdp_plan`; a
 ``UserWarning`` says so once.
 """
@@ -44,6 +51,8 @@ from torch.nn import functional as F
 
 from upn_trl.modules.dynamics import LatentDynamics
 from upn_trl.modules.gdp import gdp_plan, horizon_mask, planning_loss, step_size_at
+from upn_trl.modules.gdp_kernels import FusedKernels
+from upn_trl.modules.gdp_kernels import kernels as fused_kernels
 
 __all__ = ["gdp_plan_fast", "supports_fast_path"]
 
@@ -136,52 +145,43 @@ def _normalised(z: torch.Tensor, mean: torch.Tensor, rstd: torch.Tensor) -> torc
     return (z - mean) * rstd
 
 
-def _inner_gradient(p: _Params, c: _Consts, plan, x0, x_goal, masks, masks_f, hmin: int, huber_delta: float,
-                    save: bool):
-    """``∇_plan Σ_b L_plan`` for a time-major plan ``[H, B, A]`` (H = the largest horizon), the final
-    latent, and (``save``) what :class:`_InnerGradient`'s backward needs. ``masks[j]`` is the
-    ``[B, 1]`` bool mask of step j (only used for j >= hmin; all rows are valid before)."""
-    steps, batch, action_dim = plan.shape
-    latent_dim, embed_dim = c.w_u.shape
-    masked = hmin < steps
-    # Action encoder and the action half of the transition, for all steps in one GEMM each.
-    a = plan.reshape(steps * batch, action_dim)
-    za = torch.addmm(p.enc_b, a, c.enc_w_t)
-    ha, mean_a, rstd_a = torch.native_layer_norm(za, (embed_dim,), p.enc_gamma, p.enc_beta, p.enc_eps)
-    ua = F.silu(ha)
-    pre = torch.addmm(p.bias, ua, c.w_u_t).view(steps, batch, latent_dim)
-    # Unroll: addmm, LayerNorm (mean and 1/σ come with it), swish, and the hold past the horizon.
+def _unroll(p: _Params, c: _Consts, pre, x0, masks, masks_f, hmin: int, kernels):
+    """The forward unroll from ``x0`` [B, D] with ``pre[j] = W_u u_j + b`` [H, B, D], and what the
+    adjoint needs from it, batched over steps: ``(x [H, B, D] (the latent before each step), the
+    final latent, n, rstd [H, B, 1], swish', swish'', scale)`` (see the module docstring)."""
+    steps, batch, latent_dim = pre.shape
+    if kernels is not None:
+        return _unroll_fused(kernels, p, c, pre, x0, masks, hmin)
     latent = x0
     xs, zs, hs, means, rstds = [], [], [], [], []
     for j, pre_j in enumerate(pre.unbind(0)):
         z = torch.addmm(pre_j, latent, c.w_x_t)
         h, mean, rstd = torch.native_layer_norm(z, (latent_dim,), p.gamma, p.beta, p.eps)
-        if save:
-            xs.append(latent)
+        xs.append(latent)
         nxt = F.silu(h)
         latent = nxt if j < hmin else torch.lerp(latent, nxt, masks[j])  # exact for a 0/1 weight
         zs.append(z)
         hs.append(h)
         means.append(mean)
         rstds.append(rstd)
-    # What the adjoint needs from the forward, batched over all steps.
     hs = torch.stack(hs)
     rstd = torch.stack(rstds)
     n = _normalised(torch.stack(zs), torch.stack(means), rstd)
-    if save:
-        d1, d2 = _swish_grads(hs)
-    else:
-        s_ = torch.sigmoid(hs)
-        d1, d2 = s_ * (1 + hs * (1 - s_)), None
+    d1, d2 = _swish_grads(hs)
     scale = d1 * p.gamma * rstd  # gn = g * scale: swish', LN scale and 1/σ folded together
-    if masked:
+    if hmin < steps:
         scale = scale * masks_f
-    n_mean = n / latent_dim
-    # Adjoint: dL/dx_T of the summed Huber loss is the clamped residual.
-    residual = latent - x_goal
-    g = residual.clamp(-huber_delta, huber_delta)
+    return torch.stack(xs), latent, n, rstd, d1, d2, scale
+
+
+def _adjoint(c: _Consts, g, n, n_mean, scale, masks, hmin: int, kernels):
+    """The adjoint recursion from ``g = dL/dx_T``, backward in time: ``(g, q [H, B, D], t [H, B, 1])``
+    per step (``g_j`` the cotangent entering step j)."""
+    steps = n.shape[0]
+    if kernels is not None:
+        return _adjoint_fused(kernels, c, g, n, scale, masks, hmin)
+    n_mean_l, n_l, scale_l = n_mean.unbind(0), n.unbind(0), scale.unbind(0)
     gs, qs, ts = [None] * steps, [None] * steps, [None] * steps
-    scale_l, n_mean_l, n_l = scale.unbind(0), n_mean.unbind(0), n.unbind(0)
     for j in range(steps - 1, -1, -1):
         gn = g * scale_l[j]
         t = (gn * n_mean_l[j]).sum(-1, keepdim=True)
@@ -191,26 +191,43 @@ def _inner_gradient(p: _Params, c: _Consts, plan, x0, x_goal, masks, masks_f, hm
             break  # dL/dx0 is not needed for the plan
         step = q @ c.w_x_c
         g = step if j < hmin else torch.lerp(g, step, masks[j])
+    return torch.stack(gs), torch.stack(qs), torch.stack(ts)
+
+
+def _inner_gradient(p: _Params, c: _Consts, plan, x0, x_goal, masks, masks_f, hmin: int, huber_delta: float,
+                    kernels=None):
+    """``∇_plan Σ_b L_plan`` for a time-major plan ``[H, B, A]`` (H = the largest horizon), the final
+    latent, and what :class:`_InnerGradient`'s backward needs. ``masks[j]`` is the ``[B, 1]`` 0/1
+    mask of step j (only used for j >= hmin; all rows are valid before). ``kernels``: the fused
+    per-step kernels (:mod:`upn_trl.modules.gdp_kernels`), or None for torch ops."""
+    steps, batch, action_dim = plan.shape
+    latent_dim, embed_dim = c.w_u.shape
+    # Action encoder and the action half of the transition, for all steps in one GEMM each.
+    a = plan.reshape(steps * batch, action_dim)
+    za = torch.addmm(p.enc_b, a, c.enc_w_t)
+    ha, mean_a, rstd_a = torch.native_layer_norm(za, (embed_dim,), p.enc_gamma, p.enc_beta, p.enc_eps)
+    ua = F.silu(ha)
+    pre = torch.addmm(p.bias, ua, c.w_u_t).view(steps, batch, latent_dim)
+    # Unroll: addmm, LayerNorm (mean and 1/σ come with it), swish, and the hold past the horizon.
+    x, latent, n, rstd, d1, d2, scale = _unroll(p, c, pre, x0, masks, masks_f, hmin, kernels)
+    # Adjoint: dL/dx_T of the summed Huber loss is the clamped residual.
+    residual = latent - x_goal
+    n_mean = None if kernels is not None else n / latent_dim  # the fused kernels use n itself
+    g_all, q_all, t_all = _adjoint(c, residual.clamp(-huber_delta, huber_delta), n, n_mean, scale, masks, hmin,
+                                   kernels)
     # Back through the action half of the transition and the action encoder, all steps at once.
-    q_all = torch.stack(qs)
     grad_u = q_all.view(steps * batch, latent_dim) @ c.w_u_c
     na = _normalised(za, mean_a, rstd_a)
-    if save:
-        d1a, d2a = _swish_grads(ha)
-    else:
-        sa_ = torch.sigmoid(ha)
-        d1a, d2a = sa_ * (1 + ha * (1 - sa_)), None
+    d1a, d2a = _swish_grads(ha)
     sa = d1a * p.enc_gamma * rstd_a
     gna = grad_u * sa
     ta = (gna * na).mean(-1, keepdim=True)
     qa = torch.addcmul(gna, na, ta, value=-1)
     grad = (qa @ c.enc_w_c).view(steps, batch, action_dim)
-    if not save:
-        return grad, latent, None
     saved = dict(
         a=a, na=na, rstd_a=rstd_a, d1a=d1a, d2a=d2a, ua=ua, grad_u=grad_u, gna=gna, ta=ta, qa=qa, sa=sa,
-        x=torch.stack(xs), n=n, n_mean=n_mean, rstd=rstd, d1=d1, d2=d2, scale=scale, g=torch.stack(gs),
-        q=q_all, t=torch.stack(ts), clamp_ok=(residual >= -huber_delta) & (residual <= huber_delta),
+        x=x, n=n, n_mean=n_mean, rstd=rstd, d1=d1, d2=d2, scale=scale, g=g_all,
+        q=q_all, t=t_all, clamp_ok=(residual >= -huber_delta) & (residual <= huber_delta),
     )
     return grad, latent, saved
 
@@ -230,6 +247,194 @@ def _rows_sum(t: torch.Tensor) -> torch.Tensor:
     return t.reshape(-1, t.shape[-1]).sum(0)
 
 
+def _adjoint_reversed(c: _Consts, q_bar, n, n_mean, scale, masks, hmin: int, kernels):
+    """The adjoint recursion reversed (forward in time) from ``q̄`` [H, B, D]: ``(ḡn, ρ [H, B, 1],
+    ḡ entering steps 1..H-1 [H-1, B, D], ḡ after the last step)``."""
+    steps = n.shape[0]
+    if kernels is not None:
+        return _adjoint_reversed_fused(kernels, c, q_bar, n, scale, masks, hmin)
+    q_tot, rhos, g_bars = [None] * steps, [None] * steps, []
+    g_bar = None
+    q_bar_l, n_mean_l, n_l, scale_l = q_bar.unbind(0), n_mean.unbind(0), n.unbind(0), scale.unbind(0)
+    for j in range(steps):
+        qb = q_bar_l[j] if j == 0 else torch.addmm(q_bar_l[j], g_bar, c.w_x_c_t)
+        rho = (qb * n_mean_l[j]).sum(-1, keepdim=True)
+        gn_bar = torch.addcmul(qb, n_l[j], rho, value=-1)
+        q_tot[j], rhos[j] = gn_bar, rho
+        new = gn_bar * scale_l[j]
+        g_bar = new if (j == 0 or j < hmin) else torch.lerp(g_bar, new, masks[j])
+        if j + 1 < steps:
+            g_bars.append(g_bar)
+    g_bars = torch.stack(g_bars) if g_bars else n[:0]
+    return torch.stack(q_tot), torch.stack(rhos), g_bars, g_bar
+
+
+def _statistics_backward(s: dict, gn_bar_all, rho_all, gamma, step_masks, kernels):
+    """Cotangents through ``q = gn - n t`` and ``scale = m swish'(h) γ r`` for all steps at once:
+    ``(h̄ [H, B, D], z̄ of the statistics path [H, B, D], γ̄ so far)``. It has zero mean over the
+    latent, so ``z̄_j W_x = (z̄_stats_j + k_j) (C W_x)`` with ``k_j`` the unroll's own LayerNorm
+    backward (:func:`_unroll_reversed`)."""
+    n, rstd = s["n"], s["rstd"]
+    if kernels is not None:
+        fn = kernels.fn("stats_backward", n.dtype)
+        h_bar, z_bar_stats = torch.empty_like(n), torch.empty_like(n)
+        gamma_bar = torch.zeros_like(gamma)
+        rows, dim = n.numel() // n.shape[-1], n.shape[-1]
+        fn(gn_bar_all.data_ptr(), n.data_ptr(), rho_all.data_ptr(), s["t"].data_ptr(), s["g"].data_ptr(),
+           s["scale"].data_ptr(), s["d1"].data_ptr(), s["d2"].data_ptr(), rstd.data_ptr(),
+           None if step_masks is None else step_masks.data_ptr(), gamma.contiguous().data_ptr(), h_bar.data_ptr(),
+           z_bar_stats.data_ptr(), gamma_bar.data_ptr(), rows, dim)
+        return h_bar, z_bar_stats, gamma_bar
+    # q̄ per step is ḡn + n ρ; n̄ of q = gn - n t: -q̄ t - gn ρ
+    g_all = s["g"]
+    qb_all = torch.addcmul(gn_bar_all, n, rho_all)
+    n_bar = -(qb_all * s["t"] + (g_all * s["scale"]) * rho_all)
+    scale_bar = gn_bar_all * g_all
+    if step_masks is not None:
+        scale_bar = scale_bar * step_masks
+    tmp = scale_bar * s["d1"]
+    gamma_bar = _rows_sum(tmp * rstd)
+    r_bar = (tmp * gamma).sum(-1, keepdim=True)
+    h_bar = scale_bar * (gamma * rstd) * s["d2"]
+    z_bar_stats = _layer_norm_input_grad(torch.addcmul(n_bar, h_bar, gamma), r_bar, n, rstd)
+    return h_bar, z_bar_stats, gamma_bar
+
+
+def _unroll_backward_finish(s: dict, k_all, x_bars, h_bar, gamma_bar, step_masks, kernels):
+    """``z̄`` of every step's transition pre-activation and the LayerNorm's γ̄, β̄ (all steps)."""
+    n, d1 = s["n"], s["d1"]
+    if kernels is not None:
+        fn = kernels.fn("unroll_backward_finish", n.dtype)
+        z_bar, beta_bar = torch.empty_like(n), torch.zeros_like(gamma_bar)
+        rows, dim = n.numel() // n.shape[-1], n.shape[-1]
+        fn(k_all.data_ptr(), x_bars.data_ptr(), d1.data_ptr(), None if step_masks is None else step_masks.data_ptr(),
+           h_bar.data_ptr(), n.data_ptr(), z_bar.data_ptr(), gamma_bar.data_ptr(), beta_bar.data_ptr(), rows, dim)
+        return z_bar, gamma_bar, beta_bar
+    z_bar = k_all - k_all.mean(-1, keepdim=True)
+    d1m = d1 if step_masks is None else d1 * step_masks
+    h_bar_all = h_bar + x_bars * d1m  # swish' of the unroll's own output
+    return z_bar, gamma_bar + _rows_sum(h_bar_all * n), _rows_sum(h_bar_all)
+
+
+def _unroll_reversed(c: _Consts, x_bar, z_bar_stats, n, n_mean, scale, masks, hmin: int, kernels):
+    """The unroll reversed (backward in time) from ``x̄ = dL/dx_T``: ``(x̄ entering each step
+    [H, B, D], k [H, B, D], x̄0)`` with ``k_j`` step j's LayerNorm backward (module docstring)."""
+    steps = n.shape[0]
+    if kernels is not None:
+        return _unroll_reversed_fused(kernels, c, x_bar, z_bar_stats, n, scale, masks, hmin)
+    x_bars, ks = [None] * steps, [None] * steps
+    z_stats_l, scale_l, n_l, scale_n_l = z_bar_stats.unbind(0), scale.unbind(0), n.unbind(0), (scale * n_mean).unbind(0)
+    for j in range(steps - 1, -1, -1):
+        x_bars[j] = x_bar
+        e = torch.addcmul(z_stats_l[j], x_bar, scale_l[j])
+        tau = (x_bar * scale_n_l[j]).sum(-1, keepdim=True)
+        k = torch.addcmul(e, n_l[j], tau, value=-1)
+        ks[j] = k
+        new = k @ c.w_x_c
+        x_bar = new if j < hmin else torch.lerp(x_bar, new, masks[j])
+    return torch.stack(x_bars), torch.stack(ks), x_bar
+
+
+# -- The same four recursions with each step's elementwise work in one fused kernel call --------
+# (upn_trl.modules.gdp_kernels: each kernel's C source states its math, which is the torch ops'
+# above). Buffers are allocated once per recursion; step j's rows are addressed by pointer.
+
+
+def _step_pointers(t: torch.Tensor):
+    """``ptr(j)``: the address of ``t[j]`` of a contiguous tensor."""
+    base, stride = t.data_ptr(), t.stride(0) * t.element_size()
+    return lambda j: base + j * stride
+
+
+def _mask_pointers(masks, hmin: int):
+    """``ptr(j)`` of step j's 0/1 mask ``[B]`` (contiguous rows of ``masks_f``), None (every row
+    valid) for j < hmin."""
+    return lambda j: None if j < hmin else masks[j].data_ptr()
+
+
+def _unroll_fused(kernels, p: _Params, c: _Consts, pre, x0, masks, hmin: int):
+    steps, batch, latent_dim = pre.shape
+    fn = kernels.fn("unroll_step", pre.dtype)
+    x_all = pre.new_empty(steps + 1, batch, latent_dim)
+    x_all[0] = x0
+    n, scale, d1, d2 = (torch.empty_like(pre) for _ in range(4))
+    rstd = pre.new_empty(steps, batch, 1)
+    z = pre.new_empty(batch, latent_dim)
+    mask = _mask_pointers(masks, hmin)
+    gamma, beta = p.gamma.detach().contiguous(), p.beta.detach().contiguous()
+    ptrs = [_step_pointers(t) for t in (x_all, n, rstd, scale, d1, d2)]
+    x_ptr, n_ptr, r_ptr, s_ptr, d1_ptr, d2_ptr = ptrs
+    pre_l, x_l = pre.unbind(0), x_all.unbind(0)  # one op for all the per-step views
+    for j in range(steps):
+        torch.addmm(pre_l[j], x_l[j], c.w_x_t, out=z)
+        fn(z.data_ptr(), x_ptr(j), gamma.data_ptr(), beta.data_ptr(), p.eps, mask(j), x_ptr(j + 1), n_ptr(j),
+           r_ptr(j), s_ptr(j), d1_ptr(j), d2_ptr(j), batch, latent_dim)
+    return x_all[:steps], x_all[steps], n, rstd, d1, d2, scale
+
+
+def _adjoint_fused(kernels, c: _Consts, g, n, scale, masks, hmin: int):
+    steps, batch, latent_dim = n.shape
+    fn = kernels.fn("adjoint_step", n.dtype)
+    g_all, q_all = torch.empty_like(n), torch.empty_like(n)
+    t_all = n.new_empty(steps, batch, 1)
+    step = n.new_empty(batch, latent_dim)
+    g = g.contiguous()
+    mask = _mask_pointers(masks, hmin)
+    g_ptr, q_ptr, t_ptr, n_ptr, s_ptr = (_step_pointers(t) for t in (g_all, q_all, t_all, n, scale))
+    q_l = q_all.unbind(0)
+    for j in range(steps - 1, -1, -1):
+        if j == steps - 1:  # g = dL/dx_T
+            fn(g.data_ptr(), None, None, s_ptr(j), n_ptr(j), g_ptr(j), q_ptr(j), t_ptr(j), batch, latent_dim)
+        else:  # g = step j+1's q (C W_x), held past its horizon
+            fn(g_ptr(j + 1), step.data_ptr(), mask(j + 1), s_ptr(j), n_ptr(j), g_ptr(j), q_ptr(j), t_ptr(j),
+               batch, latent_dim)
+        if j > 0:
+            torch.mm(q_l[j], c.w_x_c, out=step)
+    return g_all, q_all, t_all
+
+
+def _adjoint_reversed_fused(kernels, c: _Consts, q_bar, n, scale, masks, hmin: int):
+    steps, batch, latent_dim = n.shape
+    fn = kernels.fn("adjoint_reverse_step", n.dtype)
+    gn_bar, g_bar = torch.empty_like(n), n.new_empty(steps + 1, batch, latent_dim)  # g_bar[j+1]: after step j
+    rho = n.new_empty(steps, batch, 1)
+    qb = n.new_empty(batch, latent_dim)
+    q_bar = q_bar.contiguous()
+    mask = _mask_pointers(masks, hmin)
+    gn_ptr, g_ptr, r_ptr, n_ptr, s_ptr, qbar_ptr = (_step_pointers(t) for t in (gn_bar, g_bar, rho, n, scale, q_bar))
+    q_bar_l, g_bar_l = q_bar.unbind(0), g_bar.unbind(0)
+    for j in range(steps):
+        if j == 0:
+            fn(qbar_ptr(0), n_ptr(0), s_ptr(0), None, None, gn_ptr(0), r_ptr(0), g_ptr(1), batch, latent_dim)
+            continue
+        torch.addmm(q_bar_l[j], g_bar_l[j], c.w_x_c_t, out=qb)
+        held = mask(j) is not None
+        fn(qb.data_ptr(), n_ptr(j), s_ptr(j), g_ptr(j) if held else None, mask(j), gn_ptr(j), r_ptr(j), g_ptr(j + 1),
+           batch, latent_dim)
+    return gn_bar, rho, g_bar[1:steps], g_bar[steps]
+
+
+def _unroll_reversed_fused(kernels, c: _Consts, x_bar, z_bar_stats, n, scale, masks, hmin: int):
+    steps, batch, latent_dim = n.shape
+    fn = kernels.fn("unroll_reverse_step", n.dtype)
+    x_bars, k_all = torch.empty_like(n), torch.empty_like(n)
+    new = n.new_empty(batch, latent_dim)
+    x_bar = x_bar.contiguous()
+    z_bar_stats = z_bar_stats.contiguous()
+    mask = _mask_pointers(masks, hmin)
+    x_ptr, k_ptr, z_ptr, s_ptr, n_ptr = (_step_pointers(t) for t in (x_bars, k_all, z_bar_stats, scale, n))
+    k_l = k_all.unbind(0)
+    for j in range(steps - 1, -1, -1):
+        if j == steps - 1:
+            fn(x_bar.data_ptr(), None, None, z_ptr(j), s_ptr(j), n_ptr(j), x_ptr(j), k_ptr(j), batch, latent_dim)
+        else:
+            fn(x_ptr(j + 1), new.data_ptr(), mask(j + 1), z_ptr(j), s_ptr(j), n_ptr(j), x_ptr(j), k_ptr(j),
+               batch, latent_dim)
+        torch.mm(k_l[j], c.w_x_c, out=new)
+    x0_bar = new if hmin > 0 else torch.lerp(x_bars[0], new, masks[0])
+    return x_bars, k_all, x0_bar
+
+
 class _InnerGradient(torch.autograd.Function):
     """The plan gradient of one update (:func:`_inner_gradient`) as one autograd node, whose
     backward (the second-order terms: the reverse of the unroll *and* of its adjoint) is written
@@ -242,10 +447,10 @@ class _InnerGradient(torch.autograd.Function):
 
     @staticmethod
     def forward(ctx, plan, x0, x_goal, enc_w, enc_b, enc_gamma, enc_beta, weight, bias, gamma, beta,
-                p, c, masks, masks_f, hmin, huber_delta):
-        grad, latent, saved = _inner_gradient(p, c, plan, x0, x_goal, masks, masks_f, hmin, huber_delta, save=True)
+                p, c, masks, masks_f, hmin, huber_delta, kernels):
+        grad, latent, saved = _inner_gradient(p, c, plan, x0, x_goal, masks, masks_f, hmin, huber_delta, kernels)
         ctx.saved = saved
-        ctx.consts = (p, c, masks, masks_f, hmin)
+        ctx.consts = (p, c, masks, masks_f, hmin, kernels)
         ctx.mark_non_differentiable(latent)
         return grad, latent
 
@@ -253,7 +458,7 @@ class _InnerGradient(torch.autograd.Function):
     @once_differentiable
     def backward(ctx, grad_bar, _latent_bar):
         s = ctx.saved
-        p, c, masks, masks_f, hmin = ctx.consts
+        p, c, masks, masks_f, hmin, kernels = ctx.consts
         steps, batch, action_dim = grad_bar.shape
         latent_dim, embed_dim = c.w_u.shape
         masked = hmin < steps
@@ -280,63 +485,20 @@ class _InnerGradient(torch.autograd.Function):
         w_u_bar = w_u_bar - w_u_bar.mean(0, keepdim=True)
         # -- the adjoint recursion, reversed (runs forward in time) --
         n, n_mean, scale = s["n"], s["n_mean"], s["scale"]
-        q_tot, rhos, g_bars = [None] * steps, [None] * steps, [None] * steps
-        g_bar = None
-        q_bar_l, n_mean_l, n_l, scale_l = q_bar.unbind(0), n_mean.unbind(0), n.unbind(0), scale.unbind(0)
-        for j in range(steps):
-            qb = q_bar_l[j] if j == 0 else torch.addmm(q_bar_l[j], g_bar, c.w_x_c_t)
-            rho = (qb * n_mean_l[j]).sum(-1, keepdim=True)
-            gn_bar = torch.addcmul(qb, n_l[j], rho, value=-1)
-            q_tot[j], rhos[j] = gn_bar, rho
-            new = gn_bar * scale_l[j]
-            g_bar = new if (j == 0 or j < hmin) else torch.lerp(g_bar, new, masks[j])
-            if j + 1 < steps:
-                g_bars[j + 1] = g_bar
-        gn_bar_all = torch.stack(q_tot)  # ḡn_j
-        rho_all = torch.stack(rhos)
+        gn_bar_all, rho_all, g_bars, g_bar = _adjoint_reversed(c, q_bar, n, n_mean, scale, masks, hmin, kernels)
         w_x_bar = None
         if steps > 1:  # g_j = q_j (C W_x) for j >= 1
-            w_x_c_bar = s["q"][1:].reshape(-1, latent_dim).t() @ torch.stack(g_bars[1:]).view(-1, latent_dim)
+            w_x_c_bar = s["q"][1:].reshape(-1, latent_dim).t() @ g_bars.reshape(-1, latent_dim)
             w_x_bar = w_x_c_bar - w_x_c_bar.mean(0, keepdim=True)
-        # q̄ per step is ḡn + n ρ; n̄ of q = gn - n t: -q̄ t - gn ρ
-        g_all = s["g"]
-        qb_all = torch.addcmul(gn_bar_all, n, rho_all)
-        n_bar = -(qb_all * s["t"] + (g_all * scale) * rho_all)
-        scale_bar = gn_bar_all * g_all
         # -- dL/dx_T and the clamp --
         x_bar = g_bar * s["clamp_ok"]
         x_goal_bar = -x_bar
-        # -- scale = m swish'(h) γ r --
-        if masked:
-            scale_bar = scale_bar * masks_f
-        tmp = scale_bar * s["d1"]
-        rstd = s["rstd"]
-        gamma_bar = _rows_sum(tmp * rstd)
-        r_bar = (tmp * gamma).sum(-1, keepdim=True)
-        h_bar = scale_bar * (gamma * rstd) * s["d2"]
+        # -- scale = m swish'(h) γ r and the LayerNorms' statistics (n, r), all steps at once --
+        step_masks = masks_f if masked else None
+        h_bar, z_bar_stats, gamma_bar = _statistics_backward(s, gn_bar_all, rho_all, gamma, step_masks, kernels)
         # -- the unroll, reversed --
-        d1m = s["d1"] * masks_f if masked else s["d1"]
-        x_bars = [None] * steps
-        ks = [None] * steps
-        # z̄ of the statistics path for all steps at once; it has zero mean over the latent, so
-        # z̄_j W_x = (z̄_stats_j + k_j) (C W_x) with k_j the unroll's own LayerNorm backward
-        z_bar_stats = _layer_norm_input_grad(torch.addcmul(n_bar, h_bar, gamma), r_bar, n, rstd)
-        z_stats_l, scale_n_l = z_bar_stats.unbind(0), (scale * n_mean).unbind(0)
-        for j in range(steps - 1, -1, -1):
-            x_bars[j] = x_bar
-            e = torch.addcmul(z_stats_l[j], x_bar, scale_l[j])
-            tau = (x_bar * scale_n_l[j]).sum(-1, keepdim=True)
-            k = torch.addcmul(e, n_l[j], tau, value=-1)
-            ks[j] = k
-            new = k @ c.w_x_c
-            x_bar = new if j < hmin else torch.lerp(x_bar, new, masks[j])
-        x0_bar = x_bar
-        k_all = torch.stack(ks)
-        z_bar = k_all - k_all.mean(-1, keepdim=True)
-        h_bar_y = torch.stack(x_bars) * d1m  # swish' of the unroll's own output
-        h_bar_all = h_bar + h_bar_y
-        gamma_bar = gamma_bar + _rows_sum(h_bar_all * n)
-        beta_bar = _rows_sum(h_bar_all)
+        x_bars, k_all, x0_bar = _unroll_reversed(c, x_bar, z_bar_stats, n, n_mean, scale, masks, hmin, kernels)
+        z_bar, gamma_bar, beta_bar = _unroll_backward_finish(s, k_all, x_bars, h_bar, gamma_bar, step_masks, kernels)
         z_bar = z_bar.view(rows, latent_dim)
         w_x_bar2 = z_bar.t() @ s["x"].view(rows, latent_dim)
         w_x_bar = w_x_bar2 if w_x_bar is None else w_x_bar + w_x_bar2
@@ -353,7 +515,7 @@ class _InnerGradient(torch.autograd.Function):
         enc_b_bar = za_bar.sum(0)
         weight_bar = torch.cat([w_x_bar, w_u_bar], dim=1)
         return (plan_bar, x0_bar, x_goal_bar, enc_w_bar, enc_b_bar, gamma_a_bar, beta_a_bar, weight_bar,
-                bias_bar, gamma_bar, beta_bar, None, None, None, None, None, None)
+                bias_bar, gamma_bar, beta_bar, None, None, None, None, None, None, None)
 
 
 def _plan_inference(p: _Params, c: _Consts, plan, x0, x_goal, masks, masks_f, hmin: int, *, num_steps: int,
@@ -473,7 +635,7 @@ def gdp_plan_fast(
     hmin = min(max(int(horizon_t.min()), 0), plan_length) if batch else 0
     hmax = min(max(int(horizon_t.max()), 0), plan_length) if batch else 0
     mask_tm = horizon_mask(horizon_t, hmax, batch, device=init_plan.device).t().unsqueeze(-1)  # [H, B, 1]
-    masks_f = mask_tm.to(init_plan.dtype)
+    masks_f = mask_tm.to(init_plan.dtype).contiguous()  # contiguous: the fused kernels read its rows
     masks = list(masks_f.unbind(0))  # per step [B, 1], 0/1 weights of torch.lerp (cheaper than where)
     losses = []
     # Test time runs in inference mode (less per-op bookkeeping); the result is cloned out of it.
@@ -485,6 +647,8 @@ def gdp_plan_fast(
             p = _Params(*(t.detach() if isinstance(t, torch.Tensor) else t for t in p))
         c = _consts(p)
         weight = _fc_ln_swish_parts(dynamics.transition)[0].weight  # W = [W_x, W_u], one autograd leaf
+        # Training's per-step recursions as fused CPU kernels where they can be built (same math).
+        kernels = fused_kernels() if create_graph and FusedKernels.supports(init_plan, x0, weight) else None
         plan = init_plan.transpose(0, 1)[:hmax]  # time-major active steps [H, B, A]
         # The inference path updates the plan in place: copy it, since for B=1 (or a single step)
         # the transposed slice is already contiguous and .contiguous() would alias init_plan.
@@ -499,7 +663,7 @@ def gdp_plan_fast(
             else:
                 grad, latent = _InnerGradient.apply(
                     plan, x0, x_goal, p.enc_w, p.enc_b, p.enc_gamma, p.enc_beta, weight, p.bias, p.gamma,
-                    p.beta, p, c, masks, masks_f, hmin, huber_delta)
+                    p.beta, p, c, masks, masks_f, hmin, huber_delta, kernels)
                 plan = torch.add(plan, grad.clamp(-grad_clip, grad_clip), alpha=-step_size_at(step_sizes, update))
             if return_losses:
                 with torch.no_grad():
