@@ -153,6 +153,11 @@ def main():
     if not args.planners_only:
         print("[compile] fused planner kernels", flush=True)
         results["compile"] = section("compile", "--impl", "fast")
+        results["equivalence"] = {}
+        for size in sizes:  # float64, one update: fast (fused kernels, then torch ops) vs the reference
+            for impl in ("fast", "fast-torch-ops"):
+                print(f"[equivalence] {size}/{impl}", flush=True)
+                results["equivalence"][f"{size}/{impl}"] = section("equivalence", "--impl", impl, "--size", size)
     for size in [] if args.planners_only else sizes:
         updates, warmup = (2, 1) if size == "paper" or args.quick else (4, 1)
         for impl in impls:
@@ -204,6 +209,11 @@ def print_table(r):
               f"{prof['aten_events_per_update']:12.0f} {prof['aten_top_level_per_update']:10.0f} "
               f"{prof['gemm_gflop_per_update']:11.1f} {prof['achieved_gemm_gflops']:7.1f} "
               f"{prof['sgemm_gflops_same_shapes']:10.1f} {prof['gemm_only_updates_per_s']:15.2f}")
+    if r.get("equivalence"):
+        print("\nfloat64, one update, fast vs reference (max relative difference):")
+        for key, e in r["equivalence"].items():
+            print(f"  {key:24} loss {e['loss_rel_diff']:.1e}   parameter gradients {e['max_grad_rel_diff']:.1e} "
+                  f"(worst: {e['worst_parameter']})")
     if "compile" in r:
         c = r["compile"]
         print(f"\nfused planner kernels (impl=fast on CPU): build {c['cold_build_s']:.2f} s cold, "

@@ -130,6 +130,31 @@ def plan_latency(impl, batch, plan_length=50, num_steps=40, repeats=5):
                 peak_rss_mb=peak_rss_mb())
 
 
+def equivalence(size, dtype=torch.float64, seed=0):
+    """Max relative difference, fast (as configured: fused kernels or torch ops) vs reference, of
+    the imitation loss and of every parameter gradient of one update at ``size``, in float64 (the
+    issue's meaningful comparison: at the paper's size float32 rounding is amplified by the
+    ill-conditioned outer gradient)."""
+    cfg = SIZES[size]
+    batch = make_batch(cfg["batch"], cfg["plan_length"], cfg["image_size"], seed)
+    batch["joint_state"], batch["expert_action"] = batch["joint_state"].to(dtype), batch["expert_action"].to(dtype)
+    grads, losses = {}, {}
+    for impl in ("reference", "fast"):
+        torch.manual_seed(seed)
+        upn = UPN(image_size=cfg["image_size"], joint_state_dim=4, action_dim=2).to(dtype)
+        planner = GDPPlannerModule(upn, planning_horizon=cfg["plan_length"], optim_steps=cfg["num_steps"], impl=impl)
+        torch.manual_seed(seed)  # the same initial plan
+        loss = ImitationLoss(planner)(batch)["loss_imitation"]
+        grads[impl] = dict(zip([n for n, _ in upn.named_parameters()], torch.autograd.grad(loss, list(upn.parameters()))))
+        losses[impl] = float(loss)
+    rel = {name: float((grads["fast"][name] - g).abs().max() / g.abs().max().clamp_min(1e-300))
+           for name, g in grads["reference"].items()}
+    worst = max(rel, key=rel.get)
+    return dict(impl="fast", size=size, dtype=str(dtype), loss_reference=losses["reference"],
+                loss_rel_diff=abs(losses["fast"] - losses["reference"]) / abs(losses["reference"]),
+                max_grad_rel_diff=rel[worst], worst_parameter=worst, peak_rss_mb=peak_rss_mb())
+
+
 def kernel_build_seconds():
     """Cold (empty cache) and warm (cached) build-and-load time of the fused planner kernels."""
     import tempfile
@@ -149,7 +174,7 @@ def kernel_build_seconds():
 
 def main():
     parser = argparse.ArgumentParser()
-    parser.add_argument("section", choices=["train", "profile", "plan", "compile"])
+    parser.add_argument("section", choices=["train", "profile", "plan", "compile", "equivalence"])
     parser.add_argument("--impl", required=True,
                         help="naive | reference | fast | fast-torch-ops (fast without the fused CPU kernels)")
     parser.add_argument("--size", default="cpu")
@@ -164,6 +189,8 @@ def main():
     torch.manual_seed(0)
     if args.section == "compile":
         out = kernel_build_seconds()
+    elif args.section == "equivalence":
+        out = equivalence(args.size)
     elif args.section == "train":
         out = time_updates(args.impl, args.size, args.updates, args.warmup)
     elif args.section == "profile":
