@@ -5,9 +5,9 @@
 # the Euclidean distance and the obstacle-aware path length. One cell per checkpoint (its own task).
 name: latent_map
 out_dir: outputs/experiments/${name}
-checkpoints:             # the main job's UPN and the planning-steps experiment's (3,000 demos) by default
+checkpoints:             # the main job's UPN and the RL table's reacher UPN encoder (rl_table.yaml's encoders.upn) by default
   - outputs/upn_point-s0/checkpoints/best
-  - outputs/experiments/planning_steps/runs/reacher3_fovg/n3000-s0/checkpoints/best
+  - outputs/upn_reacher_vovg-s0/checkpoints/best
 num_poses: 150           # the paper's
 seed: 0                  # the test layout's split seed and the random poses'
 layout_index: 0          # which test task's layout and initial pose
