@@ -153,14 +153,21 @@ DATA_EFFICIENCY_CLAIMS = (
 )
 
 
-def data_efficiency_section(results: str, figures_dir: Path) -> Section:
-    """Success vs number of demonstrations (the paper's four-panel figure)."""
-    title = "Imitation: success vs number of demonstrations"
+def data_efficiency_section(results: str, figures_dir: Path, title: str = "Imitation: success vs number of demonstrations",
+                            figure: str = "data_efficiency.png", condition: str | None = None,
+                            command: str = "python -m upn_trl.experiments.data_efficiency",
+                            growth_claim: bool = True) -> Section:
+    """Success vs number of demonstrations (the paper's four-panel figure). Another run of the
+    experiment (e.g. ``experiments/data_efficiency_equal_updates``) is one more section with its
+    own ``title``, ``figure`` file name and ``condition``, which its claims' text ends with
+    (``growth_claim=False``: a run with one dataset size, which says nothing about AIL's growth)."""
+    claim_texts = [text if condition is None else f"{text} ({condition})" for text in DATA_EFFICIENCY_CLAIMS]
+    claim_texts = claim_texts if growth_claim else claim_texts[:1]
     loaded = _load(results)
     if loaded is None:
-        return _not_run(title, "python -m upn_trl.experiments.data_efficiency", results, list(DATA_EFFICIENCY_CLAIMS))
+        return _not_run(title, command, results, claim_texts)
     summary = loaded["summary"]
-    figure = data_efficiency.plot(summary, Path(figures_dir) / "data_efficiency.png")
+    figure = data_efficiency.plot(summary, Path(figures_dir) / figure)
     parts = [f"![success vs demonstrations]({figure.name})", "",
              "Success within 0.05 m on held-out test tasks (mean over seeds; ± std, range). The paper gives "
              "these curves as a figure only; the one number its text states is the expert's on reacher VOVG."]
@@ -197,10 +204,11 @@ def data_efficiency_section(results: str, figures_dir: Path) -> Section:
                                       episodes and episodes * first["n"]))
     verdict_1, counts_1 = _tally(upn_vs_best)
     verdict_2, counts_2 = _tally(ail_growth)
-    claims = [Claim(DATA_EFFICIENCY_CLAIMS[0], verdict_1,
+    claims = [Claim(claim_texts[0], verdict_1,
                     f"UPN vs the better baseline at each (setting, size): {counts_1}"
-                    + (f" ({'; '.join(examples[:4])})" if examples else "")),
-              Claim(DATA_EFFICIENCY_CLAIMS[1], verdict_2, f"AIL at its largest vs smallest size, per setting: {counts_2}")]
+                    + (f" ({'; '.join(examples[:4])})" if examples else ""))]
+    if growth_claim:
+        claims.append(Claim(claim_texts[1], verdict_2, f"AIL at its largest vs smallest size, per setting: {counts_2}"))
     return Section(title, "\n".join(parts), claims, summary)
 
 

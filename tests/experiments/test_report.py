@@ -17,7 +17,9 @@ def _report_config(out_dir, results, *extra):
 
 
 def _results_paths(experiment_runs):
-    return {name: Path(cfg.out_dir) / "results.json" for name, (cfg, _) in experiment_runs.items()}
+    paths = {name: Path(cfg.out_dir) / "results.json" for name, (cfg, _) in experiment_runs.items()}
+    paths["data_efficiency_equal_updates"] = paths["data_efficiency"]  # the same experiment, another budget
+    return paths
 
 
 def _claims(readme: str) -> dict[str, str]:
@@ -28,12 +30,14 @@ def _claims(readme: str) -> dict[str, str]:
 def test_report_from_the_tiny_runs(experiment_runs, tmp_path):
     path = report.build_report(_report_config(tmp_path / "report", _results_paths(experiment_runs)))
     readme = path.read_text()
-    for figure in ("data_efficiency.png", "planning_steps.png", "latent_map_point_fovg.png", "rl_table.png"):
+    for figure in ("data_efficiency.png", "data_efficiency_equal_updates.png", "planning_steps.png",
+                   "latent_map_point_fovg.png", "rl_table.png"):
         assert (tmp_path / "report" / figure).stat().st_size > 1000 and f"({figure})" in readme
-    for name in ("data_efficiency", "planning_steps", "latent_map", "rl_table"):
+    for name in ("data_efficiency", "data_efficiency_equal_updates", "planning_steps", "latent_map", "rl_table"):
         assert json.loads((tmp_path / "report" / f"{name}.json").read_text())
     claims = _claims(readme)
-    assert len(claims) == 6 and set(claims.values()) <= {"supported", "partly supported", "not supported", "inconclusive"}
+    assert f"{report.DATA_EFFICIENCY_CLAIMS[0]} (at the main job's 6,300 updates)" in claims
+    assert len(claims) == 7 and set(claims.values()) <= {"supported", "partly supported", "not supported", "inconclusive"}
     # the latent-map verdict follows the numbers in the results file
     result = experiment_runs["latent_map"][1]["cells"][0]["result"]
     obstacle_aware = result["spearman_latent_vs_path"] > max(result["spearman_latent_vs_euclidean"], 0)
