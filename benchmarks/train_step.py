@@ -103,9 +103,10 @@ def profile_update(impl, size, num_steps):
     for e in aten:
         flops += getattr(e, "flops", 0) or 0
         if e.name in ("aten::mm", "aten::addmm", "aten::bmm") and e.input_shapes:
-            shapes = [tuple(s) for s in e.input_shapes if s]
-            mats = [s for s in shapes if len(s) == len(shapes[-1])][-2:]
-            if len(mats) == 2:
+            # mm(mat1, mat2[, out]), bmm(b1, b2[, out]), addmm(input, mat1, mat2, beta, alpha[, out])
+            shapes = [tuple(s) for s in e.input_shapes]
+            mats = shapes[1:3] if e.name == "aten::addmm" else shapes[0:2]
+            if len(mats) == 2 and all(mats):
                 gemms[f"{e.name}:{mats[0]}x{mats[1]}"] += 1
     return dict(impl=impl, size=size, num_steps=num_steps, events=len(events), aten_events=len(aten),
                 aten_top_level=len(top), flops=flops, gemms=dict(gemms))
