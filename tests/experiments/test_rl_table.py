@@ -58,3 +58,22 @@ def test_each_encoder_command_makes_the_checkpoint_its_reward_reads():
         reward = compose_config("ppo_reacher_hard", [f"reward={row}"]).reward
         assert reward.transform.checkpoint == f"{train_cfg.out_dir}/checkpoints/best"
     assert table.imitation.checkpoint == f"{compose_config(table.encoders.upn.split()[4]).out_dir}/checkpoints/best"
+
+
+def test_the_command_line_runs_inside_its_hydra_job(tmp_path):
+    """``python -m upn_trl.experiments.rl_table``: the cells' configs are composed inside the
+    runner's own Hydra job (a second Hydra initialisation there once failed every cell)."""
+    import json
+    import os
+    import subprocess
+
+    tiny = [o for o in TINY_RL if not o.startswith("reward=")]
+    overrides = [f"out_dir={tmp_path}", "rl_rows=[spatial]", "expert_episodes=4", f"imitation.checkpoint={tmp_path / 'none'}",
+                 "rl_overrides=[" + ",".join(f"'{o}'" for o in tiny) + "]"]
+    env = dict(os.environ, OMP_NUM_THREADS="1")
+    proc = subprocess.run([sys.executable, "-m", "upn_trl.experiments.rl_table", *overrides], cwd=tmp_path,
+                          capture_output=True, text=True, env=env, timeout=600)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    last = json.loads(proc.stdout.strip().splitlines()[-1])
+    assert last["fixed"]["upn_imitation"] == "missing" and 0.0 <= last["varying"]["spatial"] <= 1.0
+    assert (tmp_path / "results.json").is_file() and (tmp_path / "rl_table.png").stat().st_size > 1000

@@ -22,15 +22,14 @@ from pathlib import Path
 from typing import Any
 
 import torch
-from hydra import compose, initialize_config_dir
 from omegaconf import DictConfig, OmegaConf
 
 from upn_trl.checkpoint import load_planner, verify_checkpoint
 from upn_trl.cli import entry_point
 from upn_trl.config_checks import ConfigError, validate_train_rl_config
-from upn_trl.config_path import config_dir
 from upn_trl.envs import expert_rollout, sample_layouts
 from upn_trl.evaluate import evaluate, write_json
+from upn_trl.experiments.grid import compose_config
 from upn_trl.experiments.plots import save_figure
 from upn_trl.train_rl import train_rl
 
@@ -49,8 +48,7 @@ PAPER_ROWS = (
 def _rl_config(cfg: DictConfig, column: str, row: str) -> DictConfig:
     overrides = [f"reward={row}", f"seed={cfg.seed}", f"out_dir={Path(cfg.out_dir) / 'runs' / f'{column}-{row}'}",
                  *cfg.rl_overrides]
-    with initialize_config_dir(config_dir=config_dir(), version_base="1.3"):
-        return compose(cfg.variants[column], overrides=overrides)
+    return compose_config(cfg.variants[column], overrides)  # inside the runner's Hydra job, and outside one
 
 
 def _missing(checkpoint: str, command: str) -> dict[str, Any]:
