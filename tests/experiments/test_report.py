@@ -60,7 +60,7 @@ def test_rl_verdicts_are_computed_from_the_cells(experiment_runs, tmp_path):
     claims = _claims(readme)
     assert claims[report.RL_TABLE_CLAIMS[0]] == "supported" and claims[report.RL_TABLE_CLAIMS[1]] == "supported"
     assert "| UPN-RL | 70.00% | 69.84% | 70.00% | 71.12% |" in readme and "| RIL-RL | 10.00% | 0% |" in readme
-    assert "| UPN-160 Imitation | missing |" in readme
+    assert "| UPN-160 Imitation | missing |" in readme and "| UPN-RL | " in readme.split("Mean final distance")[1]
     cells["fixed"]["upn"]["success_rate"] = 0.05  # below RIL-RL in one column: only partly
     paths["rl_table"].write_text(json.dumps(results))
     readme = report.build_report(_report_config(tmp_path / "report", paths)).read_text()
