@@ -164,10 +164,8 @@ def kernel_build_seconds():
 
     with tempfile.TemporaryDirectory() as cache:
         times = []
-        for _ in range(2):
-            gdp_kernels._loaded = None
+        for _ in range(2):  # the first compiles into the empty cache, the second finds it there
             t = time.perf_counter()
-            gdp_kernels._build(Path(cache))
             gdp_kernels.FusedKernels(gdp_kernels._build(Path(cache)))
             times.append(time.perf_counter() - t)
     return dict(impl="fast", cold_build_s=times[0], warm_load_s=times[1], peak_rss_mb=peak_rss_mb())

@@ -312,16 +312,18 @@ def rl_table_section(results: str, figures_dir: Path) -> Section:
              "encoders were trained on reacher VOVG demonstrations and are frozen. The curves are the share of "
              "training episodes ending at the goal in each collected batch.", "",
              rl_table.markdown_table(cells, summary["budget"]).rstrip()]
-    distance_rows = [[label] + [f"{cells[column][row]['final_distance']:.3f}" if cells.get(column, {}).get(row, {}).get(
-        "final_distance") is not None else "—" for column in cells] for row, label, *_ in rl_table.PAPER_ROWS
-        if any(cells.get(column, {}).get(row, {}).get("final_distance") is not None for column in cells)]
-    if distance_rows:  # still informative where success rates are all near 0
-        parts += ["", "Mean final distance to the goal on the same test tasks (m; the paper reports none):", "",
-                  _table(["Feature space", *[f"{column} goals" for column in cells]], distance_rows)]
-
     def done(column: str, row: str) -> dict[str, Any] | None:
         cell = cells.get(column, {}).get(row)
         return cell if cell and cell.get("status") == "done" else None
+
+    def distance(column: str, row: str) -> float | None:
+        return (done(column, row) or {}).get("final_distance")
+
+    distance_rows = [[label, *[f"{distance(c, row):.3f}" if distance(c, row) is not None else "—" for c in cells]]
+                     for row, label, *_ in rl_table.PAPER_ROWS if any(distance(c, row) is not None for c in cells)]
+    if distance_rows:  # still informative where success rates are all near 0
+        parts += ["", "Mean final distance to the goal on the same test tasks (m; the paper reports none):", "",
+                  _table(["Feature space", *[f"{column} goals" for column in cells]], distance_rows)]
 
     def versus(claim_rows: tuple[str, ...]) -> tuple[list[int], list[str]]:
         outcomes, notes = [], []

@@ -408,8 +408,8 @@ def _adjoint_reversed_fused(kernels, c: _Consts, q_bar, n, scale, masks, hmin: i
             fn(qbar_ptr(0), n_ptr(0), s_ptr(0), None, None, gn_ptr(0), r_ptr(0), g_ptr(1), batch, latent_dim)
             continue
         torch.addmm(q_bar_l[j], g_bar_l[j], c.w_x_c_t, out=qb)
-        held = mask(j) is not None
-        fn(qb.data_ptr(), n_ptr(j), s_ptr(j), g_ptr(j) if held else None, mask(j), gn_ptr(j), r_ptr(j), g_ptr(j + 1),
+        m = mask(j)  # None before hmin: every row takes the new value
+        fn(qb.data_ptr(), n_ptr(j), s_ptr(j), None if m is None else g_ptr(j), m, gn_ptr(j), r_ptr(j), g_ptr(j + 1),
            batch, latent_dim)
     return gn_bar, rho, g_bar[1:steps], g_bar[steps]
 
