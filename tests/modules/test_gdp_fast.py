@@ -52,16 +52,33 @@ def _assert_same(dynamics, inputs, atol, rtol, **kwargs):
     return ref
 
 
-@pytest.fixture(params=["fused_kernels", "torch_ops"])
+def _fused_kernels(variant: str):
+    """The fused recursions: ``fused_kernels`` as by default (torch's MKL GEMM inside, torch's
+    threads), ``fused_own_gemm_3_threads`` with the kernels' own GEMM loop and the batch's rows
+    split unevenly over three threads."""
+    from upn_trl.modules import gdp_kernels
+
+    default = gdp_kernels.kernels()
+    assert default is not None, "the fused kernels did not build here"
+    if variant == "fused_kernels":
+        return default
+    return gdp_kernels.FusedKernels(default.library, blas=False, threads=3)
+
+
+RECURSIONS = ["fused_kernels", "fused_own_gemm_3_threads", "torch_ops"]
+
+
+@pytest.fixture(params=RECURSIONS)
 def recursions(request, monkeypatch):
-    """Run a test with the per-step recursions as fused CPU kernels (the default where they build)
-    and as torch ops (UPN_TRL_FUSED_KERNELS=0: the GPU's path, and any machine without a compiler)."""
+    """Run a test with the recursions as fused CPU kernels (the default where they build; also with
+    their own GEMM on three threads) and as torch ops (UPN_TRL_FUSED_KERNELS=0: the GPU's path, and
+    any machine without a compiler)."""
     if request.param == "torch_ops":
         monkeypatch.setenv("UPN_TRL_FUSED_KERNELS", "0")
     else:
-        from upn_trl.modules.gdp_kernels import kernels
+        from upn_trl.modules import gdp_kernels
 
-        assert kernels() is not None, "the fused kernels did not build here"
+        monkeypatch.setattr(gdp_kernels, "_loaded", _fused_kernels(request.param))
     return request.param
 
 
@@ -192,18 +209,16 @@ def test_planner_module_fast_impl_forward():
     torch.testing.assert_close(out["fast"]["action"], out["reference"]["action"], atol=1e-5, rtol=1e-5)
 
 
-@pytest.mark.parametrize("fused", [False, True], ids=["torch_ops", "fused_kernels"])
+@pytest.mark.parametrize("recursion", RECURSIONS)
 @pytest.mark.parametrize("horizon", [torch.tensor([4, 2, 0, 3]), torch.tensor([4, 4, 4, 4])])
-def test_inner_gradient_backward_passes_gradcheck(horizon, fused):
+def test_inner_gradient_backward_passes_gradcheck(horizon, recursion):
     """The hand-written backward of one plan update (the second-order terms) against finite
-    differences, for every differentiable input at once (float64), with the per-step recursions
-    as torch ops and as the fused kernels."""
+    differences, for every differentiable input at once (float64), with the recursions as torch
+    ops and as the fused kernels."""
     from upn_trl.modules.gdp import horizon_mask
     from upn_trl.modules.gdp_fast import _consts, _InnerGradient, _Params
-    from upn_trl.modules.gdp_kernels import kernels
 
-    fused_kernels = kernels() if fused else None
-    assert fused_kernels is not None or not fused, "the fused kernels did not build here"
+    fused_kernels = None if recursion == "torch_ops" else _fused_kernels(recursion)
 
     dynamics = _dynamics(torch.float64, latent_dim=8, embed_dim=4)
     batch, steps = 4, 4

@@ -1,9 +1,12 @@
-"""The fused CPU kernels' build: cached per machine, atomic, and a clean fallback without a compiler.
-(Their math is tested through the planner: tests/modules/test_gdp_fast.py runs every equivalence
-test with and without them, and gradchecks the backward both ways.)"""
+"""The fused CPU kernels' build: cached per machine, atomic, on torch's own threads and GEMM, and a
+clean fallback without a compiler. (Their math is tested through the planner:
+tests/modules/test_gdp_fast.py runs every equivalence test with and without them, also with their
+own GEMM on an uneven thread split, and gradchecks the backward each way.)"""
 from __future__ import annotations
 
+import re
 import warnings
+from pathlib import Path
 
 import pytest
 import torch
@@ -22,6 +25,16 @@ def test_the_library_is_built_once_and_then_reused(tmp_path):
     assert kernels.supports(torch.zeros(2, 3), torch.zeros(3, dtype=torch.float32))
     assert not kernels.supports(torch.zeros(2, 3), torch.zeros(3, dtype=torch.float64))
     assert not kernels.supports(torch.zeros(3, 2).t())
+
+
+def test_the_kernels_run_on_torch_s_openmp_runtime_and_gemm():
+    kernels = gdp_kernels.kernels()
+    assert kernels is not None
+    maps = Path("/proc/self/maps").read_text()
+    runtimes = {line.split()[-1] for line in maps.splitlines() if re.search(r"/lib(gomp|omp|iomp5)[-.\w]*\.so", line)}
+    assert len(runtimes) <= 1, f"a second OpenMP runtime is loaded beside torch's: {sorted(runtimes)}"
+    if torch.backends.mkl.is_available():
+        assert all(kernels._blas.values()), "torch is built with MKL but its GEMM was not found"
 
 
 @pytest.fixture

@@ -27,11 +27,11 @@ reference instead differentiates autograd's own backward of LayerNorm a second t
 past a sample's horizon is ``torch.lerp`` with a 0/1 weight (exact, and cheaper than ``where``).
 Test-time planning (:func:`_plan_inference`) runs in inference mode on buffers allocated once.
 
-On the CPU, training's per-step recursions (the unroll, the adjoint and the two reversed
-recursions of the backward) and the backward's batched statistics path run as fused C kernels
-(:mod:`upn_trl.modules.gdp_kernels`): each step is then one ATen GEMM and one kernel call instead
-of a dozen elementwise ops. The torch-op recursions (``_unroll``, ``_adjoint``, ...) are the
-readable statement of the same math and what runs on a GPU or without a C compiler
+On the CPU, training's four recursions (the unroll, the adjoint and the two reversed recursions of
+the backward, with the backward's statistics path and finish) run as fused C kernels
+(:mod:`upn_trl.modules.gdp_kernels`): one call per recursion runs every step, GEMMs included, with
+the batch's rows split over torch's threads. The torch-op recursions (``_unroll``, ``_adjoint``,
+...) are the readable statement of the same math and what runs on a GPU or without a C compiler
 (``UPN_TRL_FUSED_KERNELS=0`` selects them).
 
 Any other dynamics module is planned through with the reference :func:`gdp_plan`; a
@@ -125,10 +125,11 @@ class _Consts(NamedTuple):
 def _consts(p: _Params) -> _Consts:
     with torch.no_grad():
         w_x, w_u, enc_w = p.w_x.detach(), p.w_u.detach(), p.enc_w.detach()
-        w_x_c = w_x - w_x.mean(0, keepdim=True)
+        w_x_c = (w_x - w_x.mean(0, keepdim=True)).contiguous()
         w_u_c = w_u - w_u.mean(0, keepdim=True)
         enc_w_c = enc_w - enc_w.mean(0, keepdim=True)
-        return _Consts(w_x.t(), w_x, w_x_c, w_x_c.t(), w_u.t(), w_u, w_u_c, w_u_c.t(),
+        # the transposes the recursions use are contiguous: the fused kernels read them as rows
+        return _Consts(w_x.t().contiguous(), w_x, w_x_c, w_x_c.t().contiguous(), w_u.t(), w_u, w_u_c, w_u_c.t(),
                        enc_w.t(), enc_w, enc_w_c, enc_w_c.t())
 
 
@@ -145,13 +146,71 @@ def _normalised(z: torch.Tensor, mean: torch.Tensor, rstd: torch.Tensor) -> torc
     return (z - mean) * rstd
 
 
+def _action_encoder(p: _Params, c: _Consts, a, kernels):
+    """``u = swish(LN(a Vᵀ + c))`` for all steps' actions ``a [R, A]`` at once, and what its adjoint
+    and backward need: ``(u, n_a (LN's normalised input), rstd_a [R, 1], swish', swish'',
+    s_a = swish' γ_a r_a)``."""
+    if kernels is not None:
+        return _action_encoder_fused(kernels, p, c, a)
+    za = torch.addmm(p.enc_b, a, c.enc_w_t)
+    ha, mean_a, rstd_a = torch.native_layer_norm(za, (za.shape[-1],), p.enc_gamma, p.enc_beta, p.enc_eps)
+    d1a, d2a = _swish_grads(ha)
+    return F.silu(ha), _normalised(za, mean_a, rstd_a), rstd_a, d1a, d2a, d1a * p.enc_gamma * rstd_a
+
+
+def _action_encoder_adjoint(c: _Consts, grad_u, sa, na, kernels):
+    """From ``∂L/∂u`` (``grad_u [R, E]``) to the plan gradient through the encoder's swish and
+    LayerNorm: ``(gn_a, t_a [R, 1], q_a, plan gradient [R, A])``."""
+    if kernels is not None:
+        return _action_encoder_adjoint_fused(kernels, c, grad_u, sa, na)
+    gna = grad_u * sa
+    ta = (gna * na).mean(-1, keepdim=True)
+    qa = torch.addcmul(gna, na, ta, value=-1)
+    return gna, ta, qa, qa @ c.enc_w_c
+
+
+def _action_encoder_backward(s: dict, c: _Consts, grad_bar, gamma_a, kernels):
+    """The outer backward's start, from the plan gradient's cotangent ``grad_bar [R, A]`` back
+    through :func:`_action_encoder_adjoint`: ``(ū [R, E] of grad_u, n̄_a, h̄_a so far, r̄_a [R, 1],
+    γ̄_a so far)``."""
+    if kernels is not None:
+        return _action_encoder_backward_fused(kernels, s, c, grad_bar, gamma_a)
+    qa_bar = grad_bar @ c.enc_w_c_t
+    na = s["na"]
+    rho_a = (qa_bar * na).mean(-1, keepdim=True)
+    gna_bar = torch.addcmul(qa_bar, na, rho_a, value=-1)
+    na_bar = -(qa_bar * s["ta"] + s["gna"] * rho_a)
+    grad_u_bar = gna_bar * s["sa"]
+    sa_bar = gna_bar * s["grad_u"]
+    # sa = swish'(ha) γa ra
+    tmp = sa_bar * s["d1a"]
+    gamma_a_bar = _rows_sum(tmp * s["rstd_a"])
+    r_a_bar = (tmp * gamma_a).sum(-1, keepdim=True)
+    ha_bar = sa_bar * (gamma_a * s["rstd_a"]) * s["d2a"]
+    return grad_u_bar, na_bar, ha_bar, r_a_bar, gamma_a_bar
+
+
+def _action_encoder_backward_finish(s: dict, c: _Consts, ua_bar, ha_bar, na_bar, r_a_bar, gamma_a, gamma_a_bar,
+                                    kernels):
+    """The outer backward's end, from ``ū`` of the transition's action half: ``(z̄_a [R, E], the
+    plan's cotangent [R, A], γ̄_a, β̄_a)``."""
+    if kernels is not None:
+        return _action_encoder_backward_finish_fused(kernels, s, c, ua_bar, ha_bar, na_bar, r_a_bar, gamma_a,
+                                                     gamma_a_bar)
+    na = s["na"]
+    ha_bar = ha_bar + ua_bar * s["d1a"]
+    gamma_a_bar = gamma_a_bar + _rows_sum(ha_bar * na)
+    za_bar = _layer_norm_input_grad(torch.addcmul(na_bar, ha_bar, gamma_a), r_a_bar, na, s["rstd_a"])
+    return za_bar, za_bar @ c.enc_w, gamma_a_bar, _rows_sum(ha_bar)
+
+
 def _unroll(p: _Params, c: _Consts, pre, x0, masks, masks_f, hmin: int, kernels):
     """The forward unroll from ``x0`` [B, D] with ``pre[j] = W_u u_j + b`` [H, B, D], and what the
     adjoint needs from it, batched over steps: ``(x [H, B, D] (the latent before each step), the
     final latent, n, rstd [H, B, 1], swish', swish'', scale)`` (see the module docstring)."""
     steps, batch, latent_dim = pre.shape
     if kernels is not None:
-        return _unroll_fused(kernels, p, c, pre, x0, masks, hmin)
+        return _unroll_fused(kernels, p, c, pre, x0, masks_f, hmin)
     latent = x0
     xs, zs, hs, means, rstds = [], [], [], [], []
     for j, pre_j in enumerate(pre.unbind(0)):
@@ -174,12 +233,12 @@ def _unroll(p: _Params, c: _Consts, pre, x0, masks, masks_f, hmin: int, kernels)
     return torch.stack(xs), latent, n, rstd, d1, d2, scale
 
 
-def _adjoint(c: _Consts, g, n, n_mean, scale, masks, hmin: int, kernels):
+def _adjoint(c: _Consts, g, n, n_mean, scale, masks, masks_f, hmin: int, kernels):
     """The adjoint recursion from ``g = dL/dx_T``, backward in time: ``(g, q [H, B, D], t [H, B, 1])``
     per step (``g_j`` the cotangent entering step j)."""
     steps = n.shape[0]
     if kernels is not None:
-        return _adjoint_fused(kernels, c, g, n, scale, masks, hmin)
+        return _adjoint_fused(kernels, c, g, n, scale, masks_f, hmin)
     n_mean_l, n_l, scale_l = n_mean.unbind(0), n.unbind(0), scale.unbind(0)
     gs, qs, ts = [None] * steps, [None] * steps, [None] * steps
     for j in range(steps - 1, -1, -1):
@@ -198,32 +257,26 @@ def _inner_gradient(p: _Params, c: _Consts, plan, x0, x_goal, masks, masks_f, hm
                     kernels=None):
     """``∇_plan Σ_b L_plan`` for a time-major plan ``[H, B, A]`` (H = the largest horizon), the final
     latent, and what :class:`_InnerGradient`'s backward needs. ``masks[j]`` is the ``[B, 1]`` 0/1
-    mask of step j (only used for j >= hmin; all rows are valid before). ``kernels``: the fused
-    per-step kernels (:mod:`upn_trl.modules.gdp_kernels`), or None for torch ops."""
+    mask of step j (only used for j >= hmin; all rows are valid before), ``masks_f`` all of them
+    ``[H, B, 1]``. ``kernels``: the fused recursions (:mod:`upn_trl.modules.gdp_kernels`), or None
+    for torch ops."""
     steps, batch, action_dim = plan.shape
-    latent_dim, embed_dim = c.w_u.shape
-    # Action encoder and the action half of the transition, for all steps in one GEMM each.
+    latent_dim = c.w_u.shape[0]
+    # Action encoder and the action half of the transition, for all steps at once.
     a = plan.reshape(steps * batch, action_dim)
-    za = torch.addmm(p.enc_b, a, c.enc_w_t)
-    ha, mean_a, rstd_a = torch.native_layer_norm(za, (embed_dim,), p.enc_gamma, p.enc_beta, p.enc_eps)
-    ua = F.silu(ha)
+    ua, na, rstd_a, d1a, d2a, sa = _action_encoder(p, c, a, kernels)
     pre = torch.addmm(p.bias, ua, c.w_u_t).view(steps, batch, latent_dim)
     # Unroll: addmm, LayerNorm (mean and 1/σ come with it), swish, and the hold past the horizon.
     x, latent, n, rstd, d1, d2, scale = _unroll(p, c, pre, x0, masks, masks_f, hmin, kernels)
     # Adjoint: dL/dx_T of the summed Huber loss is the clamped residual.
     residual = latent - x_goal
     n_mean = None if kernels is not None else n / latent_dim  # the fused kernels use n itself
-    g_all, q_all, t_all = _adjoint(c, residual.clamp(-huber_delta, huber_delta), n, n_mean, scale, masks, hmin,
-                                   kernels)
+    g_all, q_all, t_all = _adjoint(c, residual.clamp(-huber_delta, huber_delta), n, n_mean, scale, masks, masks_f,
+                                   hmin, kernels)
     # Back through the action half of the transition and the action encoder, all steps at once.
     grad_u = q_all.view(steps * batch, latent_dim) @ c.w_u_c
-    na = _normalised(za, mean_a, rstd_a)
-    d1a, d2a = _swish_grads(ha)
-    sa = d1a * p.enc_gamma * rstd_a
-    gna = grad_u * sa
-    ta = (gna * na).mean(-1, keepdim=True)
-    qa = torch.addcmul(gna, na, ta, value=-1)
-    grad = (qa @ c.enc_w_c).view(steps, batch, action_dim)
+    gna, ta, qa, grad = _action_encoder_adjoint(c, grad_u, sa, na, kernels)
+    grad = grad.view(steps, batch, action_dim)
     saved = dict(
         a=a, na=na, rstd_a=rstd_a, d1a=d1a, d2a=d2a, ua=ua, grad_u=grad_u, gna=gna, ta=ta, qa=qa, sa=sa,
         x=x, n=n, n_mean=n_mean, rstd=rstd, d1=d1, d2=d2, scale=scale, g=g_all,
@@ -247,12 +300,10 @@ def _rows_sum(t: torch.Tensor) -> torch.Tensor:
     return t.reshape(-1, t.shape[-1]).sum(0)
 
 
-def _adjoint_reversed(c: _Consts, q_bar, n, n_mean, scale, masks, hmin: int, kernels):
+def _adjoint_reversed(c: _Consts, q_bar, n, n_mean, scale, masks, hmin: int):
     """The adjoint recursion reversed (forward in time) from ``q̄`` [H, B, D]: ``(ḡn, ρ [H, B, 1],
     ḡ entering steps 1..H-1 [H-1, B, D], ḡ after the last step)``."""
     steps = n.shape[0]
-    if kernels is not None:
-        return _adjoint_reversed_fused(kernels, c, q_bar, n, scale, masks, hmin)
     q_tot, rhos, g_bars = [None] * steps, [None] * steps, []
     g_bar = None
     q_bar_l, n_mean_l, n_l, scale_l = q_bar.unbind(0), n_mean.unbind(0), n.unbind(0), scale.unbind(0)
@@ -269,22 +320,12 @@ def _adjoint_reversed(c: _Consts, q_bar, n, n_mean, scale, masks, hmin: int, ker
     return torch.stack(q_tot), torch.stack(rhos), g_bars, g_bar
 
 
-def _statistics_backward(s: dict, gn_bar_all, rho_all, gamma, step_masks, kernels):
+def _statistics_backward(s: dict, gn_bar_all, rho_all, gamma, step_masks):
     """Cotangents through ``q = gn - n t`` and ``scale = m swish'(h) γ r`` for all steps at once:
     ``(h̄ [H, B, D], z̄ of the statistics path [H, B, D], γ̄ so far)``. It has zero mean over the
     latent, so ``z̄_j W_x = (z̄_stats_j + k_j) (C W_x)`` with ``k_j`` the unroll's own LayerNorm
     backward (:func:`_unroll_reversed`)."""
     n, rstd = s["n"], s["rstd"]
-    if kernels is not None:
-        fn = kernels.fn("stats_backward", n.dtype)
-        h_bar, z_bar_stats = torch.empty_like(n), torch.empty_like(n)
-        gamma_bar = torch.zeros_like(gamma)
-        rows, dim = n.numel() // n.shape[-1], n.shape[-1]
-        fn(gn_bar_all.data_ptr(), n.data_ptr(), rho_all.data_ptr(), s["t"].data_ptr(), s["g"].data_ptr(),
-           s["scale"].data_ptr(), s["d1"].data_ptr(), s["d2"].data_ptr(), rstd.data_ptr(),
-           None if step_masks is None else step_masks.data_ptr(), gamma.contiguous().data_ptr(), h_bar.data_ptr(),
-           z_bar_stats.data_ptr(), gamma_bar.data_ptr(), rows, dim)
-        return h_bar, z_bar_stats, gamma_bar
     # q̄ per step is ḡn + n ρ; n̄ of q = gn - n t: -q̄ t - gn ρ
     g_all = s["g"]
     qb_all = torch.addcmul(gn_bar_all, n, rho_all)
@@ -300,28 +341,19 @@ def _statistics_backward(s: dict, gn_bar_all, rho_all, gamma, step_masks, kernel
     return h_bar, z_bar_stats, gamma_bar
 
 
-def _unroll_backward_finish(s: dict, k_all, x_bars, h_bar, gamma_bar, step_masks, kernels):
+def _unroll_backward_finish(s: dict, k_all, x_bars, h_bar, gamma_bar, step_masks):
     """``z̄`` of every step's transition pre-activation and the LayerNorm's γ̄, β̄ (all steps)."""
     n, d1 = s["n"], s["d1"]
-    if kernels is not None:
-        fn = kernels.fn("unroll_backward_finish", n.dtype)
-        z_bar, beta_bar = torch.empty_like(n), torch.zeros_like(gamma_bar)
-        rows, dim = n.numel() // n.shape[-1], n.shape[-1]
-        fn(k_all.data_ptr(), x_bars.data_ptr(), d1.data_ptr(), None if step_masks is None else step_masks.data_ptr(),
-           h_bar.data_ptr(), n.data_ptr(), z_bar.data_ptr(), gamma_bar.data_ptr(), beta_bar.data_ptr(), rows, dim)
-        return z_bar, gamma_bar, beta_bar
     z_bar = k_all - k_all.mean(-1, keepdim=True)
     d1m = d1 if step_masks is None else d1 * step_masks
     h_bar_all = h_bar + x_bars * d1m  # swish' of the unroll's own output
     return z_bar, gamma_bar + _rows_sum(h_bar_all * n), _rows_sum(h_bar_all)
 
 
-def _unroll_reversed(c: _Consts, x_bar, z_bar_stats, n, n_mean, scale, masks, hmin: int, kernels):
+def _unroll_reversed(c: _Consts, x_bar, z_bar_stats, n, n_mean, scale, masks, hmin: int):
     """The unroll reversed (backward in time) from ``x̄ = dL/dx_T``: ``(x̄ entering each step
     [H, B, D], k [H, B, D], x̄0)`` with ``k_j`` step j's LayerNorm backward (module docstring)."""
     steps = n.shape[0]
-    if kernels is not None:
-        return _unroll_reversed_fused(kernels, c, x_bar, z_bar_stats, n, scale, masks, hmin)
     x_bars, ks = [None] * steps, [None] * steps
     z_stats_l, scale_l, n_l, scale_n_l = z_bar_stats.unbind(0), scale.unbind(0), n.unbind(0), (scale * n_mean).unbind(0)
     for j in range(steps - 1, -1, -1):
@@ -335,104 +367,139 @@ def _unroll_reversed(c: _Consts, x_bar, z_bar_stats, n, n_mean, scale, masks, hm
     return torch.stack(x_bars), torch.stack(ks), x_bar
 
 
-# -- The same four recursions with each step's elementwise work in one fused kernel call --------
+def _adjoint_reversed_with_statistics(s: dict, c: _Consts, q_bar, gamma, masks, masks_f, hmin: int, kernels):
+    """The adjoint reversed and the statistics backward: ``(ḡ entering steps 1..H-1, ḡ after the
+    last step, h̄, z̄ of the statistics path, γ̄ so far)``."""
+    steps = q_bar.shape[0]
+    if kernels is not None:
+        return _adjoint_reversed_fused(kernels, s, c, q_bar, gamma, masks_f, hmin)
+    gn_bar_all, rho_all, g_bars, g_bar = _adjoint_reversed(c, q_bar, s["n"], s["n_mean"], s["scale"], masks, hmin)
+    step_masks = masks_f if hmin < steps else None
+    return (g_bars, g_bar, *_statistics_backward(s, gn_bar_all, rho_all, gamma, step_masks))
+
+
+def _unroll_reversed_with_finish(s: dict, c: _Consts, x_bar, z_bar_stats, h_bar, gamma_bar, masks, masks_f,
+                                 hmin: int, kernels):
+    """The unroll reversed and its finish: ``(z̄ [H, B, D], x̄0, γ̄, β̄)``."""
+    steps = s["n"].shape[0]
+    if kernels is not None:
+        return _unroll_reversed_fused(kernels, s, c, x_bar, z_bar_stats, h_bar, gamma_bar, masks_f, hmin)
+    x_bars, k_all, x0_bar = _unroll_reversed(c, x_bar, z_bar_stats, s["n"], s["n_mean"], s["scale"], masks, hmin)
+    step_masks = masks_f if hmin < steps else None
+    z_bar, gamma_bar, beta_bar = _unroll_backward_finish(s, k_all, x_bars, h_bar, gamma_bar, step_masks)
+    return z_bar, x0_bar, gamma_bar, beta_bar
+
+
+# -- The same four recursions as fused CPU kernels ----------------------------------------------
 # (upn_trl.modules.gdp_kernels: each kernel's C source states its math, which is the torch ops'
-# above). Buffers are allocated once per recursion; step j's rows are addressed by pointer.
+# above). One call runs every step of a recursion, GEMMs included, with the batch's rows split
+# over torch's threads; the two reversed recursions also do the statistics path and the finish.
 
 
-def _step_pointers(t: torch.Tensor):
-    """``ptr(j)``: the address of ``t[j]`` of a contiguous tensor."""
-    base, stride = t.data_ptr(), t.stride(0) * t.element_size()
-    return lambda j: base + j * stride
+def _mask_rows(masks_f, hmin: int, steps: int):
+    """The data pointer of the ``[H, B]`` 0/1 masks, or None when every row is valid at every step."""
+    return masks_f.data_ptr() if hmin < steps else None
 
 
-def _mask_pointers(masks, hmin: int):
-    """``ptr(j)`` of step j's 0/1 mask ``[B]`` (contiguous rows of ``masks_f``), None (every row
-    valid) for j < hmin."""
-    return lambda j: None if j < hmin else masks[j].data_ptr()
-
-
-def _unroll_fused(kernels, p: _Params, c: _Consts, pre, x0, masks, hmin: int):
+def _unroll_fused(kernels, p: _Params, c: _Consts, pre, x0, masks_f, hmin: int):
     steps, batch, latent_dim = pre.shape
-    fn = kernels.fn("unroll_step", pre.dtype)
     x_all = pre.new_empty(steps + 1, batch, latent_dim)
     x_all[0] = x0
     n, scale, d1, d2 = (torch.empty_like(pre) for _ in range(4))
     rstd = pre.new_empty(steps, batch, 1)
-    z = pre.new_empty(batch, latent_dim)
-    mask = _mask_pointers(masks, hmin)
+    work = pre.new_empty(batch, latent_dim)
     gamma, beta = p.gamma.detach().contiguous(), p.beta.detach().contiguous()
-    ptrs = [_step_pointers(t) for t in (x_all, n, rstd, scale, d1, d2)]
-    x_ptr, n_ptr, r_ptr, s_ptr, d1_ptr, d2_ptr = ptrs
-    pre_l, x_l = pre.unbind(0), x_all.unbind(0)  # one op for all the per-step views
-    for j in range(steps):
-        torch.addmm(pre_l[j], x_l[j], c.w_x_t, out=z)
-        fn(z.data_ptr(), x_ptr(j), gamma.data_ptr(), beta.data_ptr(), p.eps, mask(j), x_ptr(j + 1), n_ptr(j),
-           r_ptr(j), s_ptr(j), d1_ptr(j), d2_ptr(j), batch, latent_dim)
+    kernels("unroll", pre.contiguous().data_ptr(), c.w_x_t.data_ptr(), gamma.data_ptr(), beta.data_ptr(), p.eps,
+            _mask_rows(masks_f, hmin, steps), hmin, x_all.data_ptr(), n.data_ptr(), rstd.data_ptr(),
+            scale.data_ptr(), d1.data_ptr(), d2.data_ptr(), work.data_ptr(), dtype=pre.dtype, shape=pre.shape)
     return x_all[:steps], x_all[steps], n, rstd, d1, d2, scale
 
 
-def _adjoint_fused(kernels, c: _Consts, g, n, scale, masks, hmin: int):
+def _adjoint_fused(kernels, c: _Consts, g, n, scale, masks_f, hmin: int):
     steps, batch, latent_dim = n.shape
-    fn = kernels.fn("adjoint_step", n.dtype)
     g_all, q_all = torch.empty_like(n), torch.empty_like(n)
     t_all = n.new_empty(steps, batch, 1)
-    step = n.new_empty(batch, latent_dim)
-    g = g.contiguous()
-    mask = _mask_pointers(masks, hmin)
-    g_ptr, q_ptr, t_ptr, n_ptr, s_ptr = (_step_pointers(t) for t in (g_all, q_all, t_all, n, scale))
-    q_l = q_all.unbind(0)
-    for j in range(steps - 1, -1, -1):
-        if j == steps - 1:  # g = dL/dx_T
-            fn(g.data_ptr(), None, None, s_ptr(j), n_ptr(j), g_ptr(j), q_ptr(j), t_ptr(j), batch, latent_dim)
-        else:  # g = step j+1's q (C W_x), held past its horizon
-            fn(g_ptr(j + 1), step.data_ptr(), mask(j + 1), s_ptr(j), n_ptr(j), g_ptr(j), q_ptr(j), t_ptr(j),
-               batch, latent_dim)
-        if j > 0:
-            torch.mm(q_l[j], c.w_x_c, out=step)
+    work = n.new_empty(batch, latent_dim)
+    kernels("adjoint", g.contiguous().data_ptr(), n.data_ptr(), scale.data_ptr(), c.w_x_c.data_ptr(),
+            _mask_rows(masks_f, hmin, steps), hmin, g_all.data_ptr(), q_all.data_ptr(), t_all.data_ptr(),
+            work.data_ptr(), dtype=n.dtype, shape=n.shape)
     return g_all, q_all, t_all
 
 
-def _adjoint_reversed_fused(kernels, c: _Consts, q_bar, n, scale, masks, hmin: int):
+def _adjoint_reversed_fused(kernels, s: dict, c: _Consts, q_bar, gamma, masks_f, hmin: int):
+    n = s["n"]
     steps, batch, latent_dim = n.shape
-    fn = kernels.fn("adjoint_reverse_step", n.dtype)
-    gn_bar, g_bar = torch.empty_like(n), n.new_empty(steps + 1, batch, latent_dim)  # g_bar[j+1]: after step j
-    rho = n.new_empty(steps, batch, 1)
-    qb = n.new_empty(batch, latent_dim)
-    q_bar = q_bar.contiguous()
-    mask = _mask_pointers(masks, hmin)
-    gn_ptr, g_ptr, r_ptr, n_ptr, s_ptr, qbar_ptr = (_step_pointers(t) for t in (gn_bar, g_bar, rho, n, scale, q_bar))
-    q_bar_l, g_bar_l = q_bar.unbind(0), g_bar.unbind(0)
-    for j in range(steps):
-        if j == 0:
-            fn(qbar_ptr(0), n_ptr(0), s_ptr(0), None, None, gn_ptr(0), r_ptr(0), g_ptr(1), batch, latent_dim)
-            continue
-        torch.addmm(q_bar_l[j], g_bar_l[j], c.w_x_c_t, out=qb)
-        m = mask(j)  # None before hmin: every row takes the new value
-        fn(qb.data_ptr(), n_ptr(j), s_ptr(j), None if m is None else g_ptr(j), m, gn_ptr(j), r_ptr(j), g_ptr(j + 1),
-           batch, latent_dim)
-    return gn_bar, rho, g_bar[1:steps], g_bar[steps]
+    g_bar = n.new_empty(steps + 1, batch, latent_dim)  # g_bar[j + 1]: after step j
+    h_bar, z_bar_stats = torch.empty_like(n), torch.empty_like(n)
+    gamma_bar = torch.zeros_like(gamma)
+    work = n.new_empty(batch, latent_dim)
+    kernels("adjoint_reversed", q_bar.contiguous().data_ptr(), n.data_ptr(), s["scale"].data_ptr(),
+            c.w_x_c_t.data_ptr(), _mask_rows(masks_f, hmin, steps), hmin, s["t"].data_ptr(), s["g"].data_ptr(),
+            s["d1"].data_ptr(), s["d2"].data_ptr(), s["rstd"].data_ptr(), gamma.contiguous().data_ptr(),
+            g_bar.data_ptr(), h_bar.data_ptr(), z_bar_stats.data_ptr(), gamma_bar.data_ptr(), work.data_ptr(),
+            dtype=n.dtype, shape=n.shape)
+    return g_bar[1:steps], g_bar[steps], h_bar, z_bar_stats, gamma_bar
 
 
-def _unroll_reversed_fused(kernels, c: _Consts, x_bar, z_bar_stats, n, scale, masks, hmin: int):
+def _unroll_reversed_fused(kernels, s: dict, c: _Consts, x_bar, z_bar_stats, h_bar, gamma_bar, masks_f, hmin: int):
+    n = s["n"]
     steps, batch, latent_dim = n.shape
-    fn = kernels.fn("unroll_reverse_step", n.dtype)
-    x_bars, k_all = torch.empty_like(n), torch.empty_like(n)
-    new = n.new_empty(batch, latent_dim)
-    x_bar = x_bar.contiguous()
-    z_bar_stats = z_bar_stats.contiguous()
-    mask = _mask_pointers(masks, hmin)
-    x_ptr, k_ptr, z_ptr, s_ptr, n_ptr = (_step_pointers(t) for t in (x_bars, k_all, z_bar_stats, scale, n))
-    k_l = k_all.unbind(0)
-    for j in range(steps - 1, -1, -1):
-        if j == steps - 1:
-            fn(x_bar.data_ptr(), None, None, z_ptr(j), s_ptr(j), n_ptr(j), x_ptr(j), k_ptr(j), batch, latent_dim)
-        else:
-            fn(x_ptr(j + 1), new.data_ptr(), mask(j + 1), z_ptr(j), s_ptr(j), n_ptr(j), x_ptr(j), k_ptr(j),
-               batch, latent_dim)
-        torch.mm(k_l[j], c.w_x_c, out=new)
-    x0_bar = new if hmin > 0 else torch.lerp(x_bars[0], new, masks[0])
-    return x_bars, k_all, x0_bar
+    z_bar, x0_bar = torch.empty_like(n), n.new_empty(batch, latent_dim)
+    beta_bar = torch.zeros_like(gamma_bar)
+    work = n.new_empty(3, batch, latent_dim)
+    kernels("unroll_reversed", x_bar.contiguous().data_ptr(), z_bar_stats.data_ptr(), s["scale"].data_ptr(),
+            n.data_ptr(), s["d1"].data_ptr(), h_bar.data_ptr(), c.w_x_c.data_ptr(), _mask_rows(masks_f, hmin, steps),
+            hmin, z_bar.data_ptr(), x0_bar.data_ptr(), gamma_bar.data_ptr(), beta_bar.data_ptr(), work.data_ptr(),
+            dtype=n.dtype, shape=n.shape)
+    return z_bar, x0_bar, gamma_bar, beta_bar
+
+
+def _action_encoder_fused(kernels, p: _Params, c: _Consts, a):
+    rows, action_dim = a.shape
+    embed_dim = c.enc_w.shape[0]
+    ua, na, d1a, d2a, sa = (a.new_empty(rows, embed_dim) for _ in range(5))
+    rstd_a = a.new_empty(rows, 1)
+    params = [t.detach().contiguous() for t in (p.enc_b, p.enc_gamma, p.enc_beta)]
+    kernels("action_encoder", a.contiguous().data_ptr(), c.enc_w.data_ptr(), *(t.data_ptr() for t in params),
+            p.enc_eps, ua.data_ptr(), na.data_ptr(), rstd_a.data_ptr(), d1a.data_ptr(), d2a.data_ptr(), sa.data_ptr(),
+            dtype=a.dtype, shape=(rows, embed_dim, action_dim))
+    return ua, na, rstd_a, d1a, d2a, sa
+
+
+def _action_encoder_adjoint_fused(kernels, c: _Consts, grad_u, sa, na):
+    (rows, embed_dim), action_dim = na.shape, c.enc_w.shape[1]
+    gna, qa = torch.empty_like(na), torch.empty_like(na)
+    ta, grad = na.new_empty(rows, 1), na.new_empty(rows, action_dim)
+    kernels("action_encoder_adjoint", grad_u.data_ptr(), sa.data_ptr(), na.data_ptr(), c.enc_w_c.data_ptr(),
+            gna.data_ptr(), ta.data_ptr(), qa.data_ptr(), grad.data_ptr(), dtype=na.dtype,
+            shape=(rows, embed_dim, action_dim))
+    return gna, ta, qa, grad
+
+
+def _action_encoder_backward_fused(kernels, s: dict, c: _Consts, grad_bar, gamma_a):
+    na = s["na"]
+    (rows, embed_dim), action_dim = na.shape, c.enc_w.shape[1]
+    grad_u_bar, na_bar, ha_bar = (torch.empty_like(na) for _ in range(3))
+    r_a_bar, gamma_a_bar = na.new_empty(rows, 1), torch.zeros_like(gamma_a)
+    kernels("action_encoder_backward", grad_bar.contiguous().data_ptr(), c.enc_w_c.data_ptr(), na.data_ptr(),
+            s["ta"].data_ptr(), s["gna"].data_ptr(), s["sa"].data_ptr(), s["grad_u"].data_ptr(), s["d1a"].data_ptr(),
+            s["d2a"].data_ptr(), s["rstd_a"].data_ptr(), gamma_a.contiguous().data_ptr(), grad_u_bar.data_ptr(),
+            na_bar.data_ptr(), ha_bar.data_ptr(), r_a_bar.data_ptr(), gamma_a_bar.data_ptr(), dtype=na.dtype,
+            shape=(rows, embed_dim, action_dim))
+    return grad_u_bar, na_bar, ha_bar, r_a_bar, gamma_a_bar
+
+
+def _action_encoder_backward_finish_fused(kernels, s: dict, c: _Consts, ua_bar, ha_bar, na_bar, r_a_bar, gamma_a,
+                                          gamma_a_bar):
+    na = s["na"]
+    (rows, embed_dim), action_dim = na.shape, c.enc_w.shape[1]
+    za_bar, plan_bar = torch.empty_like(na), na.new_empty(rows, action_dim)
+    beta_a_bar = torch.zeros_like(gamma_a_bar)
+    kernels("action_encoder_backward_finish", ua_bar.contiguous().data_ptr(), s["d1a"].data_ptr(), ha_bar.data_ptr(),
+            na_bar.data_ptr(), r_a_bar.data_ptr(), na.data_ptr(), s["rstd_a"].data_ptr(),
+            gamma_a.contiguous().data_ptr(), c.enc_w.data_ptr(), za_bar.data_ptr(), plan_bar.data_ptr(),
+            gamma_a_bar.data_ptr(), beta_a_bar.data_ptr(), dtype=na.dtype, shape=(rows, embed_dim, action_dim))
+    return za_bar, plan_bar, gamma_a_bar, beta_a_bar
 
 
 class _InnerGradient(torch.autograd.Function):
@@ -460,32 +527,21 @@ class _InnerGradient(torch.autograd.Function):
         s = ctx.saved
         p, c, masks, masks_f, hmin, kernels = ctx.consts
         steps, batch, action_dim = grad_bar.shape
-        latent_dim, embed_dim = c.w_u.shape
-        masked = hmin < steps
+        latent_dim = c.w_u.shape[0]
         rows = steps * batch
         gamma_a, gamma = p.enc_gamma.detach(), p.gamma.detach()
         # -- the plan gradient G = qa @ (C V) --
         grad_bar = grad_bar.reshape(rows, action_dim)
-        qa_bar = grad_bar @ c.enc_w_c_t
         enc_w_bar = s["qa"].t() @ grad_bar
         enc_w_bar = enc_w_bar - enc_w_bar.mean(0, keepdim=True)
-        na = s["na"]
-        rho_a = (qa_bar * na).mean(-1, keepdim=True)
-        gna_bar = torch.addcmul(qa_bar, na, rho_a, value=-1)
-        na_bar = -(qa_bar * s["ta"] + s["gna"] * rho_a)
-        grad_u_bar = gna_bar * s["sa"]
-        sa_bar = gna_bar * s["grad_u"]
-        # sa = swish'(ha) γa ra
-        tmp = sa_bar * s["d1a"]
-        gamma_a_bar = _rows_sum(tmp * s["rstd_a"])
-        r_a_bar = (tmp * gamma_a).sum(-1, keepdim=True)
-        ha_bar = sa_bar * (gamma_a * s["rstd_a"]) * s["d2a"]
+        grad_u_bar, na_bar, ha_bar, r_a_bar, gamma_a_bar = _action_encoder_backward(s, c, grad_bar, gamma_a, kernels)
         q_bar = (grad_u_bar @ c.w_u_c_t).view(steps, batch, latent_dim)
         w_u_bar = s["q"].view(rows, latent_dim).t() @ grad_u_bar
         w_u_bar = w_u_bar - w_u_bar.mean(0, keepdim=True)
-        # -- the adjoint recursion, reversed (runs forward in time) --
-        n, n_mean, scale = s["n"], s["n_mean"], s["scale"]
-        gn_bar_all, rho_all, g_bars, g_bar = _adjoint_reversed(c, q_bar, n, n_mean, scale, masks, hmin, kernels)
+        # -- the adjoint recursion, reversed (runs forward in time), and through q = gn - n t and
+        #    scale = m swish'(h) γ r the LayerNorms' statistics (n, r) --
+        g_bars, g_bar, h_bar, z_bar_stats, gamma_bar = _adjoint_reversed_with_statistics(
+            s, c, q_bar, gamma, masks, masks_f, hmin, kernels)
         w_x_bar = None
         if steps > 1:  # g_j = q_j (C W_x) for j >= 1
             w_x_c_bar = s["q"][1:].reshape(-1, latent_dim).t() @ g_bars.reshape(-1, latent_dim)
@@ -493,12 +549,9 @@ class _InnerGradient(torch.autograd.Function):
         # -- dL/dx_T and the clamp --
         x_bar = g_bar * s["clamp_ok"]
         x_goal_bar = -x_bar
-        # -- scale = m swish'(h) γ r and the LayerNorms' statistics (n, r), all steps at once --
-        step_masks = masks_f if masked else None
-        h_bar, z_bar_stats, gamma_bar = _statistics_backward(s, gn_bar_all, rho_all, gamma, step_masks, kernels)
         # -- the unroll, reversed --
-        x_bars, k_all, x0_bar = _unroll_reversed(c, x_bar, z_bar_stats, n, n_mean, scale, masks, hmin, kernels)
-        z_bar, gamma_bar, beta_bar = _unroll_backward_finish(s, k_all, x_bars, h_bar, gamma_bar, step_masks, kernels)
+        z_bar, x0_bar, gamma_bar, beta_bar = _unroll_reversed_with_finish(
+            s, c, x_bar, z_bar_stats, h_bar, gamma_bar, masks, masks_f, hmin, kernels)
         z_bar = z_bar.view(rows, latent_dim)
         w_x_bar2 = z_bar.t() @ s["x"].view(rows, latent_dim)
         w_x_bar = w_x_bar2 if w_x_bar is None else w_x_bar + w_x_bar2
@@ -506,11 +559,9 @@ class _InnerGradient(torch.autograd.Function):
         # -- pre = swish(LN(a Vᵀ + c)) W_uᵀ + b --
         ua_bar = z_bar @ c.w_u
         w_u_bar = w_u_bar + z_bar.t() @ s["ua"]
-        ha_bar = ha_bar + ua_bar * s["d1a"]
-        gamma_a_bar = gamma_a_bar + _rows_sum(ha_bar * na)
-        beta_a_bar = _rows_sum(ha_bar)
-        za_bar = _layer_norm_input_grad(torch.addcmul(na_bar, ha_bar, gamma_a), r_a_bar, na, s["rstd_a"])
-        plan_bar = (za_bar @ c.enc_w).view(steps, batch, action_dim)
+        za_bar, plan_bar, gamma_a_bar, beta_a_bar = _action_encoder_backward_finish(
+            s, c, ua_bar, ha_bar, na_bar, r_a_bar, gamma_a, gamma_a_bar, kernels)
+        plan_bar = plan_bar.view(steps, batch, action_dim)
         enc_w_bar = enc_w_bar + za_bar.t() @ s["a"]
         enc_b_bar = za_bar.sum(0)
         weight_bar = torch.cat([w_x_bar, w_u_bar], dim=1)

@@ -1,14 +1,21 @@
-"""Fused CPU kernels for the per-step recursions of :mod:`upn_trl.modules.gdp_fast`.
+"""Fused CPU kernels for the recursions of :mod:`upn_trl.modules.gdp_fast`.
 
 Each recursion of the fast planner (the unroll, its adjoint, and the two reversed recursions of the
-outer backward) does one small GEMM per step plus a dozen elementwise ops on ``[B, D]`` rows. On a
-CPU those elementwise ops, not the GEMMs, are most of an update's time: each is a dispatch and a
-pass over memory. Here each step's elementwise work is one C loop over the rows, so a step costs
-one ATen GEMM and one kernel call; two more kernels do the outer backward's batched LayerNorm
-statistics path over all steps at once. The math is exactly the torch ops' of ``gdp_fast``, which
-stay beside them (GPUs, machines without a compiler); only the summation order differs.
-``tests/modules/test_gdp_fast.py`` runs every equivalence test against the autograd reference
-both ways and gradchecks the backward both ways.
+outer backward) does one small GEMM per step plus a dozen elementwise ops on ``[B, D]`` rows. As
+torch ops each step costs a dozen dispatches and passes over memory, and the Python loop around
+them. Here one C call runs a whole recursion: every step's GEMM and its elementwise work, fused
+into one loop over the rows. The reversed recursions also do the outer backward's LayerNorm
+statistics path and its finish, step by step while the rows are in cache. The math is exactly
+the torch ops' of ``gdp_fast``, which stay beside them (GPUs, machines without a compiler); only
+the summation order differs. ``tests/modules/test_gdp_fast.py`` runs every equivalence test
+against the autograd reference and gradchecks the backward, with and without the kernels.
+
+Threads: a sample's recursion never reads another sample's rows, so the batch's rows are split
+over threads that each run every step of their rows, with no synchronisation until the end. The
+threads are torch's own: the library is built with ``-fopenmp`` only when the compiler is GCC and
+torch runs GNU OpenMP, and its ``libgomp.so.1`` then resolves to the copy torch has loaded (one
+runtime, one pool). The GEMM inside is torch's MKL ``?gemm_`` where torch exports it (MKL runs
+single-threaded inside a parallel region), else a plain loop of the kernels' own.
 
 The C source below is compiled once per machine with the system C compiler (``cc``, ~1 s) into
 ``$UPN_TRL_CACHE`` (default ``~/.cache/upn_trl``), keyed by a hash of the source, the flags and the
@@ -17,8 +24,8 @@ CPU, and written atomically, so concurrent processes share it. Without a compile
 recursions (the same results, slower). ``-ffast-math`` lets gcc vectorise ``exp`` (glibc's libmvec)
 and reassociate the row sums; no kernel tests for NaN or infinity, so NaNs still propagate.
 
-All tensors are contiguous, on the CPU, of one dtype (float32 or float64); ``[B, D]`` row-major.
-A mask is ``[B]`` of 0/1 in the same dtype (``None``: every row is valid).
+All tensors are contiguous, on the CPU, of one dtype (float32 or float64), time-major ``[H, B, D]``
+(per-row scalars ``[H, B]``); masks are ``[H, B]`` 0/1 in the same dtype (NULL: every row valid).
 """
 from __future__ import annotations
 
@@ -36,161 +43,405 @@ import torch
 
 __all__ = ["kernels", "FusedKernels"]
 
-_SOURCE = r"""
+_PRELUDE = r"""
 #include <math.h>
 #include <stddef.h>
+#include <stdlib.h>
 
-/* One macro body per dtype: T is float or double, EXP and SQRT its functions. */
-#define KERNELS(T, SUF, EXP, SQRT)                                                                            \
-/* Unroll step: z = pre + x W^T is given. LayerNorm statistics, n = (z - mean) r, h = gamma n + beta, \
-   y = swish(h); x_next = m ? y : x; scale = swish'(h) gamma r m; d1 = swish'(h), d2 = swish''(h);   \
-   x_next may not alias x. */ \
-void unroll_step_##SUF(const T* z, const T* x, const T* gamma, const T* beta, double eps,            \
-                       const T* mask, T* x_next, T* n, T* rstd, T* scale, T* d1, T* d2,             \
-                       long B, long D) {                                                           \
-  for (long b = 0; b < B; ++b) {                                                                   \
-    const T* zr = z + b * D; const T* xr = x + b * D;                                              \
-    T mean = 0, var = 0;                                                                           \
-    for (long i = 0; i < D; ++i) mean += zr[i];                                                    \
-    mean /= (T)D;                                                                                  \
-    for (long i = 0; i < D; ++i) { T c = zr[i] - mean; var += c * c; }                             \
-    var /= (T)D;                                                                                   \
-    T r = (T)1 / SQRT(var + (T)eps);                                                               \
-    rstd[b] = r;                                                                                   \
-    T m = mask ? mask[b] : (T)1;                                                                   \
-    T* restrict xn = x_next + b * D; T* restrict nr = n + b * D; T* restrict sr = scale + b * D;  \
-    T* restrict d1r = d1 + b * D; T* restrict d2r = d2 + b * D;                                    \
-    T gm = r * m;                                                                                  \
-    _Pragma("omp simd")  /* vectorised, exp from libmvec: the rows never alias */                \
-    for (long i = 0; i < D; ++i) {                                                                 \
-      T nn = (zr[i] - mean) * r;                                                                   \
-      T h = gamma[i] * nn + beta[i];                                                               \
-      T s = (T)1 / ((T)1 + EXP(-h));                                                               \
-      T om = (T)1 - s;                                                                             \
-      T g1 = s * ((T)1 + h * om);                                                                  \
-      nr[i] = nn;                                                                                  \
-      xn[i] = h * s;                                                                               \
-      sr[i] = g1 * gamma[i] * gm;                                                                  \
-      d1r[i] = g1;                                                                                 \
-      d2r[i] = s * om * ((T)2 + h * ((T)1 - (T)2 * s));                                            \
-    }                                                                                              \
-    if (m == (T)0) for (long i = 0; i < D; ++i) xn[i] = xr[i];  /* past the horizon: hold */       \
-  }                                                                                                \
-}                                                                                                  \
-/* Adjoint step j: g = (step ? (mask ? (m ? step : g_prev) : step) : g_prev) is dL/dx_{j+1};      \
-   gn = g scale_j, t = sum(gn n_j) / D, q = gn - n_j t. Writes g, q, t. */                         \
-void adjoint_step_##SUF(const T* g_prev, const T* step, const T* mask, const T* scale, const T* n, \
-                        T* g_out, T* q, T* t, long B, long D) {                                    \
-  for (long b = 0; b < B; ++b) {                                                                   \
-    const T* gp = g_prev ? g_prev + b * D : NULL; const T* st = step ? step + b * D : NULL;        \
-    int take_step = st && (!mask || mask[b] != (T)0);                                              \
-    const T* gr = take_step ? st : gp;                                                             \
-    const T* sr = scale + b * D; const T* nr = n + b * D;                                          \
-    T* go = g_out + b * D; T* qr = q + b * D;                                                      \
-    T acc = 0;                                                                                     \
-    for (long i = 0; i < D; ++i) { T gn = gr[i] * sr[i]; go[i] = gr[i]; qr[i] = gn; acc += gn * nr[i]; } \
-    T tt = acc / (T)D;                                                                             \
-    t[b] = tt;                                                                                     \
-    for (long i = 0; i < D; ++i) qr[i] -= nr[i] * tt;                                              \
-  }                                                                                                \
-}                                                                                                  \
-/* The adjoint reversed, step j (forward in time): qb = q_bar_j + g_bar W_c^T is given;           \
-   rho = sum(qb n_j) / D, gn_bar = qb - n_j rho, new = gn_bar scale_j,                            \
-   g_bar_out = (g_bar_prev && mask) ? (m ? new : g_bar_prev) : new. */                             \
-void adjoint_reverse_step_##SUF(const T* qb, const T* n, const T* scale, const T* g_bar_prev,      \
-                                const T* mask, T* gn_bar, T* rho, T* g_bar_out, long B, long D) {  \
-  for (long b = 0; b < B; ++b) {                                                                   \
-    const T* qr = qb + b * D; const T* nr = n + b * D; const T* sr = scale + b * D;                \
-    T acc = 0;                                                                                     \
-    for (long i = 0; i < D; ++i) acc += qr[i] * nr[i];                                             \
-    T rh = acc / (T)D;                                                                             \
-    rho[b] = rh;                                                                                   \
-    int keep = g_bar_prev && mask && mask[b] == (T)0;                                              \
-    T* gb = gn_bar + b * D; T* go = g_bar_out + b * D;                                             \
-    const T* gp = g_bar_prev ? g_bar_prev + b * D : NULL;                                          \
-    for (long i = 0; i < D; ++i) {                                                                 \
-      T v = qr[i] - nr[i] * rh;                                                                    \
-      gb[i] = v;                                                                                   \
-      go[i] = keep ? gp[i] : v * sr[i];                                                            \
-    }                                                                                              \
-  }                                                                                                \
-}                                                                                                  \
-/* The unroll reversed, step j (backward in time): x_bar = (new ? (mask ? (m ? new : prev) : new)  \
-   : prev) is dL/dx_{j+1}; e = z_stats_j + x_bar scale_j, tau = sum(x_bar scale_j n_j) / D,       \
-   k = e - n_j tau. Writes x_bar and k. */                                                         \
-void unroll_reverse_step_##SUF(const T* x_bar_prev, const T* new_, const T* mask, const T* z_stats, \
-                               const T* scale, const T* n, T* x_bar_out, T* k, long B, long D) {  \
-  for (long b = 0; b < B; ++b) {                                                                   \
-    const T* xp = x_bar_prev ? x_bar_prev + b * D : NULL; const T* nw = new_ ? new_ + b * D : NULL; \
-    int take_new = nw && (!mask || mask[b] != (T)0);                                               \
-    const T* xr = take_new ? nw : xp;                                                              \
-    const T* zs = z_stats + b * D; const T* sr = scale + b * D; const T* nr = n + b * D;           \
-    T* xo = x_bar_out + b * D; T* kr = k + b * D;                                                  \
-    T acc = 0;                                                                                     \
-    for (long i = 0; i < D; ++i) { T xs = xr[i] * sr[i]; xo[i] = xr[i]; kr[i] = zs[i] + xs; acc += xs * nr[i]; } \
-    T tau = acc / (T)D;                                                                            \
-    for (long i = 0; i < D; ++i) kr[i] -= nr[i] * tau;                                             \
-  }                                                                                                \
-}                                                                                                  \
-/* The outer backward's statistics path for all rows (steps x batch) at once, from the reversed   \
-   adjoint: qb = gn_bar + n rho; n_bar = -(qb t + g scale rho); sb = gn_bar g m; tmp = sb swish';   \
-   gamma_bar += tmp r (summed over rows); r_bar = sum(tmp gamma); h_bar = sb gamma r swish'';       \
-   z_stats = LayerNorm input gradient of n_bar + h_bar gamma and r_bar (gdp_fast's                 \
-   _layer_norm_input_grad). Writes h_bar and z_stats; adds into gamma_bar [D]. */                  \
-void stats_backward_##SUF(const T* gn_bar, const T* n, const T* rho, const T* t, const T* g,        \
-                          const T* scale, const T* d1, const T* d2, const T* rstd, const T* mask,   \
-                          const T* gamma, T* h_bar, T* z_stats, T* gamma_bar, long R, long D) {     \
-  for (long r = 0; r < R; ++r) {                                                                   \
-    const long o = r * D;                                                                          \
-    const T rh = rho[r], tt = t[r], rs = rstd[r], m = mask ? mask[r] : (T)1;                        \
-    T r_bar = 0, sum_nb = 0, sum_nbn = 0;                                                          \
-    for (long i = 0; i < D; ++i) {                                                                 \
-      T gb = gn_bar[o + i], nn = n[o + i], gg = g[o + i];                                          \
-      T nb = -((gb + nn * rh) * tt + gg * scale[o + i] * rh);                                      \
-      T sb = gb * gg * m;                                                                          \
-      T tmp = sb * d1[o + i];                                                                      \
-      gamma_bar[i] += tmp * rs;                                                                    \
-      r_bar += tmp * gamma[i];                                                                     \
-      T hb = sb * gamma[i] * rs * d2[o + i];                                                       \
-      h_bar[o + i] = hb;                                                                           \
-      nb += hb * gamma[i];                                                                         \
-      z_stats[o + i] = nb;                                                                         \
-      sum_nb += nb; sum_nbn += nb * nn;                                                            \
-    }                                                                                              \
-    const T mean_nb = sum_nb / (T)D, proj = sum_nbn / (T)D, coef = r_bar * rs * rs / (T)D;          \
-    for (long i = 0; i < D; ++i) {                                                                 \
-      T nn = n[o + i];                                                                             \
-      z_stats[o + i] = (z_stats[o + i] - mean_nb - nn * proj) * rs - nn * coef;                    \
-    }                                                                                              \
-  }                                                                                                \
-}                                                                                                  \
-/* After the reversed unroll, all rows: z_bar = k - mean(k); h_all = h_bar + x_bar swish' m;       \
-   gamma_bar += h_all n, beta_bar += h_all (summed over rows). Writes z_bar. */                    \
-void unroll_backward_finish_##SUF(const T* k, const T* x_bar, const T* d1, const T* mask,           \
-                                  const T* h_bar, const T* n, T* z_bar, T* gamma_bar, T* beta_bar,  \
-                                  long R, long D) {                                                \
-  for (long r = 0; r < R; ++r) {                                                                   \
-    const long o = r * D;                                                                          \
-    const T m = mask ? mask[r] : (T)1;                                                             \
-    T sum_k = 0;                                                                                   \
-    for (long i = 0; i < D; ++i) sum_k += k[o + i];                                                \
-    const T mean_k = sum_k / (T)D;                                                                 \
-    for (long i = 0; i < D; ++i) {                                                                 \
-      z_bar[o + i] = k[o + i] - mean_k;                                                            \
-      T ha = h_bar[o + i] + x_bar[o + i] * d1[o + i] * m;                                          \
-      gamma_bar[i] += ha * n[o + i];                                                               \
-      beta_bar[i] += ha;                                                                           \
-    }                                                                                              \
-  }                                                                                                \
-}
-
-KERNELS(float, f32, expf, sqrtf)
-KERNELS(double, f64, exp, sqrt)
+/* Rows [b0, b1) of the batch for this thread: a sample's recursion never reads another sample's
+   rows, so each thread runs every step of its own rows with no synchronisation. Built with
+   -fopenmp only where that is the OpenMP runtime torch already runs (its own libgomp), so the
+   threads are torch's intra-op threads; otherwise one thread. */
+#ifdef _OPENMP
+#include <omp.h>
+#define PARALLEL_ROWS(B, threads)                                                                  \
+  _Pragma("omp parallel num_threads(threads)") {                                                   \
+    const int tid = omp_get_thread_num(), nt = omp_get_num_threads();                              \
+    const long b0 = (B) * tid / nt, b1 = (B) * (tid + 1) / nt;
+#else
+#define PARALLEL_ROWS(B, threads) { const int tid = 0; const long b0 = 0, b1 = (B); (void)tid;
+#endif
+#define END_PARALLEL_ROWS }
 """
 
-_FLAGS = ["-O3", "-march=native", "-ffast-math", "-fopenmp-simd", "-fPIC", "-shared"]
-_NAMES = ("unroll_step", "adjoint_step", "adjoint_reverse_step", "unroll_reverse_step", "stats_backward",
-          "unroll_backward_finish")
+_BODY = r"""
+
+/* C[m, n] = A[m, k] B[k, n], all row-major and contiguous. `blas` is the BLAS ?gemm_ (Fortran ABI,
+   column-major: the row-major product is computed as C^T = B^T A^T) or NULL for the loop below. */
+typedef void (*FN(blas_gemm_t))(const char*, const char*, const int*, const int*, const int*, const real_t*,
+                                const real_t*, const int*, const real_t*, const int*, const real_t*, real_t*,
+                                const int*);
+static void FN(gemm)(const void* blas, long m, long n, long k, const real_t* A, const real_t* B, real_t* C) {
+  if (m <= 0) return;
+  if (blas) {
+    const int M = (int)m, N = (int)n, K = (int)k;
+    const real_t one = 1, zero = 0;
+    ((FN(blas_gemm_t))blas)("N", "N", &N, &M, &K, &one, B, &N, A, &K, &zero, C, &N);
+    return;
+  }
+  for (long i = 0; i < m; ++i) {
+    real_t* restrict c = C + i * n;
+    for (long j = 0; j < n; ++j) c[j] = 0;
+    for (long p = 0; p < k; ++p) {
+      const real_t a = A[i * k + p];
+      const real_t* restrict b = B + p * n;
+      _Pragma("omp simd")
+      for (long j = 0; j < n; ++j) c[j] += a * b[j];
+    }
+  }
+}
+
+/* The unroll, forward in time, rows [b0, b1) of every step. x[0] = x0 is given; per step j:
+   z = pre_j + x_j W^T (w_t = W^T [D, D]); LayerNorm statistics, n = (z - mean) r, h = gamma n + beta,
+   y = swish(h); x_{j+1} = m ? y : x_j; scale = swish'(h) gamma r m; d1 = swish'(h), d2 = swish''(h). */
+void FN(unroll)(const real_t* pre, const real_t* w_t, const real_t* gamma, const real_t* beta, double eps,
+                const real_t* masks, long hmin, real_t* x, real_t* n, real_t* rstd, real_t* scale, real_t* d1,
+                real_t* d2, real_t* work, long H, long B, long D, const void* blas, int threads) {
+  PARALLEL_ROWS(B, threads)
+  for (long j = 0; j < H; ++j) {
+    FN(gemm)(blas, b1 - b0, D, D, x + (j * B + b0) * D, w_t, work + b0 * D);
+    for (long b = b0; b < b1; ++b) {
+      const long o = (j * B + b) * D;
+      real_t* restrict z = work + b * D;
+      const real_t* restrict pr = pre + o;
+      real_t mean = 0, var = 0;
+      for (long i = 0; i < D; ++i) { z[i] += pr[i]; mean += z[i]; }
+      mean /= (real_t)D;
+      for (long i = 0; i < D; ++i) { real_t c = z[i] - mean; var += c * c; }
+      var /= (real_t)D;
+      const real_t r = (real_t)1 / SQRT(var + (real_t)eps);
+      const real_t m = (masks && j >= hmin) ? masks[j * B + b] : (real_t)1;
+      const real_t gm = r * m;
+      rstd[j * B + b] = r;
+      const real_t* restrict xr = x + o;
+      real_t* restrict xn = x + o + B * D;
+      real_t* restrict nr = n + o; real_t* restrict sr = scale + o;
+      real_t* restrict d1r = d1 + o; real_t* restrict d2r = d2 + o;
+      _Pragma("omp simd")  /* vectorised, exp from libmvec */
+      for (long i = 0; i < D; ++i) {
+        const real_t nn = (z[i] - mean) * r;
+        const real_t h = gamma[i] * nn + beta[i];
+        const real_t s = (real_t)1 / ((real_t)1 + EXP(-h));
+        const real_t om = (real_t)1 - s;
+        const real_t g1 = s * ((real_t)1 + h * om);
+        nr[i] = nn;
+        xn[i] = h * s;
+        sr[i] = g1 * gamma[i] * gm;
+        d1r[i] = g1;
+        d2r[i] = s * om * ((real_t)2 + h * ((real_t)1 - (real_t)2 * s));
+      }
+      if (m == (real_t)0) for (long i = 0; i < D; ++i) xn[i] = xr[i];  /* past the horizon: hold */
+    }
+  }
+  END_PARALLEL_ROWS
+}
+
+/* The adjoint, backward in time from g_T = dL/dx_T. Per step j: g_j is dL/dx_{j+1} (g_T for the
+   last step; else step = q_{j+1} (C W_x), held past step j+1's horizon: m_{j+1} ? step : g_{j+1});
+   gn = g_j scale_j, t_j = sum(gn n_j) / D, q_j = gn - n_j t_j. */
+void FN(adjoint)(const real_t* g_T, const real_t* n, const real_t* scale, const real_t* w_c, const real_t* masks,
+                 long hmin, real_t* g, real_t* q, real_t* t, real_t* work, long H, long B, long D,
+                 const void* blas, int threads) {
+  PARALLEL_ROWS(B, threads)
+  for (long j = H - 1; j >= 0; --j) {
+    for (long b = b0; b < b1; ++b) {
+      const long o = (j * B + b) * D;
+      const real_t* restrict src;
+      if (j == H - 1) src = g_T + b * D;
+      else src = (masks && j + 1 >= hmin && masks[(j + 1) * B + b] == (real_t)0) ? g + o + B * D : work + b * D;
+      const real_t* restrict sr = scale + o; const real_t* restrict nr = n + o;
+      real_t* restrict gr = g + o; real_t* restrict qr = q + o;
+      real_t acc = 0;
+      for (long i = 0; i < D; ++i) { const real_t gn = src[i] * sr[i]; gr[i] = src[i]; qr[i] = gn; acc += gn * nr[i]; }
+      const real_t tt = acc / (real_t)D;
+      t[j * B + b] = tt;
+      for (long i = 0; i < D; ++i) qr[i] -= nr[i] * tt;
+    }
+    if (j > 0) FN(gemm)(blas, b1 - b0, D, D, q + (j * B + b0) * D, w_c, work + b0 * D);
+  }
+  END_PARALLEL_ROWS
+}
+
+/* The adjoint reversed (forward in time) from q_bar, with the outer backward's statistics path of
+   each step fused in. Per step j: qb = q_bar_j (+ g_bar_j (C W_x)^T for j > 0; w_c_t = (C W_x)^T);
+   rho = sum(qb n_j) / D, gn_bar = qb - n_j rho; g_bar_{j+1} = (j > 0 and m_j = 0) ? g_bar_j : gn_bar scale_j.
+   Then, of q = gn - n t and scale = m swish'(h) gamma r: n_bar = -((gn_bar + n rho) t + g scale rho);
+   sb = gn_bar g m; tmp = sb swish'; gamma_bar += tmp r; r_bar = sum(tmp gamma); h_bar = sb gamma r swish'';
+   z_stats = the LayerNorm input gradient of (n_bar + h_bar gamma, r_bar). g_bar is [H + 1, B, D]
+   (g_bar[0] unused); gamma_bar [D] is added into. */
+void FN(adjoint_reversed)(const real_t* q_bar, const real_t* n, const real_t* scale, const real_t* w_c_t,
+                          const real_t* masks, long hmin, const real_t* t, const real_t* g, const real_t* d1,
+                          const real_t* d2, const real_t* rstd, const real_t* gamma, real_t* g_bar, real_t* h_bar,
+                          real_t* z_stats, real_t* gamma_bar, real_t* work, long H, long B, long D,
+                          const void* blas, int threads) {
+  real_t* partial = calloc((size_t)(threads > 0 ? threads : 1) * D, sizeof(real_t));
+  PARALLEL_ROWS(B, threads)
+  real_t* restrict gamma_part = partial + tid * D;
+  for (long j = 0; j < H; ++j) {
+    if (j > 0) FN(gemm)(blas, b1 - b0, D, D, g_bar + (j * B + b0) * D, w_c_t, work + b0 * D);
+    for (long b = b0; b < b1; ++b) {
+      const long o = (j * B + b) * D, row = j * B + b;
+      real_t* restrict qb = work + b * D;
+      const real_t* restrict qbar = q_bar + o;
+      const real_t* restrict nr = n + o; const real_t* restrict sr = scale + o;
+      real_t acc = 0;
+      if (j == 0) for (long i = 0; i < D; ++i) { qb[i] = qbar[i]; acc += qb[i] * nr[i]; }
+      else for (long i = 0; i < D; ++i) { qb[i] += qbar[i]; acc += qb[i] * nr[i]; }
+      const real_t rh = acc / (real_t)D;
+      const real_t m = masks ? masks[row] : (real_t)1;
+      const int keep = j > 0 && j >= hmin && m == (real_t)0;
+      const real_t* restrict gp = g_bar + o;
+      real_t* restrict go = g_bar + o + B * D;
+      for (long i = 0; i < D; ++i) qb[i] -= nr[i] * rh;  /* qb is gn_bar from here */
+      if (keep) for (long i = 0; i < D; ++i) go[i] = gp[i];
+      else for (long i = 0; i < D; ++i) go[i] = qb[i] * sr[i];
+      /* the statistics path of step j */
+      const real_t tt = t[row], rs = rstd[row];
+      const real_t* restrict gg = g + o; const real_t* restrict d1r = d1 + o; const real_t* restrict d2r = d2 + o;
+      real_t* restrict hb = h_bar + o; real_t* restrict zs = z_stats + o;
+      real_t r_bar = 0, sum_nb = 0, sum_nbn = 0;
+      for (long i = 0; i < D; ++i) {
+        const real_t gb = qb[i], nn = nr[i];
+        real_t nb = -((gb + nn * rh) * tt + gg[i] * sr[i] * rh);
+        const real_t sb = gb * gg[i] * m;
+        const real_t tmp = sb * d1r[i];
+        gamma_part[i] += tmp * rs;
+        r_bar += tmp * gamma[i];
+        const real_t hv = sb * gamma[i] * rs * d2r[i];
+        hb[i] = hv;
+        nb += hv * gamma[i];
+        zs[i] = nb;
+        sum_nb += nb; sum_nbn += nb * nn;
+      }
+      const real_t mean_nb = sum_nb / (real_t)D, proj = sum_nbn / (real_t)D, coef = r_bar * rs * rs / (real_t)D;
+      for (long i = 0; i < D; ++i) zs[i] = (zs[i] - mean_nb - nr[i] * proj) * rs - nr[i] * coef;
+    }
+  }
+  END_PARALLEL_ROWS
+  for (int p = 0; p < threads; ++p)  /* a fixed order: the same sums for the same thread count */
+    for (long i = 0; i < D; ++i) gamma_bar[i] += partial[p * D + i];
+  free(partial);
+}
+
+/* The unroll reversed (backward in time) from x_bar_T = dL/dx_T, with the last of the outer
+   backward fused in. Per step j: x_bar = dL/dx_{j+1} (x_bar_T for the last step; else
+   new = k_{j+1} (C W_x), held past step j+1's horizon); e = z_stats_j + x_bar scale_j,
+   tau = sum(x_bar scale_j n_j) / D, k = e - n_j tau; z_bar_j = k - mean(k);
+   h_all = h_bar_j + x_bar swish'_j m_j: gamma_bar += h_all n_j, beta_bar += h_all. Finally
+   x0_bar = (m_0 ? k_0 (C W_x) : x_bar entering step 0). gamma_bar and beta_bar are added into. */
+void FN(unroll_reversed)(const real_t* x_bar_T, const real_t* z_stats, const real_t* scale, const real_t* n,
+                         const real_t* d1, const real_t* h_bar, const real_t* w_c, const real_t* masks, long hmin,
+                         real_t* z_bar, real_t* x0_bar, real_t* gamma_bar, real_t* beta_bar, real_t* work,
+                         long H, long B, long D, const void* blas, int threads) {
+  real_t* partial = calloc((size_t)(threads > 0 ? threads : 1) * 2 * D, sizeof(real_t));
+  PARALLEL_ROWS(B, threads)
+  real_t* restrict gamma_part = partial + tid * 2 * D;
+  real_t* restrict beta_part = gamma_part + D;
+  /* work rows: [0, B) the GEMM's output, [B, 2B) x_bar of the current step, [2B, 3B) k */
+  real_t* new_ = work; real_t* xcur = work + B * D; real_t* kbuf = work + 2 * B * D;
+  for (long j = H - 1; j >= 0; --j) {
+    for (long b = b0; b < b1; ++b) {
+      const long o = (j * B + b) * D, row = j * B + b;
+      real_t* restrict xr = xcur + b * D;
+      if (j == H - 1) for (long i = 0; i < D; ++i) xr[i] = x_bar_T[b * D + i];
+      else if (!(masks && j + 1 >= hmin && masks[(j + 1) * B + b] == (real_t)0))
+        for (long i = 0; i < D; ++i) xr[i] = new_[b * D + i];
+      const real_t* restrict zs = z_stats + o; const real_t* restrict sr = scale + o;
+      const real_t* restrict nr = n + o; const real_t* restrict d1r = d1 + o; const real_t* restrict hb = h_bar + o;
+      real_t* restrict kr = kbuf + b * D; real_t* restrict zb = z_bar + o;
+      const real_t m = masks ? masks[row] : (real_t)1;
+      real_t acc = 0;
+      for (long i = 0; i < D; ++i) { const real_t xs = xr[i] * sr[i]; kr[i] = zs[i] + xs; acc += xs * nr[i]; }
+      const real_t tau = acc / (real_t)D;
+      real_t sum_k = 0;
+      for (long i = 0; i < D; ++i) { kr[i] -= nr[i] * tau; sum_k += kr[i]; }
+      const real_t mean_k = sum_k / (real_t)D;
+      for (long i = 0; i < D; ++i) {
+        zb[i] = kr[i] - mean_k;
+        const real_t ha = hb[i] + xr[i] * d1r[i] * m;
+        gamma_part[i] += ha * nr[i];
+        beta_part[i] += ha;
+      }
+    }
+    FN(gemm)(blas, b1 - b0, D, D, kbuf + b0 * D, w_c, new_ + b0 * D);
+  }
+  for (long b = b0; b < b1; ++b) {
+    const int hold = masks && 0 >= hmin && masks[b] == (real_t)0;
+    for (long i = 0; i < D; ++i) x0_bar[b * D + i] = hold ? xcur[b * D + i] : new_[b * D + i];
+  }
+  END_PARALLEL_ROWS
+  for (int p = 0; p < threads; ++p)
+    for (long i = 0; i < D; ++i) { gamma_bar[i] += partial[p * 2 * D + i]; beta_bar[i] += partial[p * 2 * D + D + i]; }
+  free(partial);
+}
+
+/* The action encoder u = swish(LN(a V^T + c)) over all R = H B rows (a [R, A], V [E, A]), and what
+   its adjoint and backward need: ua, na = LN's normalised input, rstd_a [R], swish' and swish'' of
+   ha = gamma_a na + beta_a, and sa = swish'(ha) gamma_a rstd_a. */
+void FN(action_encoder)(const real_t* a, const real_t* V, const real_t* c, const real_t* gamma, const real_t* beta,
+                        double eps, real_t* ua, real_t* na, real_t* rstd, real_t* d1, real_t* d2, real_t* sa,
+                        long R, long E, long A, int threads) {
+  PARALLEL_ROWS(R, threads)
+  for (long r = b0; r < b1; ++r) {
+    const real_t* restrict ar = a + r * A;
+    real_t* restrict nr = na + r * E;
+    real_t mean = 0, var = 0;
+    for (long i = 0; i < E; ++i) {
+      real_t z = c[i];
+      for (long k = 0; k < A; ++k) z += ar[k] * V[i * A + k];
+      nr[i] = z; mean += z;
+    }
+    mean /= (real_t)E;
+    for (long i = 0; i < E; ++i) { const real_t d = nr[i] - mean; var += d * d; }
+    var /= (real_t)E;
+    const real_t rs = (real_t)1 / SQRT(var + (real_t)eps);
+    rstd[r] = rs;
+    real_t* restrict ur = ua + r * E; real_t* restrict d1r = d1 + r * E;
+    real_t* restrict d2r = d2 + r * E; real_t* restrict sr = sa + r * E;
+    _Pragma("omp simd")
+    for (long i = 0; i < E; ++i) {
+      const real_t nn = (nr[i] - mean) * rs;
+      const real_t h = gamma[i] * nn + beta[i];
+      const real_t s = (real_t)1 / ((real_t)1 + EXP(-h));
+      const real_t om = (real_t)1 - s;
+      const real_t g1 = s * ((real_t)1 + h * om);
+      nr[i] = nn;
+      ur[i] = h * s;
+      d1r[i] = g1;
+      d2r[i] = s * om * ((real_t)2 + h * ((real_t)1 - (real_t)2 * s));
+      sr[i] = g1 * gamma[i] * rs;
+    }
+  }
+  END_PARALLEL_ROWS
+}
+
+/* Back through the action encoder, given grad_u = Q (C W_u) [R, E]: gna = grad_u sa,
+   ta = mean(gna na), qa = gna - na ta, and the plan gradient grad = qa (C V) [R, A] (Vc = C V). */
+void FN(action_encoder_adjoint)(const real_t* grad_u, const real_t* sa, const real_t* na, const real_t* Vc,
+                                real_t* gna, real_t* ta, real_t* qa, real_t* grad, long R, long E, long A,
+                                int threads) {
+  PARALLEL_ROWS(R, threads)
+  for (long r = b0; r < b1; ++r) {
+    const real_t* restrict gu = grad_u + r * E; const real_t* restrict sr = sa + r * E;
+    const real_t* restrict nr = na + r * E;
+    real_t* restrict gr = gna + r * E; real_t* restrict qr = qa + r * E;
+    real_t acc = 0;
+    for (long i = 0; i < E; ++i) { gr[i] = gu[i] * sr[i]; acc += gr[i] * nr[i]; }
+    const real_t tt = acc / (real_t)E;
+    ta[r] = tt;
+    for (long i = 0; i < E; ++i) qr[i] = gr[i] - nr[i] * tt;
+    for (long k = 0; k < A; ++k) {
+      real_t g = 0;
+      for (long i = 0; i < E; ++i) g += qr[i] * Vc[i * A + k];
+      grad[r * A + k] = g;
+    }
+  }
+  END_PARALLEL_ROWS
+}
+
+/* The outer backward's start, given grad_bar [R, A] (the cotangent of the plan gradient):
+   qa_bar = grad_bar (C V)^T; rho = mean(qa_bar na); gna_bar = qa_bar - na rho;
+   na_bar = -(qa_bar ta + gna rho); grad_u_bar = gna_bar sa; sa_bar = gna_bar grad_u;
+   tmp = sa_bar swish'; gamma_bar += tmp rstd (added into); r_bar = sum(tmp gamma);
+   ha_bar = sa_bar gamma rstd swish''. */
+void FN(action_encoder_backward)(const real_t* grad_bar, const real_t* Vc, const real_t* na, const real_t* ta,
+                                 const real_t* gna, const real_t* sa, const real_t* grad_u, const real_t* d1,
+                                 const real_t* d2, const real_t* rstd, const real_t* gamma, real_t* grad_u_bar,
+                                 real_t* na_bar, real_t* ha_bar, real_t* r_bar, real_t* gamma_bar, long R, long E,
+                                 long A, int threads) {
+  real_t* partial = calloc((size_t)threads * E, sizeof(real_t));
+  PARALLEL_ROWS(R, threads)
+  real_t* restrict gamma_part = partial + tid * E;
+  for (long r = b0; r < b1; ++r) {
+    const long o = r * E;
+    const real_t* restrict gb = grad_bar + r * A;
+    real_t* restrict qb = grad_u_bar + o;  /* holds qa_bar until overwritten below */
+    real_t acc = 0;
+    for (long i = 0; i < E; ++i) {
+      real_t v = 0;
+      for (long k = 0; k < A; ++k) v += gb[k] * Vc[i * A + k];
+      qb[i] = v; acc += v * na[o + i];
+    }
+    const real_t rho = acc / (real_t)E, tt = ta[r], rs = rstd[r];
+    real_t rb = 0;
+    for (long i = 0; i < E; ++i) {
+      const real_t nn = na[o + i], q = qb[i];
+      const real_t gnb = q - nn * rho;
+      na_bar[o + i] = -(q * tt + gna[o + i] * rho);
+      const real_t sb = gnb * grad_u[o + i];
+      const real_t tmp = sb * d1[o + i];
+      gamma_part[i] += tmp * rs;
+      rb += tmp * gamma[i];
+      ha_bar[o + i] = sb * gamma[i] * rs * d2[o + i];
+      qb[i] = gnb * sa[o + i];
+    }
+    r_bar[r] = rb;
+  }
+  END_PARALLEL_ROWS
+  for (int p = 0; p < threads; ++p)
+    for (long i = 0; i < E; ++i) gamma_bar[i] += partial[p * E + i];
+  free(partial);
+}
+
+/* The outer backward's end, given ua_bar = z_bar W_u [R, E]: h = ha_bar + ua_bar swish';
+   gamma_bar += h na, beta_bar += h (added into); za_bar = the LayerNorm input gradient of
+   (na_bar + h gamma, r_bar); plan_bar = za_bar V [R, A]. */
+void FN(action_encoder_backward_finish)(const real_t* ua_bar, const real_t* d1, const real_t* ha_bar,
+                                        const real_t* na_bar, const real_t* r_bar, const real_t* na,
+                                        const real_t* rstd, const real_t* gamma, const real_t* V, real_t* za_bar,
+                                        real_t* plan_bar, real_t* gamma_bar, real_t* beta_bar, long R, long E,
+                                        long A, int threads) {
+  real_t* partial = calloc((size_t)threads * 2 * E, sizeof(real_t));
+  PARALLEL_ROWS(R, threads)
+  real_t* restrict gamma_part = partial + tid * 2 * E;
+  real_t* restrict beta_part = gamma_part + E;
+  for (long r = b0; r < b1; ++r) {
+    const long o = r * E;
+    real_t* restrict zb = za_bar + o;
+    real_t sum_nb = 0, sum_nbn = 0;
+    for (long i = 0; i < E; ++i) {
+      const real_t h = ha_bar[o + i] + ua_bar[o + i] * d1[o + i], nn = na[o + i];
+      gamma_part[i] += h * nn;
+      beta_part[i] += h;
+      const real_t nb = na_bar[o + i] + h * gamma[i];
+      zb[i] = nb; sum_nb += nb; sum_nbn += nb * nn;
+    }
+    const real_t rs = rstd[r], mean_nb = sum_nb / (real_t)E, proj = sum_nbn / (real_t)E;
+    const real_t coef = r_bar[r] * rs * rs / (real_t)E;
+    for (long i = 0; i < E; ++i) zb[i] = (zb[i] - mean_nb - na[o + i] * proj) * rs - na[o + i] * coef;
+    for (long k = 0; k < A; ++k) {
+      real_t v = 0;
+      for (long i = 0; i < E; ++i) v += zb[i] * V[i * A + k];
+      plan_bar[r * A + k] = v;
+    }
+  }
+  END_PARALLEL_ROWS
+  for (int p = 0; p < threads; ++p)
+    for (long i = 0; i < E; ++i) { gamma_bar[i] += partial[p * 2 * E + i]; beta_bar[i] += partial[p * 2 * E + E + i]; }
+  free(partial);
+}
+"""
+
+_DTYPES = {"f32": ("float", "expf", "sqrtf"), "f64": ("double", "exp", "sqrt")}
+_SOURCE = _PRELUDE + "".join(
+    f"\n#define real_t {real}\n#define FN(name) name##_{suffix}\n#define EXP {exp}\n#define SQRT {sqrt}\n"
+    + _BODY + "#undef real_t\n#undef FN\n#undef EXP\n#undef SQRT\n"
+    for suffix, (real, exp, sqrt) in _DTYPES.items()
+)
+
+_FLAGS = ["-O3", "-march=native", "-ffast-math", "-fPIC", "-shared"]
+_P, _L, _D, _I = ctypes.c_void_p, ctypes.c_long, ctypes.c_double, ctypes.c_int
+# name: (ctypes argument types, whether it takes a GEMM, which dimension of its shape is its rows)
+_KERNELS = {
+    "unroll": ([_P] * 4 + [_D, _P, _L] + [_P] * 7 + [_L] * 3 + [_P, _I], True, 1),
+    "adjoint": ([_P] * 5 + [_L] + [_P] * 4 + [_L] * 3 + [_P, _I], True, 1),
+    "adjoint_reversed": ([_P] * 5 + [_L] + [_P] * 11 + [_L] * 3 + [_P, _I], True, 1),
+    "unroll_reversed": ([_P] * 8 + [_L] + [_P] * 5 + [_L] * 3 + [_P, _I], True, 1),
+    "action_encoder": ([_P] * 5 + [_D] + [_P] * 6 + [_L] * 3 + [_I], False, 0),
+    "action_encoder_adjoint": ([_P] * 8 + [_L] * 3 + [_I], False, 0),
+    "action_encoder_backward": ([_P] * 16 + [_L] * 3 + [_I], False, 0),
+    "action_encoder_backward_finish": ([_P] * 13 + [_L] * 3 + [_I], False, 0),
+}
 _SUFFIX = {torch.float32: "f32", torch.float64: "f64"}
 
 
@@ -204,12 +455,36 @@ def _cpu_id() -> str:
     return platform.machine() + "-" + hashlib.sha256("\n".join(lines or [text]).encode()).hexdigest()[:8]
 
 
+def _torch_runs_libgomp() -> bool:
+    """True when torch's intra-op threads are GNU OpenMP's, loaded in this process."""
+    if "OpenMP" not in torch.__config__.parallel_info():
+        return False
+    try:
+        return "libgomp" in Path("/proc/self/maps").read_text()
+    except OSError:
+        return False
+
+
+def _openmp_flag(compiler: str) -> str:
+    """``-fopenmp`` when the compiler is GCC and torch runs libgomp: the library then links
+    ``libgomp.so.1``, which the loader resolves to the copy torch already loaded, so the kernels'
+    threads are torch's own pool (no second runtime competing for the cores). Otherwise
+    ``-fopenmp-simd``: the vectorisation pragmas only, one thread."""
+    try:
+        macros = subprocess.run([compiler, "-dM", "-E", "-x", "c", os.devnull], capture_output=True, text=True).stdout
+    except OSError:
+        macros = ""
+    gcc = "__GNUC__" in macros and "__clang__" not in macros
+    return "-fopenmp" if gcc and _torch_runs_libgomp() else "-fopenmp-simd"
+
+
 def _build(cache_dir: Path) -> Path:
     """The compiled library for this source, flags and CPU (compiled now if missing)."""
     compiler = shutil.which(os.environ.get("CC", "cc"))
     if compiler is None:
         raise OSError("no C compiler (cc) on PATH")
-    key = hashlib.sha256("\0".join([_SOURCE, *_FLAGS, _cpu_id()]).encode()).hexdigest()[:16]
+    flags = [*_FLAGS, _openmp_flag(compiler)]
+    key = hashlib.sha256("\0".join([_SOURCE, *flags, _cpu_id()]).encode()).hexdigest()[:16]
     path = cache_dir / f"gdp_kernels-{key}.so"
     if path.is_file():
         return path
@@ -218,34 +493,44 @@ def _build(cache_dir: Path) -> Path:
         src = Path(tmp) / "gdp_kernels.c"
         src.write_text(_SOURCE)
         out = Path(tmp) / path.name
-        result = subprocess.run([compiler, *_FLAGS, str(src), "-o", str(out), "-lm"], capture_output=True, text=True)
+        result = subprocess.run([compiler, *flags, str(src), "-o", str(out), "-lm"], capture_output=True, text=True)
         if result.returncode != 0:
             raise OSError(f"compiling the fused kernels failed: {result.stderr.strip()[-500:]}")
         os.replace(out, path)  # atomic: a concurrent process sees the whole library or none
     return path
 
 
-class FusedKernels:
-    """The compiled kernels, called on tensors (see the C source for each one's math)."""
+def _blas_gemm(dtype: torch.dtype) -> int | None:
+    """The address of MKL's ``sgemm_`` / ``dgemm_`` inside torch (the GEMM ``torch.mm`` runs), or
+    None where torch is built without MKL or does not export it. Called from inside the kernels'
+    parallel region, MKL runs single-threaded on each thread's rows."""
+    if not torch.backends.mkl.is_available():
+        return None
+    try:
+        lib = ctypes.CDLL(str(Path(torch.__file__).parent / "lib" / "libtorch_cpu.so"))
+        return ctypes.cast(getattr(lib, {torch.float32: "sgemm_", torch.float64: "dgemm_"}[dtype]),
+                           ctypes.c_void_p).value
+    except (OSError, AttributeError):
+        return None
 
-    def __init__(self, library: Path):
+
+class FusedKernels:
+    """The compiled recursions, called on tensors' data pointers (see the C source for each one's
+    math). ``blas``: use torch's MKL GEMM inside the kernels where it exists (False: the kernels'
+    own GEMM loop, slower); ``threads``: the number of threads (default: ``torch.get_num_threads()``
+    at each call)."""
+
+    def __init__(self, library: Path, *, blas: bool = True, threads: int | None = None):
         self.library = library
+        self.threads = threads
         lib = ctypes.CDLL(str(library))
-        ptr, i64, f64 = ctypes.c_void_p, ctypes.c_long, ctypes.c_double
-        arg_types = {
-            "unroll_step": [ptr, ptr, ptr, ptr, f64, ptr, ptr, ptr, ptr, ptr, ptr, ptr, i64, i64],
-            "adjoint_step": [ptr] * 8 + [i64, i64],
-            "adjoint_reverse_step": [ptr] * 8 + [i64, i64],
-            "unroll_reverse_step": [ptr] * 8 + [i64, i64],
-            "stats_backward": [ptr] * 14 + [i64, i64],
-            "unroll_backward_finish": [ptr] * 9 + [i64, i64],
-        }
         self._fns = {}
-        for name in _NAMES:
+        for name, (args, _, _) in _KERNELS.items():
             for suffix in _SUFFIX.values():
                 fn = getattr(lib, f"{name}_{suffix}")
-                fn.argtypes, fn.restype = arg_types[name], None
+                fn.argtypes, fn.restype = args, None
                 self._fns[name, suffix] = fn
+        self._blas = {dtype: _blas_gemm(dtype) if blas else None for dtype in _SUFFIX}
 
     @staticmethod
     def supports(*tensors: torch.Tensor) -> bool:
@@ -254,9 +539,14 @@ class FusedKernels:
         return dtype in _SUFFIX and all(t.device.type == "cpu" and t.dtype == dtype and t.is_contiguous()
                                         for t in tensors)
 
-    def fn(self, name: str, dtype: torch.dtype):
-        """The raw ctypes function ``name`` for ``dtype`` (arguments: data pointers, or None for NULL)."""
-        return self._fns[name, _SUFFIX[dtype]]
+    def __call__(self, name: str, *args, dtype: torch.dtype, shape: tuple[int, ...]):
+        """Run kernel ``name`` for ``dtype`` on ``args`` (data pointers, None for NULL, or numbers)
+        and ``shape`` (``(H, B, D)`` for a recursion, ``(R, E, A)`` for the action encoder); the
+        GEMM and the thread count are appended here."""
+        _, gemm, rows_dim = _KERNELS[name]
+        threads = max(1, min(self.threads or torch.get_num_threads(), shape[rows_dim]))
+        tail = (self._blas[dtype], threads) if gemm else (threads,)
+        self._fns[name, _SUFFIX[dtype]](*args, *shape, *tail)
 
 
 _loaded: FusedKernels | None = None
