@@ -130,7 +130,7 @@ def _consts(p: _Params) -> _Consts:
         enc_w_c = enc_w - enc_w.mean(0, keepdim=True)
         # the transposes the recursions use are contiguous: the fused kernels read them as rows
         return _Consts(w_x.t().contiguous(), w_x, w_x_c, w_x_c.t().contiguous(), w_u.t(), w_u, w_u_c, w_u_c.t(),
-                       enc_w.t(), enc_w, enc_w_c, enc_w_c.t())
+                       enc_w.t().contiguous(), enc_w, enc_w_c, enc_w_c.t().contiguous())
 
 
 def _swish_grads(h: torch.Tensor):
@@ -172,9 +172,18 @@ def _action_encoder_adjoint(c: _Consts, grad_u, sa, na, kernels):
 def _action_encoder_backward(s: dict, c: _Consts, grad_bar, gamma_a, kernels):
     """The outer backward's start, from the plan gradient's cotangent ``grad_bar [R, A]`` back
     through :func:`_action_encoder_adjoint`: ``(ū [R, E] of grad_u, n̄_a, h̄_a so far, r̄_a [R, 1],
-    γ̄_a so far)``."""
+    γ̄_a so far, V̄ so far)``."""
     if kernels is not None:
-        return _action_encoder_backward_fused(kernels, s, c, grad_bar, gamma_a)
+        grad_u_bar, na_bar, ha_bar, r_a_bar, gamma_a_bar, enc_w_c_bar = _action_encoder_backward_fused(
+            kernels, s, c, grad_bar, gamma_a)
+    else:
+        grad_u_bar, na_bar, ha_bar, r_a_bar, gamma_a_bar = _action_encoder_backward_torch(s, c, grad_bar, gamma_a)
+        enc_w_c_bar = s["qa"].t() @ grad_bar
+    # the plan gradient is G = qa (C V): V̄ = C (qaᵀ Ḡ)
+    return grad_u_bar, na_bar, ha_bar, r_a_bar, gamma_a_bar, enc_w_c_bar - enc_w_c_bar.mean(0, keepdim=True)
+
+
+def _action_encoder_backward_torch(s: dict, c: _Consts, grad_bar, gamma_a):
     qa_bar = grad_bar @ c.enc_w_c_t
     na = s["na"]
     rho_a = (qa_bar * na).mean(-1, keepdim=True)
@@ -192,8 +201,8 @@ def _action_encoder_backward(s: dict, c: _Consts, grad_bar, gamma_a, kernels):
 
 def _action_encoder_backward_finish(s: dict, c: _Consts, ua_bar, ha_bar, na_bar, r_a_bar, gamma_a, gamma_a_bar,
                                     kernels):
-    """The outer backward's end, from ``ū`` of the transition's action half: ``(z̄_a [R, E], the
-    plan's cotangent [R, A], γ̄_a, β̄_a)``."""
+    """The outer backward's end, from ``ū`` of the transition's action half: ``(the plan's
+    cotangent [R, A], γ̄_a, β̄_a, V̄ and c̄ of za = a Vᵀ + c)``."""
     if kernels is not None:
         return _action_encoder_backward_finish_fused(kernels, s, c, ua_bar, ha_bar, na_bar, r_a_bar, gamma_a,
                                                      gamma_a_bar)
@@ -201,7 +210,7 @@ def _action_encoder_backward_finish(s: dict, c: _Consts, ua_bar, ha_bar, na_bar,
     ha_bar = ha_bar + ua_bar * s["d1a"]
     gamma_a_bar = gamma_a_bar + _rows_sum(ha_bar * na)
     za_bar = _layer_norm_input_grad(torch.addcmul(na_bar, ha_bar, gamma_a), r_a_bar, na, s["rstd_a"])
-    return za_bar, za_bar @ c.enc_w, gamma_a_bar, _rows_sum(ha_bar)
+    return za_bar @ c.enc_w, gamma_a_bar, _rows_sum(ha_bar), za_bar.t() @ s["a"], za_bar.sum(0)
 
 
 def _unroll(p: _Params, c: _Consts, pre, x0, masks, masks_f, hmin: int, kernels):
@@ -380,14 +389,14 @@ def _adjoint_reversed_with_statistics(s: dict, c: _Consts, q_bar, gamma, masks, 
 
 def _unroll_reversed_with_finish(s: dict, c: _Consts, x_bar, z_bar_stats, h_bar, gamma_bar, masks, masks_f,
                                  hmin: int, kernels):
-    """The unroll reversed and its finish: ``(z̄ [H, B, D], x̄0, γ̄, β̄)``."""
+    """The unroll reversed and its finish: ``(z̄ [H, B, D], x̄0, γ̄, β̄, b̄ = Σ z̄)``."""
     steps = s["n"].shape[0]
     if kernels is not None:
         return _unroll_reversed_fused(kernels, s, c, x_bar, z_bar_stats, h_bar, gamma_bar, masks_f, hmin)
     x_bars, k_all, x0_bar = _unroll_reversed(c, x_bar, z_bar_stats, s["n"], s["n_mean"], s["scale"], masks, hmin)
     step_masks = masks_f if hmin < steps else None
     z_bar, gamma_bar, beta_bar = _unroll_backward_finish(s, k_all, x_bars, h_bar, gamma_bar, step_masks)
-    return z_bar, x0_bar, gamma_bar, beta_bar
+    return z_bar, x0_bar, gamma_bar, beta_bar, _rows_sum(z_bar)
 
 
 # -- The same four recursions as fused CPU kernels ----------------------------------------------
@@ -445,13 +454,13 @@ def _unroll_reversed_fused(kernels, s: dict, c: _Consts, x_bar, z_bar_stats, h_b
     n = s["n"]
     steps, batch, latent_dim = n.shape
     z_bar, x0_bar = torch.empty_like(n), n.new_empty(batch, latent_dim)
-    beta_bar = torch.zeros_like(gamma_bar)
+    beta_bar, bias_bar = torch.zeros_like(gamma_bar), torch.zeros_like(gamma_bar)
     work = n.new_empty(3, batch, latent_dim)
     kernels("unroll_reversed", x_bar.contiguous().data_ptr(), z_bar_stats.data_ptr(), s["scale"].data_ptr(),
             n.data_ptr(), s["d1"].data_ptr(), h_bar.data_ptr(), c.w_x_c.data_ptr(), _mask_rows(masks_f, hmin, steps),
-            hmin, z_bar.data_ptr(), x0_bar.data_ptr(), gamma_bar.data_ptr(), beta_bar.data_ptr(), work.data_ptr(),
-            dtype=n.dtype, shape=n.shape)
-    return z_bar, x0_bar, gamma_bar, beta_bar
+            hmin, z_bar.data_ptr(), x0_bar.data_ptr(), gamma_bar.data_ptr(), beta_bar.data_ptr(), bias_bar.data_ptr(),
+            work.data_ptr(), dtype=n.dtype, shape=n.shape)
+    return z_bar, x0_bar, gamma_bar, beta_bar, bias_bar
 
 
 def _action_encoder_fused(kernels, p: _Params, c: _Consts, a):
@@ -460,7 +469,7 @@ def _action_encoder_fused(kernels, p: _Params, c: _Consts, a):
     ua, na, d1a, d2a, sa = (a.new_empty(rows, embed_dim) for _ in range(5))
     rstd_a = a.new_empty(rows, 1)
     params = [t.detach().contiguous() for t in (p.enc_b, p.enc_gamma, p.enc_beta)]
-    kernels("action_encoder", a.contiguous().data_ptr(), c.enc_w.data_ptr(), *(t.data_ptr() for t in params),
+    kernels("action_encoder", a.contiguous().data_ptr(), c.enc_w_t.data_ptr(), *(t.data_ptr() for t in params),
             p.enc_eps, ua.data_ptr(), na.data_ptr(), rstd_a.data_ptr(), d1a.data_ptr(), d2a.data_ptr(), sa.data_ptr(),
             dtype=a.dtype, shape=(rows, embed_dim, action_dim))
     return ua, na, rstd_a, d1a, d2a, sa
@@ -470,7 +479,7 @@ def _action_encoder_adjoint_fused(kernels, c: _Consts, grad_u, sa, na):
     (rows, embed_dim), action_dim = na.shape, c.enc_w.shape[1]
     gna, qa = torch.empty_like(na), torch.empty_like(na)
     ta, grad = na.new_empty(rows, 1), na.new_empty(rows, action_dim)
-    kernels("action_encoder_adjoint", grad_u.data_ptr(), sa.data_ptr(), na.data_ptr(), c.enc_w_c.data_ptr(),
+    kernels("action_encoder_adjoint", grad_u.data_ptr(), sa.data_ptr(), na.data_ptr(), c.enc_w_c_t.data_ptr(),
             gna.data_ptr(), ta.data_ptr(), qa.data_ptr(), grad.data_ptr(), dtype=na.dtype,
             shape=(rows, embed_dim, action_dim))
     return gna, ta, qa, grad
@@ -481,25 +490,30 @@ def _action_encoder_backward_fused(kernels, s: dict, c: _Consts, grad_bar, gamma
     (rows, embed_dim), action_dim = na.shape, c.enc_w.shape[1]
     grad_u_bar, na_bar, ha_bar = (torch.empty_like(na) for _ in range(3))
     r_a_bar, gamma_a_bar = na.new_empty(rows, 1), torch.zeros_like(gamma_a)
-    kernels("action_encoder_backward", grad_bar.contiguous().data_ptr(), c.enc_w_c.data_ptr(), na.data_ptr(),
+    enc_w_c_bar = torch.zeros_like(c.enc_w)
+    kernels("action_encoder_backward", grad_bar.contiguous().data_ptr(), c.enc_w_c_t.data_ptr(), na.data_ptr(),
             s["ta"].data_ptr(), s["gna"].data_ptr(), s["sa"].data_ptr(), s["grad_u"].data_ptr(), s["d1a"].data_ptr(),
-            s["d2a"].data_ptr(), s["rstd_a"].data_ptr(), gamma_a.contiguous().data_ptr(), grad_u_bar.data_ptr(),
-            na_bar.data_ptr(), ha_bar.data_ptr(), r_a_bar.data_ptr(), gamma_a_bar.data_ptr(), dtype=na.dtype,
-            shape=(rows, embed_dim, action_dim))
-    return grad_u_bar, na_bar, ha_bar, r_a_bar, gamma_a_bar
+            s["d2a"].data_ptr(), s["rstd_a"].data_ptr(), gamma_a.contiguous().data_ptr(), s["qa"].data_ptr(),
+            grad_u_bar.data_ptr(), na_bar.data_ptr(), ha_bar.data_ptr(), r_a_bar.data_ptr(), gamma_a_bar.data_ptr(),
+            enc_w_c_bar.data_ptr(), dtype=na.dtype, shape=(rows, embed_dim, action_dim))
+    return grad_u_bar, na_bar, ha_bar, r_a_bar, gamma_a_bar, enc_w_c_bar
 
 
 def _action_encoder_backward_finish_fused(kernels, s: dict, c: _Consts, ua_bar, ha_bar, na_bar, r_a_bar, gamma_a,
                                           gamma_a_bar):
     na = s["na"]
     (rows, embed_dim), action_dim = na.shape, c.enc_w.shape[1]
-    za_bar, plan_bar = torch.empty_like(na), na.new_empty(rows, action_dim)
-    beta_a_bar = torch.zeros_like(gamma_a_bar)
+    plan_bar = na.new_empty(rows, action_dim)
+    beta_a_bar, enc_b_bar = torch.zeros_like(gamma_a_bar), torch.zeros_like(gamma_a_bar)
+    enc_w_bar = torch.zeros_like(c.enc_w)
+    threads = kernels.threads or torch.get_num_threads()
+    work = na.new_empty(threads, embed_dim)
     kernels("action_encoder_backward_finish", ua_bar.contiguous().data_ptr(), s["d1a"].data_ptr(), ha_bar.data_ptr(),
             na_bar.data_ptr(), r_a_bar.data_ptr(), na.data_ptr(), s["rstd_a"].data_ptr(),
-            gamma_a.contiguous().data_ptr(), c.enc_w.data_ptr(), za_bar.data_ptr(), plan_bar.data_ptr(),
-            gamma_a_bar.data_ptr(), beta_a_bar.data_ptr(), dtype=na.dtype, shape=(rows, embed_dim, action_dim))
-    return za_bar, plan_bar, gamma_a_bar, beta_a_bar
+            gamma_a.contiguous().data_ptr(), c.enc_w_t.data_ptr(), s["a"].contiguous().data_ptr(), plan_bar.data_ptr(),
+            gamma_a_bar.data_ptr(), beta_a_bar.data_ptr(), enc_w_bar.data_ptr(), enc_b_bar.data_ptr(), work.data_ptr(),
+            dtype=na.dtype, shape=(rows, embed_dim, action_dim))
+    return plan_bar, gamma_a_bar, beta_a_bar, enc_w_bar, enc_b_bar
 
 
 class _InnerGradient(torch.autograd.Function):
@@ -532,9 +546,8 @@ class _InnerGradient(torch.autograd.Function):
         gamma_a, gamma = p.enc_gamma.detach(), p.gamma.detach()
         # -- the plan gradient G = qa @ (C V) --
         grad_bar = grad_bar.reshape(rows, action_dim)
-        enc_w_bar = s["qa"].t() @ grad_bar
-        enc_w_bar = enc_w_bar - enc_w_bar.mean(0, keepdim=True)
-        grad_u_bar, na_bar, ha_bar, r_a_bar, gamma_a_bar = _action_encoder_backward(s, c, grad_bar, gamma_a, kernels)
+        grad_u_bar, na_bar, ha_bar, r_a_bar, gamma_a_bar, enc_w_bar = _action_encoder_backward(
+            s, c, grad_bar, gamma_a, kernels)
         q_bar = (grad_u_bar @ c.w_u_c_t).view(steps, batch, latent_dim)
         w_u_bar = s["q"].view(rows, latent_dim).t() @ grad_u_bar
         w_u_bar = w_u_bar - w_u_bar.mean(0, keepdim=True)
@@ -550,20 +563,18 @@ class _InnerGradient(torch.autograd.Function):
         x_bar = g_bar * s["clamp_ok"]
         x_goal_bar = -x_bar
         # -- the unroll, reversed --
-        z_bar, x0_bar, gamma_bar, beta_bar = _unroll_reversed_with_finish(
+        z_bar, x0_bar, gamma_bar, beta_bar, bias_bar = _unroll_reversed_with_finish(
             s, c, x_bar, z_bar_stats, h_bar, gamma_bar, masks, masks_f, hmin, kernels)
         z_bar = z_bar.view(rows, latent_dim)
         w_x_bar2 = z_bar.t() @ s["x"].view(rows, latent_dim)
         w_x_bar = w_x_bar2 if w_x_bar is None else w_x_bar + w_x_bar2
-        bias_bar = z_bar.sum(0)
         # -- pre = swish(LN(a Vᵀ + c)) W_uᵀ + b --
         ua_bar = z_bar @ c.w_u
         w_u_bar = w_u_bar + z_bar.t() @ s["ua"]
-        za_bar, plan_bar, gamma_a_bar, beta_a_bar = _action_encoder_backward_finish(
+        plan_bar, gamma_a_bar, beta_a_bar, enc_w_bar2, enc_b_bar = _action_encoder_backward_finish(
             s, c, ua_bar, ha_bar, na_bar, r_a_bar, gamma_a, gamma_a_bar, kernels)
         plan_bar = plan_bar.view(steps, batch, action_dim)
-        enc_w_bar = enc_w_bar + za_bar.t() @ s["a"]
-        enc_b_bar = za_bar.sum(0)
+        enc_w_bar = enc_w_bar + enc_w_bar2
         weight_bar = torch.cat([w_x_bar, w_u_bar], dim=1)
         return (plan_bar, x0_bar, x_goal_bar, enc_w_bar, enc_b_bar, gamma_a_bar, beta_a_bar, weight_bar,
                 bias_bar, gamma_bar, beta_bar, None, None, None, None, None, None, None)

@@ -62,6 +62,12 @@ _PRELUDE = r"""
 #define PARALLEL_ROWS(B, threads) { const int tid = 0; const long b0 = 0, b1 = (B); (void)tid;
 #endif
 #define END_PARALLEL_ROWS }
+/* The loops over a row's D (or E) entries are marked for vectorisation: inside the outlined
+   parallel region gcc cannot prove the row pointers distinct, so it would not vectorise them
+   (sums are reductions; -ffast-math lets them be reassociated anyway). */
+#define DO_PRAGMA(...) _Pragma(#__VA_ARGS__)
+#define SIMD DO_PRAGMA(omp simd)
+#define SIMD_SUM(...) DO_PRAGMA(omp simd reduction(+:__VA_ARGS__))
 """
 
 _BODY = r"""
@@ -105,9 +111,9 @@ void FN(unroll)(const real_t* pre, const real_t* w_t, const real_t* gamma, const
       real_t* restrict z = work + b * D;
       const real_t* restrict pr = pre + o;
       real_t mean = 0, var = 0;
-      for (long i = 0; i < D; ++i) { z[i] += pr[i]; mean += z[i]; }
+      SIMD_SUM(mean) for (long i = 0; i < D; ++i) { z[i] += pr[i]; mean += z[i]; }
       mean /= (real_t)D;
-      for (long i = 0; i < D; ++i) { real_t c = z[i] - mean; var += c * c; }
+      SIMD_SUM(var) for (long i = 0; i < D; ++i) { real_t c = z[i] - mean; var += c * c; }
       var /= (real_t)D;
       const real_t r = (real_t)1 / SQRT(var + (real_t)eps);
       const real_t m = (masks && j >= hmin) ? masks[j * B + b] : (real_t)1;
@@ -117,8 +123,7 @@ void FN(unroll)(const real_t* pre, const real_t* w_t, const real_t* gamma, const
       real_t* restrict xn = x + o + B * D;
       real_t* restrict nr = n + o; real_t* restrict sr = scale + o;
       real_t* restrict d1r = d1 + o; real_t* restrict d2r = d2 + o;
-      _Pragma("omp simd")  /* vectorised, exp from libmvec */
-      for (long i = 0; i < D; ++i) {
+      SIMD for (long i = 0; i < D; ++i) {  /* exp from libmvec */
         const real_t nn = (z[i] - mean) * r;
         const real_t h = gamma[i] * nn + beta[i];
         const real_t s = (real_t)1 / ((real_t)1 + EXP(-h));
@@ -152,10 +157,12 @@ void FN(adjoint)(const real_t* g_T, const real_t* n, const real_t* scale, const 
       const real_t* restrict sr = scale + o; const real_t* restrict nr = n + o;
       real_t* restrict gr = g + o; real_t* restrict qr = q + o;
       real_t acc = 0;
-      for (long i = 0; i < D; ++i) { const real_t gn = src[i] * sr[i]; gr[i] = src[i]; qr[i] = gn; acc += gn * nr[i]; }
+      SIMD_SUM(acc) for (long i = 0; i < D; ++i) {
+        const real_t gn = src[i] * sr[i]; gr[i] = src[i]; qr[i] = gn; acc += gn * nr[i];
+      }
       const real_t tt = acc / (real_t)D;
       t[j * B + b] = tt;
-      for (long i = 0; i < D; ++i) qr[i] -= nr[i] * tt;
+      SIMD for (long i = 0; i < D; ++i) qr[i] -= nr[i] * tt;
     }
     if (j > 0) FN(gemm)(blas, b1 - b0, D, D, q + (j * B + b0) * D, w_c, work + b0 * D);
   }
@@ -174,7 +181,7 @@ void FN(adjoint_reversed)(const real_t* q_bar, const real_t* n, const real_t* sc
                           const real_t* d2, const real_t* rstd, const real_t* gamma, real_t* g_bar, real_t* h_bar,
                           real_t* z_stats, real_t* gamma_bar, real_t* work, long H, long B, long D,
                           const void* blas, int threads) {
-  real_t* partial = calloc((size_t)(threads > 0 ? threads : 1) * D, sizeof(real_t));
+  real_t* partial = calloc((size_t)threads * D, sizeof(real_t));
   PARALLEL_ROWS(B, threads)
   real_t* restrict gamma_part = partial + tid * D;
   for (long j = 0; j < H; ++j) {
@@ -185,22 +192,22 @@ void FN(adjoint_reversed)(const real_t* q_bar, const real_t* n, const real_t* sc
       const real_t* restrict qbar = q_bar + o;
       const real_t* restrict nr = n + o; const real_t* restrict sr = scale + o;
       real_t acc = 0;
-      if (j == 0) for (long i = 0; i < D; ++i) { qb[i] = qbar[i]; acc += qb[i] * nr[i]; }
-      else for (long i = 0; i < D; ++i) { qb[i] += qbar[i]; acc += qb[i] * nr[i]; }
+      if (j == 0) { SIMD_SUM(acc) for (long i = 0; i < D; ++i) { qb[i] = qbar[i]; acc += qb[i] * nr[i]; } }
+      else { SIMD_SUM(acc) for (long i = 0; i < D; ++i) { qb[i] += qbar[i]; acc += qb[i] * nr[i]; } }
       const real_t rh = acc / (real_t)D;
       const real_t m = masks ? masks[row] : (real_t)1;
       const int keep = j > 0 && j >= hmin && m == (real_t)0;
       const real_t* restrict gp = g_bar + o;
       real_t* restrict go = g_bar + o + B * D;
-      for (long i = 0; i < D; ++i) qb[i] -= nr[i] * rh;  /* qb is gn_bar from here */
-      if (keep) for (long i = 0; i < D; ++i) go[i] = gp[i];
-      else for (long i = 0; i < D; ++i) go[i] = qb[i] * sr[i];
+      SIMD for (long i = 0; i < D; ++i) qb[i] -= nr[i] * rh;  /* qb is gn_bar from here */
+      if (keep) { SIMD for (long i = 0; i < D; ++i) go[i] = gp[i]; }
+      else { SIMD for (long i = 0; i < D; ++i) go[i] = qb[i] * sr[i]; }
       /* the statistics path of step j */
       const real_t tt = t[row], rs = rstd[row];
       const real_t* restrict gg = g + o; const real_t* restrict d1r = d1 + o; const real_t* restrict d2r = d2 + o;
       real_t* restrict hb = h_bar + o; real_t* restrict zs = z_stats + o;
       real_t r_bar = 0, sum_nb = 0, sum_nbn = 0;
-      for (long i = 0; i < D; ++i) {
+      SIMD_SUM(r_bar, sum_nb, sum_nbn) for (long i = 0; i < D; ++i) {
         const real_t gb = qb[i], nn = nr[i];
         real_t nb = -((gb + nn * rh) * tt + gg[i] * sr[i] * rh);
         const real_t sb = gb * gg[i] * m;
@@ -214,7 +221,7 @@ void FN(adjoint_reversed)(const real_t* q_bar, const real_t* n, const real_t* sc
         sum_nb += nb; sum_nbn += nb * nn;
       }
       const real_t mean_nb = sum_nb / (real_t)D, proj = sum_nbn / (real_t)D, coef = r_bar * rs * rs / (real_t)D;
-      for (long i = 0; i < D; ++i) zs[i] = (zs[i] - mean_nb - nr[i] * proj) * rs - nr[i] * coef;
+      SIMD for (long i = 0; i < D; ++i) zs[i] = (zs[i] - mean_nb - nr[i] * proj) * rs - nr[i] * coef;
     }
   }
   END_PARALLEL_ROWS
@@ -228,15 +235,17 @@ void FN(adjoint_reversed)(const real_t* q_bar, const real_t* n, const real_t* sc
    new = k_{j+1} (C W_x), held past step j+1's horizon); e = z_stats_j + x_bar scale_j,
    tau = sum(x_bar scale_j n_j) / D, k = e - n_j tau; z_bar_j = k - mean(k);
    h_all = h_bar_j + x_bar swish'_j m_j: gamma_bar += h_all n_j, beta_bar += h_all. Finally
-   x0_bar = (m_0 ? k_0 (C W_x) : x_bar entering step 0). gamma_bar and beta_bar are added into. */
+   x0_bar = (m_0 ? k_0 (C W_x) : x_bar entering step 0). gamma_bar, beta_bar and bias_bar (the sum of
+   z_bar over rows) are added into. */
 void FN(unroll_reversed)(const real_t* x_bar_T, const real_t* z_stats, const real_t* scale, const real_t* n,
                          const real_t* d1, const real_t* h_bar, const real_t* w_c, const real_t* masks, long hmin,
-                         real_t* z_bar, real_t* x0_bar, real_t* gamma_bar, real_t* beta_bar, real_t* work,
-                         long H, long B, long D, const void* blas, int threads) {
-  real_t* partial = calloc((size_t)(threads > 0 ? threads : 1) * 2 * D, sizeof(real_t));
+                         real_t* z_bar, real_t* x0_bar, real_t* gamma_bar, real_t* beta_bar, real_t* bias_bar,
+                         real_t* work, long H, long B, long D, const void* blas, int threads) {
+  real_t* partial = calloc((size_t)threads * 3 * D, sizeof(real_t));
   PARALLEL_ROWS(B, threads)
-  real_t* restrict gamma_part = partial + tid * 2 * D;
+  real_t* restrict gamma_part = partial + tid * 3 * D;
   real_t* restrict beta_part = gamma_part + D;
+  real_t* restrict bias_part = gamma_part + 2 * D;
   /* work rows: [0, B) the GEMM's output, [B, 2B) x_bar of the current step, [2B, 3B) k */
   real_t* new_ = work; real_t* xcur = work + B * D; real_t* kbuf = work + 2 * B * D;
   for (long j = H - 1; j >= 0; --j) {
@@ -251,13 +260,14 @@ void FN(unroll_reversed)(const real_t* x_bar_T, const real_t* z_stats, const rea
       real_t* restrict kr = kbuf + b * D; real_t* restrict zb = z_bar + o;
       const real_t m = masks ? masks[row] : (real_t)1;
       real_t acc = 0;
-      for (long i = 0; i < D; ++i) { const real_t xs = xr[i] * sr[i]; kr[i] = zs[i] + xs; acc += xs * nr[i]; }
+      SIMD_SUM(acc) for (long i = 0; i < D; ++i) { const real_t xs = xr[i] * sr[i]; kr[i] = zs[i] + xs; acc += xs * nr[i]; }
       const real_t tau = acc / (real_t)D;
       real_t sum_k = 0;
-      for (long i = 0; i < D; ++i) { kr[i] -= nr[i] * tau; sum_k += kr[i]; }
+      SIMD_SUM(sum_k) for (long i = 0; i < D; ++i) { kr[i] -= nr[i] * tau; sum_k += kr[i]; }
       const real_t mean_k = sum_k / (real_t)D;
-      for (long i = 0; i < D; ++i) {
+      SIMD for (long i = 0; i < D; ++i) {
         zb[i] = kr[i] - mean_k;
+        bias_part[i] += zb[i];
         const real_t ha = hb[i] + xr[i] * d1r[i] * m;
         gamma_part[i] += ha * nr[i];
         beta_part[i] += ha;
@@ -270,15 +280,19 @@ void FN(unroll_reversed)(const real_t* x_bar_T, const real_t* z_stats, const rea
     for (long i = 0; i < D; ++i) x0_bar[b * D + i] = hold ? xcur[b * D + i] : new_[b * D + i];
   }
   END_PARALLEL_ROWS
-  for (int p = 0; p < threads; ++p)
-    for (long i = 0; i < D; ++i) { gamma_bar[i] += partial[p * 2 * D + i]; beta_bar[i] += partial[p * 2 * D + D + i]; }
+  for (int p = 0; p < threads; ++p)  /* a fixed order: the same sums for the same thread count */
+    for (long i = 0; i < D; ++i) {
+      gamma_bar[i] += partial[p * 3 * D + i];
+      beta_bar[i] += partial[p * 3 * D + D + i];
+      bias_bar[i] += partial[p * 3 * D + 2 * D + i];
+    }
   free(partial);
 }
 
 /* The action encoder u = swish(LN(a V^T + c)) over all R = H B rows (a [R, A], V [E, A]), and what
    its adjoint and backward need: ua, na = LN's normalised input, rstd_a [R], swish' and swish'' of
    ha = gamma_a na + beta_a, and sa = swish'(ha) gamma_a rstd_a. */
-void FN(action_encoder)(const real_t* a, const real_t* V, const real_t* c, const real_t* gamma, const real_t* beta,
+void FN(action_encoder)(const real_t* a, const real_t* Vt, const real_t* c, const real_t* gamma, const real_t* beta,
                         double eps, real_t* ua, real_t* na, real_t* rstd, real_t* d1, real_t* d2, real_t* sa,
                         long R, long E, long A, int threads) {
   PARALLEL_ROWS(R, threads)
@@ -286,20 +300,17 @@ void FN(action_encoder)(const real_t* a, const real_t* V, const real_t* c, const
     const real_t* restrict ar = a + r * A;
     real_t* restrict nr = na + r * E;
     real_t mean = 0, var = 0;
-    for (long i = 0; i < E; ++i) {
-      real_t z = c[i];
-      for (long k = 0; k < A; ++k) z += ar[k] * V[i * A + k];
-      nr[i] = z; mean += z;
-    }
+    SIMD for (long i = 0; i < E; ++i) nr[i] = c[i];
+    for (long k = 0; k < A; ++k) { SIMD for (long i = 0; i < E; ++i) nr[i] += ar[k] * Vt[k * E + i]; }
+    SIMD_SUM(mean) for (long i = 0; i < E; ++i) mean += nr[i];
     mean /= (real_t)E;
-    for (long i = 0; i < E; ++i) { const real_t d = nr[i] - mean; var += d * d; }
+    SIMD_SUM(var) for (long i = 0; i < E; ++i) { const real_t d = nr[i] - mean; var += d * d; }
     var /= (real_t)E;
     const real_t rs = (real_t)1 / SQRT(var + (real_t)eps);
     rstd[r] = rs;
     real_t* restrict ur = ua + r * E; real_t* restrict d1r = d1 + r * E;
     real_t* restrict d2r = d2 + r * E; real_t* restrict sr = sa + r * E;
-    _Pragma("omp simd")
-    for (long i = 0; i < E; ++i) {
+    SIMD for (long i = 0; i < E; ++i) {
       const real_t nn = (nr[i] - mean) * rs;
       const real_t h = gamma[i] * nn + beta[i];
       const real_t s = (real_t)1 / ((real_t)1 + EXP(-h));
@@ -316,8 +327,8 @@ void FN(action_encoder)(const real_t* a, const real_t* V, const real_t* c, const
 }
 
 /* Back through the action encoder, given grad_u = Q (C W_u) [R, E]: gna = grad_u sa,
-   ta = mean(gna na), qa = gna - na ta, and the plan gradient grad = qa (C V) [R, A] (Vc = C V). */
-void FN(action_encoder_adjoint)(const real_t* grad_u, const real_t* sa, const real_t* na, const real_t* Vc,
+   ta = mean(gna na), qa = gna - na ta, and the plan gradient grad = qa (C V) [R, A] (VcT = (C V)^T [A, E]). */
+void FN(action_encoder_adjoint)(const real_t* grad_u, const real_t* sa, const real_t* na, const real_t* VcT,
                                 real_t* gna, real_t* ta, real_t* qa, real_t* grad, long R, long E, long A,
                                 int threads) {
   PARALLEL_ROWS(R, threads)
@@ -326,13 +337,13 @@ void FN(action_encoder_adjoint)(const real_t* grad_u, const real_t* sa, const re
     const real_t* restrict nr = na + r * E;
     real_t* restrict gr = gna + r * E; real_t* restrict qr = qa + r * E;
     real_t acc = 0;
-    for (long i = 0; i < E; ++i) { gr[i] = gu[i] * sr[i]; acc += gr[i] * nr[i]; }
+    SIMD_SUM(acc) for (long i = 0; i < E; ++i) { gr[i] = gu[i] * sr[i]; acc += gr[i] * nr[i]; }
     const real_t tt = acc / (real_t)E;
     ta[r] = tt;
-    for (long i = 0; i < E; ++i) qr[i] = gr[i] - nr[i] * tt;
+    SIMD for (long i = 0; i < E; ++i) qr[i] = gr[i] - nr[i] * tt;
     for (long k = 0; k < A; ++k) {
       real_t g = 0;
-      for (long i = 0; i < E; ++i) g += qr[i] * Vc[i * A + k];
+      SIMD_SUM(g) for (long i = 0; i < E; ++i) g += qr[i] * VcT[k * E + i];
       grad[r * A + k] = g;
     }
   }
@@ -343,28 +354,28 @@ void FN(action_encoder_adjoint)(const real_t* grad_u, const real_t* sa, const re
    qa_bar = grad_bar (C V)^T; rho = mean(qa_bar na); gna_bar = qa_bar - na rho;
    na_bar = -(qa_bar ta + gna rho); grad_u_bar = gna_bar sa; sa_bar = gna_bar grad_u;
    tmp = sa_bar swish'; gamma_bar += tmp rstd (added into); r_bar = sum(tmp gamma);
-   ha_bar = sa_bar gamma rstd swish''. */
-void FN(action_encoder_backward)(const real_t* grad_bar, const real_t* Vc, const real_t* na, const real_t* ta,
+   ha_bar = sa_bar gamma rstd swish''; Vc_bar += qa^T grad_bar [E, A] (added into). */
+void FN(action_encoder_backward)(const real_t* grad_bar, const real_t* VcT, const real_t* na, const real_t* ta,
                                  const real_t* gna, const real_t* sa, const real_t* grad_u, const real_t* d1,
-                                 const real_t* d2, const real_t* rstd, const real_t* gamma, real_t* grad_u_bar,
-                                 real_t* na_bar, real_t* ha_bar, real_t* r_bar, real_t* gamma_bar, long R, long E,
-                                 long A, int threads) {
-  real_t* partial = calloc((size_t)threads * E, sizeof(real_t));
+                                 const real_t* d2, const real_t* rstd, const real_t* gamma, const real_t* qa,
+                                 real_t* grad_u_bar, real_t* na_bar, real_t* ha_bar, real_t* r_bar,
+                                 real_t* gamma_bar, real_t* Vc_bar, long R, long E, long A, int threads) {
+  const long part = E + E * A;
+  real_t* partial = calloc((size_t)threads * part, sizeof(real_t));
   PARALLEL_ROWS(R, threads)
-  real_t* restrict gamma_part = partial + tid * E;
+  real_t* restrict gamma_part = partial + tid * part;
+  real_t* restrict vc_part = gamma_part + E;
   for (long r = b0; r < b1; ++r) {
     const long o = r * E;
     const real_t* restrict gb = grad_bar + r * A;
     real_t* restrict qb = grad_u_bar + o;  /* holds qa_bar until overwritten below */
     real_t acc = 0;
-    for (long i = 0; i < E; ++i) {
-      real_t v = 0;
-      for (long k = 0; k < A; ++k) v += gb[k] * Vc[i * A + k];
-      qb[i] = v; acc += v * na[o + i];
-    }
+    SIMD for (long i = 0; i < E; ++i) qb[i] = 0;
+    for (long k = 0; k < A; ++k) { SIMD for (long i = 0; i < E; ++i) qb[i] += gb[k] * VcT[k * E + i]; }
+    SIMD_SUM(acc) for (long i = 0; i < E; ++i) acc += qb[i] * na[o + i];
     const real_t rho = acc / (real_t)E, tt = ta[r], rs = rstd[r];
     real_t rb = 0;
-    for (long i = 0; i < E; ++i) {
+    SIMD_SUM(rb) for (long i = 0; i < E; ++i) {
       const real_t nn = na[o + i], q = qb[i];
       const real_t gnb = q - nn * rho;
       na_bar[o + i] = -(q * tt + gna[o + i] * rho);
@@ -376,30 +387,39 @@ void FN(action_encoder_backward)(const real_t* grad_bar, const real_t* Vc, const
       qb[i] = gnb * sa[o + i];
     }
     r_bar[r] = rb;
+    for (long k = 0; k < A; ++k)  /* vc_part is [A, E]: the loop over i vectorises */
+      SIMD for (long i = 0; i < E; ++i) vc_part[k * E + i] += qa[o + i] * gb[k];
   }
   END_PARALLEL_ROWS
-  for (int p = 0; p < threads; ++p)
-    for (long i = 0; i < E; ++i) gamma_bar[i] += partial[p * E + i];
+  for (int p = 0; p < threads; ++p) {
+    for (long i = 0; i < E; ++i) gamma_bar[i] += partial[p * part + i];
+    for (long i = 0; i < E; ++i)
+      for (long k = 0; k < A; ++k) Vc_bar[i * A + k] += partial[p * part + E + k * E + i];
+  }
   free(partial);
 }
 
 /* The outer backward's end, given ua_bar = z_bar W_u [R, E]: h = ha_bar + ua_bar swish';
    gamma_bar += h na, beta_bar += h (added into); za_bar = the LayerNorm input gradient of
-   (na_bar + h gamma, r_bar); plan_bar = za_bar V [R, A]. */
+   (na_bar + h gamma, r_bar); plan_bar = za_bar V [R, A]; V_bar += za_bar^T a [E, A] and c_bar += za_bar
+   (summed over rows; added into). */
 void FN(action_encoder_backward_finish)(const real_t* ua_bar, const real_t* d1, const real_t* ha_bar,
                                         const real_t* na_bar, const real_t* r_bar, const real_t* na,
-                                        const real_t* rstd, const real_t* gamma, const real_t* V, real_t* za_bar,
-                                        real_t* plan_bar, real_t* gamma_bar, real_t* beta_bar, long R, long E,
-                                        long A, int threads) {
-  real_t* partial = calloc((size_t)threads * 2 * E, sizeof(real_t));
+                                        const real_t* rstd, const real_t* gamma, const real_t* Vt, const real_t* a,
+                                        real_t* plan_bar, real_t* gamma_bar, real_t* beta_bar, real_t* V_bar,
+                                        real_t* c_bar, real_t* work, long R, long E, long A, int threads) {
+  const long part = 3 * E + E * A;
+  real_t* partial = calloc((size_t)threads * part, sizeof(real_t));
   PARALLEL_ROWS(R, threads)
-  real_t* restrict gamma_part = partial + tid * 2 * E;
+  real_t* restrict gamma_part = partial + tid * part;
   real_t* restrict beta_part = gamma_part + E;
+  real_t* restrict c_part = gamma_part + 2 * E;
+  real_t* restrict v_part = gamma_part + 3 * E;
+  real_t* restrict zb = work + tid * E;  /* za_bar of the current row */
   for (long r = b0; r < b1; ++r) {
     const long o = r * E;
-    real_t* restrict zb = za_bar + o;
     real_t sum_nb = 0, sum_nbn = 0;
-    for (long i = 0; i < E; ++i) {
+    SIMD_SUM(sum_nb, sum_nbn) for (long i = 0; i < E; ++i) {
       const real_t h = ha_bar[o + i] + ua_bar[o + i] * d1[o + i], nn = na[o + i];
       gamma_part[i] += h * nn;
       beta_part[i] += h;
@@ -408,16 +428,26 @@ void FN(action_encoder_backward_finish)(const real_t* ua_bar, const real_t* d1, 
     }
     const real_t rs = rstd[r], mean_nb = sum_nb / (real_t)E, proj = sum_nbn / (real_t)E;
     const real_t coef = r_bar[r] * rs * rs / (real_t)E;
-    for (long i = 0; i < E; ++i) zb[i] = (zb[i] - mean_nb - na[o + i] * proj) * rs - na[o + i] * coef;
+    const real_t* restrict ar = a + r * A;
+    SIMD for (long i = 0; i < E; ++i) {
+      zb[i] = (zb[i] - mean_nb - na[o + i] * proj) * rs - na[o + i] * coef;
+      c_part[i] += zb[i];
+    }
+    for (long k = 0; k < A; ++k)  /* v_part is [A, E]: the loop over i vectorises */
+      SIMD for (long i = 0; i < E; ++i) v_part[k * E + i] += zb[i] * ar[k];
     for (long k = 0; k < A; ++k) {
       real_t v = 0;
-      for (long i = 0; i < E; ++i) v += zb[i] * V[i * A + k];
+      SIMD_SUM(v) for (long i = 0; i < E; ++i) v += zb[i] * Vt[k * E + i];
       plan_bar[r * A + k] = v;
     }
   }
   END_PARALLEL_ROWS
-  for (int p = 0; p < threads; ++p)
-    for (long i = 0; i < E; ++i) { gamma_bar[i] += partial[p * 2 * E + i]; beta_bar[i] += partial[p * 2 * E + E + i]; }
+  for (int p = 0; p < threads; ++p) {
+    const real_t* q = partial + p * part;
+    for (long i = 0; i < E; ++i) { gamma_bar[i] += q[i]; beta_bar[i] += q[E + i]; c_bar[i] += q[2 * E + i]; }
+    for (long i = 0; i < E; ++i)
+      for (long k = 0; k < A; ++k) V_bar[i * A + k] += q[3 * E + k * E + i];
+  }
   free(partial);
 }
 """
@@ -436,11 +466,11 @@ _KERNELS = {
     "unroll": ([_P] * 4 + [_D, _P, _L] + [_P] * 7 + [_L] * 3 + [_P, _I], True, 1),
     "adjoint": ([_P] * 5 + [_L] + [_P] * 4 + [_L] * 3 + [_P, _I], True, 1),
     "adjoint_reversed": ([_P] * 5 + [_L] + [_P] * 11 + [_L] * 3 + [_P, _I], True, 1),
-    "unroll_reversed": ([_P] * 8 + [_L] + [_P] * 5 + [_L] * 3 + [_P, _I], True, 1),
+    "unroll_reversed": ([_P] * 8 + [_L] + [_P] * 6 + [_L] * 3 + [_P, _I], True, 1),
     "action_encoder": ([_P] * 5 + [_D] + [_P] * 6 + [_L] * 3 + [_I], False, 0),
     "action_encoder_adjoint": ([_P] * 8 + [_L] * 3 + [_I], False, 0),
-    "action_encoder_backward": ([_P] * 16 + [_L] * 3 + [_I], False, 0),
-    "action_encoder_backward_finish": ([_P] * 13 + [_L] * 3 + [_I], False, 0),
+    "action_encoder_backward": ([_P] * 18 + [_L] * 3 + [_I], False, 0),
+    "action_encoder_backward_finish": ([_P] * 16 + [_L] * 3 + [_I], False, 0),
 }
 _SUFFIX = {torch.float32: "f32", torch.float64: "f64"}
 
