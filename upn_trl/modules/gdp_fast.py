@@ -126,10 +126,11 @@ def _consts(p: _Params) -> _Consts:
     with torch.no_grad():
         w_x, w_u, enc_w = p.w_x.detach(), p.w_u.detach(), p.enc_w.detach()
         w_x_c = (w_x - w_x.mean(0, keepdim=True)).contiguous()
-        w_u_c = w_u - w_u.mean(0, keepdim=True)
+        w_u_c = (w_u - w_u.mean(0, keepdim=True)).contiguous()
         enc_w_c = enc_w - enc_w.mean(0, keepdim=True)
         # the transposes the recursions use are contiguous: the fused kernels read them as rows
-        return _Consts(w_x.t().contiguous(), w_x, w_x_c, w_x_c.t().contiguous(), w_u.t(), w_u, w_u_c, w_u_c.t(),
+        return _Consts(w_x.t().contiguous(), w_x, w_x_c, w_x_c.t().contiguous(), w_u.t().contiguous(),
+                       w_u.contiguous(), w_u_c, w_u_c.t().contiguous(),
                        enc_w.t().contiguous(), enc_w, enc_w_c, enc_w_c.t().contiguous())
 
 
@@ -213,13 +214,16 @@ def _action_encoder_backward_finish(s: dict, c: _Consts, ua_bar, ha_bar, na_bar,
     return za_bar @ c.enc_w, gamma_a_bar, _rows_sum(ha_bar), za_bar.t() @ s["a"], za_bar.sum(0)
 
 
-def _unroll(p: _Params, c: _Consts, pre, x0, masks, masks_f, hmin: int, kernels):
-    """The forward unroll from ``x0`` [B, D] with ``pre[j] = W_u u_j + b`` [H, B, D], and what the
+def _unroll(p: _Params, c: _Consts, ua, x0, masks, masks_f, hmin: int, kernels):
+    """The forward unroll from ``x0`` [B, D] with the action encodings ``ua`` [H, B, E], and what the
     adjoint needs from it, batched over steps: ``(x [H, B, D] (the latent before each step), the
     final latent, n, rstd [H, B, 1], swish', swish'', scale)`` (see the module docstring)."""
-    steps, batch, latent_dim = pre.shape
     if kernels is not None:
-        return _unroll_fused(kernels, p, c, pre, x0, masks_f, hmin)
+        return _unroll_fused(kernels, p, c, ua, x0, masks_f, hmin)
+    steps, batch, embed_dim = ua.shape
+    latent_dim = x0.shape[-1]
+    # the action half of the transition, W_u u_j + b, for all steps in one GEMM
+    pre = torch.addmm(p.bias, ua.reshape(-1, embed_dim), c.w_u_t).view(steps, batch, latent_dim)
     latent = x0
     xs, zs, hs, means, rstds = [], [], [], [], []
     for j, pre_j in enumerate(pre.unbind(0)):
@@ -244,8 +248,9 @@ def _unroll(p: _Params, c: _Consts, pre, x0, masks, masks_f, hmin: int, kernels)
 
 def _adjoint(c: _Consts, g, n, n_mean, scale, masks, masks_f, hmin: int, kernels):
     """The adjoint recursion from ``g = dL/dx_T``, backward in time: ``(g, q [H, B, D], t [H, B, 1])``
-    per step (``g_j`` the cotangent entering step j)."""
-    steps = n.shape[0]
+    per step (``g_j`` the cotangent entering step j), and ``∂L/∂u = Q (C W_u)`` [H B, E] of the
+    action encodings."""
+    steps, batch, latent_dim = n.shape
     if kernels is not None:
         return _adjoint_fused(kernels, c, g, n, scale, masks_f, hmin)
     n_mean_l, n_l, scale_l = n_mean.unbind(0), n.unbind(0), scale.unbind(0)
@@ -259,7 +264,8 @@ def _adjoint(c: _Consts, g, n, n_mean, scale, masks, masks_f, hmin: int, kernels
             break  # dL/dx0 is not needed for the plan
         step = q @ c.w_x_c
         g = step if j < hmin else torch.lerp(g, step, masks[j])
-    return torch.stack(gs), torch.stack(qs), torch.stack(ts)
+    q_all = torch.stack(qs)
+    return torch.stack(gs), q_all, torch.stack(ts), q_all.view(steps * batch, latent_dim) @ c.w_u_c
 
 
 def _inner_gradient(p: _Params, c: _Consts, plan, x0, x_goal, masks, masks_f, hmin: int, huber_delta: float,
@@ -270,20 +276,18 @@ def _inner_gradient(p: _Params, c: _Consts, plan, x0, x_goal, masks, masks_f, hm
     ``[H, B, 1]``. ``kernels``: the fused recursions (:mod:`upn_trl.modules.gdp_kernels`), or None
     for torch ops."""
     steps, batch, action_dim = plan.shape
-    latent_dim = c.w_u.shape[0]
-    # Action encoder and the action half of the transition, for all steps at once.
+    # The action encoder, for all steps at once.
     a = plan.reshape(steps * batch, action_dim)
     ua, na, rstd_a, d1a, d2a, sa = _action_encoder(p, c, a, kernels)
-    pre = torch.addmm(p.bias, ua, c.w_u_t).view(steps, batch, latent_dim)
-    # Unroll: addmm, LayerNorm (mean and 1/σ come with it), swish, and the hold past the horizon.
-    x, latent, n, rstd, d1, d2, scale = _unroll(p, c, pre, x0, masks, masks_f, hmin, kernels)
+    # Unroll: the transition's GEMMs, LayerNorm (mean and 1/σ come with it), swish, and the hold past
+    # the horizon.
+    x, latent, n, rstd, d1, d2, scale = _unroll(p, c, ua.view(steps, batch, -1), x0, masks, masks_f, hmin, kernels)
     # Adjoint: dL/dx_T of the summed Huber loss is the clamped residual.
     residual = latent - x_goal
-    n_mean = None if kernels is not None else n / latent_dim  # the fused kernels use n itself
-    g_all, q_all, t_all = _adjoint(c, residual.clamp(-huber_delta, huber_delta), n, n_mean, scale, masks, masks_f,
-                                   hmin, kernels)
-    # Back through the action half of the transition and the action encoder, all steps at once.
-    grad_u = q_all.view(steps * batch, latent_dim) @ c.w_u_c
+    n_mean = None if kernels is not None else n / n.shape[-1]  # the fused kernels use n itself
+    g_all, q_all, t_all, grad_u = _adjoint(c, residual.clamp(-huber_delta, huber_delta), n, n_mean, scale, masks,
+                                           masks_f, hmin, kernels)
+    # Back through the action encoder, all steps at once.
     gna, ta, qa, grad = _action_encoder_adjoint(c, grad_u, sa, na, kernels)
     grad = grad.view(steps, batch, action_dim)
     saved = dict(
@@ -376,12 +380,15 @@ def _unroll_reversed(c: _Consts, x_bar, z_bar_stats, n, n_mean, scale, masks, hm
     return torch.stack(x_bars), torch.stack(ks), x_bar
 
 
-def _adjoint_reversed_with_statistics(s: dict, c: _Consts, q_bar, gamma, masks, masks_f, hmin: int, kernels):
-    """The adjoint reversed and the statistics backward: ``(ḡ entering steps 1..H-1, ḡ after the
-    last step, h̄, z̄ of the statistics path, γ̄ so far)``."""
-    steps = q_bar.shape[0]
+def _adjoint_reversed_with_statistics(s: dict, c: _Consts, grad_u_bar, gamma, masks, masks_f, hmin: int,
+                                      kernels):
+    """From ``ū`` [H B, E] (the cotangent of the adjoint's ``∂L/∂u``), the adjoint reversed and the
+    statistics backward: ``(ḡ entering steps 1..H-1, ḡ after the last step, h̄, z̄ of the statistics
+    path, γ̄ so far)``."""
+    steps, batch, latent_dim = s["n"].shape
     if kernels is not None:
-        return _adjoint_reversed_fused(kernels, s, c, q_bar, gamma, masks_f, hmin)
+        return _adjoint_reversed_fused(kernels, s, c, grad_u_bar, gamma, masks_f, hmin)
+    q_bar = (grad_u_bar @ c.w_u_c_t).view(steps, batch, latent_dim)
     gn_bar_all, rho_all, g_bars, g_bar = _adjoint_reversed(c, q_bar, s["n"], s["n_mean"], s["scale"], masks, hmin)
     step_masks = masks_f if hmin < steps else None
     return (g_bars, g_bar, *_statistics_backward(s, gn_bar_all, rho_all, gamma, step_masks))
@@ -389,14 +396,16 @@ def _adjoint_reversed_with_statistics(s: dict, c: _Consts, q_bar, gamma, masks, 
 
 def _unroll_reversed_with_finish(s: dict, c: _Consts, x_bar, z_bar_stats, h_bar, gamma_bar, masks, masks_f,
                                  hmin: int, kernels):
-    """The unroll reversed and its finish: ``(z̄ [H, B, D], x̄0, γ̄, β̄, b̄ = Σ z̄)``."""
-    steps = s["n"].shape[0]
+    """The unroll reversed and its finish: ``(z̄ [H B, D], ū = z̄ W_u [H B, E] (the action encodings'
+    cotangent), x̄0, γ̄, β̄, b̄ = Σ z̄)``."""
+    steps, batch, latent_dim = s["n"].shape
     if kernels is not None:
         return _unroll_reversed_fused(kernels, s, c, x_bar, z_bar_stats, h_bar, gamma_bar, masks_f, hmin)
     x_bars, k_all, x0_bar = _unroll_reversed(c, x_bar, z_bar_stats, s["n"], s["n_mean"], s["scale"], masks, hmin)
     step_masks = masks_f if hmin < steps else None
     z_bar, gamma_bar, beta_bar = _unroll_backward_finish(s, k_all, x_bars, h_bar, gamma_bar, step_masks)
-    return z_bar, x0_bar, gamma_bar, beta_bar, _rows_sum(z_bar)
+    z_bar = z_bar.view(steps * batch, latent_dim)
+    return z_bar, z_bar @ c.w_u, x0_bar, gamma_bar, beta_bar, z_bar.sum(0)
 
 
 # -- The same four recursions as fused CPU kernels ----------------------------------------------
@@ -410,40 +419,43 @@ def _mask_rows(masks_f, hmin: int, steps: int):
     return masks_f.data_ptr() if hmin < steps else None
 
 
-def _unroll_fused(kernels, p: _Params, c: _Consts, pre, x0, masks_f, hmin: int):
-    steps, batch, latent_dim = pre.shape
-    x_all = pre.new_empty(steps + 1, batch, latent_dim)
+def _unroll_fused(kernels, p: _Params, c: _Consts, ua, x0, masks_f, hmin: int):
+    steps, batch, embed_dim = ua.shape
+    latent_dim = x0.shape[-1]
+    x_all = x0.new_empty(steps + 1, batch, latent_dim)
     x_all[0] = x0
-    n, scale, d1, d2 = (torch.empty_like(pre) for _ in range(4))
-    rstd = pre.new_empty(steps, batch, 1)
-    work = pre.new_empty(batch, latent_dim)
-    gamma, beta = p.gamma.detach().contiguous(), p.beta.detach().contiguous()
-    kernels("unroll", pre.contiguous().data_ptr(), c.w_x_t.data_ptr(), gamma.data_ptr(), beta.data_ptr(), p.eps,
-            _mask_rows(masks_f, hmin, steps), hmin, x_all.data_ptr(), n.data_ptr(), rstd.data_ptr(),
-            scale.data_ptr(), d1.data_ptr(), d2.data_ptr(), work.data_ptr(), dtype=pre.dtype, shape=pre.shape)
+    n, scale, d1, d2 = (x0.new_empty(steps, batch, latent_dim) for _ in range(4))
+    rstd = x0.new_empty(steps, batch, 1)
+    work = x0.new_empty(batch, latent_dim)
+    bias, gamma, beta = (t.detach().contiguous() for t in (p.bias, p.gamma, p.beta))
+    kernels("unroll", ua.contiguous().data_ptr(), c.w_u_t.data_ptr(), bias.data_ptr(), embed_dim, c.w_x_t.data_ptr(),
+            gamma.data_ptr(), beta.data_ptr(), p.eps, _mask_rows(masks_f, hmin, steps), hmin, x_all.data_ptr(),
+            n.data_ptr(), rstd.data_ptr(), scale.data_ptr(), d1.data_ptr(), d2.data_ptr(), work.data_ptr(),
+            dtype=x0.dtype, shape=n.shape)
     return x_all[:steps], x_all[steps], n, rstd, d1, d2, scale
 
 
 def _adjoint_fused(kernels, c: _Consts, g, n, scale, masks_f, hmin: int):
     steps, batch, latent_dim = n.shape
+    embed_dim = c.w_u_c.shape[1]
     g_all, q_all = torch.empty_like(n), torch.empty_like(n)
-    t_all = n.new_empty(steps, batch, 1)
+    t_all, grad_u = n.new_empty(steps, batch, 1), n.new_empty(steps * batch, embed_dim)
     work = n.new_empty(batch, latent_dim)
     kernels("adjoint", g.contiguous().data_ptr(), n.data_ptr(), scale.data_ptr(), c.w_x_c.data_ptr(),
-            _mask_rows(masks_f, hmin, steps), hmin, g_all.data_ptr(), q_all.data_ptr(), t_all.data_ptr(),
-            work.data_ptr(), dtype=n.dtype, shape=n.shape)
-    return g_all, q_all, t_all
+            c.w_u_c.data_ptr(), embed_dim, _mask_rows(masks_f, hmin, steps), hmin, g_all.data_ptr(), q_all.data_ptr(),
+            t_all.data_ptr(), grad_u.data_ptr(), work.data_ptr(), dtype=n.dtype, shape=n.shape)
+    return g_all, q_all, t_all, grad_u
 
 
-def _adjoint_reversed_fused(kernels, s: dict, c: _Consts, q_bar, gamma, masks_f, hmin: int):
+def _adjoint_reversed_fused(kernels, s: dict, c: _Consts, grad_u_bar, gamma, masks_f, hmin: int):
     n = s["n"]
     steps, batch, latent_dim = n.shape
     g_bar = n.new_empty(steps + 1, batch, latent_dim)  # g_bar[j + 1]: after step j
     h_bar, z_bar_stats = torch.empty_like(n), torch.empty_like(n)
     gamma_bar = torch.zeros_like(gamma)
     work = n.new_empty(batch, latent_dim)
-    kernels("adjoint_reversed", q_bar.contiguous().data_ptr(), n.data_ptr(), s["scale"].data_ptr(),
-            c.w_x_c_t.data_ptr(), _mask_rows(masks_f, hmin, steps), hmin, s["t"].data_ptr(), s["g"].data_ptr(),
+    kernels("adjoint_reversed", grad_u_bar.contiguous().data_ptr(), c.w_u_c_t.data_ptr(), c.w_u_c.shape[1],
+            n.data_ptr(), s["scale"].data_ptr(), c.w_x_c_t.data_ptr(), _mask_rows(masks_f, hmin, steps), hmin, s["t"].data_ptr(), s["g"].data_ptr(),
             s["d1"].data_ptr(), s["d2"].data_ptr(), s["rstd"].data_ptr(), gamma.contiguous().data_ptr(),
             g_bar.data_ptr(), h_bar.data_ptr(), z_bar_stats.data_ptr(), gamma_bar.data_ptr(), work.data_ptr(),
             dtype=n.dtype, shape=n.shape)
@@ -453,14 +465,17 @@ def _adjoint_reversed_fused(kernels, s: dict, c: _Consts, q_bar, gamma, masks_f,
 def _unroll_reversed_fused(kernels, s: dict, c: _Consts, x_bar, z_bar_stats, h_bar, gamma_bar, masks_f, hmin: int):
     n = s["n"]
     steps, batch, latent_dim = n.shape
-    z_bar, x0_bar = torch.empty_like(n), n.new_empty(batch, latent_dim)
+    embed_dim = c.w_u.shape[1]
+    z_bar, ua_bar = n.new_empty(steps * batch, latent_dim), n.new_empty(steps * batch, embed_dim)
+    x0_bar = n.new_empty(batch, latent_dim)
     beta_bar, bias_bar = torch.zeros_like(gamma_bar), torch.zeros_like(gamma_bar)
     work = n.new_empty(3, batch, latent_dim)
     kernels("unroll_reversed", x_bar.contiguous().data_ptr(), z_bar_stats.data_ptr(), s["scale"].data_ptr(),
-            n.data_ptr(), s["d1"].data_ptr(), h_bar.data_ptr(), c.w_x_c.data_ptr(), _mask_rows(masks_f, hmin, steps),
-            hmin, z_bar.data_ptr(), x0_bar.data_ptr(), gamma_bar.data_ptr(), beta_bar.data_ptr(), bias_bar.data_ptr(),
-            work.data_ptr(), dtype=n.dtype, shape=n.shape)
-    return z_bar, x0_bar, gamma_bar, beta_bar, bias_bar
+            n.data_ptr(), s["d1"].data_ptr(), h_bar.data_ptr(), c.w_x_c.data_ptr(), c.w_u.data_ptr(), embed_dim,
+            _mask_rows(masks_f, hmin, steps), hmin, z_bar.data_ptr(), ua_bar.data_ptr(), x0_bar.data_ptr(),
+            gamma_bar.data_ptr(), beta_bar.data_ptr(), bias_bar.data_ptr(), work.data_ptr(), dtype=n.dtype,
+            shape=n.shape)
+    return z_bar, ua_bar, x0_bar, gamma_bar, beta_bar, bias_bar
 
 
 def _action_encoder_fused(kernels, p: _Params, c: _Consts, a):
@@ -548,13 +563,12 @@ class _InnerGradient(torch.autograd.Function):
         grad_bar = grad_bar.reshape(rows, action_dim)
         grad_u_bar, na_bar, ha_bar, r_a_bar, gamma_a_bar, enc_w_bar = _action_encoder_backward(
             s, c, grad_bar, gamma_a, kernels)
-        q_bar = (grad_u_bar @ c.w_u_c_t).view(steps, batch, latent_dim)
         w_u_bar = s["q"].view(rows, latent_dim).t() @ grad_u_bar
         w_u_bar = w_u_bar - w_u_bar.mean(0, keepdim=True)
         # -- the adjoint recursion, reversed (runs forward in time), and through q = gn - n t and
         #    scale = m swish'(h) γ r the LayerNorms' statistics (n, r) --
         g_bars, g_bar, h_bar, z_bar_stats, gamma_bar = _adjoint_reversed_with_statistics(
-            s, c, q_bar, gamma, masks, masks_f, hmin, kernels)
+            s, c, grad_u_bar, gamma, masks, masks_f, hmin, kernels)
         w_x_bar = None
         if steps > 1:  # g_j = q_j (C W_x) for j >= 1
             w_x_c_bar = s["q"][1:].reshape(-1, latent_dim).t() @ g_bars.reshape(-1, latent_dim)
@@ -563,13 +577,11 @@ class _InnerGradient(torch.autograd.Function):
         x_bar = g_bar * s["clamp_ok"]
         x_goal_bar = -x_bar
         # -- the unroll, reversed --
-        z_bar, x0_bar, gamma_bar, beta_bar, bias_bar = _unroll_reversed_with_finish(
+        z_bar, ua_bar, x0_bar, gamma_bar, beta_bar, bias_bar = _unroll_reversed_with_finish(
             s, c, x_bar, z_bar_stats, h_bar, gamma_bar, masks, masks_f, hmin, kernels)
-        z_bar = z_bar.view(rows, latent_dim)
         w_x_bar2 = z_bar.t() @ s["x"].view(rows, latent_dim)
         w_x_bar = w_x_bar2 if w_x_bar is None else w_x_bar + w_x_bar2
-        # -- pre = swish(LN(a Vᵀ + c)) W_uᵀ + b --
-        ua_bar = z_bar @ c.w_u
+        # -- the action half of the transition, u W_uᵀ, with u = swish(LN(a Vᵀ + c)) --
         w_u_bar = w_u_bar + z_bar.t() @ s["ua"]
         plan_bar, gamma_a_bar, beta_a_bar, enc_w_bar2, enc_b_bar = _action_encoder_backward_finish(
             s, c, ua_bar, ha_bar, na_bar, r_a_bar, gamma_a, gamma_a_bar, kernels)

@@ -72,22 +72,24 @@ _PRELUDE = r"""
 
 _BODY = r"""
 
-/* C[m, n] = A[m, k] B[k, n], all row-major and contiguous. `blas` is the BLAS ?gemm_ (Fortran ABI,
-   column-major: the row-major product is computed as C^T = B^T A^T) or NULL for the loop below. */
+/* C[m, n] = A[m, k] B[k, n] + beta C (beta 0 or 1), all row-major and contiguous. `blas` is the BLAS
+   ?gemm_ (Fortran ABI, column-major: the row-major product is computed as C^T = B^T A^T) or NULL
+   for the loop below. */
 typedef void (*FN(blas_gemm_t))(const char*, const char*, const int*, const int*, const int*, const real_t*,
                                 const real_t*, const int*, const real_t*, const int*, const real_t*, real_t*,
                                 const int*);
-static void FN(gemm)(const void* blas, long m, long n, long k, const real_t* A, const real_t* B, real_t* C) {
+static void FN(gemm)(const void* blas, long m, long n, long k, const real_t* A, const real_t* B, real_t beta,
+                     real_t* C) {
   if (m <= 0) return;
   if (blas) {
     const int M = (int)m, N = (int)n, K = (int)k;
-    const real_t one = 1, zero = 0;
-    ((FN(blas_gemm_t))blas)("N", "N", &N, &M, &K, &one, B, &N, A, &K, &zero, C, &N);
+    const real_t one = 1;
+    ((FN(blas_gemm_t))blas)("N", "N", &N, &M, &K, &one, B, &N, A, &K, &beta, C, &N);
     return;
   }
   for (long i = 0; i < m; ++i) {
     real_t* restrict c = C + i * n;
-    for (long j = 0; j < n; ++j) c[j] = 0;
+    if (beta == (real_t)0) for (long j = 0; j < n; ++j) c[j] = 0;
     for (long p = 0; p < k; ++p) {
       const real_t a = A[i * k + p];
       const real_t* restrict b = B + p * n;
@@ -98,20 +100,22 @@ static void FN(gemm)(const void* blas, long m, long n, long k, const real_t* A, 
 }
 
 /* The unroll, forward in time, rows [b0, b1) of every step. x[0] = x0 is given; per step j:
-   z = pre_j + x_j W^T (w_t = W^T [D, D]); LayerNorm statistics, n = (z - mean) r, h = gamma n + beta,
-   y = swish(h); x_{j+1} = m ? y : x_j; scale = swish'(h) gamma r m; d1 = swish'(h), d2 = swish''(h). */
-void FN(unroll)(const real_t* pre, const real_t* w_t, const real_t* gamma, const real_t* beta, double eps,
-                const real_t* masks, long hmin, real_t* x, real_t* n, real_t* rstd, real_t* scale, real_t* d1,
-                real_t* d2, real_t* work, long H, long B, long D, const void* blas, int threads) {
+   z = x_j W_x^T + u_j W_u^T + b (w_x_t = W_x^T [D, D], u [H, B, E] the action encodings,
+   w_u_t = W_u^T [E, D]); LayerNorm statistics, n = (z - mean) r, h = gamma n + beta, y = swish(h);
+   x_{j+1} = m ? y : x_j; scale = swish'(h) gamma r m; d1 = swish'(h), d2 = swish''(h). */
+void FN(unroll)(const real_t* u, const real_t* w_u_t, const real_t* bias, long E, const real_t* w_x_t,
+                const real_t* gamma, const real_t* beta, double eps, const real_t* masks, long hmin, real_t* x,
+                real_t* n, real_t* rstd, real_t* scale, real_t* d1, real_t* d2, real_t* work, long H, long B, long D,
+                const void* blas, int threads) {
   PARALLEL_ROWS(B, threads)
   for (long j = 0; j < H; ++j) {
-    FN(gemm)(blas, b1 - b0, D, D, x + (j * B + b0) * D, w_t, work + b0 * D);
+    FN(gemm)(blas, b1 - b0, D, E, u + (j * B + b0) * E, w_u_t, 0, work + b0 * D);
+    FN(gemm)(blas, b1 - b0, D, D, x + (j * B + b0) * D, w_x_t, 1, work + b0 * D);
     for (long b = b0; b < b1; ++b) {
       const long o = (j * B + b) * D;
       real_t* restrict z = work + b * D;
-      const real_t* restrict pr = pre + o;
       real_t mean = 0, var = 0;
-      SIMD_SUM(mean) for (long i = 0; i < D; ++i) { z[i] += pr[i]; mean += z[i]; }
+      SIMD_SUM(mean) for (long i = 0; i < D; ++i) { z[i] += bias[i]; mean += z[i]; }
       mean /= (real_t)D;
       SIMD_SUM(var) for (long i = 0; i < D; ++i) { real_t c = z[i] - mean; var += c * c; }
       var /= (real_t)D;
@@ -143,10 +147,11 @@ void FN(unroll)(const real_t* pre, const real_t* w_t, const real_t* gamma, const
 
 /* The adjoint, backward in time from g_T = dL/dx_T. Per step j: g_j is dL/dx_{j+1} (g_T for the
    last step; else step = q_{j+1} (C W_x), held past step j+1's horizon: m_{j+1} ? step : g_{j+1});
-   gn = g_j scale_j, t_j = sum(gn n_j) / D, q_j = gn - n_j t_j. */
-void FN(adjoint)(const real_t* g_T, const real_t* n, const real_t* scale, const real_t* w_c, const real_t* masks,
-                 long hmin, real_t* g, real_t* q, real_t* t, real_t* work, long H, long B, long D,
-                 const void* blas, int threads) {
+   gn = g_j scale_j, t_j = sum(gn n_j) / D, q_j = gn - n_j t_j; and the cotangent of the action
+   encodings, grad_u_j = q_j (C W_u) [H, B, E] (w_u_c = C W_u [D, E]). */
+void FN(adjoint)(const real_t* g_T, const real_t* n, const real_t* scale, const real_t* w_c, const real_t* w_u_c,
+                 long E, const real_t* masks, long hmin, real_t* g, real_t* q, real_t* t, real_t* grad_u,
+                 real_t* work, long H, long B, long D, const void* blas, int threads) {
   PARALLEL_ROWS(B, threads)
   for (long j = H - 1; j >= 0; --j) {
     for (long b = b0; b < b1; ++b) {
@@ -164,20 +169,22 @@ void FN(adjoint)(const real_t* g_T, const real_t* n, const real_t* scale, const 
       t[j * B + b] = tt;
       SIMD for (long i = 0; i < D; ++i) qr[i] -= nr[i] * tt;
     }
-    if (j > 0) FN(gemm)(blas, b1 - b0, D, D, q + (j * B + b0) * D, w_c, work + b0 * D);
+    FN(gemm)(blas, b1 - b0, E, D, q + (j * B + b0) * D, w_u_c, 0, grad_u + (j * B + b0) * E);
+    if (j > 0) FN(gemm)(blas, b1 - b0, D, D, q + (j * B + b0) * D, w_c, 0, work + b0 * D);
   }
   END_PARALLEL_ROWS
 }
 
-/* The adjoint reversed (forward in time) from q_bar, with the outer backward's statistics path of
-   each step fused in. Per step j: qb = q_bar_j (+ g_bar_j (C W_x)^T for j > 0; w_c_t = (C W_x)^T);
+/* The adjoint reversed (forward in time) from grad_u_bar [H, B, E] (the cotangent of the adjoint's
+   grad_u), with the outer backward's statistics path of each step fused in. Per step j:
+   qb = grad_u_bar_j (C W_u)^T (+ g_bar_j (C W_x)^T for j > 0; w_u_c_t = (C W_u)^T, w_c_t = (C W_x)^T);
    rho = sum(qb n_j) / D, gn_bar = qb - n_j rho; g_bar_{j+1} = (j > 0 and m_j = 0) ? g_bar_j : gn_bar scale_j.
    Then, of q = gn - n t and scale = m swish'(h) gamma r: n_bar = -((gn_bar + n rho) t + g scale rho);
    sb = gn_bar g m; tmp = sb swish'; gamma_bar += tmp r; r_bar = sum(tmp gamma); h_bar = sb gamma r swish'';
    z_stats = the LayerNorm input gradient of (n_bar + h_bar gamma, r_bar). g_bar is [H + 1, B, D]
    (g_bar[0] unused); gamma_bar [D] is added into. */
-void FN(adjoint_reversed)(const real_t* q_bar, const real_t* n, const real_t* scale, const real_t* w_c_t,
-                          const real_t* masks, long hmin, const real_t* t, const real_t* g, const real_t* d1,
+void FN(adjoint_reversed)(const real_t* grad_u_bar, const real_t* w_u_c_t, long E, const real_t* n,
+                          const real_t* scale, const real_t* w_c_t, const real_t* masks, long hmin, const real_t* t, const real_t* g, const real_t* d1,
                           const real_t* d2, const real_t* rstd, const real_t* gamma, real_t* g_bar, real_t* h_bar,
                           real_t* z_stats, real_t* gamma_bar, real_t* work, long H, long B, long D,
                           const void* blas, int threads) {
@@ -185,15 +192,14 @@ void FN(adjoint_reversed)(const real_t* q_bar, const real_t* n, const real_t* sc
   PARALLEL_ROWS(B, threads)
   real_t* restrict gamma_part = partial + tid * D;
   for (long j = 0; j < H; ++j) {
-    if (j > 0) FN(gemm)(blas, b1 - b0, D, D, g_bar + (j * B + b0) * D, w_c_t, work + b0 * D);
+    FN(gemm)(blas, b1 - b0, D, E, grad_u_bar + (j * B + b0) * E, w_u_c_t, 0, work + b0 * D);
+    if (j > 0) FN(gemm)(blas, b1 - b0, D, D, g_bar + (j * B + b0) * D, w_c_t, 1, work + b0 * D);
     for (long b = b0; b < b1; ++b) {
       const long o = (j * B + b) * D, row = j * B + b;
       real_t* restrict qb = work + b * D;
-      const real_t* restrict qbar = q_bar + o;
       const real_t* restrict nr = n + o; const real_t* restrict sr = scale + o;
       real_t acc = 0;
-      if (j == 0) { SIMD_SUM(acc) for (long i = 0; i < D; ++i) { qb[i] = qbar[i]; acc += qb[i] * nr[i]; } }
-      else { SIMD_SUM(acc) for (long i = 0; i < D; ++i) { qb[i] += qbar[i]; acc += qb[i] * nr[i]; } }
+      SIMD_SUM(acc) for (long i = 0; i < D; ++i) acc += qb[i] * nr[i];
       const real_t rh = acc / (real_t)D;
       const real_t m = masks ? masks[row] : (real_t)1;
       const int keep = j > 0 && j >= hmin && m == (real_t)0;
@@ -235,11 +241,12 @@ void FN(adjoint_reversed)(const real_t* q_bar, const real_t* n, const real_t* sc
    new = k_{j+1} (C W_x), held past step j+1's horizon); e = z_stats_j + x_bar scale_j,
    tau = sum(x_bar scale_j n_j) / D, k = e - n_j tau; z_bar_j = k - mean(k);
    h_all = h_bar_j + x_bar swish'_j m_j: gamma_bar += h_all n_j, beta_bar += h_all. Finally
-   x0_bar = (m_0 ? k_0 (C W_x) : x_bar entering step 0). gamma_bar, beta_bar and bias_bar (the sum of
-   z_bar over rows) are added into. */
+   x0_bar = (m_0 ? k_0 (C W_x) : x_bar entering step 0); u_bar_j = z_bar_j W_u [H, B, E] (w_u [D, E]), the
+   cotangent of the action encodings. gamma_bar, beta_bar and bias_bar (the sum of z_bar over rows)
+   are added into. */
 void FN(unroll_reversed)(const real_t* x_bar_T, const real_t* z_stats, const real_t* scale, const real_t* n,
-                         const real_t* d1, const real_t* h_bar, const real_t* w_c, const real_t* masks, long hmin,
-                         real_t* z_bar, real_t* x0_bar, real_t* gamma_bar, real_t* beta_bar, real_t* bias_bar,
+                         const real_t* d1, const real_t* h_bar, const real_t* w_c, const real_t* w_u, long E,
+                         const real_t* masks, long hmin, real_t* z_bar, real_t* u_bar, real_t* x0_bar, real_t* gamma_bar, real_t* beta_bar, real_t* bias_bar,
                          real_t* work, long H, long B, long D, const void* blas, int threads) {
   real_t* partial = calloc((size_t)threads * 3 * D, sizeof(real_t));
   PARALLEL_ROWS(B, threads)
@@ -273,7 +280,8 @@ void FN(unroll_reversed)(const real_t* x_bar_T, const real_t* z_stats, const rea
         beta_part[i] += ha;
       }
     }
-    FN(gemm)(blas, b1 - b0, D, D, kbuf + b0 * D, w_c, new_ + b0 * D);
+    FN(gemm)(blas, b1 - b0, E, D, z_bar + (j * B + b0) * D, w_u, 0, u_bar + (j * B + b0) * E);
+    FN(gemm)(blas, b1 - b0, D, D, kbuf + b0 * D, w_c, 0, new_ + b0 * D);
   }
   for (long b = b0; b < b1; ++b) {
     const int hold = masks && 0 >= hmin && masks[b] == (real_t)0;
@@ -463,10 +471,10 @@ _FLAGS = ["-O3", "-march=native", "-ffast-math", "-fPIC", "-shared"]
 _P, _L, _D, _I = ctypes.c_void_p, ctypes.c_long, ctypes.c_double, ctypes.c_int
 # name: (ctypes argument types, whether it takes a GEMM, which dimension of its shape is its rows)
 _KERNELS = {
-    "unroll": ([_P] * 4 + [_D, _P, _L] + [_P] * 7 + [_L] * 3 + [_P, _I], True, 1),
-    "adjoint": ([_P] * 5 + [_L] + [_P] * 4 + [_L] * 3 + [_P, _I], True, 1),
-    "adjoint_reversed": ([_P] * 5 + [_L] + [_P] * 11 + [_L] * 3 + [_P, _I], True, 1),
-    "unroll_reversed": ([_P] * 8 + [_L] + [_P] * 6 + [_L] * 3 + [_P, _I], True, 1),
+    "unroll": ([_P] * 3 + [_L] + [_P] * 3 + [_D, _P, _L] + [_P] * 7 + [_L] * 3 + [_P, _I], True, 1),
+    "adjoint": ([_P] * 5 + [_L, _P, _L] + [_P] * 5 + [_L] * 3 + [_P, _I], True, 1),
+    "adjoint_reversed": ([_P] * 2 + [_L] + [_P] * 4 + [_L] + [_P] * 11 + [_L] * 3 + [_P, _I], True, 1),
+    "unroll_reversed": ([_P] * 8 + [_L, _P, _L] + [_P] * 7 + [_L] * 3 + [_P, _I], True, 1),
     "action_encoder": ([_P] * 5 + [_D] + [_P] * 6 + [_L] * 3 + [_I], False, 0),
     "action_encoder_adjoint": ([_P] * 8 + [_L] * 3 + [_I], False, 0),
     "action_encoder_backward": ([_P] * 18 + [_L] * 3 + [_I], False, 0),
