@@ -160,6 +160,7 @@ def main():
                 results["equivalence"][f"{size}/{impl}"] = section("equivalence", "--impl", impl, "--size", size)
     for size in [] if args.planners_only else sizes:
         updates, warmup = (2, 1) if size == "paper" or args.quick else (4, 1)
+        torch_op_census = None
         for impl in impls:
             key = f"{size}/{impl}"
             if impl == "fast-torch-ops":
@@ -169,7 +170,15 @@ def main():
             p_lo = section("profile", "--impl", impl, "--size", size, "--num-steps", 1)
             p_hi = section("profile", "--impl", impl, "--size", size, "--num-steps", 2)
             n = SIZES[size]["num_steps"]
-            gemm_flops, gemm_s = gemm_model(p_lo, p_hi, n, cache)
+            # The profiler does not see the GEMMs inside the fused kernels; they are the torch-op
+            # recursions' GEMMs (the same math, the same FLOPs), so the fused row is measured
+            # against that census.
+            census = (p_lo, p_hi)
+            if impl == "fast-torch-ops":
+                torch_op_census = census
+            elif impl == "fast" and torch_op_census is not None:
+                census = torch_op_census
+            gemm_flops, gemm_s = gemm_model(*census, n, cache)
             sec = 1.0 / train["updates_per_s"]
             results["train"][key] = train
             results["profile"][key] = dict(
@@ -182,6 +191,7 @@ def main():
                 achieved_gemm_gflops=gemm_flops / 1e9 / sec,
                 sgemm_gflops_same_shapes=gemm_flops / 1e9 / gemm_s,
                 gemm_only_updates_per_s=1.0 / gemm_s,
+                gemm_census="fast (torch ops)" if census is torch_op_census and impl == "fast" else key,
             )
             save(results, args.out)  # partial results survive
     for impl in [] if args.planners_only else ["reference", "fast"]:
@@ -209,6 +219,9 @@ def print_table(r):
               f"{prof['aten_events_per_update']:12.0f} {prof['aten_top_level_per_update']:10.0f} "
               f"{prof['gemm_gflop_per_update']:11.1f} {prof['achieved_gemm_gflops']:7.1f} "
               f"{prof['sgemm_gflops_same_shapes']:10.1f} {prof['gemm_only_updates_per_s']:15.2f}")
+    if any(p.get("gemm_census", key) != key for key, p in r["profile"].items()):
+        print("  (fast: ATen events as profiled; its GEMM columns count the GEMMs inside the fused kernels,\n"
+              "   which the profiler does not see, by the torch-op recursions' census: the same math)")
     if r.get("equivalence"):
         print("\nfloat64, one update, fast vs reference (max relative difference):")
         for key, e in r["equivalence"].items():

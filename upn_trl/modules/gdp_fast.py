@@ -27,12 +27,14 @@ reference instead differentiates autograd's own backward of LayerNorm a second t
 past a sample's horizon is ``torch.lerp`` with a 0/1 weight (exact, and cheaper than ``where``).
 Test-time planning (:func:`_plan_inference`) runs in inference mode on buffers allocated once.
 
-On the CPU, training's four recursions (the unroll, the adjoint and the two reversed recursions of
-the backward, with the backward's statistics path and finish) run as fused C kernels
-(:mod:`upn_trl.modules.gdp_kernels`): one call per recursion runs every step, GEMMs included, with
-the batch's rows split over torch's threads. The torch-op recursions (``_unroll``, ``_adjoint``,
-...) are the readable statement of the same math and what runs on a GPU or without a C compiler
-(``UPN_TRL_FUSED_KERNELS=0`` selects them).
+On the CPU, training runs these as fused C kernels (:mod:`upn_trl.modules.gdp_kernels`): the
+action encoder and its backward, and the four recursions (the unroll, the adjoint and the two
+reversed recursions of the backward, with the backward's statistics path and finish and the
+transition's action half folded in). One call per recursion runs every step, GEMMs included, with
+the batch's rows split over torch's threads. The torch-op functions (``_action_encoder``,
+``_unroll``, ``_adjoint``, ...) are the readable statement of the same math, and what runs on a
+GPU or without a C compiler (``UPN_TRL_FUSED_KERNELS=0`` selects them); each dispatches to its
+``*_fused`` counterpart when kernels are given.
 
 Any other dynamics module is planned through with the reference :func:`gdp_plan`; a
 ``UserWarning`` says so once.
