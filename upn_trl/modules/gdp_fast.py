@@ -385,21 +385,25 @@ def _unroll_reversed(c: _Consts, x_bar, z_bar_stats, n, n_mean, scale, masks, hm
 def _adjoint_reversed_with_statistics(s: dict, c: _Consts, grad_u_bar, gamma, masks, masks_f, hmin: int,
                                       kernels):
     """From ``ū`` [H B, E] (the cotangent of the adjoint's ``∂L/∂u``), the adjoint reversed and the
-    statistics backward: ``(ḡ entering steps 1..H-1, ḡ after the last step, h̄, z̄ of the statistics
-    path, γ̄ so far)``."""
+    statistics backward: ``(ḡ after the last step, h̄, z̄ of the statistics path, γ̄ so far, and the
+    gradients of the adjoint's weights C W_x and C W_u: Σ_j q_jᵀ ḡ_j over steps 1..H-1, Qᵀ ū)``."""
     steps, batch, latent_dim = s["n"].shape
     if kernels is not None:
         return _adjoint_reversed_fused(kernels, s, c, grad_u_bar, gamma, masks_f, hmin)
     q_bar = (grad_u_bar @ c.w_u_c_t).view(steps, batch, latent_dim)
     gn_bar_all, rho_all, g_bars, g_bar = _adjoint_reversed(c, q_bar, s["n"], s["n_mean"], s["scale"], masks, hmin)
     step_masks = masks_f if hmin < steps else None
-    return (g_bars, g_bar, *_statistics_backward(s, gn_bar_all, rho_all, gamma, step_masks))
+    h_bar, z_bar_stats, gamma_bar = _statistics_backward(s, gn_bar_all, rho_all, gamma, step_masks)
+    # g_j = q_j (C W_x) for j >= 1
+    w_x_c_bar = s["q"][1:].reshape(-1, latent_dim).t() @ g_bars.reshape(-1, latent_dim)
+    w_u_c_bar = s["q"].view(-1, latent_dim).t() @ grad_u_bar
+    return g_bar, h_bar, z_bar_stats, gamma_bar, w_x_c_bar, w_u_c_bar
 
 
 def _unroll_reversed_with_finish(s: dict, c: _Consts, x_bar, z_bar_stats, h_bar, gamma_bar, masks, masks_f,
                                  hmin: int, kernels):
-    """The unroll reversed and its finish: ``(z̄ [H B, D], ū = z̄ W_u [H B, E] (the action encodings'
-    cotangent), x̄0, γ̄, β̄, b̄ = Σ z̄)``."""
+    """The unroll reversed and its finish: ``(ū = z̄ W_u [H B, E] (the action encodings' cotangent),
+    x̄0, γ̄, β̄, and the transition's b̄ = Σ z̄, W̄_x = z̄ᵀ X, W̄_u = z̄ᵀ U)``."""
     steps, batch, latent_dim = s["n"].shape
     if kernels is not None:
         return _unroll_reversed_fused(kernels, s, c, x_bar, z_bar_stats, h_bar, gamma_bar, masks_f, hmin)
@@ -407,7 +411,8 @@ def _unroll_reversed_with_finish(s: dict, c: _Consts, x_bar, z_bar_stats, h_bar,
     step_masks = masks_f if hmin < steps else None
     z_bar, gamma_bar, beta_bar = _unroll_backward_finish(s, k_all, x_bars, h_bar, gamma_bar, step_masks)
     z_bar = z_bar.view(steps * batch, latent_dim)
-    return z_bar, z_bar @ c.w_u, x0_bar, gamma_bar, beta_bar, z_bar.sum(0)
+    w_x_bar = z_bar.t() @ s["x"].reshape(-1, latent_dim)
+    return z_bar @ c.w_u, x0_bar, gamma_bar, beta_bar, z_bar.sum(0), w_x_bar, z_bar.t() @ s["ua"]
 
 
 # -- The same four recursions as fused CPU kernels ----------------------------------------------
@@ -455,13 +460,15 @@ def _adjoint_reversed_fused(kernels, s: dict, c: _Consts, grad_u_bar, gamma, mas
     g_bar = n.new_empty(steps + 1, batch, latent_dim)  # g_bar[j + 1]: after step j
     h_bar, z_bar_stats = torch.empty_like(n), torch.empty_like(n)
     gamma_bar = torch.zeros_like(gamma)
+    w_x_c_bar, w_u_c_bar = torch.zeros_like(c.w_x_c), torch.zeros_like(c.w_u_c)
     work = n.new_empty(batch, latent_dim)
     kernels("adjoint_reversed", grad_u_bar.contiguous().data_ptr(), c.w_u_c_t.data_ptr(), c.w_u_c.shape[1],
-            n.data_ptr(), s["scale"].data_ptr(), c.w_x_c_t.data_ptr(), _mask_rows(masks_f, hmin, steps), hmin, s["t"].data_ptr(), s["g"].data_ptr(),
-            s["d1"].data_ptr(), s["d2"].data_ptr(), s["rstd"].data_ptr(), gamma.contiguous().data_ptr(),
-            g_bar.data_ptr(), h_bar.data_ptr(), z_bar_stats.data_ptr(), gamma_bar.data_ptr(), work.data_ptr(),
+            n.data_ptr(), s["scale"].data_ptr(), c.w_x_c_t.data_ptr(), _mask_rows(masks_f, hmin, steps), hmin,
+            s["t"].data_ptr(), s["g"].data_ptr(), s["q"].data_ptr(), s["d1"].data_ptr(), s["d2"].data_ptr(),
+            s["rstd"].data_ptr(), gamma.contiguous().data_ptr(), g_bar.data_ptr(), h_bar.data_ptr(),
+            z_bar_stats.data_ptr(), gamma_bar.data_ptr(), w_x_c_bar.data_ptr(), w_u_c_bar.data_ptr(), work.data_ptr(),
             dtype=n.dtype, shape=n.shape)
-    return g_bar[1:steps], g_bar[steps], h_bar, z_bar_stats, gamma_bar
+    return g_bar[steps], h_bar, z_bar_stats, gamma_bar, w_x_c_bar, w_u_c_bar
 
 
 def _unroll_reversed_fused(kernels, s: dict, c: _Consts, x_bar, z_bar_stats, h_bar, gamma_bar, masks_f, hmin: int):
@@ -471,13 +478,14 @@ def _unroll_reversed_fused(kernels, s: dict, c: _Consts, x_bar, z_bar_stats, h_b
     z_bar, ua_bar = n.new_empty(steps * batch, latent_dim), n.new_empty(steps * batch, embed_dim)
     x0_bar = n.new_empty(batch, latent_dim)
     beta_bar, bias_bar = torch.zeros_like(gamma_bar), torch.zeros_like(gamma_bar)
+    w_x_bar, w_u_bar = torch.zeros_like(c.w_x_c), torch.zeros_like(c.w_u_c)
     work = n.new_empty(3, batch, latent_dim)
     kernels("unroll_reversed", x_bar.contiguous().data_ptr(), z_bar_stats.data_ptr(), s["scale"].data_ptr(),
             n.data_ptr(), s["d1"].data_ptr(), h_bar.data_ptr(), c.w_x_c.data_ptr(), c.w_u.data_ptr(), embed_dim,
-            _mask_rows(masks_f, hmin, steps), hmin, z_bar.data_ptr(), ua_bar.data_ptr(), x0_bar.data_ptr(),
-            gamma_bar.data_ptr(), beta_bar.data_ptr(), bias_bar.data_ptr(), work.data_ptr(), dtype=n.dtype,
-            shape=n.shape)
-    return z_bar, ua_bar, x0_bar, gamma_bar, beta_bar, bias_bar
+            s["x"].data_ptr(), s["ua"].data_ptr(), _mask_rows(masks_f, hmin, steps), hmin, z_bar.data_ptr(),
+            ua_bar.data_ptr(), x0_bar.data_ptr(), gamma_bar.data_ptr(), beta_bar.data_ptr(), bias_bar.data_ptr(),
+            w_x_bar.data_ptr(), w_u_bar.data_ptr(), work.data_ptr(), dtype=n.dtype, shape=n.shape)
+    return ua_bar, x0_bar, gamma_bar, beta_bar, bias_bar, w_x_bar, w_u_bar
 
 
 def _action_encoder_fused(kernels, p: _Params, c: _Consts, a):
@@ -558,33 +566,26 @@ class _InnerGradient(torch.autograd.Function):
         s = ctx.saved
         p, c, masks, masks_f, hmin, kernels = ctx.consts
         steps, batch, action_dim = grad_bar.shape
-        latent_dim = c.w_u.shape[0]
         rows = steps * batch
         gamma_a, gamma = p.enc_gamma.detach(), p.gamma.detach()
         # -- the plan gradient G = qa @ (C V) --
         grad_bar = grad_bar.reshape(rows, action_dim)
         grad_u_bar, na_bar, ha_bar, r_a_bar, gamma_a_bar, enc_w_bar = _action_encoder_backward(
             s, c, grad_bar, gamma_a, kernels)
-        w_u_bar = s["q"].view(rows, latent_dim).t() @ grad_u_bar
-        w_u_bar = w_u_bar - w_u_bar.mean(0, keepdim=True)
         # -- the adjoint recursion, reversed (runs forward in time), and through q = gn - n t and
         #    scale = m swish'(h) γ r the LayerNorms' statistics (n, r) --
-        g_bars, g_bar, h_bar, z_bar_stats, gamma_bar = _adjoint_reversed_with_statistics(
+        g_bar, h_bar, z_bar_stats, gamma_bar, w_x_c_bar, w_u_c_bar = _adjoint_reversed_with_statistics(
             s, c, grad_u_bar, gamma, masks, masks_f, hmin, kernels)
-        w_x_bar = None
-        if steps > 1:  # g_j = q_j (C W_x) for j >= 1
-            w_x_c_bar = s["q"][1:].reshape(-1, latent_dim).t() @ g_bars.reshape(-1, latent_dim)
-            w_x_bar = w_x_c_bar - w_x_c_bar.mean(0, keepdim=True)
         # -- dL/dx_T and the clamp --
         x_bar = g_bar * s["clamp_ok"]
         x_goal_bar = -x_bar
         # -- the unroll, reversed --
-        z_bar, ua_bar, x0_bar, gamma_bar, beta_bar, bias_bar = _unroll_reversed_with_finish(
+        ua_bar, x0_bar, gamma_bar, beta_bar, bias_bar, w_x_bar, w_u_bar = _unroll_reversed_with_finish(
             s, c, x_bar, z_bar_stats, h_bar, gamma_bar, masks, masks_f, hmin, kernels)
-        w_x_bar2 = z_bar.t() @ s["x"].view(rows, latent_dim)
-        w_x_bar = w_x_bar2 if w_x_bar is None else w_x_bar + w_x_bar2
-        # -- the action half of the transition, u W_uᵀ, with u = swish(LN(a Vᵀ + c)) --
-        w_u_bar = w_u_bar + z_bar.t() @ s["ua"]
+        # the adjoint used C W_x and C W_u (rows centred): their gradients, centred, join the unroll's
+        w_x_bar = w_x_bar + (w_x_c_bar - w_x_c_bar.mean(0, keepdim=True))
+        w_u_bar = w_u_bar + (w_u_c_bar - w_u_c_bar.mean(0, keepdim=True))
+        # -- the action encoder u = swish(LN(a Vᵀ + c)) --
         plan_bar, gamma_a_bar, beta_a_bar, enc_w_bar2, enc_b_bar = _action_encoder_backward_finish(
             s, c, ua_bar, ha_bar, na_bar, r_a_bar, gamma_a, gamma_a_bar, kernels)
         plan_bar = plan_bar.view(steps, batch, action_dim)

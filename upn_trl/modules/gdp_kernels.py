@@ -99,6 +99,24 @@ static void FN(gemm)(const void* blas, long m, long n, long k, const real_t* A, 
   }
 }
 
+/* C[m, n] += A[k, m]^T B[k, n], row-major and contiguous: a weight gradient summed over k rows. */
+static void FN(gemm_tn_acc)(const void* blas, long m, long n, long k, const real_t* A, const real_t* B, real_t* C) {
+  if (k <= 0) return;
+  if (blas) {  /* column-major: C^T += B^T A */
+    const int M = (int)m, N = (int)n, K = (int)k;
+    const real_t one = 1;
+    ((FN(blas_gemm_t))blas)("N", "T", &N, &M, &K, &one, B, &N, A, &M, &one, C, &N);
+    return;
+  }
+  for (long p = 0; p < k; ++p)
+    for (long i = 0; i < m; ++i) {
+      const real_t a = A[p * m + i];
+      real_t* restrict c = C + i * n;
+      const real_t* restrict b = B + p * n;
+      SIMD for (long j = 0; j < n; ++j) c[j] += a * b[j];
+    }
+}
+
 /* The unroll, forward in time, rows [b0, b1) of every step. x[0] = x0 is given; per step j:
    z = x_j W_x^T + u_j W_u^T + b (w_x_t = W_x^T [D, D], u [H, B, E] the action encodings,
    w_u_t = W_u^T [E, D]); LayerNorm statistics, n = (z - mean) r, h = gamma n + beta, y = swish(h);
@@ -182,18 +200,28 @@ void FN(adjoint)(const real_t* g_T, const real_t* n, const real_t* scale, const 
    Then, of q = gn - n t and scale = m swish'(h) gamma r: n_bar = -((gn_bar + n rho) t + g scale rho);
    sb = gn_bar g m; tmp = sb swish'; gamma_bar += tmp r; r_bar = sum(tmp gamma); h_bar = sb gamma r swish'';
    z_stats = the LayerNorm input gradient of (n_bar + h_bar gamma, r_bar). g_bar is [H + 1, B, D]
-   (g_bar[0] unused); gamma_bar [D] is added into. */
+   (g_bar[0] unused); gamma_bar [D] is added into. And the weight gradients of the adjoint's two GEMMs,
+   summed over steps and rows (added into): w_c_bar += q_j^T g_bar_j (j > 0; [D, D], of C W_x) and
+   w_u_c_bar += q_j^T grad_u_bar_j ([D, E], of C W_u). */
 void FN(adjoint_reversed)(const real_t* grad_u_bar, const real_t* w_u_c_t, long E, const real_t* n,
-                          const real_t* scale, const real_t* w_c_t, const real_t* masks, long hmin, const real_t* t, const real_t* g, const real_t* d1,
-                          const real_t* d2, const real_t* rstd, const real_t* gamma, real_t* g_bar, real_t* h_bar,
-                          real_t* z_stats, real_t* gamma_bar, real_t* work, long H, long B, long D,
+                          const real_t* scale, const real_t* w_c_t, const real_t* masks, long hmin, const real_t* t,
+                          const real_t* g, const real_t* q, const real_t* d1, const real_t* d2, const real_t* rstd,
+                          const real_t* gamma, real_t* g_bar, real_t* h_bar, real_t* z_stats, real_t* gamma_bar,
+                          real_t* w_c_bar, real_t* w_u_c_bar, real_t* work, long H, long B, long D,
                           const void* blas, int threads) {
-  real_t* partial = calloc((size_t)threads * D, sizeof(real_t));
+  const long part = D + D * D + D * E;
+  real_t* partial = calloc((size_t)threads * part, sizeof(real_t));
   PARALLEL_ROWS(B, threads)
-  real_t* restrict gamma_part = partial + tid * D;
+  real_t* restrict gamma_part = partial + tid * part;
+  real_t* w_c_part = gamma_part + D; real_t* w_u_part = w_c_part + D * D;
   for (long j = 0; j < H; ++j) {
+    const real_t* q_rows = q + (j * B + b0) * D;
     FN(gemm)(blas, b1 - b0, D, E, grad_u_bar + (j * B + b0) * E, w_u_c_t, 0, work + b0 * D);
-    if (j > 0) FN(gemm)(blas, b1 - b0, D, D, g_bar + (j * B + b0) * D, w_c_t, 1, work + b0 * D);
+    FN(gemm_tn_acc)(blas, D, E, b1 - b0, q_rows, grad_u_bar + (j * B + b0) * E, w_u_part);
+    if (j > 0) {
+      FN(gemm)(blas, b1 - b0, D, D, g_bar + (j * B + b0) * D, w_c_t, 1, work + b0 * D);
+      FN(gemm_tn_acc)(blas, D, D, b1 - b0, q_rows, g_bar + (j * B + b0) * D, w_c_part);
+    }
     for (long b = b0; b < b1; ++b) {
       const long o = (j * B + b) * D, row = j * B + b;
       real_t* restrict qb = work + b * D;
@@ -231,8 +259,12 @@ void FN(adjoint_reversed)(const real_t* grad_u_bar, const real_t* w_u_c_t, long 
     }
   }
   END_PARALLEL_ROWS
-  for (int p = 0; p < threads; ++p)  /* a fixed order: the same sums for the same thread count */
-    for (long i = 0; i < D; ++i) gamma_bar[i] += partial[p * D + i];
+  for (int p = 0; p < threads; ++p) {  /* a fixed order: the same sums for the same thread count */
+    const real_t* s = partial + p * part;
+    for (long i = 0; i < D; ++i) gamma_bar[i] += s[i];
+    for (long i = 0; i < D * D; ++i) w_c_bar[i] += s[D + i];
+    for (long i = 0; i < D * E; ++i) w_u_c_bar[i] += s[D + D * D + i];
+  }
   free(partial);
 }
 
@@ -242,17 +274,22 @@ void FN(adjoint_reversed)(const real_t* grad_u_bar, const real_t* w_u_c_t, long 
    tau = sum(x_bar scale_j n_j) / D, k = e - n_j tau; z_bar_j = k - mean(k);
    h_all = h_bar_j + x_bar swish'_j m_j: gamma_bar += h_all n_j, beta_bar += h_all. Finally
    x0_bar = (m_0 ? k_0 (C W_x) : x_bar entering step 0); u_bar_j = z_bar_j W_u [H, B, E] (w_u [D, E]), the
-   cotangent of the action encodings. gamma_bar, beta_bar and bias_bar (the sum of z_bar over rows)
-   are added into. */
+   cotangent of the action encodings. Added into (summed over steps and rows): gamma_bar, beta_bar,
+   bias_bar += z_bar, and the transition weight's gradients w_x_bar += z_bar_j^T x_j [D, D] and
+   w_u_bar += z_bar_j^T u_j [D, E] (x [H + 1, B, D] the unroll's latents, u [H, B, E]). */
 void FN(unroll_reversed)(const real_t* x_bar_T, const real_t* z_stats, const real_t* scale, const real_t* n,
                          const real_t* d1, const real_t* h_bar, const real_t* w_c, const real_t* w_u, long E,
-                         const real_t* masks, long hmin, real_t* z_bar, real_t* u_bar, real_t* x0_bar, real_t* gamma_bar, real_t* beta_bar, real_t* bias_bar,
-                         real_t* work, long H, long B, long D, const void* blas, int threads) {
-  real_t* partial = calloc((size_t)threads * 3 * D, sizeof(real_t));
+                         const real_t* x, const real_t* u, const real_t* masks, long hmin, real_t* z_bar,
+                         real_t* u_bar, real_t* x0_bar, real_t* gamma_bar, real_t* beta_bar, real_t* bias_bar,
+                         real_t* w_x_bar, real_t* w_u_bar, real_t* work, long H, long B, long D, const void* blas,
+                         int threads) {
+  const long part = 3 * D + D * D + D * E;
+  real_t* partial = calloc((size_t)threads * part, sizeof(real_t));
   PARALLEL_ROWS(B, threads)
-  real_t* restrict gamma_part = partial + tid * 3 * D;
+  real_t* restrict gamma_part = partial + tid * part;
   real_t* restrict beta_part = gamma_part + D;
   real_t* restrict bias_part = gamma_part + 2 * D;
+  real_t* w_x_part = gamma_part + 3 * D; real_t* w_u_part = w_x_part + D * D;
   /* work rows: [0, B) the GEMM's output, [B, 2B) x_bar of the current step, [2B, 3B) k */
   real_t* new_ = work; real_t* xcur = work + B * D; real_t* kbuf = work + 2 * B * D;
   for (long j = H - 1; j >= 0; --j) {
@@ -280,7 +317,10 @@ void FN(unroll_reversed)(const real_t* x_bar_T, const real_t* z_stats, const rea
         beta_part[i] += ha;
       }
     }
-    FN(gemm)(blas, b1 - b0, E, D, z_bar + (j * B + b0) * D, w_u, 0, u_bar + (j * B + b0) * E);
+    const real_t* z_rows = z_bar + (j * B + b0) * D;
+    FN(gemm)(blas, b1 - b0, E, D, z_rows, w_u, 0, u_bar + (j * B + b0) * E);
+    FN(gemm_tn_acc)(blas, D, D, b1 - b0, z_rows, x + (j * B + b0) * D, w_x_part);
+    FN(gemm_tn_acc)(blas, D, E, b1 - b0, z_rows, u + (j * B + b0) * E, w_u_part);
     FN(gemm)(blas, b1 - b0, D, D, kbuf + b0 * D, w_c, 0, new_ + b0 * D);
   }
   for (long b = b0; b < b1; ++b) {
@@ -288,12 +328,12 @@ void FN(unroll_reversed)(const real_t* x_bar_T, const real_t* z_stats, const rea
     for (long i = 0; i < D; ++i) x0_bar[b * D + i] = hold ? xcur[b * D + i] : new_[b * D + i];
   }
   END_PARALLEL_ROWS
-  for (int p = 0; p < threads; ++p)  /* a fixed order: the same sums for the same thread count */
-    for (long i = 0; i < D; ++i) {
-      gamma_bar[i] += partial[p * 3 * D + i];
-      beta_bar[i] += partial[p * 3 * D + D + i];
-      bias_bar[i] += partial[p * 3 * D + 2 * D + i];
-    }
+  for (int p = 0; p < threads; ++p) {  /* a fixed order: the same sums for the same thread count */
+    const real_t* s = partial + p * part;
+    for (long i = 0; i < D; ++i) { gamma_bar[i] += s[i]; beta_bar[i] += s[D + i]; bias_bar[i] += s[2 * D + i]; }
+    for (long i = 0; i < D * D; ++i) w_x_bar[i] += s[3 * D + i];
+    for (long i = 0; i < D * E; ++i) w_u_bar[i] += s[3 * D + D * D + i];
+  }
   free(partial);
 }
 
@@ -473,8 +513,8 @@ _P, _L, _D, _I = ctypes.c_void_p, ctypes.c_long, ctypes.c_double, ctypes.c_int
 _KERNELS = {
     "unroll": ([_P] * 3 + [_L] + [_P] * 3 + [_D, _P, _L] + [_P] * 7 + [_L] * 3 + [_P, _I], True, 1),
     "adjoint": ([_P] * 5 + [_L, _P, _L] + [_P] * 5 + [_L] * 3 + [_P, _I], True, 1),
-    "adjoint_reversed": ([_P] * 2 + [_L] + [_P] * 4 + [_L] + [_P] * 11 + [_L] * 3 + [_P, _I], True, 1),
-    "unroll_reversed": ([_P] * 8 + [_L, _P, _L] + [_P] * 7 + [_L] * 3 + [_P, _I], True, 1),
+    "adjoint_reversed": ([_P] * 2 + [_L] + [_P] * 4 + [_L] + [_P] * 14 + [_L] * 3 + [_P, _I], True, 1),
+    "unroll_reversed": ([_P] * 8 + [_L] + [_P] * 3 + [_L] + [_P] * 9 + [_L] * 3 + [_P, _I], True, 1),
     "action_encoder": ([_P] * 5 + [_D] + [_P] * 6 + [_L] * 3 + [_I], False, 0),
     "action_encoder_adjoint": ([_P] * 8 + [_L] * 3 + [_I], False, 0),
     "action_encoder_backward": ([_P] * 18 + [_L] * 3 + [_I], False, 0),
