@@ -508,6 +508,10 @@ _SOURCE = _PRELUDE + "".join(
 )
 
 _FLAGS = ["-O3", "-march=native", "-ffast-math", "-fPIC", "-shared"]
+if platform.machine().lower() in ("x86_64", "amd64"):
+    # On AVX-512 CPUs use the full 512-bit vectors (gcc defaults to 256): the row loops' reductions
+    # are latency-bound chains, half as long at 16 floats a vector. Elsewhere the flag is a no-op.
+    _FLAGS.append("-mprefer-vector-width=512")
 _P, _L, _D, _I = ctypes.c_void_p, ctypes.c_long, ctypes.c_double, ctypes.c_int
 # name: (ctypes argument types, whether it takes a GEMM, which dimension of its shape is its rows)
 _KERNELS = {
