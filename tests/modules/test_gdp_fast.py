@@ -113,7 +113,7 @@ def test_float32_matches_reference(recursions):
     _assert_same(dynamics, inputs, atol=1e-5, rtol=1e-4, horizon=torch.tensor([12, 7, 12, 3, 9]), num_steps=6)
 
 
-def test_no_create_graph_returns_detached_plan_equal_to_reference():
+def test_no_create_graph_returns_detached_plan_equal_to_reference(recursions):
     dynamics = _dynamics(torch.float64)
     x0, x_goal, init_plan, _ = _inputs(torch.float64, 4, 6)
     kwargs = dict(horizon=torch.tensor([6, 3, 1, 5]), num_steps=5)
@@ -240,7 +240,7 @@ def test_inner_gradient_backward_passes_gradcheck(horizon, recursion):
     assert torch.autograd.gradcheck(inner, (plan, x0, x_goal, *params), eps=1e-6, atol=1e-6, rtol=1e-5)
 
 
-def test_test_time_planning_matches_reference_in_float32_with_per_sample_horizons():
+def test_test_time_planning_matches_reference_in_float32_with_per_sample_horizons(recursions):
     dynamics = _dynamics(torch.float32, latent_dim=32, embed_dim=16)
     x0, x_goal, init_plan, _ = _inputs(torch.float32, 5, 12, latent_dim=32)
     kwargs = dict(horizon=torch.tensor([12, 7, 12, 3, 9]), num_steps=6, return_losses=True)
@@ -253,9 +253,10 @@ def test_test_time_planning_matches_reference_in_float32_with_per_sample_horizon
 
 @pytest.mark.parametrize("dtype,tol", [(torch.float64, 1e-10), (torch.float32, 1e-5)])
 @pytest.mark.parametrize("horizon", [12, 7])
-def test_test_time_planning_of_one_plan_matches_reference(dtype, tol, horizon):
-    """B=1 takes its own adjoint step (t_j as a [1, D] x [D, 1] GEMM); it must also leave the caller's
-    init_plan alone (for B=1 the time-major view of it is contiguous, so a careless copy aliases it)."""
+def test_test_time_planning_of_one_plan_matches_reference(dtype, tol, horizon, recursions):
+    """B=1 takes its own adjoint step in the torch-op path (t_j as a [1, D] x [D, 1] GEMM) and runs
+    on one kernel thread in the fused path; it must also leave the caller's init_plan alone (for
+    B=1 the time-major view of it is contiguous, so a careless copy aliases it)."""
     dynamics = _dynamics(dtype, latent_dim=32, embed_dim=16)
     x0, x_goal, init_plan, _ = _inputs(dtype, 1, 12, latent_dim=32)
     before = init_plan.clone()

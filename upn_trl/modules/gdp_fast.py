@@ -27,7 +27,8 @@ reference instead differentiates autograd's own backward of LayerNorm a second t
 past a sample's horizon is ``torch.lerp`` with a 0/1 weight (exact, and cheaper than ``where``).
 Test-time planning (:func:`_plan_inference`) runs in inference mode on buffers allocated once.
 
-On the CPU, training runs these as fused C kernels (:mod:`upn_trl.modules.gdp_kernels`): the
+On the CPU, training and test-time planning run these as fused C kernels
+(:mod:`upn_trl.modules.gdp_kernels`; test time through :func:`_plan_inference_fused`): the
 action encoder and its backward, and the four recursions (the unroll, the adjoint and the two
 reversed recursions of the backward, with the backward's statistics path and finish and the
 transition's action half folded in). One call per recursion runs every step, GEMMs included, with
@@ -44,6 +45,7 @@ from __future__ import annotations
 
 import warnings
 from collections.abc import Sequence
+from functools import partial
 from typing import NamedTuple
 
 import torch
@@ -124,12 +126,16 @@ class _Consts(NamedTuple):
     enc_w_c_t: torch.Tensor
 
 
+def _centred(w: torch.Tensor) -> torch.Tensor:
+    """``C w`` with ``C = I - 11ᵀ/D`` (rows centred): LayerNorm's centring folded into a weight, and
+    likewise the gradient of a weight used that way."""
+    return w - w.mean(0, keepdim=True)
+
+
 def _consts(p: _Params) -> _Consts:
     with torch.no_grad():
         w_x, w_u, enc_w = p.w_x.detach(), p.w_u.detach(), p.enc_w.detach()
-        w_x_c = (w_x - w_x.mean(0, keepdim=True)).contiguous()
-        w_u_c = (w_u - w_u.mean(0, keepdim=True)).contiguous()
-        enc_w_c = enc_w - enc_w.mean(0, keepdim=True)
+        w_x_c, w_u_c, enc_w_c = (_centred(w).contiguous() for w in (w_x, w_u, enc_w))
         # the transposes the recursions use are contiguous: the fused kernels read them as rows
         return _Consts(w_x.t().contiguous(), w_x, w_x_c, w_x_c.t().contiguous(), w_u.t().contiguous(),
                        w_u.contiguous(), w_u_c, w_u_c.t().contiguous(),
@@ -177,16 +183,7 @@ def _action_encoder_backward(s: dict, c: _Consts, grad_bar, gamma_a, kernels):
     through :func:`_action_encoder_adjoint`: ``(ū [R, E] of grad_u, n̄_a, h̄_a so far, r̄_a [R, 1],
     γ̄_a so far, V̄ so far)``."""
     if kernels is not None:
-        grad_u_bar, na_bar, ha_bar, r_a_bar, gamma_a_bar, enc_w_c_bar = _action_encoder_backward_fused(
-            kernels, s, c, grad_bar, gamma_a)
-    else:
-        grad_u_bar, na_bar, ha_bar, r_a_bar, gamma_a_bar = _action_encoder_backward_torch(s, c, grad_bar, gamma_a)
-        enc_w_c_bar = s["qa"].t() @ grad_bar
-    # the plan gradient is G = qa (C V): V̄ = C (qaᵀ Ḡ)
-    return grad_u_bar, na_bar, ha_bar, r_a_bar, gamma_a_bar, enc_w_c_bar - enc_w_c_bar.mean(0, keepdim=True)
-
-
-def _action_encoder_backward_torch(s: dict, c: _Consts, grad_bar, gamma_a):
+        return _action_encoder_backward_fused(kernels, s, c, grad_bar, gamma_a)
     qa_bar = grad_bar @ c.enc_w_c_t
     na = s["na"]
     rho_a = (qa_bar * na).mean(-1, keepdim=True)
@@ -199,7 +196,7 @@ def _action_encoder_backward_torch(s: dict, c: _Consts, grad_bar, gamma_a):
     gamma_a_bar = _rows_sum(tmp * s["rstd_a"])
     r_a_bar = (tmp * gamma_a).sum(-1, keepdim=True)
     ha_bar = sa_bar * (gamma_a * s["rstd_a"]) * s["d2a"]
-    return grad_u_bar, na_bar, ha_bar, r_a_bar, gamma_a_bar
+    return grad_u_bar, na_bar, ha_bar, r_a_bar, gamma_a_bar, _centred(s["qa"].t() @ grad_bar)
 
 
 def _action_encoder_backward_finish(s: dict, c: _Consts, ua_bar, ha_bar, na_bar, r_a_bar, gamma_a, gamma_a_bar,
@@ -521,7 +518,7 @@ def _action_encoder_backward_fused(kernels, s: dict, c: _Consts, grad_bar, gamma
             s["d2a"].data_ptr(), s["rstd_a"].data_ptr(), gamma_a.contiguous().data_ptr(), s["qa"].data_ptr(),
             grad_u_bar.data_ptr(), na_bar.data_ptr(), ha_bar.data_ptr(), r_a_bar.data_ptr(), gamma_a_bar.data_ptr(),
             enc_w_c_bar.data_ptr(), dtype=na.dtype, shape=(rows, embed_dim, action_dim))
-    return grad_u_bar, na_bar, ha_bar, r_a_bar, gamma_a_bar, enc_w_c_bar
+    return grad_u_bar, na_bar, ha_bar, r_a_bar, gamma_a_bar, _centred(enc_w_c_bar)
 
 
 def _action_encoder_backward_finish_fused(kernels, s: dict, c: _Consts, ua_bar, ha_bar, na_bar, r_a_bar, gamma_a,
@@ -582,9 +579,9 @@ class _InnerGradient(torch.autograd.Function):
         # -- the unroll, reversed --
         ua_bar, x0_bar, gamma_bar, beta_bar, bias_bar, w_x_bar, w_u_bar = _unroll_reversed_with_finish(
             s, c, x_bar, z_bar_stats, h_bar, gamma_bar, masks, masks_f, hmin, kernels)
-        # the adjoint used C W_x and C W_u (rows centred): their gradients, centred, join the unroll's
-        w_x_bar = w_x_bar + (w_x_c_bar - w_x_c_bar.mean(0, keepdim=True))
-        w_u_bar = w_u_bar + (w_u_c_bar - w_u_c_bar.mean(0, keepdim=True))
+        # the adjoint used C W_x and C W_u: their gradients, centred, join the unroll's
+        w_x_bar = w_x_bar + _centred(w_x_c_bar)
+        w_u_bar = w_u_bar + _centred(w_u_c_bar)
         # -- the action encoder u = swish(LN(a Vᵀ + c)) --
         plan_bar, gamma_a_bar, beta_a_bar, enc_w_bar2, enc_b_bar = _action_encoder_backward_finish(
             s, c, ua_bar, ha_bar, na_bar, r_a_bar, gamma_a, gamma_a_bar, kernels)
@@ -660,6 +657,19 @@ def _plan_inference(p: _Params, c: _Consts, plan, x0, x_goal, masks, masks_f, hm
     return losses
 
 
+def _plan_inference_fused(kernels, p: _Params, c: _Consts, plan, x0, x_goal, masks, masks_f, hmin: int, *,
+                          num_steps: int, step_sizes, huber_delta: float, grad_clip: float, return_losses: bool):
+    """Test-time planning with the fused kernels: each update is training's forward
+    (:func:`_inner_gradient`) and an in-place step, the same math as :func:`_plan_inference`."""
+    losses = []
+    for update in range(num_steps):
+        grad, latent, _ = _inner_gradient(p, c, plan, x0, x_goal, masks, masks_f, hmin, huber_delta, kernels)
+        if return_losses:
+            losses.append(planning_loss(latent, x_goal, huber_delta))
+        plan.add_(grad.clamp_(-grad_clip, grad_clip), alpha=-step_size_at(step_sizes, update))
+    return losses
+
+
 _warned_fallback: set[type] = set()
 
 
@@ -724,16 +734,17 @@ def gdp_plan_fast(
             p = _Params(*(t.detach() if isinstance(t, torch.Tensor) else t for t in p))
         c = _consts(p)
         weight = _fc_ln_swish_parts(dynamics.transition)[0].weight  # W = [W_x, W_u], one autograd leaf
-        # Training's per-step recursions as fused CPU kernels where they can be built (same math).
-        kernels = fused_kernels() if create_graph and FusedKernels.supports(init_plan, x0, weight) else None
+        # The recursions as fused CPU kernels where they can be built (the same math).
+        kernels = fused_kernels() if FusedKernels.supports(init_plan, x0, x_goal, weight) else None
         plan = init_plan.transpose(0, 1)[:hmax]  # time-major active steps [H, B, A]
         # The inference path updates the plan in place: copy it, since for B=1 (or a single step)
         # the transposed slice is already contiguous and .contiguous() would alias init_plan.
         plan = plan.contiguous() if create_graph else plan.clone(memory_format=torch.contiguous_format)
         if not create_graph and hmax > 0:
-            losses = _plan_inference(p, c, plan, x0, x_goal, masks, masks_f, hmin, num_steps=num_steps,
-                                     step_sizes=step_sizes, huber_delta=huber_delta, grad_clip=grad_clip,
-                                     return_losses=return_losses)
+            inference = _plan_inference if kernels is None else partial(_plan_inference_fused, kernels)
+            losses = inference(p, c, plan, x0, x_goal, masks, masks_f, hmin, num_steps=num_steps,
+                               step_sizes=step_sizes, huber_delta=huber_delta, grad_clip=grad_clip,
+                               return_losses=return_losses)
         for update in range(num_steps if create_graph or hmax == 0 else 0):
             if hmax == 0:
                 latent = x0

@@ -48,6 +48,14 @@ _PRELUDE = r"""
 #include <stddef.h>
 #include <stdlib.h>
 
+/* MKL_Set_Num_Threads_Local (mkl_set_num_threads_local in mkl_service.h) when the GEMM is MKL's:
+   each kernel thread runs its GEMMs on one MKL thread. (Inside a one-thread team, as for a batch of
+   one, MKL would otherwise open a nested team of its own per call, which libgomp does not pool:
+   ~60 us per GEMM.) */
+typedef int (*mkl_threads_local_t)(int);
+static mkl_threads_local_t mkl_threads_local = NULL;
+void set_mkl_threads_local(void* fn) { mkl_threads_local = (mkl_threads_local_t)fn; }
+
 /* Rows [b0, b1) of the batch for this thread: a sample's recursion never reads another sample's
    rows, so each thread runs every step of its own rows with no synchronisation. Built with
    -fopenmp only where that is the OpenMP runtime torch already runs (its own libgomp), so the
@@ -57,11 +65,14 @@ _PRELUDE = r"""
 #define PARALLEL_ROWS(B, threads)                                                                  \
   _Pragma("omp parallel num_threads(threads)") {                                                   \
     const int tid = omp_get_thread_num(), nt = omp_get_num_threads();                              \
-    const long b0 = (B) * tid / nt, b1 = (B) * (tid + 1) / nt;
+    const long b0 = (B) * tid / nt, b1 = (B) * (tid + 1) / nt;                                     \
+    const int mkl_previous = mkl_threads_local ? mkl_threads_local(1) : 0;
 #else
-#define PARALLEL_ROWS(B, threads) { const int tid = 0; const long b0 = 0, b1 = (B); (void)tid;
+#define PARALLEL_ROWS(B, threads) {                                                                \
+    const int tid = 0; const long b0 = 0, b1 = (B); (void)tid;                                     \
+    const int mkl_previous = mkl_threads_local ? mkl_threads_local(1) : 0;
 #endif
-#define END_PARALLEL_ROWS }
+#define END_PARALLEL_ROWS if (mkl_threads_local) mkl_threads_local(mkl_previous); }
 /* The loops over a row's D (or E) entries are marked for vectorisation: inside the outlined
    parallel region gcc cannot prove the row pointers distinct, so it would not vectorise them
    (sums are reductions; -ffast-math lets them be reassociated anyway). */
@@ -582,16 +593,14 @@ def _build(cache_dir: Path) -> Path:
     return path
 
 
-def _blas_gemm(dtype: torch.dtype) -> int | None:
-    """The address of MKL's ``sgemm_`` / ``dgemm_`` inside torch (the GEMM ``torch.mm`` runs), or
-    None where torch is built without MKL or does not export it. Called from inside the kernels'
-    parallel region, MKL runs single-threaded on each thread's rows."""
+def _mkl_function(name: str) -> int | None:
+    """The address of MKL's function ``name`` inside torch (``sgemm_`` / ``dgemm_``: the GEMM
+    ``torch.mm`` runs), or None where torch is built without MKL or does not export it."""
     if not torch.backends.mkl.is_available():
         return None
     try:
         lib = ctypes.CDLL(str(Path(torch.__file__).parent / "lib" / "libtorch_cpu.so"))
-        return ctypes.cast(getattr(lib, {torch.float32: "sgemm_", torch.float64: "dgemm_"}[dtype]),
-                           ctypes.c_void_p).value
+        return ctypes.cast(getattr(lib, name), ctypes.c_void_p).value
     except (OSError, AttributeError):
         return None
 
@@ -612,7 +621,12 @@ class FusedKernels:
                 fn = getattr(lib, f"{name}_{suffix}")
                 fn.argtypes, fn.restype = args, None
                 self._fns[name, suffix] = fn
-        self._blas = {dtype: _blas_gemm(dtype) if blas else None for dtype in _SUFFIX}
+        names = {torch.float32: "sgemm_", torch.float64: "dgemm_"}
+        self._blas = {dtype: _mkl_function(names[dtype]) if blas else None for dtype in _SUFFIX}
+        lib.set_mkl_threads_local.argtypes = [ctypes.c_void_p]
+        # MKL one-threaded on each kernel thread (the library is shared by every instance: a NULL
+        # here would only let MKL thread inside the kernels again, never break them)
+        lib.set_mkl_threads_local(_mkl_function("MKL_Set_Num_Threads_Local") if any(self._blas.values()) else None)
 
     @staticmethod
     def supports(*tensors: torch.Tensor) -> bool:
