@@ -55,6 +55,12 @@ def save(results, path):
     write_text(json.dumps(results, indent=1, default=str), path)
 
 
+def device_name(device: str) -> str:
+    if torch.device(device).type == "cuda":
+        return torch.cuda.get_device_name(device)
+    return platform.processor() or platform.machine()
+
+
 def extrapolate(a, b, key, n):
     """Linear in n_p through the two profiled points."""
     return a[key] + (b[key] - a[key]) * (n - a["num_steps"]) / (b["num_steps"] - a["num_steps"])
@@ -142,12 +148,17 @@ def main():
                         help="CEM / MPPI iterations x candidates of the latency section (default: what "
                              "upn_trl.evaluate method=cem runs, 8x256: over a minute per call at 64 envs)")
     parser.add_argument("--planners-only", action="store_true", help="only the GDP / CEM / MPPI sections")
+    parser.add_argument("--device", default="cpu",
+                        help="where the training-update and plan-latency sections run: cpu | cuda (TF32 on; the "
+                             "other sections stay on the CPU)")
     parser.add_argument("--out", default=str(RESULTS))
     args = parser.parse_args()
     impls = ["naive", "reference", "fast-torch-ops", "fast"]
     sizes = ["cpu"] if args.quick else ["cpu", "paper"]
+    device = args.device
     results = dict(machine=dict(platform=platform.platform(), cpus=os.cpu_count(), torch=torch.__version__,
-                                threads=torch.get_num_threads()), sizes={s: SIZES[s] for s in sizes},
+                                threads=torch.get_num_threads(), device=device_name(device)),
+                   sizes={s: SIZES[s] for s in sizes},
                    train={}, profile={}, plan={})
     cache = {}
     if not args.planners_only:
@@ -166,7 +177,8 @@ def main():
             if impl == "fast-torch-ops":
                 key = f"{size}/fast (torch ops)"
             print(f"[train] {key}", flush=True)
-            train = section("train", "--impl", impl, "--size", size, "--updates", updates, "--warmup", warmup)
+            train = section("train", "--impl", impl, "--size", size, "--updates", updates, "--warmup", warmup,
+                            "--device", device)
             p_lo = section("profile", "--impl", impl, "--size", size, "--num-steps", 1)
             p_hi = section("profile", "--impl", impl, "--size", size, "--num-steps", 2)
             n = SIZES[size]["num_steps"]
@@ -197,7 +209,7 @@ def main():
     for impl in [] if args.planners_only else ["reference", "fast"]:
         for batch in (1, 64):
             print(f"[plan] {impl} B={batch}", flush=True)
-            results["plan"][f"{impl}/B{batch}"] = section("plan", "--impl", impl, "--batch", batch)
+            results["plan"][f"{impl}/B{batch}"] = section("plan", "--impl", impl, "--batch", batch, "--device", device)
     results["planners"] = planner_sections(args)
     save(results, args.out)
     if not args.planners_only:
@@ -219,6 +231,8 @@ def print_table(r):
               f"{prof['aten_events_per_update']:12.0f} {prof['aten_top_level_per_update']:10.0f} "
               f"{prof['gemm_gflop_per_update']:11.1f} {prof['achieved_gemm_gflops']:7.1f} "
               f"{prof['sgemm_gflops_same_shapes']:10.1f} {prof['gemm_only_updates_per_s']:15.2f}")
+    if r.get("machine", {}).get("device") and r["train"] and "device" in next(iter(r["train"].values())):
+        print(f"  (updates timed on {r['machine']['device']}; the sgemm reference is still this CPU's)")
     if any(p.get("gemm_census", key) != key for key, p in r["profile"].items()):
         print("  (fast: ATen events as profiled; its GEMM columns count the GEMMs inside the fused kernels,\n"
               "   which the profiler does not see, by the torch-op recursions' census: the same math)")

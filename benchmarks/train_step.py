@@ -41,13 +41,30 @@ def make_batch(batch, plan_length, image_size, seed=0):
     }, [batch])
 
 
-def make_update(impl, size, num_steps=None, seed=0):
+def use_device(device: str) -> torch.device:
+    """The device to measure on; on CUDA with the options that help there (TF32 GEMMs and
+    convolutions, cuDNN autotuning). The fused kernels are CPU-only: on CUDA ``fast`` runs its
+    torch-op recursions."""
+    device = torch.device(device)
+    if device.type == "cuda":
+        torch.backends.cuda.matmul.allow_tf32 = True
+        torch.backends.cudnn.allow_tf32 = True
+        torch.backends.cudnn.benchmark = True
+    return device
+
+
+def synchronize(device) -> None:
+    if torch.device(device).type == "cuda":
+        torch.cuda.synchronize(device)
+
+
+def make_update(impl, size, num_steps=None, seed=0, device="cpu"):
     """A closure doing one ImitationLoss + Adam update (impl: reference | fast | naive)."""
     cfg = SIZES[size]
     torch.manual_seed(seed)
-    upn = UPN(image_size=cfg["image_size"], joint_state_dim=4, action_dim=2)
+    upn = UPN(image_size=cfg["image_size"], joint_state_dim=4, action_dim=2).to(device)
     steps = cfg["num_steps"] if num_steps is None else num_steps
-    batch = make_batch(cfg["batch"], cfg["plan_length"], cfg["image_size"], seed)
+    batch = make_batch(cfg["batch"], cfg["plan_length"], cfg["image_size"], seed).to(device)
     optim = torch.optim.Adam(upn.parameters(), lr=5e-4)
     if impl == "naive":
         loss_fn = lambda: naive_imitation_loss(upn, batch, steps)  # noqa: E731
@@ -61,7 +78,7 @@ def make_update(impl, size, num_steps=None, seed=0):
         loss = loss_fn()
         loss.backward()
         optim.step()
-        return float(loss.detach())
+        return float(loss.detach())  # waits for the device: the update is timed whole
 
     return update
 
@@ -70,8 +87,8 @@ def peak_rss_mb():
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
 
 
-def time_updates(impl, size, updates, warmup):
-    update = make_update(impl, size)
+def time_updates(impl, size, updates, warmup, device="cpu"):
+    update = make_update(impl, size, device=device)
     rss0 = peak_rss_mb()
     for _ in range(warmup):
         update()
@@ -83,8 +100,11 @@ def time_updates(impl, size, updates, warmup):
         cpu_times.append(time.process_time() - c)
     med = statistics.median(times)
     # CPU seconds of this process too: on a shared machine wall time includes time descheduled.
-    return dict(impl=impl, size=size, seconds=times, updates_per_s=1.0 / med, cpu_seconds=cpu_times,
-                updates_per_cpu_s=1.0 / statistics.median(cpu_times), peak_rss_mb=peak_rss_mb(), rss_before_mb=rss0)
+    out = dict(impl=impl, size=size, seconds=times, updates_per_s=1.0 / med, cpu_seconds=cpu_times,
+               updates_per_cpu_s=1.0 / statistics.median(cpu_times), peak_rss_mb=peak_rss_mb(), rss_before_mb=rss0)
+    if torch.device(device).type == "cuda":
+        out.update(device=torch.cuda.get_device_name(device), peak_cuda_mb=torch.cuda.max_memory_allocated(device) / 2**20)
+    return out
 
 
 def profile_update(impl, size, num_steps):
@@ -112,18 +132,19 @@ def profile_update(impl, size, num_steps):
                 aten_top_level=len(top), flops=flops, gemms=dict(gemms))
 
 
-def plan_latency(impl, batch, plan_length=50, num_steps=40, repeats=5):
+def plan_latency(impl, batch, plan_length=50, num_steps=40, repeats=5, device="cpu"):
     torch.manual_seed(0)
     upn = UPN(image_size=64, joint_state_dim=4, action_dim=2)
-    planner = GDPPlannerModule(upn, planning_horizon=plan_length, optim_steps=num_steps, impl=impl)
-    x0, x_goal = torch.randn(batch, 128), torch.randn(batch, 128)
-    init = torch.rand(batch, plan_length, 2) * 2 - 1
+    planner = GDPPlannerModule(upn, planning_horizon=plan_length, optim_steps=num_steps, impl=impl).to(device)
+    x0, x_goal = torch.randn(batch, 128, device=device), torch.randn(batch, 128, device=device)
+    init = torch.rand(batch, plan_length, 2, device=device) * 2 - 1
     with torch.no_grad():
         planner.plan(x0, x_goal, horizon=plan_length, init_plan=init)
         times, cpu_times = [], []
         for _ in range(repeats):
             t, c = time.perf_counter(), time.process_time()
             planner.plan(x0, x_goal, horizon=plan_length, init_plan=init)
+            synchronize(device)
             times.append(time.perf_counter() - t)
             cpu_times.append(time.process_time() - c)
     return dict(impl=impl, batch=batch, plan_length=plan_length, num_steps=num_steps, seconds=times,
@@ -181,7 +202,9 @@ def main():
     parser.add_argument("--warmup", type=int, default=1)
     parser.add_argument("--num-steps", type=int, default=2)
     parser.add_argument("--batch", type=int, default=1)
+    parser.add_argument("--device", default="cpu", help="train and plan only: cpu | cuda (TF32 on)")
     args = parser.parse_args()
+    device = use_device(args.device)
     if args.impl == "fast-torch-ops":  # the fast planner's recursions as torch ops, as on a GPU
         os.environ["UPN_TRL_FUSED_KERNELS"] = "0"
         args.impl = "fast"
@@ -191,11 +214,11 @@ def main():
     elif args.section == "equivalence":
         out = equivalence(args.size)
     elif args.section == "train":
-        out = time_updates(args.impl, args.size, args.updates, args.warmup)
+        out = time_updates(args.impl, args.size, args.updates, args.warmup, device)
     elif args.section == "profile":
         out = profile_update(args.impl, args.size, args.num_steps)
     else:
-        out = plan_latency(args.impl, args.batch)
+        out = plan_latency(args.impl, args.batch, device=device)
     out["torch_threads"] = torch.get_num_threads()
     print(json.dumps(out))
 
