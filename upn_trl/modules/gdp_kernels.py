@@ -128,6 +128,26 @@ static void FN(gemm_tn_acc)(const void* blas, long m, long n, long k, const real
     }
 }
 
+/* One row of y = swish(LN(z)) given LN's statistics (mean, r): n = (z - mean) r, h = gamma n + beta,
+   y = swish(h), d1 = swish'(h), d2 = swish''(h), scale = swish'(h) gamma g (g = r, times the row's
+   mask in the unroll). n may be z itself: each entry is read before it is written. */
+static inline void FN(ln_swish_row)(const real_t* z, real_t mean, real_t r, real_t g, const real_t* gamma,
+                                    const real_t* beta, long D, real_t* n, real_t* y, real_t* scale, real_t* d1,
+                                    real_t* d2) {
+  SIMD for (long i = 0; i < D; ++i) {  /* exp from libmvec */
+    const real_t nn = (z[i] - mean) * r;
+    const real_t h = gamma[i] * nn + beta[i];
+    const real_t s = (real_t)1 / ((real_t)1 + EXP(-h));
+    const real_t om = (real_t)1 - s;
+    const real_t g1 = s * ((real_t)1 + h * om);
+    n[i] = nn;
+    y[i] = h * s;
+    scale[i] = g1 * gamma[i] * g;
+    d1[i] = g1;
+    d2[i] = s * om * ((real_t)2 + h * ((real_t)1 - (real_t)2 * s));
+  }
+}
+
 /* The unroll, forward in time, rows [b0, b1) of every step. x[0] = x0 is given; per step j:
    z = x_j W_x^T + u_j W_u^T + b (w_x_t = W_x^T [D, D], u [H, B, E] the action encodings,
    w_u_t = W_u^T [E, D]); LayerNorm statistics, n = (z - mean) r, h = gamma n + beta, y = swish(h);
@@ -154,20 +174,7 @@ void FN(unroll)(const real_t* u, const real_t* w_u_t, const real_t* bias, long E
       rstd[j * B + b] = r;
       const real_t* restrict xr = x + o;
       real_t* restrict xn = x + o + B * D;
-      real_t* restrict nr = n + o; real_t* restrict sr = scale + o;
-      real_t* restrict d1r = d1 + o; real_t* restrict d2r = d2 + o;
-      SIMD for (long i = 0; i < D; ++i) {  /* exp from libmvec */
-        const real_t nn = (z[i] - mean) * r;
-        const real_t h = gamma[i] * nn + beta[i];
-        const real_t s = (real_t)1 / ((real_t)1 + EXP(-h));
-        const real_t om = (real_t)1 - s;
-        const real_t g1 = s * ((real_t)1 + h * om);
-        nr[i] = nn;
-        xn[i] = h * s;
-        sr[i] = g1 * gamma[i] * gm;
-        d1r[i] = g1;
-        d2r[i] = s * om * ((real_t)2 + h * ((real_t)1 - (real_t)2 * s));
-      }
+      FN(ln_swish_row)(z, mean, r, gm, gamma, beta, D, n + o, xn, scale + o, d1 + o, d2 + o);
       if (m == (real_t)0) for (long i = 0; i < D; ++i) xn[i] = xr[i];  /* past the horizon: hold */
     }
   }
@@ -367,20 +374,7 @@ void FN(action_encoder)(const real_t* a, const real_t* Vt, const real_t* c, cons
     var /= (real_t)E;
     const real_t rs = (real_t)1 / SQRT(var + (real_t)eps);
     rstd[r] = rs;
-    real_t* restrict ur = ua + r * E; real_t* restrict d1r = d1 + r * E;
-    real_t* restrict d2r = d2 + r * E; real_t* restrict sr = sa + r * E;
-    SIMD for (long i = 0; i < E; ++i) {
-      const real_t nn = (nr[i] - mean) * rs;
-      const real_t h = gamma[i] * nn + beta[i];
-      const real_t s = (real_t)1 / ((real_t)1 + EXP(-h));
-      const real_t om = (real_t)1 - s;
-      const real_t g1 = s * ((real_t)1 + h * om);
-      nr[i] = nn;
-      ur[i] = h * s;
-      d1r[i] = g1;
-      d2r[i] = s * om * ((real_t)2 + h * ((real_t)1 - (real_t)2 * s));
-      sr[i] = g1 * gamma[i] * rs;
-    }
+    FN(ln_swish_row)(nr, mean, rs, rs, gamma, beta, E, nr, ua + r * E, sa + r * E, d1 + r * E, d2 + r * E);
   }
   END_PARALLEL_ROWS
 }
