@@ -157,7 +157,8 @@ def main():
     sizes = ["cpu"] if args.quick else ["cpu", "paper"]
     device = args.device
     results = dict(machine=dict(platform=platform.platform(), cpus=os.cpu_count(), torch=torch.__version__,
-                                threads=torch.get_num_threads(), device=device_name(device)),
+                                threads=torch.get_num_threads(), device=device_name(device),
+                                device_type=torch.device(device).type),
                    sizes={s: SIZES[s] for s in sizes},
                    train={}, profile={}, plan={})
     cache = {}
@@ -231,7 +232,7 @@ def print_table(r):
               f"{prof['aten_events_per_update']:12.0f} {prof['aten_top_level_per_update']:10.0f} "
               f"{prof['gemm_gflop_per_update']:11.1f} {prof['achieved_gemm_gflops']:7.1f} "
               f"{prof['sgemm_gflops_same_shapes']:10.1f} {prof['gemm_only_updates_per_s']:15.2f}")
-    if r.get("machine", {}).get("device") and r["train"] and "device" in next(iter(r["train"].values())):
+    if r.get("machine", {}).get("device_type", "cpu") != "cpu":
         print(f"  (updates timed on {r['machine']['device']}; the sgemm reference is still this CPU's)")
     if any(p.get("gemm_census", key) != key for key, p in r["profile"].items()):
         print("  (fast: ATen events as profiled; its GEMM columns count the GEMMs inside the fused kernels,\n"

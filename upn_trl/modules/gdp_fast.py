@@ -528,12 +528,10 @@ def _action_encoder_backward_finish_fused(kernels, s: dict, c: _Consts, ua_bar, 
     plan_bar = na.new_empty(rows, action_dim)
     beta_a_bar, enc_b_bar = torch.zeros_like(gamma_a_bar), torch.zeros_like(gamma_a_bar)
     enc_w_bar = torch.zeros_like(c.enc_w)
-    threads = kernels.threads or torch.get_num_threads()
-    work = na.new_empty(threads, embed_dim)
     kernels("action_encoder_backward_finish", ua_bar.contiguous().data_ptr(), s["d1a"].data_ptr(), ha_bar.data_ptr(),
             na_bar.data_ptr(), r_a_bar.data_ptr(), na.data_ptr(), s["rstd_a"].data_ptr(),
             gamma_a.contiguous().data_ptr(), c.enc_w_t.data_ptr(), s["a"].contiguous().data_ptr(), plan_bar.data_ptr(),
-            gamma_a_bar.data_ptr(), beta_a_bar.data_ptr(), enc_w_bar.data_ptr(), enc_b_bar.data_ptr(), work.data_ptr(),
+            gamma_a_bar.data_ptr(), beta_a_bar.data_ptr(), enc_w_bar.data_ptr(), enc_b_bar.data_ptr(),
             dtype=na.dtype, shape=(rows, embed_dim, action_dim))
     return plan_bar, gamma_a_bar, beta_a_bar, enc_w_bar, enc_b_bar
 

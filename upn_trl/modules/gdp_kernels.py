@@ -460,15 +460,15 @@ void FN(action_encoder_backward_finish)(const real_t* ua_bar, const real_t* d1, 
                                         const real_t* na_bar, const real_t* r_bar, const real_t* na,
                                         const real_t* rstd, const real_t* gamma, const real_t* Vt, const real_t* a,
                                         real_t* plan_bar, real_t* gamma_bar, real_t* beta_bar, real_t* V_bar,
-                                        real_t* c_bar, real_t* work, long R, long E, long A, int threads) {
-  const long part = 3 * E + E * A;
+                                        real_t* c_bar, long R, long E, long A, int threads) {
+  const long part = 4 * E + E * A;  /* the sums, then this thread's za_bar row */
   real_t* partial = calloc((size_t)threads * part, sizeof(real_t));
   PARALLEL_ROWS(R, threads)
   real_t* restrict gamma_part = partial + tid * part;
   real_t* restrict beta_part = gamma_part + E;
   real_t* restrict c_part = gamma_part + 2 * E;
   real_t* restrict v_part = gamma_part + 3 * E;
-  real_t* restrict zb = work + tid * E;  /* za_bar of the current row */
+  real_t* restrict zb = v_part + E * A;  /* za_bar of the current row */
   for (long r = b0; r < b1; ++r) {
     const long o = r * E;
     real_t sum_nb = 0, sum_nbn = 0;
@@ -527,7 +527,7 @@ _KERNELS = {
     "action_encoder": ([_P] * 5 + [_D] + [_P] * 6 + [_L] * 3 + [_I], False, 0),
     "action_encoder_adjoint": ([_P] * 8 + [_L] * 3 + [_I], False, 0),
     "action_encoder_backward": ([_P] * 18 + [_L] * 3 + [_I], False, 0),
-    "action_encoder_backward_finish": ([_P] * 16 + [_L] * 3 + [_I], False, 0),
+    "action_encoder_backward_finish": ([_P] * 15 + [_L] * 3 + [_I], False, 0),
 }
 _SUFFIX = {torch.float32: "f32", torch.float64: "f64"}
 
