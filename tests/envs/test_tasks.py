@@ -11,7 +11,7 @@ def test_registry_contains_main_and_transfer_tasks():
     for name in MAIN_TASKS + ["reacher4_vovg", "reacher5_fovg"]:
         assert name in TASK_NAMES
     spec = get_task("reacher5_vovg")
-    assert (spec.num_links, spec.action_dim, spec.nq, spec.joint_state_dim) == (5, 5, 5, 10)
+    assert (spec.num_links, spec.action_dim, spec.nq, spec.joint_state_dim, spec.pose_dim) == (5, 5, 5, 15, 10)
     point = get_task("point_fovg")
     assert (point.robot, point.num_links, point.action_dim, point.max_episode_steps) == ("point", 0, 2, 50)
     assert not point.varying_obstacles and get_task("point_vovg").varying_obstacles
@@ -65,3 +65,19 @@ def test_layout_fields_and_blocked_fraction():
     same = (layouts["distractor_color"] == layouts["goal_color"][:, None]).all(-1)
     assert not same.any()
     assert 0.6 <= layouts["blocked"].float().mean() <= 0.95
+
+
+def test_reacher_joint_state_is_one_value_per_pose_and_keeps_velocities():
+    import numpy as np
+    from upn_trl.envs.simulator import joint_state
+
+    spec = get_task("reacher3_fovg")
+    qpos, qvel = np.array([[0.3, -2.0, 1.0]]), np.array([[0.5, 0.0, -1.0]])
+    state = joint_state(spec, qpos, qvel)
+    assert state.shape == (1, spec.joint_state_dim)
+    np.testing.assert_allclose(joint_state(spec, qpos + 2 * np.pi * np.array([1, -2, 3]), qvel), state, atol=1e-12)
+    np.testing.assert_allclose(state[:, spec.pose_dim:], qvel)
+    torch_state = joint_state(spec, torch.from_numpy(qpos), torch.from_numpy(qvel))
+    np.testing.assert_allclose(torch_state.numpy(), state)
+    point = get_task("point_fovg")
+    np.testing.assert_allclose(joint_state(point, qpos[:, :2], qvel[:, :2]), [[0.3, -2.0, 0.5, 0.0]])

@@ -20,7 +20,8 @@ from tqdm.auto import tqdm
 
 import upn_trl
 from upn_trl.data.storage import DemoDataset, DemoWriter
-from upn_trl.envs import expert_rollout, get_task, sample_layouts
+from upn_trl.envs import TaskSpec, expert_rollout, get_task, sample_layouts
+from upn_trl.envs.simulator import joint_state
 
 DEFAULT_CHUNK_SIZE = 256
 """Demos per ``expert_rollout`` call (bounds memory; part of what the seed determines)."""
@@ -39,7 +40,7 @@ def _expert_seed(seed: int, split: str, chunk_index: int) -> int:
     return int(np.random.SeedSequence([seed, _SPLIT_STREAM[split], chunk_index]).generate_state(1)[0])
 
 
-def _as_stored(rollout: TensorDict) -> TensorDict:
+def _as_stored(spec: TaskSpec, rollout: TensorDict) -> TensorDict:
     """Convert an ``expert_rollout`` output (batch [n]) to the stored fields and dtypes."""
     qpos = rollout["qpos"].to(torch.float32)
     qvel = rollout["qvel"].to(torch.float32)
@@ -47,7 +48,7 @@ def _as_stored(rollout: TensorDict) -> TensorDict:
         {
             "qpos": qpos,
             "qvel": qvel,
-            "joint_state": torch.cat([qpos, qvel], dim=-1),
+            "joint_state": joint_state(spec, qpos, qvel),
             "action": rollout["action"].to(torch.float32),
             "length": rollout["length"].to(torch.int64),
             "success": rollout["success"].to(torch.bool),
@@ -122,7 +123,7 @@ def collect_demos(
                 rollout = expert_rollout(
                     task, layouts[start : start + chunk_size], seed=_expert_seed(seed, split, chunk_index)
                 )
-                demos = _as_stored(rollout)
+                demos = _as_stored(spec, rollout)
                 if template is None:
                     template = demos[0]
                 if not writer.is_allocated(split):

@@ -72,12 +72,13 @@ class DemoSampler:
 
     * ``"pixels"`` uint8 [B, 3, H, W]: the state at ``t1`` rendered in the demo's layout,
     * ``"goal_pixels"`` uint8 [B, 3, H, W]: the state at ``t2 = t1 + horizon``,
-    * ``"joint_state"`` float32 [B, nq+nv]: joint positions and velocities at ``t1``,
+    * ``"joint_state"`` float32 [B, S]: the proprioceptive state at ``t1``
+      (:func:`upn_trl.envs.simulator.joint_state`), ``"goal_joint_state"`` the same at ``t2``,
     * ``"expert_action"`` float32 [B, T, A]: actions ``t1 .. t2-1``, zero after the horizon,
     * ``"mask"`` bool [B, T]: True on the first ``horizon`` steps,
     * ``"horizon"`` int64 [B]: ``t2 - t1`` (the planned steps; for final-goal samples T, while
       ``t2`` is the demo's end),
-    * ``"demo_index"`` int64 [B] and ``"start_step"`` int64 [B]: which demo and ``t1`` (diagnostics).
+    * ``"demo_index"``, ``"start_step"``, ``"goal_step"`` int64 [B]: which demo, ``t1`` and ``t2``.
 
     Examples:
         >>> from upn_trl.data import DemoDataset, DemoSampler
@@ -193,6 +194,7 @@ class DemoSampler:
                 "pixels": pixels,
                 "goal_pixels": goal_pixels,
                 "joint_state": self._joint_state[demo_index, start_step],
+                "goal_joint_state": self._joint_state[demo_index, goal_step],
                 "expert_action": expert_action,
                 "mask": mask,
                 "horizon": horizon,

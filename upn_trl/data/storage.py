@@ -13,8 +13,8 @@ Demonstrations are stored as simulator *states*, never images (40k reacher demos
 84x84 would be ~84 GB of pixels; their states are ~0.25 GB): images are rendered on the fly by
 :class:`~upn_trl.data.DemoSampler`. Per demo, with ``L`` the rollout length:
 
-* ``qpos`` float32 [L+1, nq], ``qvel`` float32 [L+1, nv], ``joint_state`` float32 [L+1, nq+nv]
-  (= cat(qpos, qvel), the robot's proprioceptive input),
+* ``qpos`` float32 [L+1, nq], ``qvel`` float32 [L+1, nv], ``joint_state`` float32 [L+1, S]
+  (the robot's proprioceptive input, :func:`upn_trl.envs.simulator.joint_state` of qpos and qvel),
 * ``action`` float32 [L, A] (zero after ``length``), ``length`` int64 [] (valid transitions),
 * ``success`` bool [] (the expert reached the original goal, i.e. before hindsight relabelling),
   ``final_distance`` float32 [],
@@ -38,8 +38,9 @@ from typing import Any
 import torch
 from tensordict import TensorDict
 
-FORMAT_VERSION = 1
-"""Version of the folder layout above; bump it when a field's meaning or layout changes."""
+FORMAT_VERSION = 2
+"""Version of the folder layout above; bump it when a field's meaning or layout changes (2: the
+reacher's ``joint_state`` holds ``(cos q, sin q, dq)``, see :func:`upn_trl.envs.simulator.joint_state`)."""
 
 MANIFEST_NAME = "manifest.json"
 SPLITS = ("train", "val")

@@ -14,7 +14,7 @@ from torchrl.data import Binary, Bounded, Composite, Unbounded
 from torchrl.envs import EnvBase
 
 from upn_trl.envs.render import check_backend, check_image_size, render_scenes
-from upn_trl.envs.simulator import TaskSimulator
+from upn_trl.envs.simulator import TaskSimulator, joint_state
 from upn_trl.envs.tasks import SPLITS, SUCCESS_DISTANCE, get_task, sample_layouts
 
 
@@ -22,7 +22,8 @@ class PlanarTaskEnv(EnvBase):
     """Goal-conditioned planar MuJoCo tasks with pixel observations.
 
     Observations: ``pixels`` and ``goal_pixels`` (uint8 ``[*B, 3, H, W]``, top-down), ``joint_state``
-    (float32 ``[*B, nq + nv]``, positions then velocities), ``goal_distance`` (float32 ``[*B, 1]``,
+    (float32 ``[*B, S]``: the point's position and velocity, or the reacher's ``(cos q, sin q, dq)``;
+    :func:`~upn_trl.envs.simulator.joint_state`), ``goal_distance`` (float32 ``[*B, 1]``,
     metres), ``goal_position`` (float32 ``[*B, 2]``, metres: privileged, for the spatial-reward
     baseline) and ``success`` (bool ``[*B, 1]``, ``goal_distance < 0.05``). Reward: ``-goal_distance``.
     Action: forces / torques in ``[-1, 1]^action_dim`` (scaled by the actuator gear).
@@ -101,7 +102,7 @@ class PlanarTaskEnv(EnvBase):
         obs = {
             "pixels": pixels,
             "goal_pixels": self._goal_pixels,
-            "joint_state": torch.from_numpy(np.concatenate([qpos, qvel], -1)).float(),
+            "joint_state": torch.from_numpy(joint_state(self.spec_task, qpos, qvel)).float(),
             "goal_distance": torch.from_numpy(distance).float(),
             "goal_position": self.layouts["goal_position"].float(),
             "success": torch.from_numpy(distance < SUCCESS_DISTANCE),

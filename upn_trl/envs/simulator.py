@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import mujoco
 import numpy as np
+import torch
 from tensordict import TensorDict
 
 from upn_trl.envs.geometry import arm_end_effector
@@ -19,6 +20,24 @@ def robot_position(spec: TaskSpec, qpos: np.ndarray) -> np.ndarray:
     if spec.robot == "point":
         return qpos[..., :2]
     return arm_end_effector(qpos, spec.link_lengths)
+
+
+def joint_state(spec: TaskSpec, qpos, qvel):
+    """The proprioceptive observation ``s_t`` the policies read, ``[..., spec.joint_state_dim]``
+    (numpy arrays or torch tensors in, the same out). The pose comes first (its first
+    ``spec.pose_dim`` entries, what an image shows), then the velocities.
+
+    The point robot: its position and velocity. The reacher: ``(cos q, sin q, dq)`` per hinge, as
+    Gymnasium's Reacher observes its joints. The hinges turn without limit, so raw angles wander
+    over several turns (|q| up to 7 rad in the demonstrations), and one pose has many values; a
+    privileged state-based policy imitated the reacher expert to 81% success with (cos, sin), 41%
+    with raw angles (README, "Departures").
+    """
+    if spec.robot == "point":
+        parts = (qpos, qvel)
+    else:
+        parts = (qpos.cos(), qpos.sin(), qvel) if hasattr(qpos, "cos") else (np.cos(qpos), np.sin(qpos), qvel)
+    return np.concatenate(parts, -1) if isinstance(qpos, np.ndarray) else torch.cat(parts, -1)
 
 
 class TaskSimulator:

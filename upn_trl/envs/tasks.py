@@ -94,7 +94,15 @@ class TaskSpec:
 
     @property
     def joint_state_dim(self) -> int:
-        return self.nq + self.nv
+        """Size of the proprioceptive observation (:func:`~upn_trl.envs.simulator.joint_state`):
+        ``(x, y, vx, vy)`` for the point robot, ``(cos q, sin q, dq)`` per hinge for the reacher."""
+        return self.nq + self.nv if self.robot == "point" else 3 * self.num_links
+
+    @property
+    def pose_dim(self) -> int:
+        """The pose: the joint state's first entries, the configuration an image shows (the point's
+        ``(x, y)``, the reacher's ``(cos q, sin q)``); the velocities follow it."""
+        return self.joint_state_dim - self.nv
 
     @property
     def control_dt(self) -> float:
