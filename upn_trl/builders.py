@@ -27,7 +27,8 @@ from upn_trl.modules import GDPPlannerModule, min_image_size
 
 
 def task_dims(task: str, image_size: int) -> dict[str, int]:
-    """The model sizes a task fixes: ``image_size``, ``joint_state_dim`` and ``action_dim``.
+    """The model sizes a task fixes: ``image_size``, ``joint_state_dim``, ``pose_dim`` (the joint
+    state's leading configuration part) and ``action_dim``.
 
     Raises:
         ValueError: for an unknown task or an image too small for the encoder.
@@ -35,7 +36,8 @@ def task_dims(task: str, image_size: int) -> dict[str, int]:
     spec = get_task(task)
     if image_size < min_image_size():
         raise ValueError(f"env.image_size={image_size} is too small for the encoder (needs at least {min_image_size()})")
-    return {"image_size": int(image_size), "joint_state_dim": spec.joint_state_dim, "action_dim": spec.action_dim}
+    return {"image_size": int(image_size), "joint_state_dim": spec.joint_state_dim, "pose_dim": spec.pose_dim,
+            "action_dim": spec.action_dim}
 
 
 def _as_config(cfg: Mapping[str, Any] | DictConfig) -> DictConfig:

@@ -93,10 +93,17 @@ def total_loss(losses: TensorDictBase) -> torch.Tensor:
     return terms[0] if len(terms) == 1 else torch.stack(terms).sum()
 
 
+def validation_score(losses: TensorDictBase) -> torch.Tensor:
+    """What validation compares checkpoints by: the imitation loss where there is one (UPN, RIL,
+    AIL: auxiliary ``loss_*`` terms train the model but do not choose it), else the sum
+    (:func:`total_loss`, the VAE's)."""
+    return losses["loss_imitation"] if "loss_imitation" in losses.keys() else total_loss(losses)
+
+
 def _validation_name(loss_module) -> str:
-    """``val/loss_imitation`` for a single-term loss (UPN, RIL, AIL), ``val/loss`` for a sum."""
+    """``val/loss_imitation`` for the imitation losses (UPN, RIL, AIL), ``val/loss`` for a sum."""
     terms = [key for key in loss_module.out_keys if str(key).startswith("loss_")]
-    return f"val/{terms[0]}" if len(terms) == 1 else "val/loss"
+    return "val/loss_imitation" if "loss_imitation" in terms else f"val/{terms[0]}" if len(terms) == 1 else "val/loss"
 
 
 def _validation_batches(dataset, cfg: DictConfig) -> list:
@@ -116,7 +123,7 @@ def _validation_batches(dataset, cfg: DictConfig) -> list:
 
 
 def validate(loss_module, batches, seed: int) -> float:
-    """Mean loss (:func:`total_loss`) over the validation batches (the planner still needs
+    """Mean :func:`validation_score` over the validation batches (the planner still needs
     gradients inside).
 
     The planner's random initial plans are drawn from ``seed`` inside a forked RNG, so the score is
@@ -124,7 +131,7 @@ def validate(loss_module, batches, seed: int) -> float:
     best) and the training loop's random stream is left as it was."""
     with torch.random.fork_rng():
         torch.manual_seed(seed)
-        losses = [float(total_loss(loss_module(batch)).detach()) for batch in batches]
+        losses = [float(validation_score(loss_module(batch)).detach()) for batch in batches]
     return sum(losses) / len(losses)
 
 

@@ -1,2 +1,3 @@
 # MSE between the AIL's unrolled actions and the expert's over each sample's horizon (masked).
 _target_: upn_trl.objectives.AutoregressiveImitationLoss
+pose_weight: 0.0              # auxiliary: read the pose back from f(o_t) and f(o_g) (needs model.pose_decoder=true); 0: off (the paper's)

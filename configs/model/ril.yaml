@@ -13,6 +13,7 @@ model:
   latent_dim: 128
   hidden_dim: 128
   coord_channels: false
+  pose_decoder: false           # a linear head f(o) -> the robot's pose, trained by loss.pose_weight (not in the paper)
 
 trainer:
   curriculum_updates: 0

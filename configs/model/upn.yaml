@@ -5,3 +5,4 @@ latent_dim: 128
 action_embed_dim: 64
 bias_transform_dim: 20
 coord_channels: false         # CoordConv x/y channels for the encoder (not in the paper)
+pose_decoder: false           # a linear head f(o) -> the robot's pose, trained by loss.pose_weight (not in the paper)

@@ -34,6 +34,8 @@ class AutoregressiveImitationPolicy(TensorDictModuleBase):
         latent_dim (int): image features (128).
         hidden_dim (int): RNN hidden state (128).
         coord_channels (bool): CoordConv channels for the encoder (not in the paper).
+        pose_dim, pose_decoder: the robot's pose size and whether to add a pose head (see
+            :class:`~upn_trl.modules.GoalConditionedFeatures`), for the loss's ``pose_weight``.
         pixels_key, goal_pixels_key, joint_state_key, action_key, plan_key: tensordict keys.
 
     Examples:
@@ -59,6 +61,8 @@ class AutoregressiveImitationPolicy(TensorDictModuleBase):
         latent_dim: int = 128,
         hidden_dim: int = 128,
         coord_channels: bool = False,
+        pose_dim: int | None = None,
+        pose_decoder: bool = False,
         pixels_key: str = "pixels",
         goal_pixels_key: str = "goal_pixels",
         joint_state_key: str = "joint_state",
@@ -73,7 +77,8 @@ class AutoregressiveImitationPolicy(TensorDictModuleBase):
         self.action_dim = action_dim
         self.planning_horizon = planning_horizon
         self.features = GoalConditionedFeatures(
-            image_size, joint_state_dim, latent_dim, hidden_dims=(hidden_dim,), coord_channels=coord_channels
+            image_size, joint_state_dim, latent_dim, hidden_dims=(hidden_dim,), coord_channels=coord_channels,
+            pose_dim=pose_dim, pose_decoder=pose_decoder,
         )
         self.rnn = nn.RNN(hidden_dim, hidden_dim, nonlinearity="tanh", batch_first=True)
         self.head = nn.Linear(hidden_dim, action_dim)
@@ -84,12 +89,17 @@ class AutoregressiveImitationPolicy(TensorDictModuleBase):
              plan_length: int | None = None) -> torch.Tensor:
         """The action sequence ``[*B, plan_length, action_dim]`` (``planning_horizon`` steps by
         default), unclipped."""
+        return self.plan_with_features(pixels, goal_pixels, joint_state, plan_length)[0]
+
+    def plan_with_features(self, pixels, goal_pixels, joint_state, plan_length: int | None = None):
+        """:meth:`plan` and the image features ``f(o_t), f(o_g)`` stacked ``[2, *B, latent_dim]``."""
         steps = self.planning_horizon if plan_length is None else int(plan_length)
         batch_shape = pixels.shape[:-3]
-        encoding = self.features(pixels, goal_pixels, joint_state).reshape(-1, self.features.out_features)
+        fused, image_features = self.features.with_image_features(pixels, goal_pixels, joint_state)
+        encoding = fused.reshape(-1, self.features.out_features)
         inputs = encoding.unsqueeze(1).expand(-1, steps, -1)
         hidden, _ = self.rnn(inputs, encoding.unsqueeze(0).contiguous())
-        return self.head(hidden).reshape(*batch_shape, steps, self.action_dim)
+        return self.head(hidden).reshape(*batch_shape, steps, self.action_dim), image_features
 
     def image_encoder(self) -> nn.Module:
         """The per-image encoder ``f``: pixels ``[*B, 3, H, W]`` -> features ``[*B, latent_dim]``."""

@@ -27,6 +27,9 @@ class GoalConditionedFeatures(nn.Module):
         latent_dim (int): features per image (128, the paper's).
         hidden_dims: sizes of the fusing layers (RIL: two of 128; AIL: one, its initial hidden state).
         coord_channels (bool): CoordConv channels for the encoder (see :class:`ConvEncoder`).
+        pose_dim (int): size of the robot's pose, the joint state's leading part.
+        pose_decoder (bool): add a linear head ``pose_decoder``: ``f(o)`` -> pose, for the losses'
+            auxiliary ``pose_weight`` term (not in the paper).
         encoder (nn.Module, optional): a replacement image encoder ``[*B, C, H, W] -> [*B, latent_dim]``.
 
     Shapes:
@@ -48,6 +51,8 @@ class GoalConditionedFeatures(nn.Module):
         latent_dim: int = 128,
         hidden_dims: Sequence[int] = (128, 128),
         coord_channels: bool = False,
+        pose_dim: int | None = None,
+        pose_decoder: bool = False,
         encoder: nn.Module | None = None,
     ):
         super().__init__()
@@ -58,8 +63,18 @@ class GoalConditionedFeatures(nn.Module):
         sizes = [2 * latent_dim + joint_state_dim, *hidden_dims]
         self.fuse = nn.Sequential(*(FCLayerNormSwish(a, b) for a, b in zip(sizes[:-1], sizes[1:])))
         self.out_features = int(hidden_dims[-1])
+        if pose_decoder and not pose_dim:
+            raise ValueError("pose_decoder=True needs the task's pose_dim")
+        self.pose_decoder = nn.Linear(latent_dim, pose_dim) if pose_decoder else None
 
     def forward(self, pixels: torch.Tensor, goal_pixels: torch.Tensor, joint_state: torch.Tensor) -> torch.Tensor:
+        return self.with_image_features(pixels, goal_pixels, joint_state)[0]
+
+    def with_image_features(
+        self, pixels: torch.Tensor, goal_pixels: torch.Tensor, joint_state: torch.Tensor
+    ) -> tuple[torch.Tensor, torch.Tensor]:
+        """The fused features ``[*B, out_features]`` and the per-image features ``f(o_t), f(o_g)``
+        stacked, ``[2, *B, latent_dim]`` (what auxiliary losses read)."""
         if pixels.shape != goal_pixels.shape:
             raise ValueError(
                 f"pixels {list(pixels.shape)} and goal_pixels {list(goal_pixels.shape)} must have the same shape"
@@ -74,4 +89,5 @@ class GoalConditionedFeatures(nn.Module):
         latent, goal_latent = self.encoder(images).chunk(2, dim=0)
         joint_state = joint_state.reshape(-1, joint_state.shape[-1]).to(latent.dtype)
         fused = self.fuse(torch.cat([latent, goal_latent, joint_state], dim=-1))
-        return fused.reshape(*batch_shape, -1)
+        image_features = torch.stack([latent, goal_latent]).reshape(2, *batch_shape, -1)
+        return fused.reshape(*batch_shape, -1), image_features

@@ -28,6 +28,8 @@ class ReactiveImitationPolicy(TensorDictModuleBase):
         latent_dim (int): image features (128).
         hidden_dim (int): width of the two fusing layers (128).
         coord_channels (bool): CoordConv channels for the encoder (not in the paper).
+        pose_dim, pose_decoder: the robot's pose size and whether to add a pose head (see
+            :class:`~upn_trl.modules.GoalConditionedFeatures`), for the loss's ``pose_weight``.
         pixels_key, goal_pixels_key, joint_state_key, action_key: tensordict keys.
 
     Examples:
@@ -51,6 +53,8 @@ class ReactiveImitationPolicy(TensorDictModuleBase):
         latent_dim: int = 128,
         hidden_dim: int = 128,
         coord_channels: bool = False,
+        pose_dim: int | None = None,
+        pose_decoder: bool = False,
         pixels_key: str = "pixels",
         goal_pixels_key: str = "goal_pixels",
         joint_state_key: str = "joint_state",
@@ -61,7 +65,8 @@ class ReactiveImitationPolicy(TensorDictModuleBase):
         self.joint_state_dim = joint_state_dim
         self.action_dim = action_dim
         self.features = GoalConditionedFeatures(
-            image_size, joint_state_dim, latent_dim, hidden_dims=(hidden_dim, hidden_dim), coord_channels=coord_channels
+            image_size, joint_state_dim, latent_dim, hidden_dims=(hidden_dim, hidden_dim), coord_channels=coord_channels,
+            pose_dim=pose_dim, pose_decoder=pose_decoder,
         )
         self.head = nn.Linear(hidden_dim, action_dim)
         self.in_keys = [pixels_key, goal_pixels_key, joint_state_key]
@@ -69,7 +74,12 @@ class ReactiveImitationPolicy(TensorDictModuleBase):
 
     def predict(self, pixels: torch.Tensor, goal_pixels: torch.Tensor, joint_state: torch.Tensor) -> torch.Tensor:
         """The action ``[*B, action_dim]`` for images ``[*B, 3, H, W]`` and joint states ``[*B, S]``, unclipped."""
-        return self.head(self.features(pixels, goal_pixels, joint_state))
+        return self.predict_with_features(pixels, goal_pixels, joint_state)[0]
+
+    def predict_with_features(self, pixels, goal_pixels, joint_state) -> tuple[torch.Tensor, torch.Tensor]:
+        """:meth:`predict` and the image features ``f(o_t), f(o_g)`` stacked ``[2, *B, latent_dim]``."""
+        fused, image_features = self.features.with_image_features(pixels, goal_pixels, joint_state)
+        return self.head(fused), image_features
 
     def image_encoder(self) -> nn.Module:
         """The per-image encoder ``f``: pixels ``[*B, 3, H, W]`` -> features ``[*B, latent_dim]``."""

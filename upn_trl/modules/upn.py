@@ -25,6 +25,11 @@ class UPN(nn.Module):
         action_embed_dim (int): 64 in the paper.
         bias_transform_dim (int): 20 in the paper.
         coord_channels (bool): CoordConv channels in the default encoder (see :class:`ConvEncoder`).
+        pose_dim (int): size of the robot's pose, the leading part of the joint state
+            (:func:`upn_trl.envs.simulator.joint_state`); filled from the task by the builder.
+        pose_decoder (bool): add a linear head ``pose_decoder`` reading the pose back from
+            ``f(o)``, for :class:`~upn_trl.objectives.ImitationLoss`'s auxiliary ``pose_weight``
+            term (not in the paper, which has no such head).
         encoder, projection, dynamics: optional replacements (any modules with the same call
             signatures), for research forks.
 
@@ -48,6 +53,8 @@ class UPN(nn.Module):
         action_embed_dim: int = 64,
         bias_transform_dim: int = 20,
         coord_channels: bool = False,
+        pose_dim: int | None = None,
+        pose_decoder: bool = False,
         encoder: nn.Module | None = None,
         projection: nn.Module | None = None,
         dynamics: nn.Module | None = None,
@@ -64,6 +71,9 @@ class UPN(nn.Module):
             else EmbodimentProjection(latent_dim, joint_state_dim, bias_transform_dim)
         )
         self.dynamics = dynamics if dynamics is not None else LatentDynamics(latent_dim, action_dim, action_embed_dim)
+        if pose_decoder and not pose_dim:
+            raise ValueError("pose_decoder=True needs the task's pose_dim")
+        self.pose_decoder = nn.Linear(latent_dim, pose_dim) if pose_decoder else None
 
     def image_encoder(self) -> nn.Module:
         """The encoder ``f_phi``: pixels ``[*B, 3, H, W]`` -> ``[*B, latent_dim]``, the space where the
@@ -75,12 +85,21 @@ class UPN(nn.Module):
     ) -> tuple[torch.Tensor, torch.Tensor]:
         """Returns ``(x̂_t, x_g)``, both ``[*batch, latent_dim]`` for images ``[*batch, C, H, W]``.
         Both images go through the same encoder in one batched call."""
+        x0, x_goal, _ = self.encode_with_features(pixels, goal_pixels, joint_state)
+        return x0, x_goal
+
+    def encode_with_features(
+        self, pixels: torch.Tensor, goal_pixels: torch.Tensor, joint_state: torch.Tensor
+    ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """:meth:`encode` plus ``f(o_t)`` (before the embodiment projection), which auxiliary
+        losses read: ``(x̂_t, x_g, f(o_t))``."""
         if pixels.shape != goal_pixels.shape:
             raise ValueError(
                 f"pixels {list(pixels.shape)} and goal_pixels {list(goal_pixels.shape)} must have the same shape"
             )
         batch_shape = pixels.shape[:-3]
         images = torch.cat([pixels.reshape(-1, *pixels.shape[-3:]), goal_pixels.reshape(-1, *pixels.shape[-3:])])
-        latent, goal_latent = self.encoder(images).chunk(2, dim=0)
-        latent = self.projection(latent, joint_state.reshape(-1, joint_state.shape[-1]))
-        return latent.reshape(*batch_shape, -1), goal_latent.reshape(*batch_shape, -1)
+        features, goal_latent = self.encoder(images).chunk(2, dim=0)
+        latent = self.projection(features, joint_state.reshape(-1, joint_state.shape[-1]))
+        unflatten = lambda x: x.reshape(*batch_shape, -1)  # noqa: E731
+        return unflatten(latent), unflatten(goal_latent), unflatten(features)

@@ -84,7 +84,7 @@ class VAE(TensorDictModuleBase):
         image_size (int): side of the square images.
         latent_dim (int): size of the Gaussian posterior (128, the paper's) and of ``f``'s output.
         coord_channels (bool): CoordConv channels for the encoder (not in the paper).
-        joint_state_dim, action_dim: accepted so that every model builds from the same task sizes
+        joint_state_dim, pose_dim, action_dim: accepted so that every model builds from the same task sizes
             (:func:`upn_trl.builders.build_model`); a VAE does not use them.
         pixels_key, feature_key: tensordict keys of ``forward``.
 
@@ -104,6 +104,7 @@ class VAE(TensorDictModuleBase):
         latent_dim: int = 128,
         coord_channels: bool = False,
         joint_state_dim: int | None = None,
+        pose_dim: int | None = None,
         action_dim: int | None = None,
         pixels_key: str = "pixels",
         feature_key: str = "vae_mean",

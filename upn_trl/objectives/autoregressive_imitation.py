@@ -4,11 +4,13 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import torch
 from tensordict import TensorDict, TensorDictBase
 from tensordict.utils import NestedKey
 from torchrl.objectives.common import LossModule
 
 from upn_trl.modules.ail import AutoregressiveImitationPolicy
+from upn_trl.objectives.auxiliary import pose_loss
 from upn_trl.objectives.imitation import masked_action_mse
 
 
@@ -25,6 +27,8 @@ class AutoregressiveImitationLoss(LossModule):
 
     Args:
         policy (AutoregressiveImitationPolicy): the network trained.
+        pose_weight (float): weight of :func:`~upn_trl.objectives.auxiliary.pose_loss` on the current
+            and the goal image (0: off, the paper's); needs ``model.pose_decoder=true``.
 
     Returns, from ``forward``: a TensorDict with ``loss_imitation`` (to minimise) and the detached
     diagnostic ``action_mse``.
@@ -56,15 +60,21 @@ class AutoregressiveImitationLoss(LossModule):
         goal_pixels: NestedKey = "goal_pixels"
         joint_state: NestedKey = "joint_state"
         expert_action: NestedKey = "expert_action"
+        goal_joint_state: NestedKey = "goal_joint_state"
         mask: NestedKey = "mask"
 
     tensor_keys: _AcceptedKeys
     default_keys = _AcceptedKeys
     out_keys = ["loss_imitation", "action_mse"]
 
-    def __init__(self, policy: AutoregressiveImitationPolicy):
+    def __init__(self, policy: AutoregressiveImitationPolicy, *, pose_weight: float = 0.0):
         super().__init__()
+        if pose_weight < 0:
+            raise ValueError(f"pose_weight must be >= 0, got {pose_weight}")
+        if pose_weight and policy.features.pose_decoder is None:
+            raise ValueError("pose_weight > 0 needs a policy with a pose decoder (model.pose_decoder=true)")
         self.policy = policy
+        self.pose_weight = float(pose_weight)
 
     def _forward_value_estimator_keys(self, **kwargs) -> None:
         pass
@@ -72,7 +82,8 @@ class AutoregressiveImitationLoss(LossModule):
     @property
     def in_keys(self):
         keys = self.tensor_keys
-        return [keys.pixels, keys.goal_pixels, keys.joint_state, keys.expert_action, keys.mask]
+        pose = [keys.goal_joint_state] if self.pose_weight else []
+        return [keys.pixels, keys.goal_pixels, keys.joint_state, keys.expert_action, keys.mask, *pose]
 
     def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
         keys = self.tensor_keys
@@ -80,7 +91,12 @@ class AutoregressiveImitationLoss(LossModule):
         mask = tensordict.get(keys.mask)
         if expert_action.dim() != 3 or mask.shape != expert_action.shape[:2]:
             raise ValueError(f"mask {list(mask.shape)} must be [B, T] of expert_action [B, T, A] {list(expert_action.shape)}")
-        plan = self.policy.plan(tensordict.get(keys.pixels), tensordict.get(keys.goal_pixels),
-                                tensordict.get(keys.joint_state), plan_length=expert_action.shape[1])
+        joint_state = tensordict.get(keys.joint_state)
+        plan, image_features = self.policy.plan_with_features(
+            tensordict.get(keys.pixels), tensordict.get(keys.goal_pixels), joint_state, plan_length=expert_action.shape[1])
         loss = masked_action_mse(plan, expert_action, mask)
-        return TensorDict({"loss_imitation": loss, "action_mse": loss.detach()}, [])
+        out = {"loss_imitation": loss, "action_mse": loss.detach()}
+        if self.pose_weight:
+            states = torch.stack([joint_state, tensordict.get(keys.goal_joint_state)])
+            out["loss_pose"] = self.pose_weight * pose_loss(self.policy.features.pose_decoder, image_features, states)
+        return TensorDict(out, [])

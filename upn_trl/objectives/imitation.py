@@ -10,6 +10,7 @@ from tensordict.utils import NestedKey
 from torchrl.objectives.common import LossModule
 
 from upn_trl.modules.planner import GDPPlannerModule
+from upn_trl.objectives.auxiliary import latent_consistency_loss, pose_loss
 
 
 def masked_action_mse(plan: torch.Tensor, expert_action: torch.Tensor, mask: torch.Tensor,
@@ -54,10 +55,19 @@ class ImitationLoss(LossModule):
             uniform mean). MPC executes only the first action, and later steps' targets are
             noisier (the further future of one demonstration), so a weight above 1 spends more of
             the gradient on what is executed; the later steps still shape the latent space.
+        pose_weight (float): weight of :func:`~upn_trl.objectives.auxiliary.pose_loss` on the
+            current and the goal image (0: off, the paper's); needs a UPN built with
+            ``pose_decoder=True``, and ``goal_joint_state`` in the batch.
+        consistency_weight (float): weight of
+            :func:`~upn_trl.objectives.auxiliary.latent_consistency_loss` (0: off, the paper's):
+            the dynamics rolled out under the expert's actions should reach ``x_g = f(o_g)`` on the
+            samples whose goal frame the horizon reaches (``start_step + horizon >= goal_step``).
 
-    Returns, from ``forward``: a TensorDict with ``loss_imitation`` (to minimise) and detached
-    diagnostics: ``plan_loss_first`` / ``plan_loss_last`` (mean planning loss at the first and the
-    last inner update, so a user can see the planner learning to plan) and ``action_mse``.
+    Returns, from ``forward``: a TensorDict with ``loss_imitation`` (to minimise), ``loss_pose`` and
+    ``loss_consistency`` when their weights are set (already weighted; the trainer minimises the
+    sum of the ``loss_*`` entries) and detached diagnostics: ``plan_loss_first`` /
+    ``plan_loss_last`` (mean planning loss at the first and the last inner update, so a user can
+    see the planner learning to plan) and ``action_mse``.
 
     Examples:
         >>> import torch
@@ -84,7 +94,9 @@ class ImitationLoss(LossModule):
         Attributes:
             pixels: current image o_t. goal_pixels: goal image o_g. joint_state: q_t.
             expert_action: demonstrated actions ``[B, T, A]``. mask: valid steps ``[B, T]``.
-            horizon: steps to plan over ``[B]``.
+            horizon: steps to plan over ``[B]``. goal_joint_state: the joint state of the goal
+            frame (read with ``pose_weight``). start_step, goal_step: the frames' indices in their
+            demonstration (read with ``consistency_weight``).
         """
 
         pixels: NestedKey = "pixels"
@@ -93,18 +105,28 @@ class ImitationLoss(LossModule):
         expert_action: NestedKey = "expert_action"
         mask: NestedKey = "mask"
         horizon: NestedKey = "horizon"
+        goal_joint_state: NestedKey = "goal_joint_state"
+        start_step: NestedKey = "start_step"
+        goal_step: NestedKey = "goal_step"
 
     tensor_keys: _AcceptedKeys
     default_keys = _AcceptedKeys
     out_keys = ["loss_imitation", "plan_loss_first", "plan_loss_last", "action_mse"]
 
-    def __init__(self, planner: GDPPlannerModule, *, num_steps: int | None = None, first_action_weight: float = 1.0):
+    def __init__(self, planner: GDPPlannerModule, *, num_steps: int | None = None, first_action_weight: float = 1.0,
+                 pose_weight: float = 0.0, consistency_weight: float = 0.0):
         super().__init__()
         if first_action_weight <= 0:
             raise ValueError(f"first_action_weight must be > 0, got {first_action_weight}")
+        if pose_weight < 0 or consistency_weight < 0:
+            raise ValueError(f"pose_weight and consistency_weight must be >= 0, got {pose_weight} and {consistency_weight}")
+        if pose_weight and getattr(planner.upn, "pose_decoder", None) is None:
+            raise ValueError("pose_weight > 0 needs a UPN with a pose decoder (model.pose_decoder=true)")
         self.planner = planner
         self.num_steps = num_steps
         self.first_action_weight = float(first_action_weight)
+        self.pose_weight = float(pose_weight)
+        self.consistency_weight = float(consistency_weight)
 
     def _forward_value_estimator_keys(self, **kwargs) -> None:
         pass
@@ -112,7 +134,9 @@ class ImitationLoss(LossModule):
     @property
     def in_keys(self):
         keys = self.tensor_keys
-        return [keys.pixels, keys.goal_pixels, keys.joint_state, keys.expert_action, keys.mask, keys.horizon]
+        extra = ([keys.goal_joint_state] if self.pose_weight else []) + (
+            [keys.start_step, keys.goal_step] if self.consistency_weight else [])
+        return [keys.pixels, keys.goal_pixels, keys.joint_state, keys.expert_action, keys.mask, keys.horizon, *extra]
 
     def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
         keys = self.tensor_keys
@@ -124,7 +148,8 @@ class ImitationLoss(LossModule):
         if int(horizon.max()) > expert_action.shape[1]:
             raise ValueError(f"horizon {int(horizon.max())} is longer than the padded plan length {expert_action.shape[1]}")
         upn = self.planner.upn
-        x0, x_goal = upn.encode(tensordict.get(keys.pixels), tensordict.get(keys.goal_pixels), tensordict.get(keys.joint_state))
+        joint_state = tensordict.get(keys.joint_state)
+        x0, x_goal, features = upn.encode_with_features(tensordict.get(keys.pixels), tensordict.get(keys.goal_pixels), joint_state)
         plan, plan_losses = self.planner.plan(
             x0,
             x_goal,
@@ -137,12 +162,18 @@ class ImitationLoss(LossModule):
         action_mse = masked_action_mse(plan, expert_action, mask)
         loss = action_mse if self.first_action_weight == 1.0 else masked_action_mse(
             plan, expert_action, mask, first_step_weight=self.first_action_weight)
-        return TensorDict(
-            {
-                "loss_imitation": loss,
-                "plan_loss_first": plan_losses[0].mean() if len(plan_losses) else loss.new_zeros(()),
-                "plan_loss_last": plan_losses[-1].mean() if len(plan_losses) else loss.new_zeros(()),
-                "action_mse": action_mse.detach(),
-            },
-            [],
-        )
+        out = {
+            "loss_imitation": loss,
+            "plan_loss_first": plan_losses[0].mean() if len(plan_losses) else loss.new_zeros(()),
+            "plan_loss_last": plan_losses[-1].mean() if len(plan_losses) else loss.new_zeros(()),
+            "action_mse": action_mse.detach(),
+        }
+        if self.pose_weight:
+            frames = torch.stack([features, x_goal])
+            states = torch.stack([joint_state, tensordict.get(keys.goal_joint_state)])
+            out["loss_pose"] = self.pose_weight * pose_loss(upn.pose_decoder, frames, states)
+        if self.consistency_weight:
+            reached = tensordict.get(keys.start_step) + horizon >= tensordict.get(keys.goal_step)
+            out["loss_consistency"] = self.consistency_weight * latent_consistency_loss(
+                upn.dynamics, x0, expert_action, mask, x_goal, reached, self.planner.huber_delta)
+        return TensorDict(out, [])

@@ -1,0 +1,109 @@
+"""The auxiliary loss terms: zero where the model is exact, positive where it is not, and wired
+into the imitation losses with their weights."""
+
+import pytest
+import torch
+from tensordict import TensorDict
+from torch import nn
+
+from upn_trl.modules import UPN, AutoregressiveImitationPolicy, GDPPlannerModule, ReactiveImitationPolicy
+from upn_trl.objectives import AutoregressiveImitationLoss, ImitationLoss, ReactiveImitationLoss
+from upn_trl.objectives.auxiliary import latent_consistency_loss, pose_loss
+
+
+class _Shift(nn.Module):
+    """Known dynamics: the latent moves by the action's first entry in every dimension."""
+
+    def forward(self, latent, action):
+        return latent + action[:, :1]
+
+
+def test_consistency_is_zero_for_dynamics_that_reach_the_target_and_positive_otherwise():
+    x0 = torch.zeros(3, 4)
+    actions = torch.tensor([[[1.0, 0], [1.0, 0], [1.0, 0]]] * 3)
+    mask = torch.tensor([[True, True, True], [True, True, False], [True, False, False]])
+    reached = torch.tensor([3.0, 2.0, 1.0])[:, None].expand(3, 4)  # each sample's own horizon
+    all_valid = torch.ones(3, dtype=torch.bool)
+    assert float(latent_consistency_loss(_Shift(), x0, actions, mask, reached, all_valid, 0.85)) == 0.0
+    wrong = reached + torch.tensor([0.0, 0.0, 0.5])[:, None]
+    assert float(latent_consistency_loss(_Shift(), x0, actions, mask, wrong, all_valid, 0.85)) > 0.0
+    # the wrong sample excluded (its goal lies beyond its horizon): zero again
+    assert float(latent_consistency_loss(_Shift(), x0, actions, mask, wrong, torch.tensor([True, True, False]), 0.85)) == 0.0
+
+
+def test_consistency_target_gets_no_gradient():
+    target = torch.ones(2, 4, requires_grad=True)
+    x0 = torch.zeros(2, 4, requires_grad=True)
+    loss = latent_consistency_loss(_Shift(), x0, torch.zeros(2, 3, 2), torch.ones(2, 3, dtype=torch.bool),
+                                   target, torch.ones(2, dtype=torch.bool), 0.85)
+    loss.backward()
+    assert target.grad is None and float(x0.grad.abs().sum()) > 0
+
+
+def test_pose_loss_reads_only_the_pose_part_of_the_joint_state():
+    decoder = nn.Linear(2, 2)
+    with torch.no_grad():
+        decoder.weight.copy_(torch.eye(2))
+        decoder.bias.zero_()
+    features = torch.randn(5, 2)
+    joint_state = torch.cat([features, torch.randn(5, 3)], -1)  # velocities after the pose
+    assert float(pose_loss(decoder, features, joint_state).detach()) == 0.0
+    assert float(pose_loss(decoder, features + 1, joint_state).detach()) == pytest.approx(1.0)
+
+
+def _batch(batch=4, horizon_len=5, size=48):
+    g = torch.Generator().manual_seed(0)
+    horizon = torch.tensor([5, 3, 1, 5])[:batch]
+    mask = torch.arange(horizon_len)[None] < horizon[:, None]
+    return TensorDict({
+        "pixels": torch.randint(0, 256, (batch, 3, size, size), dtype=torch.uint8, generator=g),
+        "goal_pixels": torch.randint(0, 256, (batch, 3, size, size), dtype=torch.uint8, generator=g),
+        "joint_state": torch.randn(batch, 4, generator=g),
+        "goal_joint_state": torch.randn(batch, 4, generator=g),
+        "expert_action": (torch.rand(batch, horizon_len, 2, generator=g) * 2 - 1) * mask[..., None],
+        "mask": mask,
+        "horizon": horizon,
+        "start_step": torch.tensor([0, 4, 2, 0]),
+        "goal_step": torch.tensor([5, 7, 3, 30]),  # the last sample's goal lies beyond its horizon
+    }, [batch])
+
+
+def test_imitation_loss_adds_weighted_auxiliary_terms_that_train_the_decoder_and_dynamics():
+    torch.manual_seed(0)
+    upn = UPN(image_size=48, joint_state_dim=4, pose_dim=2, action_dim=2, pose_decoder=True)
+    planner = GDPPlannerModule(upn, planning_horizon=5, optim_steps=2)
+    plain = ImitationLoss(planner)(_batch())
+    out = ImitationLoss(planner, pose_weight=2.0, consistency_weight=3.0)(_batch())
+    assert "loss_pose" not in plain.keys() and "loss_consistency" not in plain.keys()
+    assert float(out["loss_pose"]) > 0 and float(out["loss_consistency"]) > 0
+    half = ImitationLoss(planner, pose_weight=1.0, consistency_weight=1.5)(_batch())
+    torch.testing.assert_close(out["loss_pose"], 2 * half["loss_pose"])
+    torch.testing.assert_close(out["loss_consistency"], 2 * half["loss_consistency"])
+    upn.zero_grad()
+    (out["loss_pose"] + out["loss_consistency"]).backward()
+    assert float(upn.pose_decoder.weight.grad.abs().sum()) > 0
+    assert float(upn.dynamics.transition[0].weight.grad.abs().sum()) > 0
+
+
+def test_pose_weight_without_a_decoder_is_refused():
+    planner = GDPPlannerModule(UPN(image_size=48, joint_state_dim=4, action_dim=2), planning_horizon=5, optim_steps=2)
+    with pytest.raises(ValueError, match="pose decoder"):
+        ImitationLoss(planner, pose_weight=1.0)
+    with pytest.raises(ValueError, match="pose_decoder"):
+        UPN(image_size=48, joint_state_dim=4, action_dim=2, pose_decoder=True)
+
+
+@pytest.mark.parametrize("policy_cls, loss_cls, extra", [
+    (ReactiveImitationPolicy, ReactiveImitationLoss, {}),
+    (AutoregressiveImitationPolicy, AutoregressiveImitationLoss, {"planning_horizon": 5}),
+])
+def test_baselines_take_the_pose_term_too(policy_cls, loss_cls, extra):
+    torch.manual_seed(0)
+    policy = policy_cls(image_size=48, joint_state_dim=4, pose_dim=2, action_dim=2, pose_decoder=True, **extra)
+    out = loss_cls(policy, pose_weight=1.0)(_batch())
+    assert float(out["loss_pose"]) > 0
+    out["loss_pose"].backward()
+    assert float(policy.features.pose_decoder.weight.grad.abs().sum()) > 0
+    assert float(policy.features.encoder.fc[0][0].weight.grad.abs().sum()) > 0
+    with pytest.raises(ValueError, match="pose decoder"):
+        loss_cls(policy_cls(image_size=48, joint_state_dim=4, action_dim=2, **extra), pose_weight=1.0)

@@ -1,0 +1,59 @@
+"""Auxiliary terms the imitation losses can add to their action loss (none is in the paper; each is
+off at weight 0, the paper's setting).
+
+* :func:`pose_loss`: read the robot's pose back from the image features ``f(o)`` with a linear head.
+  The demonstrations store the joint state of every frame, so the pose shown by the current and
+  the goal image is a free, dense target; it teaches the encoder to see the robot long before the
+  action loss alone does (on the reacher, where the goal is a pose of a thin arm).
+* :func:`latent_consistency_loss`: the latent dynamics rolled out from ``x̂_t`` under the
+  demonstration's actions should reach the encoding of the frame they led to, ``f(o_{t+h})``: the
+  planner's own objective, made dense (TD-MPC2 trains its latent model with such a consistency
+  term, against a stop-gradient target).
+"""
+from __future__ import annotations
+
+import torch
+from torch import nn
+from torch.nn import functional as F
+
+from upn_trl.modules.gdp import rollout_latent
+
+
+def pose_loss(decoder: nn.Module, image_features: torch.Tensor, joint_state: torch.Tensor) -> torch.Tensor:
+    """Mean squared error between ``decoder(f(o))`` ``[..., P]`` and the pose, the first ``P``
+    entries of the joint state ``[..., S]`` of the same frames.
+
+    Examples:
+        >>> import torch
+        >>> decoder = torch.nn.Linear(4, 2)
+        >>> torch.nn.init.zeros_(decoder.weight); torch.nn.init.zeros_(decoder.bias)  # doctest: +ELLIPSIS
+        Parameter...
+        >>> float(pose_loss(decoder, torch.ones(3, 4), torch.tensor([[1.0, 1.0, 5.0]] * 3)))
+        1.0
+    """
+    predicted = decoder(image_features)
+    pose = joint_state[..., : predicted.shape[-1]].to(predicted.dtype)
+    return (predicted - pose).pow(2).mean()
+
+
+def latent_consistency_loss(
+    dynamics: nn.Module,
+    x0: torch.Tensor,
+    expert_action: torch.Tensor,
+    mask: torch.Tensor,
+    target: torch.Tensor,
+    valid: torch.Tensor,
+    huber_delta: float,
+) -> torch.Tensor:
+    """Huber distance, averaged over latent dimensions and over the ``valid`` samples, between the
+    latent reached from ``x0`` ``[B, D]`` under the expert's actions ``[B, T, A]`` (each sample over
+    its own horizon, ``mask`` ``[B, T]``) and ``target`` ``[B, D]``, which gets no gradient.
+
+    ``valid`` ``[B]`` marks the samples whose target frame the actions reach within the horizon
+    (not those whose goal lies beyond it). Averaging over dimensions, rather than summing as the
+    planning loss does, keeps the term on the scale of the action loss. Zero when no sample is valid.
+    """
+    reached = rollout_latent(dynamics, x0, expert_action.to(x0.dtype), mask)
+    per_sample = F.huber_loss(reached, target.detach(), reduction="none", delta=huber_delta).mean(-1)
+    weight = valid.to(per_sample.dtype)
+    return (per_sample * weight).sum() / weight.sum().clamp_min(1.0)
