@@ -1,5 +1,5 @@
 """Test-time planners side by side on one latent model: UPN's GDP vs TorchRL's ``CEMPlanner`` and
-``MPPIPlanner`` (:mod:`upn_trl.modules.sampling_planners`, the policies ``python -m upn_trl.evaluate
+``MPPIPlanner`` (:mod:`upn_trl.modules.planners.sampling_planners`, the policies ``python -m upn_trl.evaluate
 method=cem|mppi`` runs).
 
 ``python -m benchmarks.planners latency [--checkpoint PATH]``: ms per action of each policy's

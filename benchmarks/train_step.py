@@ -181,7 +181,7 @@ def kernel_build_seconds():
     """Cold (empty cache) and warm (cached) build-and-load time of the fused planner kernels."""
     import tempfile
 
-    from upn_trl.modules import gdp_kernels
+    from upn_trl.modules.planners.fast import gdp_kernels
 
     with tempfile.TemporaryDirectory() as cache:
         times = []

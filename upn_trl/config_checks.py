@@ -33,7 +33,7 @@ from omegaconf import DictConfig, ListConfig, MissingMandatoryValue, OmegaConf
 from upn_trl.envs import SPLITS, TASK_NAMES
 from upn_trl.envs.render import BACKENDS
 from upn_trl.modules import min_image_size
-from upn_trl.modules.planner import PLAN_IMPLS
+from upn_trl.modules.planners.gdp_planner import PLAN_IMPLS
 
 __all__ = ["ConfigError", "first_difference", "validate_collect_config", "validate_data_efficiency_config", "validate_evaluate_config",
            "validate_latent_map_config", "validate_planning_steps_config", "validate_report_config",

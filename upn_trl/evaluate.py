@@ -28,7 +28,7 @@ from upn_trl.builders import model_name
 from upn_trl.checkpoint import CheckpointMismatchError, load_policy
 from upn_trl.cli import entry_point
 from upn_trl.config_checks import validate_evaluate_config
-from upn_trl.modules.sampling_planners import latent_cem_policy, latent_mppi_policy
+from upn_trl.modules.planners.sampling_planners import latent_cem_policy, latent_mppi_policy
 from upn_trl.envs import expert_rollout, greedy_rollout, make_env, sample_layouts
 from upn_trl.io import atomic_path, write_json  # noqa: F401  (write_json: results written here, importable from here)
 

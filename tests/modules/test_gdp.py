@@ -5,7 +5,7 @@ import torch
 from torch import nn
 
 from upn_trl.modules import UPN, GDPPlannerModule, gdp_plan, planning_loss
-from upn_trl.modules.gdp import horizon_mask, step_size_at
+from upn_trl.modules.planners.gdp import horizon_mask, step_size_at
 
 
 class LinearDynamics(nn.Module):

@@ -7,8 +7,8 @@ import torch
 from torch import nn
 
 from upn_trl.modules import UPN, GDPPlannerModule, LatentDynamics
-from upn_trl.modules.gdp import gdp_plan
-from upn_trl.modules.gdp_fast import gdp_plan_fast, supports_fast_path
+from upn_trl.modules.planners.gdp import gdp_plan
+from upn_trl.modules.planners.fast.gdp_fast import gdp_plan_fast, supports_fast_path
 from upn_trl.objectives import ImitationLoss
 
 
@@ -56,7 +56,7 @@ def _fused_kernels(variant: str):
     """The fused recursions: ``fused_kernels`` as by default (torch's MKL GEMM inside, torch's
     threads), ``fused_own_gemm_3_threads`` with the kernels' own GEMM loop and the batch's rows
     split unevenly over three threads."""
-    from upn_trl.modules import gdp_kernels
+    from upn_trl.modules.planners.fast import gdp_kernels
 
     default = gdp_kernels.kernels()
     assert default is not None, "the fused kernels did not build here"
@@ -76,7 +76,7 @@ def recursions(request, monkeypatch):
     if request.param == "torch_ops":
         monkeypatch.setenv("UPN_TRL_FUSED_KERNELS", "0")
     else:
-        from upn_trl.modules import gdp_kernels
+        from upn_trl.modules.planners.fast import gdp_kernels
 
         monkeypatch.setattr(gdp_kernels, "_loaded", _fused_kernels(request.param))
     return request.param
@@ -97,7 +97,7 @@ def test_float64_with_clipping_active(recursions):
     # The clip must bind on some (not all) plan gradient entries, or the test checks nothing.
     x0, x_goal, init_plan, _ = inputs
     plan = init_plan.clone().requires_grad_(True)
-    from upn_trl.modules.gdp import horizon_mask, planning_loss, rollout_latent
+    from upn_trl.modules.planners.gdp import horizon_mask, planning_loss, rollout_latent
 
     mask = horizon_mask(horizon, 6, 4)
     loss = planning_loss(rollout_latent(dynamics, x0, plan, mask), x_goal, 0.85).sum()
@@ -215,8 +215,8 @@ def test_inner_gradient_backward_passes_gradcheck(horizon, recursion):
     """The hand-written backward of one plan update (the second-order terms) against finite
     differences, for every differentiable input at once (float64), with the recursions as torch
     ops and as the fused kernels."""
-    from upn_trl.modules.gdp import horizon_mask
-    from upn_trl.modules.gdp_fast import _consts, _InnerGradient, _Params
+    from upn_trl.modules.planners.gdp import horizon_mask
+    from upn_trl.modules.planners.fast.gdp_fast import _consts, _InnerGradient, _Params
 
     fused_kernels = None if recursion == "torch_ops" else _fused_kernels(recursion)
 

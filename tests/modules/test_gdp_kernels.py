@@ -11,9 +11,10 @@ from pathlib import Path
 import pytest
 import torch
 
-from upn_trl.modules import LatentDynamics, gdp_kernels
-from upn_trl.modules.gdp import gdp_plan
-from upn_trl.modules.gdp_fast import gdp_plan_fast
+from upn_trl.modules import LatentDynamics
+from upn_trl.modules.planners.fast import gdp_kernels
+from upn_trl.modules.planners.gdp import gdp_plan
+from upn_trl.modules.planners.fast.gdp_fast import gdp_plan_fast
 
 
 def test_the_library_is_built_once_and_then_reused(tmp_path):

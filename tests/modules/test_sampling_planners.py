@@ -1,4 +1,4 @@
-"""TorchRL's sampling planners on the UPN latent model (upn_trl.modules.sampling_planners)."""
+"""TorchRL's sampling planners on the UPN latent model (upn_trl.modules.planners.sampling_planners)."""
 
 from __future__ import annotations
 
@@ -6,7 +6,7 @@ import torch
 from tensordict import TensorDict
 
 from upn_trl.modules import UPN
-from upn_trl.modules.sampling_planners import latent_mppi_policy
+from upn_trl.modules.planners.sampling_planners import latent_mppi_policy
 
 
 def test_mppi_actions_are_finite_when_every_return_is_very_negative():

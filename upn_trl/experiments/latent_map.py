@@ -41,7 +41,7 @@ from upn_trl.envs.tasks import layout_arrays
 from upn_trl.experiments.data_efficiency import TITLES
 from upn_trl.experiments.grid import Cell, print_outcome, run_experiment
 from upn_trl.experiments.plots import save_figure
-from upn_trl.modules.gdp import planning_loss
+from upn_trl.modules.planners.gdp import planning_loss
 
 
 def _component_of(spec, layout: dict[str, np.ndarray]):

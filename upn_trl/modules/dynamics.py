@@ -14,7 +14,7 @@ class LatentDynamics(nn.Module):
     """One step of latent dynamics: ``x_{j+1} = swish(LN(W [x_j, swish(LN(V a_j))]))``.
 
     Any module with this call signature ``(latent [B, D], action [B, A]) -> latent [B, D]`` can
-    be planned through by :func:`upn_trl.modules.gdp.gdp_plan`.
+    be planned through by :func:`upn_trl.modules.planners.gdp.gdp_plan`.
 
     Args:
         latent_dim (int): size of the latent state (128).
@@ -42,7 +42,7 @@ class LatentDynamics(nn.Module):
 class LatentDynamicsModule(TensorDictModule):
     """:class:`LatentDynamics` with TensorDict keys: reads ``latent`` and ``action``, writes the
     next ``latent`` (in place of the old one, as a world model for
-    :class:`~upn_trl.modules.latent_env.LatentPlanningEnv` expects).
+    :class:`~upn_trl.modules.planners.latent_env.LatentPlanningEnv` expects).
 
     Examples:
         >>> import torch

@@ -14,7 +14,7 @@ class UPN(nn.Module):
     """Encoder f_phi, embodiment projection and latent dynamics g_theta.
 
     ``encode`` maps ``(o_t, o_g, q_t)`` to the planner's start latent ``x̂_t`` and goal latent
-    ``x_g = f(o_g)``; the planner (:class:`~upn_trl.modules.planner.GDPPlannerModule`) rolls
+    ``x_g = f(o_g)``; the planner (:class:`~upn_trl.modules.planners.gdp_planner.GDPPlannerModule`) rolls
     ``dynamics`` forward from ``x̂_t`` towards ``x_g``.
 
     Args:

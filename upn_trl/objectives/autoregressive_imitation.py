@@ -9,7 +9,7 @@ from tensordict import TensorDict, TensorDictBase
 from tensordict.utils import NestedKey
 from torchrl.objectives.common import LossModule
 
-from upn_trl.modules.ail import AutoregressiveImitationPolicy
+from upn_trl.modules.baselines.ail import AutoregressiveImitationPolicy
 from upn_trl.objectives.auxiliary import pose_loss
 from upn_trl.objectives.imitation import masked_action_mse
 

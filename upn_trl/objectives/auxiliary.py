@@ -16,7 +16,7 @@ import torch
 from torch import nn
 from torch.nn import functional as F
 
-from upn_trl.modules.gdp import rollout_latent
+from upn_trl.modules.planners.gdp import rollout_latent
 
 
 def pose_loss(decoder: nn.Module, image_features: torch.Tensor, joint_state: torch.Tensor) -> torch.Tensor:

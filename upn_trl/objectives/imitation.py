@@ -9,7 +9,7 @@ from tensordict import TensorDict, TensorDictBase
 from tensordict.utils import NestedKey
 from torchrl.objectives.common import LossModule
 
-from upn_trl.modules.planner import GDPPlannerModule
+from upn_trl.modules.planners.gdp_planner import GDPPlannerModule
 from upn_trl.objectives.auxiliary import latent_consistency_loss, pose_loss
 
 

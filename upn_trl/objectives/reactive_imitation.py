@@ -9,7 +9,7 @@ from tensordict import TensorDict, TensorDictBase
 from tensordict.utils import NestedKey
 from torchrl.objectives.common import LossModule
 
-from upn_trl.modules.ril import ReactiveImitationPolicy
+from upn_trl.modules.baselines.ril import ReactiveImitationPolicy
 from upn_trl.objectives.auxiliary import pose_loss
 
 

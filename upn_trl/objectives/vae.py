@@ -9,7 +9,7 @@ from tensordict import TensorDict, TensorDictBase
 from tensordict.utils import NestedKey
 from torchrl.objectives.common import LossModule
 
-from upn_trl.modules.vae import VAE
+from upn_trl.modules.baselines.vae import VAE
 
 
 class VAELoss(LossModule):

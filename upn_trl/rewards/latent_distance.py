@@ -3,7 +3,7 @@ metrics for rewards"): ``r_t = sum_k w_k * exp(-sigma_k * Huber_delta(f(o_t), f(
 
 ``f`` is any frozen image encoder (UPN, RIL, AIL, VAE): uint8 pixels ``[..., 3, H, W]`` -> float
 features ``[..., D]``. The Huber distance is the planner's own
-(:func:`upn_trl.modules.gdp.planning_loss`: summed over feature dimensions), so the reward measures
+(:func:`upn_trl.modules.planners.gdp.planning_loss`: summed over feature dimensions), so the reward measures
 what the UPN was trained to minimise.
 """
 from __future__ import annotations
@@ -15,7 +15,7 @@ from tensordict import TensorDictBase
 from torch import nn
 from torchrl.data import Bounded, Composite, TensorSpec
 
-from upn_trl.modules.gdp import planning_loss
+from upn_trl.modules.planners.gdp import planning_loss
 from upn_trl.rewards.goal_reward import GoalReward
 
 #: The paper's reward forms (supplementary, Table "sigmatable"), as ``(sigmas, weights)``:

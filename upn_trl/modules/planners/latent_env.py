@@ -11,7 +11,7 @@ from torchrl.data import Bounded, Composite, Unbounded
 from torchrl.envs import ModelBasedEnvBase
 
 from upn_trl.modules.dynamics import LatentDynamicsModule
-from upn_trl.modules.gdp import planning_loss
+from upn_trl.modules.planners.gdp import planning_loss
 
 
 class GoalDistanceReward(TensorDictModuleBase):

@@ -8,9 +8,9 @@ import torch
 from tensordict import TensorDictBase
 from torchrl.modules.planners import MPCPlannerBase
 
-from upn_trl.modules.gdp import gdp_plan
-from upn_trl.modules.gdp_fast import gdp_plan_fast
-from upn_trl.modules.latent_env import LatentPlanningEnv
+from upn_trl.modules.planners.gdp import gdp_plan
+from upn_trl.modules.planners.fast.gdp_fast import gdp_plan_fast
+from upn_trl.modules.planners.latent_env import LatentPlanningEnv
 from upn_trl.modules.upn import UPN
 
 #: Implementations of Algorithm 1 selectable by ``GDPPlannerModule(impl=...)``.
@@ -40,8 +40,8 @@ class GDPPlannerModule(MPCPlannerBase):
         huber_delta (float): 0.85.
         grad_clip (float): clip-by-value limit on the plan gradient (25).
         warm_start (bool): initialise from the previous plan shifted by one step.
-        impl (str): ``"reference"`` (:func:`~upn_trl.modules.gdp.gdp_plan`, autograd, the readable
-            transcription of Algorithm 1) or ``"fast"`` (:func:`~upn_trl.modules.gdp_fast.gdp_plan_fast`,
+        impl (str): ``"reference"`` (:func:`~upn_trl.modules.planners.gdp.gdp_plan`, autograd, the readable
+            transcription of Algorithm 1) or ``"fast"`` (:func:`~upn_trl.modules.planners.fast.gdp_fast.gdp_plan_fast`,
             the same math with a hand-written inner gradient; tested equal to the reference).
         init_scale (float): initial plans are ``U(-init_scale, init_scale)``; the paper's is 1.
         action_key, plan_key, pixels_key, goal_pixels_key, joint_state_key: tensordict keys.

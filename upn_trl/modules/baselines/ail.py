@@ -9,7 +9,7 @@ from tensordict import TensorDictBase
 from tensordict.nn import TensorDictModuleBase
 from torch import nn
 
-from upn_trl.modules.goal_features import GoalConditionedFeatures
+from upn_trl.modules.baselines.goal_features import GoalConditionedFeatures
 
 
 class AutoregressiveImitationPolicy(TensorDictModuleBase):

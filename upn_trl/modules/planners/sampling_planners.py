@@ -1,6 +1,6 @@
 """TorchRL's sampling planners (``CEMPlanner``, ``MPPIPlanner``) on a trained UPN's latent model.
 
-They plan in the same latent space as GDP, on :class:`~upn_trl.modules.latent_env.LatentPlanningEnv`
+They plan in the same latent space as GDP, on :class:`~upn_trl.modules.planners.latent_env.LatentPlanningEnv`
 (reward: the negative Huber distance to the goal latent), so the planners compare on equal terms.
 A policy is ``encode observations -> sampling planner``, usable wherever a GDP planner is
 (``env.rollout``, collectors, ``upn_trl.evaluate planner=cem``).
@@ -15,7 +15,7 @@ from torch import nn
 from torchrl.modules.planners import CEMPlanner, MPPIPlanner
 from torchrl.objectives.value import TDLambdaEstimator
 
-from upn_trl.modules.latent_env import LatentPlanningEnv
+from upn_trl.modules.planners.latent_env import LatentPlanningEnv
 from upn_trl.modules.upn import UPN
 
 

@@ -1,6 +1,6 @@
 """The gradient-descent planner (Algorithm 1) with a hand-written inner gradient.
 
-:func:`gdp_plan_fast` computes exactly what :func:`upn_trl.modules.gdp.gdp_plan` computes (the
+:func:`gdp_plan_fast` computes exactly what :func:`upn_trl.modules.planners.gdp.gdp_plan` computes (the
 tests in ``tests/modules/test_gdp_fast.py`` check plans and outer gradients against it), but for
 :class:`~upn_trl.modules.dynamics.LatentDynamics` it replaces the inner ``torch.autograd.grad``
 by the adjoint of the T-step unroll written out as ordinary torch ops:
@@ -28,7 +28,7 @@ past a sample's horizon is ``torch.lerp`` with a 0/1 weight (exact, and cheaper 
 Test-time planning (:func:`_plan_inference`) runs in inference mode on buffers allocated once.
 
 On the CPU, training and test-time planning run these as fused C kernels
-(:mod:`upn_trl.modules.gdp_kernels`; test time through :func:`_plan_inference_fused`): the
+(:mod:`upn_trl.modules.planners.fast.gdp_kernels`; test time through :func:`_plan_inference_fused`): the
 action encoder and its backward, and the four recursions (the unroll, the adjoint and the two
 reversed recursions of the backward, with the backward's statistics path and finish and the
 transition's action half folded in). One call per recursion runs every step, GEMMs included, with
@@ -54,9 +54,9 @@ from torch.autograd.function import once_differentiable
 from torch.nn import functional as F
 
 from upn_trl.modules.dynamics import LatentDynamics
-from upn_trl.modules.gdp import gdp_plan, horizon_mask, planning_loss, step_size_at
-from upn_trl.modules.gdp_kernels import FusedKernels
-from upn_trl.modules.gdp_kernels import kernels as fused_kernels
+from upn_trl.modules.planners.gdp import gdp_plan, horizon_mask, planning_loss, step_size_at
+from upn_trl.modules.planners.fast.gdp_kernels import FusedKernels
+from upn_trl.modules.planners.fast.gdp_kernels import kernels as fused_kernels
 
 __all__ = ["gdp_plan_fast", "supports_fast_path"]
 
@@ -272,7 +272,7 @@ def _inner_gradient(p: _Params, c: _Consts, plan, x0, x_goal, masks, masks_f, hm
     """``∇_plan Σ_b L_plan`` for a time-major plan ``[H, B, A]`` (H = the largest horizon), the final
     latent, and what :class:`_InnerGradient`'s backward needs. ``masks[j]`` is the ``[B, 1]`` 0/1
     mask of step j (only used for j >= hmin; all rows are valid before), ``masks_f`` all of them
-    ``[H, B, 1]``. ``kernels``: the fused recursions (:mod:`upn_trl.modules.gdp_kernels`), or None
+    ``[H, B, 1]``. ``kernels``: the fused recursions (:mod:`upn_trl.modules.planners.fast.gdp_kernels`), or None
     for torch ops."""
     steps, batch, action_dim = plan.shape
     # The action encoder, for all steps at once.
@@ -413,7 +413,7 @@ def _unroll_reversed_with_finish(s: dict, c: _Consts, x_bar, z_bar_stats, h_bar,
 
 
 # -- The same four recursions as fused CPU kernels ----------------------------------------------
-# (upn_trl.modules.gdp_kernels: each kernel's C source states its math, which is the torch ops'
+# (upn_trl.modules.planners.fast.gdp_kernels: each kernel's C source states its math, which is the torch ops'
 # above). One call runs every step of a recursion, GEMMs included, with the batch's rows split
 # over torch's threads; the two reversed recursions also do the statistics path and the finish.
 
@@ -685,7 +685,7 @@ def gdp_plan_fast(
     create_graph: bool = False,
     return_losses: bool = False,
 ):
-    """Algorithm 1, same arguments, returns and semantics as :func:`~upn_trl.modules.gdp.gdp_plan`.
+    """Algorithm 1, same arguments, returns and semantics as :func:`~upn_trl.modules.planners.gdp.gdp_plan`.
 
     For a :class:`~upn_trl.modules.dynamics.LatentDynamics` (see :func:`supports_fast_path`) the
     inner plan gradient is the hand-written adjoint described in this module's docstring; the

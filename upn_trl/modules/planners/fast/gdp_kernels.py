@@ -1,4 +1,4 @@
-"""Fused CPU kernels for the recursions of :mod:`upn_trl.modules.gdp_fast`.
+"""Fused CPU kernels for the recursions of :mod:`upn_trl.modules.planners.fast.gdp_fast`.
 
 Each recursion of the fast planner (the unroll, its adjoint, and the two reversed recursions of the
 outer backward) does one small GEMM per step plus a dozen elementwise ops on ``[B, D]`` rows. As
