@@ -1,11 +1,11 @@
 """Dataset size and speed: bytes per demo, collection time, sampler throughput.
 
-Run from the repository root::
+Run from any directory::
 
-    python -m benchmarks.dataset                 # full: 1,000 point demos, 200 reacher demos
-    python -m benchmarks.dataset --quick         # smaller counts, for a smoke run
+    python -m upn_trl.bench.dataset                 # full: 1,000 point demos, 200 reacher demos
+    python -m upn_trl.bench.dataset --quick         # smaller counts, for a smoke run
 
-Prints a table and writes ``benchmarks/results/dataset.json``. Targets (from the design notes):
+Prints a table and writes ``outputs/bench/dataset.json``. Targets (from the design notes):
 the paper's 40,000-demo reacher3_vovg set under 1 GB on disk, 1,000 point demos collected in
 under 2 minutes, a B=128 64x64 batch sampled in well under 50 ms.
 """
@@ -22,10 +22,10 @@ from pathlib import Path
 
 import torch
 
+from upn_trl.bench import RESULTS_DIR
 from upn_trl.data import DemoDataset, DemoSampler, collect_demos
 from upn_trl.envs import render_scenes
 
-RESULTS_DIR = Path(__file__).resolve().parent / "results"
 PAPER_DATASET_SIZES = {"point_fovg": 10_000, "point_vovg": 20_000, "reacher3_fovg": 20_000, "reacher3_vovg": 40_000}
 
 

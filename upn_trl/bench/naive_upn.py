@@ -1,5 +1,5 @@
 """A naive eager transcription of the paper's pseudo-code (Algorithms 1 and 2): the baseline that
-``python -m benchmarks.run`` measures the library's planners against. It is deliberately written
+``python -m upn_trl.bench.run`` measures the library's planners against. It is deliberately written
 the way the pseudo-code reads (per-step module calls, ``torch.cat`` of latent and action encoding,
 ``torch.autograd.grad(create_graph=True)`` for every plan update, the horizon as a multiplicative
 mask) and uses the same :class:`~upn_trl.modules.UPN` weights, so its numbers are comparable.

@@ -1,16 +1,16 @@
-"""The side-by-side benchmark of the planners: ``python -m benchmarks.run [--quick] [--checkpoint PATH]``.
+"""The side-by-side benchmark of the planners: ``python -m upn_trl.bench.run [--quick] [--checkpoint PATH]``.
 
 In one run (same seed): training updates/s of ImitationLoss + Adam with the naive transcription
-(:mod:`benchmarks.naive_upn`), ``impl="reference"``, ``impl="fast"`` with its fused CPU kernels and without them
+(:mod:`upn_trl.bench.naive_upn`), ``impl="reference"``, ``impl="fast"`` with its fused CPU kernels and without them
 (torch ops, as on a GPU) at the paper's size and at
 the default CPU config; ATen op events and GEMM FLOPs per update (torch.profiler, measured at two
 small n_p and extrapolated linearly to the configured n_p: every per-update cost is affine in n_p);
 achieved GFLOP/s against this machine's sgemm rate for the same GEMM shapes; test-time planning
 latency; GDP vs TorchRL's CEM / MPPI latency per action on the same latent model (1 and 64 envs,
 image encoding included) and, with ``--checkpoint``, their MPC success rates vs planning time per
-action (:mod:`benchmarks.planners`, plot ``success_vs_time.png`` beside the JSON); renderer frames/s
-when ``benchmarks/render.py`` provides ``frames_per_second()``. Every measured section runs in its own
-process (its peak RSS is its own). Writes ``benchmarks/results/run.json`` and prints a table.
+action (:mod:`upn_trl.bench.planners`, plot ``success_vs_time.png`` beside the JSON); renderer frames/s
+when ``upn_trl/bench/render.py`` provides ``frames_per_second()``. Every measured section runs in its own
+process (its peak RSS is its own). Writes ``outputs/bench/run.json`` and prints a table.
 
 All subprocesses get ``MALLOC_MMAP_THRESHOLD_``/``MALLOC_TRIM_THRESHOLD_`` so glibc keeps freed
 memory instead of returning it to the kernel: on this VM first-touching fresh pages is slow enough
@@ -30,14 +30,15 @@ from pathlib import Path
 
 import torch
 
-from benchmarks.train_step import SIZES
+from upn_trl.bench import RESULTS_DIR
+from upn_trl.bench.train_step import SIZES
 from upn_trl.io import write_text
 
-RESULTS = Path(__file__).parent / "results" / "run.json"
+RESULTS = RESULTS_DIR / "run.json"
 ENV = dict(os.environ, MALLOC_MMAP_THRESHOLD_="33554432", MALLOC_TRIM_THRESHOLD_="68719476736")
 
 
-def section(*args, timeout=1800, module="benchmarks.train_step"):
+def section(*args, timeout=1800, module="upn_trl.bench.train_step"):
     cmd = [sys.executable, "-m", module, *map(str, args)]
     t = time.perf_counter()
     proc = subprocess.run(cmd, capture_output=True, text=True, env=ENV, timeout=timeout)
@@ -99,25 +100,25 @@ def optional_hooks(args):
     if render_file.exists():  # the renderer engineer's CLI, in its own process
         out = RESULTS.parent / "render_from_run.json"
         try:
-            proc = subprocess.run([sys.executable, "-m", "benchmarks.render", "--out", str(out)], env=ENV,
+            proc = subprocess.run([sys.executable, "-m", "upn_trl.bench.render", "--out", str(out)], env=ENV,
                                   capture_output=True, text=True, timeout=600)
             hooks["render"] = json.loads(out.read_text()) if proc.returncode == 0 else f"failed: {proc.stderr[-1000:]}"
         except Exception as err:  # reported in the results, not hidden
             hooks["render"] = f"failed: {type(err).__name__}: {err}"
     else:
-        hooks["render"] = "benchmarks/render.py not present; not run"
+        hooks["render"] = "upn_trl/bench/render.py not present; not run"
     return hooks
 
 
 def planner_sections(args):
-    """GDP vs TorchRL's CEM / MPPI (:mod:`benchmarks.planners`): latency per action always, success
+    """GDP vs TorchRL's CEM / MPPI (:mod:`upn_trl.bench.planners`): latency per action always, success
     at equal time budgets with ``--checkpoint``, each in its own process."""
     ckpt = ["--checkpoint", args.checkpoint] if args.checkpoint else []
     out = {}
     print("[planners] latency", flush=True)
     try:
         sampling = ["--sampling", args.latency_sampling] if args.latency_sampling else []
-        out["latency"] = section("latency", *ckpt, "--num-envs", args.latency_envs, *sampling, module="benchmarks.planners")
+        out["latency"] = section("latency", *ckpt, "--num-envs", args.latency_envs, *sampling, module="upn_trl.bench.planners")
     except Exception as err:  # reported in the results, not hidden
         out["latency"] = f"failed: {type(err).__name__}: {err}"
     if not args.checkpoint:
@@ -127,7 +128,7 @@ def planner_sections(args):
     try:
         out["success"] = section("success", *ckpt, "--episodes", args.episodes, "--gdp-steps", args.gdp_steps,
                                  "--sampling-settings", args.sampling_settings,
-                                 "--plot", Path(args.out).with_name("success_vs_time.png"), module="benchmarks.planners")
+                                 "--plot", Path(args.out).with_name("success_vs_time.png"), module="upn_trl.bench.planners")
     except Exception as err:
         out["success"] = f"failed: {type(err).__name__}: {err}"
     return out

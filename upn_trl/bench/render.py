@@ -1,6 +1,6 @@
 """Frames/s of the OpenCV renderer vs MuJoCo's, on the same states.
 
-    python -m benchmarks.render [--tasks point_vovg reacher3_vovg] [--image-size 84] [--out render_benchmark.json]
+    python -m upn_trl.bench.render [--tasks point_vovg reacher3_vovg] [--image-size 84] [--out render_benchmark.json]
 """
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""One measured section of the benchmark, run in its own process (``python -m benchmarks.train_step
+"""One measured section of the benchmark, run in its own process (``python -m upn_trl.bench.train_step
 SECTION --json ...``) so that its peak RSS is its own. Prints one JSON line."""
 
 from __future__ import annotations
@@ -15,7 +15,7 @@ from pathlib import Path
 import torch
 from tensordict import TensorDict
 
-from benchmarks.naive_upn import naive_imitation_loss
+from upn_trl.bench.naive_upn import naive_imitation_loss
 from upn_trl.modules import UPN, GDPPlannerModule
 from upn_trl.objectives import ImitationLoss
 

@@ -2,19 +2,19 @@
 ``MPPIPlanner`` (:mod:`upn_trl.modules.planners.sampling_planners`, the policies ``python -m upn_trl.evaluate
 method=cem|mppi`` runs).
 
-``python -m benchmarks.planners latency [--checkpoint PATH]``: ms per action of each policy's
+``python -m upn_trl.bench.planners latency [--checkpoint PATH]``: ms per action of each policy's
 ``forward`` on a real observation of ``upn_trl.envs.make_env`` (image encoding included, as in an
 MPC rollout), for 1 and 64 envs, GDP at its configured steps, CEM / MPPI at ``configs/evaluate.yaml``'s
 sampling settings. Without a checkpoint the upn_point config's networks with random weights are
 timed (latency does not depend on training).
 
-``python -m benchmarks.planners success --checkpoint PATH``: MPC success rate on held-out test tasks
+``python -m upn_trl.bench.planners success --checkpoint PATH``: MPC success rate on held-out test tasks
 (:func:`upn_trl.evaluate.evaluate`) for GDP at several planning-step counts and CEM / MPPI at several
 (iterations x candidates), each with its ms per action (1 env, and per batched call during the
 evaluation), and the issue's target check: the least GDP time per action reaching CEM's best
 success, as a fraction of that CEM setting's time (target <= 1/5). Writes a PNG plot with ``--plot``.
 
-Each prints one JSON line (``benchmarks.run`` runs them in their own processes).
+Each prints one JSON line (``upn_trl.bench.run`` runs them in their own processes).
 """
 
 from __future__ import annotations
@@ -33,11 +33,11 @@ from tensordict.nn import TensorDictModuleBase
 
 from upn_trl.builders import build_planner
 from upn_trl.checkpoint import load_planner
+from upn_trl.config_path import CONFIG_DIR as CONFIGS
 from upn_trl.envs import make_env
 from upn_trl.evaluate import SAMPLING_PLANNERS, evaluate
 from upn_trl.io import atomic_path
 
-CONFIGS = Path(__file__).resolve().parents[1] / "configs"
 
 
 def _random_config() -> dict:
