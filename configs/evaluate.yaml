@@ -5,7 +5,7 @@ method: gdp                   # gdp | cem | mppi (TorchRL's sampling planners on
 sampling:                     # cem / mppi only
   num_candidates: 256
   top_k: 32
-impl: null                    # planner implementation override: reference | fast
+impl: null                    # planner implementation override: reference | fast | fused
 episodes: 200
 split: test
 seed: 0

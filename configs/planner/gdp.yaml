@@ -7,4 +7,4 @@ huber_delta: 0.85
 grad_clip: 25.0
 warm_start: false
 init_scale: 1.0               # initial plan U(-init_scale, init_scale), the paper's U(-1, 1)
-impl: fast                    # fast (hand-written inner gradient, tested equal to the reference) | reference (autograd, Algorithm 1 as written)
+impl: fused                   # fused (hand-written inner gradient as C kernels: CPU, the fastest there) | fast (the same as torch ops: any device, the GPU path) | reference (autograd, Algorithm 1 as written); all tested equal

@@ -1,10 +1,10 @@
 """The side-by-side benchmark of the planners: ``python -m upn_trl.bench.run [--quick] [--checkpoint PATH]``.
 
 In one run (same seed): training updates/s of ImitationLoss + Adam with the naive transcription
-(:mod:`upn_trl.bench.naive_upn`), ``impl="reference"``, ``impl="fast"`` with its fused CPU kernels and without them
-(torch ops, as on a GPU) at the paper's size and at
-the default CPU config; ATen op events and GEMM FLOPs per update (torch.profiler, measured at two
-small n_p and extrapolated linearly to the configured n_p: every per-update cost is affine in n_p);
+(:mod:`upn_trl.bench.naive_upn`), ``impl="reference"``, ``impl="fast"`` (torch ops, as on a GPU) and
+``impl="fused"`` (the C kernels) at the paper's size and at the default CPU config; ATen op events
+and GEMM FLOPs per update (torch.profiler, measured at two small n_p and extrapolated linearly to
+the configured n_p: every per-update cost is affine in n_p);
 achieved GFLOP/s against this machine's sgemm rate for the same GEMM shapes; test-time planning
 latency; GDP vs TorchRL's CEM / MPPI latency per action on the same latent model (1 and 64 envs,
 image encoding included) and, with ``--checkpoint``, their MPC success rates vs planning time per
@@ -154,7 +154,7 @@ def main():
                              "other sections stay on the CPU)")
     parser.add_argument("--out", default=str(RESULTS))
     args = parser.parse_args()
-    impls = ["naive", "reference", "fast-torch-ops", "fast"]
+    impls = ["naive", "reference", "fast", "fused"]
     sizes = ["cpu"] if args.quick else ["cpu", "paper"]
     device = args.device
     results = dict(machine=dict(platform=platform.platform(), cpus=os.cpu_count(), torch=torch.__version__,
@@ -165,10 +165,10 @@ def main():
     cache = {}
     if not args.planners_only:
         print("[compile] fused planner kernels", flush=True)
-        results["compile"] = section("compile", "--impl", "fast")
+        results["compile"] = section("compile", "--impl", "fused")
         results["equivalence"] = {}
-        for size in sizes:  # float64, one update: fast (fused kernels, then torch ops) vs the reference
-            for impl in ("fast", "fast-torch-ops"):
+        for size in sizes:  # float64, one update: fused (the C kernels), then fast (torch ops) vs the reference
+            for impl in ("fused", "fast"):
                 print(f"[equivalence] {size}/{impl}", flush=True)
                 results["equivalence"][f"{size}/{impl}"] = section("equivalence", "--impl", impl, "--size", size)
     for size in [] if args.planners_only else sizes:
@@ -176,8 +176,6 @@ def main():
         torch_op_census = None
         for impl in impls:
             key = f"{size}/{impl}"
-            if impl == "fast-torch-ops":
-                key = f"{size}/fast (torch ops)"
             print(f"[train] {key}", flush=True)
             train = section("train", "--impl", impl, "--size", size, "--updates", updates, "--warmup", warmup,
                             "--device", device)
@@ -188,9 +186,9 @@ def main():
             # recursions' GEMMs (the same math, the same FLOPs), so the fused row is measured
             # against that census.
             census = (p_lo, p_hi)
-            if impl == "fast-torch-ops":
+            if impl == "fast":
                 torch_op_census = census
-            elif impl == "fast" and torch_op_census is not None:
+            elif impl == "fused" and torch_op_census is not None:
                 census = torch_op_census
             gemm_flops, gemm_s = gemm_model(*census, n, cache)
             sec = 1.0 / train["updates_per_s"]
@@ -205,10 +203,10 @@ def main():
                 achieved_gemm_gflops=gemm_flops / 1e9 / sec,
                 sgemm_gflops_same_shapes=gemm_flops / 1e9 / gemm_s,
                 gemm_only_updates_per_s=1.0 / gemm_s,
-                gemm_census="fast (torch ops)" if census is torch_op_census and impl == "fast" else key,
+                gemm_census=f"{size}/fast" if census is torch_op_census and impl == "fused" else key,
             )
             save(results, args.out)  # partial results survive
-    for impl in [] if args.planners_only else ["reference", "fast"]:
+    for impl in [] if args.planners_only else ["reference", "fast", "fused"]:
         for batch in (1, 64):
             print(f"[plan] {impl} B={batch}", flush=True)
             results["plan"][f"{impl}/B{batch}"] = section("plan", "--impl", impl, "--batch", batch, "--device", device)
@@ -236,16 +234,16 @@ def print_table(r):
     if r.get("machine", {}).get("device_type", "cpu") != "cpu":
         print(f"  (updates timed on {r['machine']['device']}; the sgemm reference is still this CPU's)")
     if any(p.get("gemm_census", key) != key for key, p in r["profile"].items()):
-        print("  (fast: ATen events as profiled; its GEMM columns count the GEMMs inside the fused kernels,\n"
-              "   which the profiler does not see, by the torch-op recursions' census: the same math)")
+        print("  (fused: ATen events as profiled; its GEMM columns count the GEMMs inside the C kernels,\n"
+              "   which the profiler does not see, by fast's census (its torch-op recursions): the same math)")
     if r.get("equivalence"):
-        print("\nfloat64, one update, fast vs reference (max relative difference):")
+        print("\nfloat64, one update, fused / fast vs reference (max relative difference):")
         for key, e in r["equivalence"].items():
             print(f"  {key:24} loss {e['loss_rel_diff']:.1e}   parameter gradients {e['max_grad_rel_diff']:.1e} "
                   f"(worst: {e['worst_parameter']})")
     if "compile" in r:
         c = r["compile"]
-        print(f"\nfused planner kernels (impl=fast on CPU): build {c['cold_build_s']:.2f} s cold, "
+        print(f"\nfused planner kernels (impl=fused): build {c['cold_build_s']:.2f} s cold, "
               f"{c['warm_load_s']:.3f} s cached (no torch.compile is used)")
     if r["plan"]:
         print("\ntest-time planning, T=50, 40 updates (ms per plan, median; target <= 35 ms at B=1):")

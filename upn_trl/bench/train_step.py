@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import resource
 import statistics
 import time
@@ -43,8 +42,7 @@ def make_batch(batch, plan_length, image_size, seed=0):
 
 def use_device(device: str) -> torch.device:
     """The device to measure on; on CUDA with the options that help there (TF32 GEMMs and
-    convolutions, cuDNN autotuning). The fused kernels are CPU-only: on CUDA ``fast`` runs its
-    torch-op recursions."""
+    convolutions, cuDNN autotuning). The fused kernels are CPU-only: on CUDA measure ``fast``."""
     device = torch.device(device)
     if device.type == "cuda":
         torch.backends.cuda.matmul.allow_tf32 = True
@@ -59,7 +57,7 @@ def synchronize(device) -> None:
 
 
 def make_update(impl, size, num_steps=None, seed=0, device="cpu"):
-    """A closure doing one ImitationLoss + Adam update (impl: reference | fast | naive)."""
+    """A closure doing one ImitationLoss + Adam update (impl: naive | reference | fast | fused)."""
     cfg = SIZES[size]
     torch.manual_seed(seed)
     upn = UPN(image_size=cfg["image_size"], joint_state_dim=4, action_dim=2).to(device)
@@ -152,28 +150,28 @@ def plan_latency(impl, batch, plan_length=50, num_steps=40, repeats=5, device="c
                 peak_rss_mb=peak_rss_mb())
 
 
-def equivalence(size, dtype=torch.float64, seed=0):
-    """Max relative difference, fast (as configured: fused kernels or torch ops) vs reference, of
-    the imitation loss and of every parameter gradient of one update at ``size``, in float64 (the
-    issue's meaningful comparison: at the paper's size float32 rounding is amplified by the
-    ill-conditioned outer gradient)."""
+def equivalence(impl, size, dtype=torch.float64, seed=0):
+    """Max relative difference, ``impl`` (fast or fused) vs reference, of the imitation loss and of
+    every parameter gradient of one update at ``size``, in float64 (the issue's meaningful
+    comparison: at the paper's size float32 rounding is amplified by the ill-conditioned outer
+    gradient)."""
     cfg = SIZES[size]
     batch = make_batch(cfg["batch"], cfg["plan_length"], cfg["image_size"], seed)
     batch["joint_state"], batch["expert_action"] = batch["joint_state"].to(dtype), batch["expert_action"].to(dtype)
     grads, losses = {}, {}
-    for impl in ("reference", "fast"):
+    for name in ("reference", impl):
         torch.manual_seed(seed)
         upn = UPN(image_size=cfg["image_size"], joint_state_dim=4, action_dim=2).to(dtype)
-        planner = GDPPlannerModule(upn, planning_horizon=cfg["plan_length"], optim_steps=cfg["num_steps"], impl=impl)
+        planner = GDPPlannerModule(upn, planning_horizon=cfg["plan_length"], optim_steps=cfg["num_steps"], impl=name)
         torch.manual_seed(seed)  # the same initial plan
         loss = ImitationLoss(planner)(batch)["loss_imitation"]
-        grads[impl] = dict(zip([n for n, _ in upn.named_parameters()], torch.autograd.grad(loss, list(upn.parameters()))))
-        losses[impl] = float(loss)
-    rel = {name: float((grads["fast"][name] - g).abs().max() / g.abs().max().clamp_min(1e-300))
+        grads[name] = dict(zip([n for n, _ in upn.named_parameters()], torch.autograd.grad(loss, list(upn.parameters()))))
+        losses[name] = float(loss)
+    rel = {name: float((grads[impl][name] - g).abs().max() / g.abs().max().clamp_min(1e-300))
            for name, g in grads["reference"].items()}
     worst = max(rel, key=rel.get)
-    return dict(impl="fast", size=size, dtype=str(dtype), loss_reference=losses["reference"],
-                loss_rel_diff=abs(losses["fast"] - losses["reference"]) / abs(losses["reference"]),
+    return dict(impl=impl, size=size, dtype=str(dtype), loss_reference=losses["reference"],
+                loss_rel_diff=abs(losses[impl] - losses["reference"]) / abs(losses["reference"]),
                 max_grad_rel_diff=rel[worst], worst_parameter=worst, peak_rss_mb=peak_rss_mb())
 
 
@@ -181,22 +179,23 @@ def kernel_build_seconds():
     """Cold (empty cache) and warm (cached) build-and-load time of the fused planner kernels."""
     import tempfile
 
-    from upn_trl.modules.planners.fast import gdp_kernels
+    from upn_trl.modules.planners.fast import FusedKernels
+    from upn_trl.modules.planners.fast.kernel_build import build_libraries
 
     with tempfile.TemporaryDirectory() as cache:
         times = []
         for _ in range(2):  # the first compiles into the empty cache, the second finds it there
             t = time.perf_counter()
-            gdp_kernels.FusedKernels(gdp_kernels._build(Path(cache)))
+            FusedKernels(build_libraries(Path(cache)))
             times.append(time.perf_counter() - t)
-    return dict(impl="fast", cold_build_s=times[0], warm_load_s=times[1], peak_rss_mb=peak_rss_mb())
+    return dict(impl="fused", cold_build_s=times[0], warm_load_s=times[1], peak_rss_mb=peak_rss_mb())
 
 
 def main():
     parser = argparse.ArgumentParser()
     parser.add_argument("section", choices=["train", "profile", "plan", "compile", "equivalence"])
-    parser.add_argument("--impl", required=True,
-                        help="naive | reference | fast | fast-torch-ops (fast without the fused CPU kernels)")
+    parser.add_argument("--impl", required=True, choices=["naive", "reference", "fast", "fused"],
+                        help="naive (the paper's pseudo-code) | reference | fast (torch ops) | fused (C kernels)")
     parser.add_argument("--size", default="cpu")
     parser.add_argument("--updates", type=int, default=3)
     parser.add_argument("--warmup", type=int, default=1)
@@ -205,14 +204,11 @@ def main():
     parser.add_argument("--device", default="cpu", help="train and plan only: cpu | cuda (TF32 on)")
     args = parser.parse_args()
     device = use_device(args.device)
-    if args.impl == "fast-torch-ops":  # the fast planner's recursions as torch ops, as on a GPU
-        os.environ["UPN_TRL_FUSED_KERNELS"] = "0"
-        args.impl = "fast"
     torch.manual_seed(0)
     if args.section == "compile":
         out = kernel_build_seconds()
     elif args.section == "equivalence":
-        out = equivalence(args.size)
+        out = equivalence(args.impl, args.size)
     elif args.section == "train":
         out = time_updates(args.impl, args.size, args.updates, args.warmup, device)
     elif args.section == "profile":

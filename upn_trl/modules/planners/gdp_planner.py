@@ -8,13 +8,14 @@ import torch
 from tensordict import TensorDictBase
 from torchrl.modules.planners import MPCPlannerBase
 
+from upn_trl.modules.planners.fast import gdp_plan_fast, gdp_plan_fused
+from upn_trl.modules.planners.fast.gdp_fast import fused_kernels_or_none
 from upn_trl.modules.planners.gdp import gdp_plan
-from upn_trl.modules.planners.fast.gdp_fast import gdp_plan_fast
 from upn_trl.modules.planners.latent_env import LatentPlanningEnv
 from upn_trl.modules.upn import UPN
 
-#: Implementations of Algorithm 1 selectable by ``GDPPlannerModule(impl=...)``.
-PLAN_IMPLS = {"reference": gdp_plan, "fast": gdp_plan_fast}
+#: Implementations of Algorithm 1 selectable by ``GDPPlannerModule(impl=...)`` (``planner.impl``).
+PLAN_IMPLS = {"reference": gdp_plan, "fast": gdp_plan_fast, "fused": gdp_plan_fused}
 
 
 class GDPPlannerModule(MPCPlannerBase):
@@ -40,9 +41,14 @@ class GDPPlannerModule(MPCPlannerBase):
         huber_delta (float): 0.85.
         grad_clip (float): clip-by-value limit on the plan gradient (25).
         warm_start (bool): initialise from the previous plan shifted by one step.
-        impl (str): ``"reference"`` (:func:`~upn_trl.modules.planners.gdp.gdp_plan`, autograd, the readable
-            transcription of Algorithm 1) or ``"fast"`` (:func:`~upn_trl.modules.planners.fast.gdp_fast.gdp_plan_fast`,
-            the same math with a hand-written inner gradient; tested equal to the reference).
+        impl (str): how Algorithm 1 runs, all tested equal: ``"reference"``
+            (:func:`~upn_trl.modules.planners.gdp.gdp_plan`, autograd, the readable transcription),
+            ``"fast"`` (:func:`~upn_trl.modules.planners.fast.gdp_plan_fast`: a hand-written inner
+            gradient as torch ops, on any device: the GPU path) or ``"fused"``
+            (:func:`~upn_trl.modules.planners.fast.gdp_plan_fused`: the same as fused C kernels,
+            the fastest on a CPU; CPU tensors only (others: a ValueError). The kernels are built
+            here with the system C compiler, once per machine; without one, ``fused`` warns once
+            and runs ``fast``'s torch ops).
         init_scale (float): initial plans are ``U(-init_scale, init_scale)``; the paper's is 1.
         action_key, plan_key, pixels_key, goal_pixels_key, joint_state_key: tensordict keys.
 
@@ -85,6 +91,8 @@ class GDPPlannerModule(MPCPlannerBase):
             raise ValueError(f"init_scale must be >= 0, got {init_scale}")
         if impl not in PLAN_IMPLS:
             raise ValueError(f"planner impl must be one of {sorted(PLAN_IMPLS)}, got {impl!r}")
+        if impl == "fused":
+            fused_kernels_or_none()  # built (or found in the cache) now, not inside the first plan
         env = LatentPlanningEnv(upn.dynamics, upn.latent_dim, upn.action_dim, huber_delta)
         super().__init__(env, action_key=action_key)
         self.upn = upn

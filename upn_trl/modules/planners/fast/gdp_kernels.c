@@ -1,49 +1,39 @@
-"""Fused CPU kernels for the recursions of :mod:`upn_trl.modules.planners.fast.gdp_fast`.
+/* Fused CPU kernels for the recursions of GDP's hand-written adjoint
+   (upn_trl/modules/planners/fast/: torch_ops.py states the same math as torch ops, fused_ops.py
+   calls these).
 
-Each recursion of the fast planner (the unroll, its adjoint, and the two reversed recursions of the
-outer backward) does one small GEMM per step plus a dozen elementwise ops on ``[B, D]`` rows. As
-torch ops each step costs a dozen dispatches and passes over memory, and the Python loop around
-them. Here one C call runs a whole recursion: every step's GEMM and its elementwise work, fused
-into one loop over the rows. The reversed recursions also do the outer backward's LayerNorm
-statistics path and its finish, step by step while the rows are in cache. The math is exactly
-the torch ops' of ``gdp_fast``, which stay beside them (GPUs, machines without a compiler); only
-the summation order differs. ``tests/modules/test_gdp_fast.py`` runs every equivalence test
-against the autograd reference and gradchecks the backward, with and without the kernels.
+   Each recursion of the fast planner (the unroll, its adjoint, and the two reversed recursions of
+   the outer backward) does one small GEMM per step plus a dozen elementwise ops on [B, D] rows.
+   Here one call runs a whole recursion: every step's GEMM and its elementwise work, fused into one
+   loop over the rows; the reversed recursions also do the outer backward's LayerNorm statistics
+   path and its finish, step by step while the rows are in cache. Only the summation order differs
+   from the torch ops.
 
-Threads: a sample's recursion never reads another sample's rows, so the batch's rows are split
-over threads that each run every step of their rows, with no synchronisation until the end. The
-threads are torch's own: the library is built with ``-fopenmp`` only when the compiler is GCC and
-torch runs GNU OpenMP, and its ``libgomp.so.1`` then resolves to the copy torch has loaded (one
-runtime, one pool). The GEMM inside is torch's MKL ``?gemm_`` where torch exports it (MKL runs
-single-threaded inside a parallel region), else a plain loop of the kernels' own.
+   Compiled once per dtype (-DREAL_DOUBLE: float64, else float32) into its own library, by
+   kernel_build.py. kernel_binding.py reads the exported prototypes below to build each kernel's
+   ctypes signature and to check every tensor it is given, so each prototype follows one form:
+   one parameter per line, every real_t* parameter with a comment opening with its shape,
+   "[H, B, D]" ("or NULL" where NULL is allowed; "scratch": a work buffer the binding allocates);
+   the dimension parameters (long H, B, D, E or R, E, A) are filled from those shapes, and
+   `blas` and `threads` by the binding. All tensors are contiguous, on the CPU, of one dtype,
+   time-major [H, B, D]; per-row scalars [H, B, 1]; masks [H, B, 1] 0/1 in the same dtype.
 
-The C source below is compiled once per machine with the system C compiler (``cc``, ~1 s) into
-``$UPN_TRL_CACHE`` (default ``~/.cache/upn_trl``), keyed by a hash of the source, the flags and the
-CPU, and written atomically, so concurrent processes share it. Without a compiler, or with
-``UPN_TRL_FUSED_KERNELS=0``, :func:`kernels` returns ``None`` and ``gdp_fast`` keeps its torch-op
-recursions (the same results, slower). ``-ffast-math`` lets gcc vectorise ``exp`` (glibc's libmvec)
-and reassociate the row sums; no kernel tests for NaN or infinity, so NaNs still propagate.
+   Threads: a sample's recursion never reads another sample's rows, so the rows named in
+   PARALLEL_ROWS are split over threads that each run every step of their rows, with no
+   synchronisation until the end. The GEMM inside is torch's MKL ?gemm_ where torch exports it,
+   else a plain loop of the kernels' own. -ffast-math lets gcc vectorise exp (glibc's libmvec) and
+   reassociate the row sums; no kernel tests for NaN or infinity, so NaNs still propagate. */
 
-All tensors are contiguous, on the CPU, of one dtype (float32 or float64), time-major ``[H, B, D]``
-(per-row scalars ``[H, B]``); masks are ``[H, B]`` 0/1 in the same dtype (NULL: every row valid).
-"""
-from __future__ import annotations
+#ifdef REAL_DOUBLE
+typedef double real_t;
+#define EXP exp
+#define SQRT sqrt
+#else
+typedef float real_t;
+#define EXP expf
+#define SQRT sqrtf
+#endif
 
-import ctypes
-import hashlib
-import os
-import platform
-import shutil
-import subprocess
-import tempfile
-import warnings
-from pathlib import Path
-
-import torch
-
-__all__ = ["kernels", "FusedKernels"]
-
-_PRELUDE = r"""
 #include <math.h>
 #include <stddef.h>
 #include <stdlib.h>
@@ -79,23 +69,21 @@ void set_mkl_threads_local(void* fn) { mkl_threads_local = (mkl_threads_local_t)
 #define DO_PRAGMA(...) _Pragma(#__VA_ARGS__)
 #define SIMD DO_PRAGMA(omp simd)
 #define SIMD_SUM(...) DO_PRAGMA(omp simd reduction(+:__VA_ARGS__))
-"""
 
-_BODY = r"""
 
 /* C[m, n] = A[m, k] B[k, n] + beta C (beta 0 or 1), all row-major and contiguous. `blas` is the BLAS
    ?gemm_ (Fortran ABI, column-major: the row-major product is computed as C^T = B^T A^T) or NULL
    for the loop below. */
-typedef void (*FN(blas_gemm_t))(const char*, const char*, const int*, const int*, const int*, const real_t*,
-                                const real_t*, const int*, const real_t*, const int*, const real_t*, real_t*,
-                                const int*);
-static void FN(gemm)(const void* blas, long m, long n, long k, const real_t* A, const real_t* B, real_t beta,
-                     real_t* C) {
+typedef void (*blas_gemm_t)(const char*, const char*, const int*, const int*, const int*, const real_t*,
+                            const real_t*, const int*, const real_t*, const int*, const real_t*, real_t*,
+                            const int*);
+static void gemm(const void* blas, long m, long n, long k, const real_t* A, const real_t* B, real_t beta,
+                 real_t* C) {
   if (m <= 0) return;
   if (blas) {
     const int M = (int)m, N = (int)n, K = (int)k;
     const real_t one = 1;
-    ((FN(blas_gemm_t))blas)("N", "N", &N, &M, &K, &one, B, &N, A, &K, &beta, C, &N);
+    ((blas_gemm_t)blas)("N", "N", &N, &M, &K, &one, B, &N, A, &K, &beta, C, &N);
     return;
   }
   for (long i = 0; i < m; ++i) {
@@ -111,12 +99,12 @@ static void FN(gemm)(const void* blas, long m, long n, long k, const real_t* A, 
 }
 
 /* C[m, n] += A[k, m]^T B[k, n], row-major and contiguous: a weight gradient summed over k rows. */
-static void FN(gemm_tn_acc)(const void* blas, long m, long n, long k, const real_t* A, const real_t* B, real_t* C) {
+static void gemm_tn_acc(const void* blas, long m, long n, long k, const real_t* A, const real_t* B, real_t* C) {
   if (k <= 0) return;
   if (blas) {  /* column-major: C^T += B^T A */
     const int M = (int)m, N = (int)n, K = (int)k;
     const real_t one = 1;
-    ((FN(blas_gemm_t))blas)("N", "T", &N, &M, &K, &one, B, &N, A, &M, &one, C, &N);
+    ((blas_gemm_t)blas)("N", "T", &N, &M, &K, &one, B, &N, A, &M, &one, C, &N);
     return;
   }
   for (long p = 0; p < k; ++p)
@@ -131,9 +119,9 @@ static void FN(gemm_tn_acc)(const void* blas, long m, long n, long k, const real
 /* One row of y = swish(LN(z)) given LN's statistics (mean, r): n = (z - mean) r, h = gamma n + beta,
    y = swish(h), d1 = swish'(h), d2 = swish''(h), scale = swish'(h) gamma g (g = r, times the row's
    mask in the unroll). n may be z itself: each entry is read before it is written. */
-static inline void FN(ln_swish_row)(const real_t* z, real_t mean, real_t r, real_t g, const real_t* gamma,
-                                    const real_t* beta, long D, real_t* n, real_t* y, real_t* scale, real_t* d1,
-                                    real_t* d2) {
+static inline void ln_swish_row(const real_t* z, real_t mean, real_t r, real_t g, const real_t* gamma,
+                                const real_t* beta, long D, real_t* n, real_t* y, real_t* scale, real_t* d1,
+                                real_t* d2) {
   SIMD for (long i = 0; i < D; ++i) {  /* exp from libmvec */
     const real_t nn = (z[i] - mean) * r;
     const real_t h = gamma[i] * nn + beta[i];
@@ -152,14 +140,27 @@ static inline void FN(ln_swish_row)(const real_t* z, real_t mean, real_t r, real
    z = x_j W_x^T + u_j W_u^T + b (w_x_t = W_x^T [D, D], u [H, B, E] the action encodings,
    w_u_t = W_u^T [E, D]); LayerNorm statistics, n = (z - mean) r, h = gamma n + beta, y = swish(h);
    x_{j+1} = m ? y : x_j; scale = swish'(h) gamma r m; d1 = swish'(h), d2 = swish''(h). */
-void FN(unroll)(const real_t* u, const real_t* w_u_t, const real_t* bias, long E, const real_t* w_x_t,
-                const real_t* gamma, const real_t* beta, double eps, const real_t* masks, long hmin, real_t* x,
-                real_t* n, real_t* rstd, real_t* scale, real_t* d1, real_t* d2, real_t* work, long H, long B, long D,
-                const void* blas, int threads) {
+void unroll(const real_t* u,        /* [H, B, E] the action encodings u_j */
+            const real_t* w_u_t,    /* [E, D] W_u^T */
+            const real_t* bias,     /* [D] b */
+            const real_t* w_x_t,    /* [D, D] W_x^T */
+            const real_t* gamma,    /* [D] the LayerNorm's scale */
+            const real_t* beta,     /* [D] the LayerNorm's shift */
+            double eps,
+            const real_t* masks,    /* [H, B, 1] 0/1 per step and row, or NULL: every row valid */
+            long hmin,              /* every row is valid before step hmin */
+            real_t* x,              /* [H + 1, B, D] x[0] = x0 given; x[1..H] written */
+            real_t* n,              /* [H, B, D] */
+            real_t* rstd,           /* [H, B, 1] */
+            real_t* scale,          /* [H, B, D] */
+            real_t* d1,             /* [H, B, D] */
+            real_t* d2,             /* [H, B, D] */
+            real_t* work,           /* [B, D] scratch */
+            long H, long B, long D, long E, const void* blas, int threads) {
   PARALLEL_ROWS(B, threads)
   for (long j = 0; j < H; ++j) {
-    FN(gemm)(blas, b1 - b0, D, E, u + (j * B + b0) * E, w_u_t, 0, work + b0 * D);
-    FN(gemm)(blas, b1 - b0, D, D, x + (j * B + b0) * D, w_x_t, 1, work + b0 * D);
+    gemm(blas, b1 - b0, D, E, u + (j * B + b0) * E, w_u_t, 0, work + b0 * D);
+    gemm(blas, b1 - b0, D, D, x + (j * B + b0) * D, w_x_t, 1, work + b0 * D);
     for (long b = b0; b < b1; ++b) {
       const long o = (j * B + b) * D;
       real_t* restrict z = work + b * D;
@@ -174,7 +175,7 @@ void FN(unroll)(const real_t* u, const real_t* w_u_t, const real_t* bias, long E
       rstd[j * B + b] = r;
       const real_t* restrict xr = x + o;
       real_t* restrict xn = x + o + B * D;
-      FN(ln_swish_row)(z, mean, r, gm, gamma, beta, D, n + o, xn, scale + o, d1 + o, d2 + o);
+      ln_swish_row(z, mean, r, gm, gamma, beta, D, n + o, xn, scale + o, d1 + o, d2 + o);
       if (m == (real_t)0) for (long i = 0; i < D; ++i) xn[i] = xr[i];  /* past the horizon: hold */
     }
   }
@@ -185,9 +186,19 @@ void FN(unroll)(const real_t* u, const real_t* w_u_t, const real_t* bias, long E
    last step; else step = q_{j+1} (C W_x), held past step j+1's horizon: m_{j+1} ? step : g_{j+1});
    gn = g_j scale_j, t_j = sum(gn n_j) / D, q_j = gn - n_j t_j; and the cotangent of the action
    encodings, grad_u_j = q_j (C W_u) [H, B, E] (w_u_c = C W_u [D, E]). */
-void FN(adjoint)(const real_t* g_T, const real_t* n, const real_t* scale, const real_t* w_c, const real_t* w_u_c,
-                 long E, const real_t* masks, long hmin, real_t* g, real_t* q, real_t* t, real_t* grad_u,
-                 real_t* work, long H, long B, long D, const void* blas, int threads) {
+void adjoint(const real_t* g_T,     /* [B, D] dL/dx_T */
+             const real_t* n,       /* [H, B, D] */
+             const real_t* scale,   /* [H, B, D] */
+             const real_t* w_c,     /* [D, D] C W_x */
+             const real_t* w_u_c,   /* [D, E] C W_u */
+             const real_t* masks,   /* [H, B, 1] 0/1 per step and row, or NULL: every row valid */
+             long hmin,             /* every row is valid before step hmin */
+             real_t* g,             /* [H, B, D] */
+             real_t* q,             /* [H, B, D] */
+             real_t* t,             /* [H, B, 1] */
+             real_t* grad_u,        /* [H, B, E] */
+             real_t* work,          /* [B, D] scratch */
+             long H, long B, long D, long E, const void* blas, int threads) {
   PARALLEL_ROWS(B, threads)
   for (long j = H - 1; j >= 0; --j) {
     for (long b = b0; b < b1; ++b) {
@@ -205,8 +216,8 @@ void FN(adjoint)(const real_t* g_T, const real_t* n, const real_t* scale, const 
       t[j * B + b] = tt;
       SIMD for (long i = 0; i < D; ++i) qr[i] -= nr[i] * tt;
     }
-    FN(gemm)(blas, b1 - b0, E, D, q + (j * B + b0) * D, w_u_c, 0, grad_u + (j * B + b0) * E);
-    if (j > 0) FN(gemm)(blas, b1 - b0, D, D, q + (j * B + b0) * D, w_c, 0, work + b0 * D);
+    gemm(blas, b1 - b0, E, D, q + (j * B + b0) * D, w_u_c, 0, grad_u + (j * B + b0) * E);
+    if (j > 0) gemm(blas, b1 - b0, D, D, q + (j * B + b0) * D, w_c, 0, work + b0 * D);
   }
   END_PARALLEL_ROWS
 }
@@ -221,12 +232,28 @@ void FN(adjoint)(const real_t* g_T, const real_t* n, const real_t* scale, const 
    (g_bar[0] unused); gamma_bar [D] is added into. And the weight gradients of the adjoint's two GEMMs,
    summed over steps and rows (added into): w_c_bar += q_j^T g_bar_j (j > 0; [D, D], of C W_x) and
    w_u_c_bar += q_j^T grad_u_bar_j ([D, E], of C W_u). */
-void FN(adjoint_reversed)(const real_t* grad_u_bar, const real_t* w_u_c_t, long E, const real_t* n,
-                          const real_t* scale, const real_t* w_c_t, const real_t* masks, long hmin, const real_t* t,
-                          const real_t* g, const real_t* q, const real_t* d1, const real_t* d2, const real_t* rstd,
-                          const real_t* gamma, real_t* g_bar, real_t* h_bar, real_t* z_stats, real_t* gamma_bar,
-                          real_t* w_c_bar, real_t* w_u_c_bar, real_t* work, long H, long B, long D,
-                          const void* blas, int threads) {
+void adjoint_reversed(const real_t* grad_u_bar,  /* [H, B, E] */
+                      const real_t* w_u_c_t,     /* [E, D] (C W_u)^T */
+                      const real_t* n,           /* [H, B, D] */
+                      const real_t* scale,       /* [H, B, D] */
+                      const real_t* w_c_t,       /* [D, D] (C W_x)^T */
+                      const real_t* masks,       /* [H, B, 1] 0/1 per step and row, or NULL: every row valid */
+                      long hmin,                 /* every row is valid before step hmin */
+                      const real_t* t,           /* [H, B, 1] */
+                      const real_t* g,           /* [H, B, D] */
+                      const real_t* q,           /* [H, B, D] */
+                      const real_t* d1,          /* [H, B, D] */
+                      const real_t* d2,          /* [H, B, D] */
+                      const real_t* rstd,        /* [H, B, 1] */
+                      const real_t* gamma,       /* [D] */
+                      real_t* g_bar,             /* [H + 1, B, D] g_bar[0] unused */
+                      real_t* h_bar,             /* [H, B, D] */
+                      real_t* z_stats,           /* [H, B, D] */
+                      real_t* gamma_bar,         /* [D] added into */
+                      real_t* w_c_bar,           /* [D, D] added into */
+                      real_t* w_u_c_bar,         /* [D, E] added into */
+                      real_t* work,              /* [B, D] scratch */
+                      long H, long B, long D, long E, const void* blas, int threads) {
   const long part = D + D * D + D * E;
   real_t* partial = calloc((size_t)threads * part, sizeof(real_t));
   PARALLEL_ROWS(B, threads)
@@ -234,11 +261,11 @@ void FN(adjoint_reversed)(const real_t* grad_u_bar, const real_t* w_u_c_t, long 
   real_t* w_c_part = gamma_part + D; real_t* w_u_part = w_c_part + D * D;
   for (long j = 0; j < H; ++j) {
     const real_t* q_rows = q + (j * B + b0) * D;
-    FN(gemm)(blas, b1 - b0, D, E, grad_u_bar + (j * B + b0) * E, w_u_c_t, 0, work + b0 * D);
-    FN(gemm_tn_acc)(blas, D, E, b1 - b0, q_rows, grad_u_bar + (j * B + b0) * E, w_u_part);
+    gemm(blas, b1 - b0, D, E, grad_u_bar + (j * B + b0) * E, w_u_c_t, 0, work + b0 * D);
+    gemm_tn_acc(blas, D, E, b1 - b0, q_rows, grad_u_bar + (j * B + b0) * E, w_u_part);
     if (j > 0) {
-      FN(gemm)(blas, b1 - b0, D, D, g_bar + (j * B + b0) * D, w_c_t, 1, work + b0 * D);
-      FN(gemm_tn_acc)(blas, D, D, b1 - b0, q_rows, g_bar + (j * B + b0) * D, w_c_part);
+      gemm(blas, b1 - b0, D, D, g_bar + (j * B + b0) * D, w_c_t, 1, work + b0 * D);
+      gemm_tn_acc(blas, D, D, b1 - b0, q_rows, g_bar + (j * B + b0) * D, w_c_part);
     }
     for (long b = b0; b < b1; ++b) {
       const long o = (j * B + b) * D, row = j * B + b;
@@ -295,12 +322,28 @@ void FN(adjoint_reversed)(const real_t* grad_u_bar, const real_t* w_u_c_t, long 
    cotangent of the action encodings. Added into (summed over steps and rows): gamma_bar, beta_bar,
    bias_bar += z_bar, and the transition weight's gradients w_x_bar += z_bar_j^T x_j [D, D] and
    w_u_bar += z_bar_j^T u_j [D, E] (x [H + 1, B, D] the unroll's latents, u [H, B, E]). */
-void FN(unroll_reversed)(const real_t* x_bar_T, const real_t* z_stats, const real_t* scale, const real_t* n,
-                         const real_t* d1, const real_t* h_bar, const real_t* w_c, const real_t* w_u, long E,
-                         const real_t* x, const real_t* u, const real_t* masks, long hmin, real_t* z_bar,
-                         real_t* u_bar, real_t* x0_bar, real_t* gamma_bar, real_t* beta_bar, real_t* bias_bar,
-                         real_t* w_x_bar, real_t* w_u_bar, real_t* work, long H, long B, long D, const void* blas,
-                         int threads) {
+void unroll_reversed(const real_t* x_bar_T,   /* [B, D] dL/dx_T */
+                     const real_t* z_stats,   /* [H, B, D] */
+                     const real_t* scale,     /* [H, B, D] */
+                     const real_t* n,         /* [H, B, D] */
+                     const real_t* d1,        /* [H, B, D] */
+                     const real_t* h_bar,     /* [H, B, D] */
+                     const real_t* w_c,       /* [D, D] C W_x */
+                     const real_t* w_u,       /* [D, E] W_u */
+                     const real_t* x,         /* [H, B, D] the latent before each step */
+                     const real_t* u,         /* [H, B, E] the action encodings */
+                     const real_t* masks,     /* [H, B, 1] 0/1 per step and row, or NULL: every row valid */
+                     long hmin,               /* every row is valid before step hmin */
+                     real_t* z_bar,           /* [H, B, D] */
+                     real_t* u_bar,           /* [H, B, E] */
+                     real_t* x0_bar,          /* [B, D] */
+                     real_t* gamma_bar,       /* [D] added into */
+                     real_t* beta_bar,        /* [D] added into */
+                     real_t* bias_bar,        /* [D] added into */
+                     real_t* w_x_bar,         /* [D, D] added into */
+                     real_t* w_u_bar,         /* [D, E] added into */
+                     real_t* work,            /* [3, B, D] scratch */
+                     long H, long B, long D, long E, const void* blas, int threads) {
   const long part = 3 * D + D * D + D * E;
   real_t* partial = calloc((size_t)threads * part, sizeof(real_t));
   PARALLEL_ROWS(B, threads)
@@ -336,10 +379,10 @@ void FN(unroll_reversed)(const real_t* x_bar_T, const real_t* z_stats, const rea
       }
     }
     const real_t* z_rows = z_bar + (j * B + b0) * D;
-    FN(gemm)(blas, b1 - b0, E, D, z_rows, w_u, 0, u_bar + (j * B + b0) * E);
-    FN(gemm_tn_acc)(blas, D, D, b1 - b0, z_rows, x + (j * B + b0) * D, w_x_part);
-    FN(gemm_tn_acc)(blas, D, E, b1 - b0, z_rows, u + (j * B + b0) * E, w_u_part);
-    FN(gemm)(blas, b1 - b0, D, D, kbuf + b0 * D, w_c, 0, new_ + b0 * D);
+    gemm(blas, b1 - b0, E, D, z_rows, w_u, 0, u_bar + (j * B + b0) * E);
+    gemm_tn_acc(blas, D, D, b1 - b0, z_rows, x + (j * B + b0) * D, w_x_part);
+    gemm_tn_acc(blas, D, E, b1 - b0, z_rows, u + (j * B + b0) * E, w_u_part);
+    gemm(blas, b1 - b0, D, D, kbuf + b0 * D, w_c, 0, new_ + b0 * D);
   }
   for (long b = b0; b < b1; ++b) {
     const int hold = masks && 0 >= hmin && masks[b] == (real_t)0;
@@ -358,9 +401,19 @@ void FN(unroll_reversed)(const real_t* x_bar_T, const real_t* z_stats, const rea
 /* The action encoder u = swish(LN(a V^T + c)) over all R = H B rows (a [R, A], V [E, A]), and what
    its adjoint and backward need: ua, na = LN's normalised input, rstd_a [R], swish' and swish'' of
    ha = gamma_a na + beta_a, and sa = swish'(ha) gamma_a rstd_a. */
-void FN(action_encoder)(const real_t* a, const real_t* Vt, const real_t* c, const real_t* gamma, const real_t* beta,
-                        double eps, real_t* ua, real_t* na, real_t* rstd, real_t* d1, real_t* d2, real_t* sa,
-                        long R, long E, long A, int threads) {
+void action_encoder(const real_t* a,      /* [R, A] the plan's actions, all steps */
+                    const real_t* Vt,     /* [A, E] V^T */
+                    const real_t* c,      /* [E] */
+                    const real_t* gamma,  /* [E] */
+                    const real_t* beta,   /* [E] */
+                    double eps,
+                    real_t* ua,           /* [R, E] */
+                    real_t* na,           /* [R, E] */
+                    real_t* rstd,         /* [R, 1] */
+                    real_t* d1,           /* [R, E] */
+                    real_t* d2,           /* [R, E] */
+                    real_t* sa,           /* [R, E] */
+                    long R, long E, long A, int threads) {
   PARALLEL_ROWS(R, threads)
   for (long r = b0; r < b1; ++r) {
     const real_t* restrict ar = a + r * A;
@@ -374,16 +427,22 @@ void FN(action_encoder)(const real_t* a, const real_t* Vt, const real_t* c, cons
     var /= (real_t)E;
     const real_t rs = (real_t)1 / SQRT(var + (real_t)eps);
     rstd[r] = rs;
-    FN(ln_swish_row)(nr, mean, rs, rs, gamma, beta, E, nr, ua + r * E, sa + r * E, d1 + r * E, d2 + r * E);
+    ln_swish_row(nr, mean, rs, rs, gamma, beta, E, nr, ua + r * E, sa + r * E, d1 + r * E, d2 + r * E);
   }
   END_PARALLEL_ROWS
 }
 
 /* Back through the action encoder, given grad_u = Q (C W_u) [R, E]: gna = grad_u sa,
    ta = mean(gna na), qa = gna - na ta, and the plan gradient grad = qa (C V) [R, A] (VcT = (C V)^T [A, E]). */
-void FN(action_encoder_adjoint)(const real_t* grad_u, const real_t* sa, const real_t* na, const real_t* VcT,
-                                real_t* gna, real_t* ta, real_t* qa, real_t* grad, long R, long E, long A,
-                                int threads) {
+void action_encoder_adjoint(const real_t* grad_u,  /* [R, E] */
+                            const real_t* sa,      /* [R, E] */
+                            const real_t* na,      /* [R, E] */
+                            const real_t* VcT,     /* [A, E] (C V)^T */
+                            real_t* gna,           /* [R, E] */
+                            real_t* ta,            /* [R, 1] */
+                            real_t* qa,            /* [R, E] */
+                            real_t* grad,          /* [R, A] */
+                            long R, long E, long A, int threads) {
   PARALLEL_ROWS(R, threads)
   for (long r = b0; r < b1; ++r) {
     const real_t* restrict gu = grad_u + r * E; const real_t* restrict sr = sa + r * E;
@@ -408,11 +467,25 @@ void FN(action_encoder_adjoint)(const real_t* grad_u, const real_t* sa, const re
    na_bar = -(qa_bar ta + gna rho); grad_u_bar = gna_bar sa; sa_bar = gna_bar grad_u;
    tmp = sa_bar swish'; gamma_bar += tmp rstd (added into); r_bar = sum(tmp gamma);
    ha_bar = sa_bar gamma rstd swish''; Vc_bar += qa^T grad_bar [E, A] (added into). */
-void FN(action_encoder_backward)(const real_t* grad_bar, const real_t* VcT, const real_t* na, const real_t* ta,
-                                 const real_t* gna, const real_t* sa, const real_t* grad_u, const real_t* d1,
-                                 const real_t* d2, const real_t* rstd, const real_t* gamma, const real_t* qa,
-                                 real_t* grad_u_bar, real_t* na_bar, real_t* ha_bar, real_t* r_bar,
-                                 real_t* gamma_bar, real_t* Vc_bar, long R, long E, long A, int threads) {
+void action_encoder_backward(const real_t* grad_bar,  /* [R, A] */
+                             const real_t* VcT,       /* [A, E] (C V)^T */
+                             const real_t* na,        /* [R, E] */
+                             const real_t* ta,        /* [R, 1] */
+                             const real_t* gna,       /* [R, E] */
+                             const real_t* sa,        /* [R, E] */
+                             const real_t* grad_u,    /* [R, E] */
+                             const real_t* d1,        /* [R, E] */
+                             const real_t* d2,        /* [R, E] */
+                             const real_t* rstd,      /* [R, 1] */
+                             const real_t* gamma,     /* [E] */
+                             const real_t* qa,        /* [R, E] */
+                             real_t* grad_u_bar,      /* [R, E] */
+                             real_t* na_bar,          /* [R, E] */
+                             real_t* ha_bar,          /* [R, E] */
+                             real_t* r_bar,           /* [R, 1] */
+                             real_t* gamma_bar,       /* [E] added into */
+                             real_t* Vc_bar,          /* [E, A] added into */
+                             long R, long E, long A, int threads) {
   const long part = E + E * A;
   real_t* partial = calloc((size_t)threads * part, sizeof(real_t));
   PARALLEL_ROWS(R, threads)
@@ -456,11 +529,22 @@ void FN(action_encoder_backward)(const real_t* grad_bar, const real_t* VcT, cons
    gamma_bar += h na, beta_bar += h (added into); za_bar = the LayerNorm input gradient of
    (na_bar + h gamma, r_bar); plan_bar = za_bar V [R, A]; V_bar += za_bar^T a [E, A] and c_bar += za_bar
    (summed over rows; added into). */
-void FN(action_encoder_backward_finish)(const real_t* ua_bar, const real_t* d1, const real_t* ha_bar,
-                                        const real_t* na_bar, const real_t* r_bar, const real_t* na,
-                                        const real_t* rstd, const real_t* gamma, const real_t* Vt, const real_t* a,
-                                        real_t* plan_bar, real_t* gamma_bar, real_t* beta_bar, real_t* V_bar,
-                                        real_t* c_bar, long R, long E, long A, int threads) {
+void action_encoder_backward_finish(const real_t* ua_bar,  /* [R, E] */
+                                    const real_t* d1,      /* [R, E] */
+                                    const real_t* ha_bar,  /* [R, E] */
+                                    const real_t* na_bar,  /* [R, E] */
+                                    const real_t* r_bar,   /* [R, 1] */
+                                    const real_t* na,      /* [R, E] */
+                                    const real_t* rstd,    /* [R, 1] */
+                                    const real_t* gamma,   /* [E] */
+                                    const real_t* Vt,      /* [A, E] V^T */
+                                    const real_t* a,       /* [R, A] */
+                                    real_t* plan_bar,      /* [R, A] */
+                                    real_t* gamma_bar,     /* [E] added into */
+                                    real_t* beta_bar,      /* [E] added into */
+                                    real_t* V_bar,         /* [E, A] added into */
+                                    real_t* c_bar,         /* [E] added into */
+                                    long R, long E, long A, int threads) {
   const long part = 4 * E + E * A;  /* the sums, then this thread's za_bar row */
   real_t* partial = calloc((size_t)threads * part, sizeof(real_t));
   PARALLEL_ROWS(R, threads)
@@ -503,158 +587,3 @@ void FN(action_encoder_backward_finish)(const real_t* ua_bar, const real_t* d1, 
   }
   free(partial);
 }
-"""
-
-_DTYPES = {"f32": ("float", "expf", "sqrtf"), "f64": ("double", "exp", "sqrt")}
-_SOURCE = _PRELUDE + "".join(
-    f"\n#define real_t {real}\n#define FN(name) name##_{suffix}\n#define EXP {exp}\n#define SQRT {sqrt}\n"
-    + _BODY + "#undef real_t\n#undef FN\n#undef EXP\n#undef SQRT\n"
-    for suffix, (real, exp, sqrt) in _DTYPES.items()
-)
-
-_FLAGS = ["-O3", "-march=native", "-ffast-math", "-fPIC", "-shared"]
-if platform.machine().lower() in ("x86_64", "amd64"):
-    # On AVX-512 CPUs use the full 512-bit vectors (gcc defaults to 256): the row loops' reductions
-    # are latency-bound chains, half as long at 16 floats a vector. Elsewhere the flag is a no-op.
-    _FLAGS.append("-mprefer-vector-width=512")
-_P, _L, _D, _I = ctypes.c_void_p, ctypes.c_long, ctypes.c_double, ctypes.c_int
-# name: (ctypes argument types, whether it takes a GEMM, which dimension of its shape is its rows)
-_KERNELS = {
-    "unroll": ([_P] * 3 + [_L] + [_P] * 3 + [_D, _P, _L] + [_P] * 7 + [_L] * 3 + [_P, _I], True, 1),
-    "adjoint": ([_P] * 5 + [_L, _P, _L] + [_P] * 5 + [_L] * 3 + [_P, _I], True, 1),
-    "adjoint_reversed": ([_P] * 2 + [_L] + [_P] * 4 + [_L] + [_P] * 14 + [_L] * 3 + [_P, _I], True, 1),
-    "unroll_reversed": ([_P] * 8 + [_L] + [_P] * 3 + [_L] + [_P] * 9 + [_L] * 3 + [_P, _I], True, 1),
-    "action_encoder": ([_P] * 5 + [_D] + [_P] * 6 + [_L] * 3 + [_I], False, 0),
-    "action_encoder_adjoint": ([_P] * 8 + [_L] * 3 + [_I], False, 0),
-    "action_encoder_backward": ([_P] * 18 + [_L] * 3 + [_I], False, 0),
-    "action_encoder_backward_finish": ([_P] * 15 + [_L] * 3 + [_I], False, 0),
-}
-_SUFFIX = {torch.float32: "f32", torch.float64: "f64"}
-
-
-def _cpu_id() -> str:
-    """The CPU model and its instruction-set flags (the library is built with ``-march=native``)."""
-    try:
-        text = Path("/proc/cpuinfo").read_text()
-    except OSError:
-        text = platform.processor()
-    lines = [line for line in text.splitlines() if line.startswith(("model name", "flags"))][:2]
-    return platform.machine() + "-" + hashlib.sha256("\n".join(lines or [text]).encode()).hexdigest()[:8]
-
-
-def _torch_runs_libgomp() -> bool:
-    """True when torch's intra-op threads are GNU OpenMP's, loaded in this process."""
-    if "OpenMP" not in torch.__config__.parallel_info():
-        return False
-    try:
-        return "libgomp" in Path("/proc/self/maps").read_text()
-    except OSError:
-        return False
-
-
-def _openmp_flag(compiler: str) -> str:
-    """``-fopenmp`` when the compiler is GCC and torch runs libgomp: the library then links
-    ``libgomp.so.1``, which the loader resolves to the copy torch already loaded, so the kernels'
-    threads are torch's own pool (no second runtime competing for the cores). Otherwise
-    ``-fopenmp-simd``: the vectorisation pragmas only, one thread."""
-    try:
-        macros = subprocess.run([compiler, "-dM", "-E", "-x", "c", os.devnull], capture_output=True, text=True).stdout
-    except OSError:
-        macros = ""
-    gcc = "__GNUC__" in macros and "__clang__" not in macros
-    return "-fopenmp" if gcc and _torch_runs_libgomp() else "-fopenmp-simd"
-
-
-def _build(cache_dir: Path) -> Path:
-    """The compiled library for this source, flags and CPU (compiled now if missing)."""
-    compiler = shutil.which(os.environ.get("CC", "cc"))
-    if compiler is None:
-        raise OSError("no C compiler (cc) on PATH")
-    flags = [*_FLAGS, _openmp_flag(compiler)]
-    key = hashlib.sha256("\0".join([_SOURCE, *flags, _cpu_id()]).encode()).hexdigest()[:16]
-    path = cache_dir / f"gdp_kernels-{key}.so"
-    if path.is_file():
-        return path
-    cache_dir.mkdir(parents=True, exist_ok=True)
-    with tempfile.TemporaryDirectory(dir=cache_dir) as tmp:
-        src = Path(tmp) / "gdp_kernels.c"
-        src.write_text(_SOURCE)
-        out = Path(tmp) / path.name
-        result = subprocess.run([compiler, *flags, str(src), "-o", str(out), "-lm"], capture_output=True, text=True)
-        if result.returncode != 0:
-            raise OSError(f"compiling the fused kernels failed: {result.stderr.strip()[-500:]}")
-        os.replace(out, path)  # atomic: a concurrent process sees the whole library or none
-    return path
-
-
-def _mkl_function(name: str) -> int | None:
-    """The address of MKL's function ``name`` inside torch (``sgemm_`` / ``dgemm_``: the GEMM
-    ``torch.mm`` runs), or None where torch is built without MKL or does not export it."""
-    if not torch.backends.mkl.is_available():
-        return None
-    try:
-        lib = ctypes.CDLL(str(Path(torch.__file__).parent / "lib" / "libtorch_cpu.so"))
-        return ctypes.cast(getattr(lib, name), ctypes.c_void_p).value
-    except (OSError, AttributeError):
-        return None
-
-
-class FusedKernels:
-    """The compiled recursions, called on tensors' data pointers (see the C source for each one's
-    math). ``blas``: use torch's MKL GEMM inside the kernels where it exists (False: the kernels'
-    own GEMM loop, slower); ``threads``: the number of threads (default: ``torch.get_num_threads()``
-    at each call)."""
-
-    def __init__(self, library: Path, *, blas: bool = True, threads: int | None = None):
-        self.library = library
-        self.threads = threads
-        lib = ctypes.CDLL(str(library))
-        self._fns = {}
-        for name, (args, _, _) in _KERNELS.items():
-            for suffix in _SUFFIX.values():
-                fn = getattr(lib, f"{name}_{suffix}")
-                fn.argtypes, fn.restype = args, None
-                self._fns[name, suffix] = fn
-        names = {torch.float32: "sgemm_", torch.float64: "dgemm_"}
-        self._blas = {dtype: _mkl_function(names[dtype]) if blas else None for dtype in _SUFFIX}
-        lib.set_mkl_threads_local.argtypes = [ctypes.c_void_p]
-        # MKL one-threaded on each kernel thread (the library is shared by every instance: a NULL
-        # here would only let MKL thread inside the kernels again, never break them)
-        lib.set_mkl_threads_local(_mkl_function("MKL_Set_Num_Threads_Local") if any(self._blas.values()) else None)
-
-    @staticmethod
-    def supports(*tensors: torch.Tensor) -> bool:
-        """True when every tensor is a contiguous CPU tensor of one supported dtype."""
-        dtype = tensors[0].dtype
-        return dtype in _SUFFIX and all(t.device.type == "cpu" and t.dtype == dtype and t.is_contiguous()
-                                        for t in tensors)
-
-    def __call__(self, name: str, *args, dtype: torch.dtype, shape: tuple[int, ...]):
-        """Run kernel ``name`` for ``dtype`` on ``args`` (data pointers, None for NULL, or numbers)
-        and ``shape`` (``(H, B, D)`` for a recursion, ``(R, E, A)`` for the action encoder); the
-        GEMM and the thread count are appended here."""
-        _, gemm, rows_dim = _KERNELS[name]
-        threads = max(1, min(self.threads or torch.get_num_threads(), shape[rows_dim]))
-        tail = (self._blas[dtype], threads) if gemm else (threads,)
-        self._fns[name, _SUFFIX[dtype]](*args, *shape, *tail)
-
-
-_loaded: FusedKernels | None = None
-_failed = False
-
-
-def kernels() -> FusedKernels | None:
-    """The fused kernels, compiled on first use; ``None`` if they cannot be built here (warned once)
-    or are switched off by ``UPN_TRL_FUSED_KERNELS=0``."""
-    global _loaded, _failed
-    if os.environ.get("UPN_TRL_FUSED_KERNELS", "1") == "0" or _failed:
-        return None
-    if _loaded is None:
-        cache_dir = Path(os.environ.get("UPN_TRL_CACHE", Path.home() / ".cache" / "upn_trl"))
-        try:
-            _loaded = FusedKernels(_build(cache_dir))
-        except OSError as error:
-            _failed = True
-            warnings.warn(f"fused planner kernels unavailable ({error}); gdp_fast uses torch ops", stacklevel=2)
-            return None
-    return _loaded
