@@ -1,11 +1,11 @@
 # python -m upn_trl.evaluate checkpoint=outputs/upn_point-s0/checkpoints/best plan_steps=40 episodes=200
+# python -m upn_trl.evaluate checkpoint=outputs/upn_point-s0/checkpoints/best planner=cem   # TorchRL's CEM on the same latent model
+defaults:
+  - planner: null             # null: the checkpoint's own planner, as trained; planner=gdp | cem | mppi | <yours>: configs/planner/<name>.yaml on the checkpoint's latent model
+  - _self_
 checkpoint: ???               # a checkpoint directory written by upn_trl.train
-plan_steps: null              # test-time planning updates (null: as trained)
-method: gdp                   # gdp | cem | mppi (TorchRL's sampling planners on the same latent model)
-sampling:                     # cem / mppi only
-  num_candidates: 256
-  top_k: 32
-impl: null                    # planner implementation override: reference | fast | fused
+plan_steps: null              # test-time planning updates (null: the planner's; sets optim_steps)
+impl: null                    # implementation override of a GDP planner: reference | fast | fused
 episodes: 200
 split: test
 seed: 0

@@ -17,7 +17,7 @@ def test_config_composes_and_builds(name):
     with initialize_config_dir(config_dir=config_dir(), version_base="1.3"):
         cfg = compose(config_name=name)
     planner = build_planner(cfg.model, cfg.planner, task=cfg.env.task, image_size=cfg.env.image_size)
-    assert planner.upn.action_dim == (2 if cfg.env.task.startswith("point") else 3)
+    assert planner.model.action_dim == (2 if cfg.env.task.startswith("point") else 3)
     assert planner.planning_horizon == cfg.planner.planning_horizon
     if name.endswith("_paper"):  # the paper's sizes (supplementary tables)
         assert cfg.env.image_size == 84 and cfg.planner.optim_steps == 40

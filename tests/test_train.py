@@ -58,7 +58,7 @@ def test_checkpoint_round_trip_and_task_mismatch(trained):
     planner, config = load_planner(root / "run" / "checkpoints" / "best", optim_steps=7)
     assert config["task"] == "point_fovg" and planner.optim_steps == 7
     again, _ = load_planner(root / "run" / "checkpoints" / "best")
-    for a, b in zip(planner.upn.state_dict().values(), again.upn.state_dict().values()):
+    for a, b in zip(planner.model.state_dict().values(), again.model.state_dict().values()):
         assert torch.equal(a, b)
     with pytest.raises(CheckpointMismatchError, match="trained on task 'point_fovg', not 'reacher3_fovg'"):
         load_planner(root / "run" / "checkpoints" / "best", task="reacher3_fovg")
@@ -80,15 +80,47 @@ def test_evaluate_cli_with_more_plan_steps(trained):
 
 
 @pytest.mark.parametrize("planner", ["cem", "mppi"])
-def test_evaluate_cli_with_torchrl_sampling_planners(trained, planner):
+def test_evaluate_cli_swaps_in_torchrl_s_sampling_planners_by_config(trained, planner):
     root, _ = trained
-    result = _run("upn_trl.evaluate", f"checkpoint={root}/run/checkpoints/best", f"method={planner}", "plan_steps=2",
-                  "episodes=2", "max_episode_steps=3", "baselines=false", "sampling.num_candidates=8",
-                  "sampling.top_k=2", f"out_dir={root}/eval", cwd=root)
+    result = _run("upn_trl.evaluate", f"checkpoint={root}/run/checkpoints/best", f"planner={planner}",
+                  "episodes=2", "max_episode_steps=3", "baselines=false", "planner.num_candidates=8",
+                  "planner.top_k=2", f"out_dir={root}/eval", cwd=root)
     assert result.returncode == 0, result.stderr[-3000:]
     summary = json.loads(result.stdout.strip().splitlines()[-1])
-    assert summary["method"] == planner
+    assert summary["planner"] == planner and summary["plan_steps"] == 2  # the checkpoint's planner's optim_steps
     assert 0.0 <= summary["upn"]["success_rate"] <= 1.0
+    assert (root / "eval" / f"test-{planner}-steps2.json").is_file()
+
+
+def _evaluate_config(*overrides):
+    from hydra import compose, initialize_config_dir
+
+    from upn_trl.config_path import config_dir
+
+    with initialize_config_dir(config_dir(), version_base="1.3"):
+        return compose("evaluate", overrides=list(overrides))
+
+
+def test_a_chosen_planner_takes_the_checkpoint_s_values_for_the_keys_it_leaves_null(trained):
+    from tensordict.nn import TensorDictSequential
+
+    from upn_trl.config_checks import ConfigError
+    from upn_trl.evaluate import policy_from_checkpoint
+
+    root, _ = trained
+    checkpoint = f"checkpoint={root}/run/checkpoints/best"
+    policy, config, name, steps = policy_from_checkpoint(_evaluate_config(checkpoint, "planner=cem", "plan_steps=3"))
+    cem = policy[1].module  # encoder, then the CEMPlanner (without gradients)
+    assert isinstance(policy, TensorDictSequential) and name == "cem" and steps == 3
+    assert (cem.planning_horizon, cem.optim_steps, cem.num_candidates) == (5, 3, 256)  # horizon 5: the checkpoint's
+    assert cem.env.reward_spec.device == torch.device("cpu")
+    own, _, name, steps = policy_from_checkpoint(_evaluate_config(checkpoint))
+    assert name == "gdp" and steps == 2 and own.planning_horizon == 5
+    gdp, _, name, steps = policy_from_checkpoint(_evaluate_config(checkpoint, "planner=gdp", "impl=reference"))
+    assert name == "gdp" and (gdp.planning_horizon, gdp.optim_steps, gdp.impl) == (16, 8, "reference")  # gdp.yaml's
+    assert all(torch.equal(x, y) for x, y in zip(gdp.model.state_dict().values(), own.model.state_dict().values()))
+    with pytest.raises(ConfigError, match=r"^planner.temperature=null: the checkpoint's planner has no temperature"):
+        policy_from_checkpoint(_evaluate_config(checkpoint, "planner=mppi", "planner.temperature=null"))
 
 
 def test_weight_average_is_an_ema_with_a_short_start():
@@ -98,8 +130,8 @@ def test_weight_average_is_an_ema_with_a_short_start():
     torch.manual_seed(0)
     planner = GDPPlannerModule(UPN(image_size=48, joint_state_dim=4, action_dim=2), planning_horizon=3, optim_steps=1)
     average = WeightAverage(planner, decay=0.9)
-    weight = planner.upn.dynamics.parameters().__next__()
-    kept = average.policy.upn.dynamics.parameters().__next__()
+    weight = planner.model.dynamics.parameters().__next__()
+    kept = average.policy.model.dynamics.parameters().__next__()
     start = kept.detach().clone()
     with torch.no_grad():
         weight.add_(1.0)

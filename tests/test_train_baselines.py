@@ -109,14 +109,16 @@ def test_baselines_have_no_planner_to_override(runs):
         load_policy(path, optim_steps=40)
     with pytest.raises(CheckpointMismatchError, match="has no planner"):
         load_planner(path)
-    evaluate_cfg = OmegaConf.create({"checkpoint": path, "impl": None, "plan_steps": None, "method": "cem", "sampling": {}})
-    with pytest.raises(CheckpointMismatchError, match="method=cem plans on a UPN's latent model"):
+    cem = OmegaConf.load(Path(config_dir()) / "planner" / "cem.yaml")
+    evaluate_cfg = OmegaConf.create({"checkpoint": path, "impl": None, "plan_steps": None, "planner": cem})
+    with pytest.raises(CheckpointMismatchError, match="planner=cem plans on a UPN's latent model; checkpoint .* holds a ril"):
         policy_from_checkpoint(evaluate_cfg)
-    vae_cfg = OmegaConf.merge(evaluate_cfg, {"checkpoint": runs["vae"][1]["train"]["best_checkpoint"], "method": "gdp"})
+    own = OmegaConf.create({"checkpoint": path, "impl": None, "plan_steps": None})  # planner unset: the checkpoint's
+    vae_cfg = OmegaConf.merge(own, {"checkpoint": runs["vae"][1]["train"]["best_checkpoint"]})
     with pytest.raises(CheckpointMismatchError, match="holds a vae model, which has no policy to evaluate"):
         policy_from_checkpoint(vae_cfg)
-    policy, _, steps = policy_from_checkpoint(OmegaConf.merge(evaluate_cfg, {"method": "gdp"}))
-    assert isinstance(policy, ReactiveImitationPolicy) and steps is None
+    policy, _, planner, steps = policy_from_checkpoint(own)
+    assert isinstance(policy, ReactiveImitationPolicy) and planner is None and steps is None
 
 
 def test_a_baseline_resumes_and_ignores_planner_settings(runs, tiny_data, tiny_train_overrides, capsys):
@@ -136,5 +138,5 @@ def test_upn_checkpoints_keep_their_format(runs):
     """The UPN path is unchanged: its checkpoint stores the UPN networks and the planner config."""
     _, results = runs["upn"]
     planner, config = load_planner(results["train"]["best_checkpoint"], optim_steps=5)
-    assert isinstance(planner.upn, UPN) and planner.optim_steps == 5 and config["planner"]["optim_steps"] == 2
+    assert isinstance(planner.model, UPN) and planner.optim_steps == 5 and config["planner"]["optim_steps"] == 2
     assert results["plan_steps"] == 2

@@ -6,7 +6,8 @@ follow from the task (image size, joint-state and action dimensions) are filled 
 Two kinds of model config (``configs/model/``):
 
 * a model the planner plans with: ``_target_`` builds plain networks (``upn_trl.modules.UPN``) and
-  the ``planner`` config wraps them into the policy (``GDPPlannerModule``);
+  the ``planner`` config wraps them into the policy (``GDPPlannerModule``, or any
+  :class:`~upn_trl.modules.planners.Planner` taking the model as ``model=``);
 * a self-contained TensorDict module (``_target_`` a :class:`~tensordict.nn.TensorDictModuleBase`:
   the RIL and AIL policies, the VAE), used as it is; the ``planner`` config does not apply.
 """
@@ -20,10 +21,10 @@ from hydra.utils import get_object, instantiate
 from omegaconf import DictConfig, OmegaConf
 from tensordict.nn import TensorDictModuleBase
 from torch import nn
-from torchrl.modules.planners import MPCPlannerBase
 
 from upn_trl.envs import get_task
-from upn_trl.modules import GDPPlannerModule, min_image_size
+from upn_trl.modules import min_image_size
+from upn_trl.modules.planners import Planner
 
 
 def task_dims(task: str, image_size: int) -> dict[str, int]:
@@ -58,6 +59,13 @@ def model_name(model_cfg) -> str:
     return str(getattr(target, "short_name", getattr(target, "__name__", "model").lower()))
 
 
+def planner_name(planner_cfg) -> str:
+    """The short name of a planner config's target (``gdp``, ``cem``, ``mppi``: its ``short_name``
+    attribute, else its lower-cased name), used for result keys and file names."""
+    target = get_object(str(_as_config(planner_cfg)["_target_"]))
+    return str(getattr(target, "short_name", getattr(target, "__name__", "planner").lower()))
+
+
 def build_model(model_cfg, *, task: str, image_size: int) -> nn.Module:
     """Instantiates ``model_cfg`` with the task's sizes: the module a checkpoint stores the weights of."""
     return instantiate(_as_config(model_cfg), **task_dims(task, image_size))
@@ -88,10 +96,10 @@ def build_policy(model_cfg, planner_cfg, *, task: str, image_size: int, **planne
     if planner_cfg is None:
         raise ValueError(f"a {model_name(model_cfg)} model needs a planner config")
     model = build_model(model_cfg, task=task, image_size=image_size)
-    return instantiate(_as_config(planner_cfg), upn=model, **planner_overrides)
+    return instantiate(_as_config(planner_cfg), model=model, **planner_overrides)
 
 
-def build_planner(model_cfg, planner_cfg, *, task: str, image_size: int, **planner_overrides) -> GDPPlannerModule:
+def build_planner(model_cfg, planner_cfg, *, task: str, image_size: int, **planner_overrides) -> Planner:
     """Instantiates the UPN (``model_cfg``) and the planner around it (``planner_cfg``); see
     :func:`build_policy` for the same with any model."""
     if not uses_planner(model_cfg):
@@ -100,6 +108,7 @@ def build_planner(model_cfg, planner_cfg, *, task: str, image_size: int, **plann
 
 
 def trained_module(policy: nn.Module) -> nn.Module:
-    """The module whose weights training changes and a checkpoint stores: a planner's model
-    (``planner.upn``; the planner itself holds no weights of its own), else the policy itself."""
-    return policy.upn if isinstance(policy, MPCPlannerBase) else policy
+    """The module whose weights training changes and a checkpoint stores: a
+    :class:`~upn_trl.modules.planners.Planner`'s ``model`` (the planner holds no weights of its
+    own), else the policy itself."""
+    return policy.model if isinstance(policy, Planner) else policy

@@ -40,7 +40,8 @@ from torchrl.checkpoint import Checkpoint, GlobalRNGState
 
 from upn_trl.builders import build_model, build_policy, model_name, trained_module
 from upn_trl.io import fsync
-from upn_trl.modules import FrozenImageEncoder, GDPPlannerModule
+from upn_trl.modules import FrozenImageEncoder
+from upn_trl.modules.planners import Planner
 
 CHECKSUMS_NAME = "checksums.json"
 """File inside each checkpoint directory: ``{"files": {relative path: {"bytes", "sha256"}}}``."""
@@ -156,7 +157,7 @@ def save_checkpoint(
 ) -> Path:
     """Writes a checkpoint directory and publishes it atomically (the previous one at ``path``
     stays until the new one is complete and checksummed; see the module docstring). ``policy`` is
-    what :func:`~upn_trl.builders.build_policy` built (a planner's weights are its ``upn``'s).
+    what :func:`~upn_trl.builders.build_policy` built (a planner's weights are its ``model``'s).
     ``config`` must hold ``task``, ``image_size``, ``model`` and ``planner`` (None for a model
     without a planner). With an ``optimizer`` the checkpoint also holds it and the global RNG
     states (for resuming), and ``averaged_model`` (the trainer's moving average of the trained
@@ -254,7 +255,7 @@ def load_policy(path: str | Path, *, task: str | None = None, **planner_override
     return policy, config
 
 
-def load_planner(path: str | Path, *, task: str | None = None, **planner_overrides) -> tuple[GDPPlannerModule, dict]:
+def load_planner(path: str | Path, *, task: str | None = None, **planner_overrides) -> tuple[Planner, dict]:
     """Rebuilds the planner a UPN checkpoint was trained with and loads its weights
     (:func:`load_policy`, for a checkpoint that must hold a planner).
 

@@ -182,6 +182,18 @@ def _planner(cfg, prefix: str = "planner") -> None:
     _choice(cfg, f"{prefix}.impl", sorted(PLAN_IMPLS), required=False)
 
 
+def _trainable_planner(cfg) -> None:
+    """Training differentiates through ``planner.plan(...)``: the target must be a planner class
+    (a :class:`~upn_trl.modules.planners.Planner`), not a test-time policy (``planner=cem``)."""
+    _target(cfg, "planner")
+    target_name = _get(cfg, "planner._target_")
+    target = get_object(target_name)
+    if not (isinstance(target, type) and callable(getattr(target, "plan", None))):
+        raise ConfigError(f"planner._target_={target_name!r}: training differentiates through a planner's "
+                          f"plan(...), which this one has not; it plans at test time: python -m upn_trl.evaluate "
+                          f"checkpoint=... planner=<name>")
+
+
 def _env(cfg) -> None:
     """The ``env`` section of the training configs (``upn_trl.train``, ``upn_trl.train_rl``)."""
     _known_keys(cfg, "env", ("task", "image_size", "renderer", "max_episode_steps"))
@@ -210,6 +222,7 @@ def validate_train_config(cfg: DictConfig) -> None:
     _string(cfg, "name")
     _int(cfg, "seed", min=0)
     _string(cfg, "out_dir")
+    _trainable_planner(cfg)
 
     _env(cfg)
 
@@ -266,17 +279,22 @@ def validate_evaluate_config(cfg: DictConfig) -> None:
     Raises:
         ConfigError: naming the first unknown key, missing key, wrong type or impossible value.
     """
-    _known_keys(cfg, None, ("checkpoint", "plan_steps", "method", "sampling", "impl", "episodes", "split",
+    _known_keys(cfg, None, ("checkpoint", "plan_steps", "planner", "impl", "episodes", "split",
                             "seed", "max_episode_steps", "baselines", "gif_episodes", "out_dir"))
     _string(cfg, "checkpoint")
     _int(cfg, "plan_steps", min=0, nullable=True)
-    _choice(cfg, "method", ("gdp", "cem", "mppi"))
-    _known_keys(cfg, "sampling", ("num_candidates", "top_k"))
-    _int(cfg, "sampling.num_candidates", min=1)
-    _int(cfg, "sampling.top_k", min=1)
-    if _get(cfg, "sampling.top_k") > _get(cfg, "sampling.num_candidates"):
-        raise ConfigError(f"sampling.top_k={_get(cfg, 'sampling.top_k')}: must be <= sampling.num_candidates "
-                          f"({_get(cfg, 'sampling.num_candidates')})")
+    if _get(cfg, "planner", required=False) not in (_ABSENT, None):  # planner=<name>: a config of the group
+        _target(cfg, "planner")
+        for key in ("planning_horizon", "optim_steps", "num_candidates", "top_k"):
+            _int(cfg, f"planner.{key}", min=1, nullable=True, required=False)
+        _number(cfg, "planner.huber_delta", gt=0, nullable=True, required=False)
+        candidates, top_k = (_get(cfg, f"planner.{key}", required=False) for key in ("num_candidates", "top_k"))
+        if isinstance(candidates, int) and isinstance(top_k, int) and top_k > candidates:
+            raise ConfigError(f"planner.top_k={top_k}: must be <= planner.num_candidates ({candidates})")
+        _choice(cfg, "planner.impl", sorted(PLAN_IMPLS), required=False)
+        if _get(cfg, "impl") is not None and _get(cfg, "planner.impl", required=False) is _ABSENT:
+            raise ConfigError(f"impl={_get(cfg, 'impl')}: the chosen planner ({_get(cfg, 'planner._target_')}) "
+                              f"takes no impl")
     _choice(cfg, "impl", (None, *sorted(PLAN_IMPLS)))
     _int(cfg, "episodes", min=1)
     _choice(cfg, "split", SPLITS)

@@ -6,8 +6,9 @@ rollout succeeds if it ends within 0.05 m of the goal. The expert, the greedy st
 controller and a random policy run on the same tasks for reference.
 
 Any checkpoint of ``upn_trl.train`` with a policy evaluates the same way: a UPN by its GDP planner
-(or TorchRL's CEM / MPPI on its latent model), an AIL by planning with its RNN and executing the
-first action, an RIL reactively (the supplementary's action selection for each).
+as trained, or by the planner a ``planner=`` config names (``planner=cem`` / ``mppi``: TorchRL's
+sampling planners on its latent model), an AIL by planning with its RNN and executing the first
+action, an RIL reactively (the supplementary's action selection for each).
 """
 
 from __future__ import annotations
@@ -20,15 +21,15 @@ from typing import Any
 import imageio.v2 as imageio
 import numpy as np
 import torch
-from omegaconf import DictConfig
+from hydra.utils import instantiate
+from omegaconf import DictConfig, OmegaConf
 from tensordict import TensorDictBase
-from torchrl.modules.planners import MPCPlannerBase
 
-from upn_trl.builders import model_name
+from upn_trl.builders import model_name, planner_name, trained_module
 from upn_trl.checkpoint import CheckpointMismatchError, load_policy
 from upn_trl.cli import entry_point
-from upn_trl.config_checks import validate_evaluate_config
-from upn_trl.modules.planners.sampling_planners import latent_cem_policy, latent_mppi_policy
+from upn_trl.config_checks import ConfigError, validate_evaluate_config
+from upn_trl.modules.planners import Planner
 from upn_trl.envs import expert_rollout, greedy_rollout, make_env, sample_layouts
 from upn_trl.io import atomic_path, write_json  # noqa: F401  (write_json: results written here, importable from here)
 
@@ -112,48 +113,83 @@ def evaluate(
     return results
 
 
-SAMPLING_PLANNERS = {"cem": latent_cem_policy, "mppi": latent_mppi_policy}
+def test_time_planner(planner_cfg, trained_cfg: dict, model, *, plan_steps: int | None = None,
+                      impl: str | None = None):
+    """The planner ``planner_cfg`` names (a ``configs/planner/`` entry), built around a checkpoint's
+    trained ``model``: each of its keys left null takes the value of the checkpoint's own planner
+    config ``trained_cfg`` (the horizon and Huber delta it was trained with, its number of
+    updates); then ``plan_steps`` sets ``optim_steps`` and ``impl`` sets ``impl``.
+
+    Returns:
+        ``(policy, optim_steps)``: the policy (eval mode), writing ``action``.
+
+    Raises:
+        ConfigError: a null key the checkpoint's planner does not have, or ``impl`` for a planner
+            that takes none.
+    """
+    name = planner_name(planner_cfg)
+    cfg = OmegaConf.to_container(OmegaConf.create(planner_cfg), resolve=True)
+    for key, value in cfg.items():
+        if value is None:
+            if trained_cfg.get(key) is None:
+                raise ConfigError(f"planner.{key}=null: the checkpoint's planner has no {key} to take; "
+                                  f"set planner.{key}=...")
+            cfg[key] = trained_cfg[key]
+    if plan_steps is not None:
+        cfg["optim_steps"] = int(plan_steps)
+    if impl is not None:
+        if "impl" not in cfg:
+            raise ConfigError(f"impl={impl}: planner={name} takes no impl (it overrides a GDP planner's)")
+        cfg["impl"] = impl
+    return instantiate(cfg, model=model).eval(), cfg.get("optim_steps")
 
 
 def policy_from_checkpoint(cfg: DictConfig):
-    """The policy to evaluate: the checkpoint's GDP planner, or TorchRL's CEM / MPPI planner on the
-    same latent model (``method=cem|mppi``), with ``plan_steps`` optimisation steps; for a baseline
-    checkpoint (RIL, AIL) its own policy (``plan_steps=None``: they have no planning updates).
+    """The policy to evaluate: the checkpoint's own planner (``planner`` unset), or the planner
+    ``cfg.planner`` configures (:func:`test_time_planner`) on the checkpoint's latent model, with
+    ``plan_steps`` optimisation steps and ``impl``; for a baseline checkpoint (RIL, AIL) its own
+    policy (no planning updates).
+
+    Returns:
+        ``(policy, config, planner name or None, plan_steps or None)``: the name results are filed
+        under (``gdp``, ``cem``, ``mppi``: the planner's ``short_name``) and its updates, None for a
+        baseline.
 
     Raises:
         CheckpointMismatchError: a VAE checkpoint (no policy), or ``plan_steps`` / ``impl`` /
-            ``method=cem|mppi`` for a checkpoint without a planner.
+            ``planner`` for a checkpoint without a planner.
+        ConfigError: see :func:`test_time_planner`.
     """
-    overrides = {"impl": cfg.impl} if cfg.impl else {}
-    if cfg.plan_steps is not None:
-        overrides["optim_steps"] = int(cfg.plan_steps)
-    planner, config = load_policy(cfg.checkpoint, **overrides)
-    if not isinstance(planner, MPCPlannerBase):
+    chosen = cfg.get("planner")
+    overrides = {}
+    if chosen is None:
+        overrides = {"impl": cfg.impl} if cfg.impl else {}
+        if cfg.plan_steps is not None:
+            overrides["optim_steps"] = int(cfg.plan_steps)
+    policy, config = load_policy(cfg.checkpoint, **overrides)
+    if not isinstance(policy, Planner):
         name = model_name(config["model"])
-        if "action" not in getattr(planner, "out_keys", ()):
+        if "action" not in getattr(policy, "out_keys", ()):
             raise CheckpointMismatchError(f"checkpoint {cfg.checkpoint} holds a {name} model, which has no policy to evaluate")
-        if cfg.method != "gdp":
-            raise CheckpointMismatchError(f"method={cfg.method} plans on a UPN's latent model; checkpoint {cfg.checkpoint} holds a {name} model")
-        return planner, config, None
-    if cfg.method == "gdp":
-        return planner, config, planner.optim_steps
-    if cfg.method not in SAMPLING_PLANNERS:
-        raise ValueError(f"method must be one of gdp, {', '.join(SAMPLING_PLANNERS)}; got {cfg.method!r}")
-    policy = SAMPLING_PLANNERS[cfg.method](
-        planner.upn, planning_horizon=planner.planning_horizon, optim_steps=planner.optim_steps,
-        huber_delta=planner.huber_delta, **cfg.sampling,
-    )
-    return policy, config, planner.optim_steps
+        if chosen is not None:
+            raise CheckpointMismatchError(f"planner={planner_name(chosen)} plans on a UPN's latent model; checkpoint "
+                                          f"{cfg.checkpoint} holds a {name} model")
+        return policy, config, None, None
+    if chosen is None:
+        return policy, config, planner_name(config["planner"]), getattr(policy, "optim_steps", None)
+    test_policy, steps = test_time_planner(chosen, config["planner"], trained_module(policy), plan_steps=cfg.plan_steps,
+                                           impl=cfg.impl or None)
+    return test_policy, config, planner_name(chosen), steps
 
 
 @entry_point("evaluate")
 def main(cfg: DictConfig) -> None:
     validate_evaluate_config(cfg)
     torch.manual_seed(cfg.seed)
-    policy, config, plan_steps = policy_from_checkpoint(cfg)
+    policy, config, planner, plan_steps = policy_from_checkpoint(cfg)
     name = model_name(config["model"])
     out_dir = Path(cfg.out_dir or Path(cfg.checkpoint).parent / "eval")
-    tag = f"{cfg.split}-{cfg.method}-steps{plan_steps}" if plan_steps is not None else f"{cfg.split}-{name}"
+    tag = f"{cfg.split}-{planner}-steps{plan_steps}" if planner is not None else f"{cfg.split}-{name}"
     results = evaluate(
         policy,
         config["task"],
@@ -167,7 +203,7 @@ def main(cfg: DictConfig) -> None:
         split=cfg.split,
         policy_name=name,
     )
-    results["method"] = cfg.method if plan_steps is not None else name
+    results["planner"] = planner if planner is not None else name
     results["plan_steps"] = plan_steps
     write_json(results, out_dir / f"{tag}.json")
     print(json.dumps(results))

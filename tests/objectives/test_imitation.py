@@ -42,7 +42,7 @@ def test_gradients_reach_encoder_projection_and_dynamics_through_the_planner():
     loss = _loss()
     out = loss(_batch())
     out["loss_imitation"].backward()
-    upn = loss.planner.upn
+    upn = loss.planner.model
     for name, module in [("encoder", upn.encoder), ("projection", upn.projection), ("dynamics", upn.dynamics)]:
         grads = [p.grad for p in module.parameters()]
         assert all(g is not None for g in grads), name
@@ -86,7 +86,7 @@ def test_first_action_weight_reweights_the_executed_step_only():
     torch.manual_seed(5)
     out = loss(batch)
     torch.manual_seed(5)  # the same initial plan
-    x0, x_goal = loss.planner.upn.encode(batch["pixels"], batch["goal_pixels"], batch["joint_state"])
+    x0, x_goal = loss.planner.model.encode(batch["pixels"], batch["goal_pixels"], batch["joint_state"])
     plan = loss.planner.plan(x0, x_goal, horizon=batch["horizon"], plan_length=5)
     error = (plan - batch["expert_action"]).pow(2) * batch["mask"][..., None]
     weight = torch.ones(4, 5, 1)

@@ -6,6 +6,7 @@ import sys
 
 import pytest
 from hydra import compose, initialize_config_dir
+from hydra.errors import HydraException
 from omegaconf import OmegaConf
 
 from reliability_support import TINY, compose_train, run_clis
@@ -87,7 +88,6 @@ def test_train_config_errors_name_the_key(override, message):
     [
         ("episodes=0", "episodes=0: must be >= 1"),
         ("plan_steps=-1", "plan_steps=-1: must be >= 0"),
-        ("sampling.top_k=300", "sampling.top_k=300: must be <= sampling.num_candidates (256)"),
         ("split=dev", "split='dev': must be one of 'train', 'val', 'test'"),
         ("baselines=maybe", "baselines='maybe': expected true or false"),
     ],
@@ -98,10 +98,31 @@ def test_evaluate_config_errors_name_the_key(override, message):
     assert str(info.value).startswith(message)
 
 
-def test_evaluate_method_choice():
-    cfg = _compose("evaluate", "checkpoint=x", "method=random")
-    with pytest.raises(ConfigError, match=r"^method='random': must be one of 'gdp', 'cem', 'mppi'"):
-        validate_evaluate_config(cfg)
+@pytest.mark.parametrize(
+    "overrides, message",
+    [
+        (("planner=cem", "planner.top_k=300"), "planner.top_k=300: must be <= planner.num_candidates (256)"),
+        (("planner=mppi", "planner.optim_steps=0"), "planner.optim_steps=0: must be >= 1"),
+        (("planner=cem", "impl=fast"), "impl=fast: the chosen planner (upn_trl.modules.planners.latent_cem_policy) "
+                                       "takes no impl"),
+        (("planner=gdp", "planner.impl=slow"), "planner.impl='slow': must be one of"),
+    ],
+)
+def test_evaluate_planner_errors_name_the_key(overrides, message):
+    with pytest.raises(ConfigError) as info:
+        validate_evaluate_config(_compose("evaluate", "checkpoint=x", *overrides))
+    assert str(info.value).startswith(message)
+
+
+def test_evaluate_planner_choice():
+    with pytest.raises(HydraException, match=r"Could not find 'planner/random'"):
+        _compose("evaluate", "checkpoint=x", "planner=random")
+
+
+def test_a_test_time_planner_is_refused_for_training():
+    with pytest.raises(ConfigError, match=r"^planner._target_='upn_trl.modules.planners.latent_cem_policy': training "
+                                          r"differentiates through a planner's plan"):
+        validate_train_config(compose_train("planner=cem"))
 
 
 def test_evaluate_needs_a_checkpoint():

@@ -34,14 +34,14 @@ def _planner(seed: int):
 
 def _save(path: Path, seed: int, update: int) -> torch.nn.Module:
     planner = _planner(seed)
-    optimizer = torch.optim.Adam(planner.upn.parameters())
+    optimizer = torch.optim.Adam(planner.model.parameters())
     save_checkpoint(path, planner, CONFIG, optimizer=optimizer, progress={"update": update})
     return planner
 
 
 def _weights_equal(planner, path: Path) -> bool:
     loaded, _ = load_planner(path)
-    return all(torch.equal(a, b) for a, b in zip(planner.upn.state_dict().values(), loaded.upn.state_dict().values()))
+    return all(torch.equal(a, b) for a, b in zip(planner.model.state_dict().values(), loaded.model.state_dict().values()))
 
 
 def _largest_file(path: Path) -> Path:
@@ -81,7 +81,7 @@ def test_damaged_checkpoint_is_refused_naming_the_file(good, damage):
     match = {"truncated": "truncated", "manifest truncated": "truncated", "flipped byte": "sha256",
              "deleted": "missing", "no checksums": "missing"}[damage]
     for load in (lambda: load_planner(path), lambda: load_config(path),
-                 lambda: load_progress(path, planner, torch.optim.Adam(planner.upn.parameters()))):
+                 lambda: load_progress(path, planner, torch.optim.Adam(planner.model.parameters()))):
         with pytest.raises(CheckpointCorruptError, match=match) as info:
             load()
         assert str(target) in str(info.value) and "\n" not in str(info.value)

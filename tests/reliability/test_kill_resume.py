@@ -82,7 +82,7 @@ def test_sigkill_then_resume_matches_uninterrupted_run(tiny_data, tmp_path):
     for name in ("best", "latest"):
         a, _ = load_planner(tmp_path / "reference" / "checkpoints" / name)
         b, _ = load_planner(tmp_path / "victim" / "checkpoints" / name)
-        for (key, x), y in zip(a.upn.state_dict().items(), b.upn.state_dict().values()):
+        for (key, x), y in zip(a.model.state_dict().items(), b.model.state_dict().values()):
             assert torch.equal(x, y), f"{name}: {key} differs"
     assert load_metadata(tmp_path / "victim" / "checkpoints" / "latest")[1] == \
         load_metadata(tmp_path / "reference" / "checkpoints" / "latest")[1]

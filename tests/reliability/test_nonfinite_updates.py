@@ -74,10 +74,10 @@ def test_nan_batches_are_skipped_and_counted(tiny_data, tmp_path, monkeypatch):
     assert progress["update"] == 4 and progress["skipped_updates"] == 2
     # Skipped updates took no optimiser step: Adam counted 2 steps in 4 updates.
     planner, _ = load_planner(ckpts / "latest")
-    optimizer = torch.optim.Adam(planner.upn.parameters())
+    optimizer = torch.optim.Adam(planner.model.parameters())
     load_progress(ckpts / "latest", planner, optimizer)
     assert {int(state["step"]) for state in optimizer.state.values()} == {2}
-    assert all(torch.isfinite(p).all() for p in planner.upn.parameters())
+    assert all(torch.isfinite(p).all() for p in planner.model.parameters())
 
 
 def test_persistent_nans_stop_the_run_and_keep_the_last_good_checkpoint(tiny_data, tmp_path, monkeypatch):
@@ -97,7 +97,7 @@ def test_persistent_nans_stop_the_run_and_keep_the_last_good_checkpoint(tiny_dat
     assert progress["best_update"] == 2
     latest, _ = load_planner(ckpts / "latest")
     best, _ = load_planner(ckpts / "best")
-    for a, b in zip(latest.upn.parameters(), best.upn.parameters()):
+    for a, b in zip(latest.model.parameters(), best.model.parameters()):
         assert torch.equal(a, b) and torch.isfinite(a).all()
     assert [v for _, v in _csv(tmp_path, "skipped_updates")][-1] == 3
 

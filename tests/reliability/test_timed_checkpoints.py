@@ -55,9 +55,9 @@ def test_latest_is_saved_on_the_clock_and_resumes_exactly(ema, tiny_data, tmp_pa
     for name in ("latest", "best"):  # best holds the averaged weights when ema_decay is set
         a, _ = load_planner(tmp_path / "reference" / "checkpoints" / name)
         b, _ = load_planner(victim / "checkpoints" / name)
-        for (key, x), y in zip(a.upn.state_dict().items(), b.upn.state_dict().values()):
+        for (key, x), y in zip(a.model.state_dict().items(), b.model.state_dict().values()):
             assert torch.equal(x, y), f"{name}: {key}"
     if ema != "null":  # and the average is not the trained weights
         trained, _ = load_planner(victim / "checkpoints" / "latest")
         kept, _ = load_planner(victim / "checkpoints" / "best")
-        assert not torch.equal(trained.upn.encoder.convs[0].weight, kept.upn.encoder.convs[0].weight)
+        assert not torch.equal(trained.model.encoder.convs[0].weight, kept.model.encoder.convs[0].weight)

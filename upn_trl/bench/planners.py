@@ -1,10 +1,10 @@
 """Test-time planners side by side on one latent model: UPN's GDP vs TorchRL's ``CEMPlanner`` and
 ``MPPIPlanner`` (:mod:`upn_trl.modules.planners.sampling_planners`, the policies ``python -m upn_trl.evaluate
-method=cem|mppi`` runs).
+planner=cem|mppi`` runs).
 
 ``python -m upn_trl.bench.planners latency [--checkpoint PATH]``: ms per action of each policy's
 ``forward`` on a real observation of ``upn_trl.envs.make_env`` (image encoding included, as in an
-MPC rollout), for 1 and 64 envs, GDP at its configured steps, CEM / MPPI at ``configs/evaluate.yaml``'s
+MPC rollout), for 1 and 64 envs, GDP at its configured steps, CEM / MPPI at ``configs/planner/cem.yaml``'s
 sampling settings. Without a checkpoint the upn_point config's networks with random weights are
 timed (latency does not depend on training).
 
@@ -35,7 +35,7 @@ from upn_trl.builders import build_planner
 from upn_trl.checkpoint import load_planner
 from upn_trl.config_path import CONFIG_DIR as CONFIGS
 from upn_trl.envs import make_env
-from upn_trl.evaluate import SAMPLING_PLANNERS, evaluate
+from upn_trl.evaluate import evaluate, test_time_planner
 from upn_trl.io import atomic_path
 
 
@@ -60,13 +60,19 @@ def gdp_planner(checkpoint: str | None, seed: int = 0, **overrides):
     return planner.eval(), config
 
 
-def sampling_policy(method: str, planner, iterations: int, candidates: int, top_k: int | None = None):
-    """TorchRL's CEM / MPPI policy on ``planner``'s latent model and horizon, as ``upn_trl.evaluate``
-    builds it; ``top_k`` defaults to the evaluate config's ratio (32 of 256), at least 2 (CEM takes
-    the top candidates' standard deviation)."""
+SAMPLING_PLANNERS = ("cem", "mppi")
+"""The sampling planners compared with GDP: ``configs/planner/<name>.yaml``."""
+
+
+def sampling_policy(method: str, planner, config: dict, iterations: int, candidates: int, top_k: int | None = None):
+    """TorchRL's CEM / MPPI policy on ``planner``'s latent model and horizon, as ``upn_trl.evaluate
+    planner=<method>`` builds it for the checkpoint whose ``config`` it is; ``top_k`` defaults to
+    the planner config's ratio (32 of 256), at least 2 (CEM takes the top candidates' standard
+    deviation)."""
     top_k = top_k if top_k is not None else min(candidates, max(2, candidates // 8))
-    return SAMPLING_PLANNERS[method](planner.upn, planning_horizon=planner.planning_horizon, optim_steps=iterations,
-                                     num_candidates=candidates, top_k=top_k, huber_delta=planner.huber_delta)
+    planner_cfg = OmegaConf.merge(OmegaConf.load(CONFIGS / "planner" / f"{method}.yaml"),
+                                  {"num_candidates": candidates, "top_k": top_k})
+    return test_time_planner(planner_cfg, config["planner"], planner.model, plan_steps=iterations)[0]
 
 
 def observation(config: dict, num_envs: int, seed: int = 0) -> TensorDictBase:
@@ -97,23 +103,23 @@ def policy_latency(policy, td: TensorDictBase, repeats: int = 3, warmup: int = 1
                 seconds=times)
 
 
-def _evaluate_defaults() -> dict:
-    return OmegaConf.to_container(OmegaConf.load(CONFIGS / "evaluate.yaml").sampling)
+def _sampling_defaults() -> dict:
+    return OmegaConf.to_container(OmegaConf.load(CONFIGS / "planner" / "cem.yaml"))
 
 
 def latency(checkpoint: str | None, num_envs=(1, 64), repeats: int = 3, sampling: tuple | None = None) -> dict:
     """ms per action of GDP (configured steps), CEM and MPPI on the same latent model; ``sampling``
-    ``(iterations, candidates, top_k)`` defaults to what ``upn_trl.evaluate method=cem|mppi`` runs
-    (evaluate.yaml's candidates, as many iterations as GDP has steps)."""
+    ``(iterations, candidates, top_k)`` defaults to what ``upn_trl.evaluate planner=cem|mppi`` runs
+    (cem.yaml's candidates, as many iterations as GDP has steps)."""
     planner, config = gdp_planner(checkpoint)
     if sampling is None:
-        defaults = _evaluate_defaults()
+        defaults = _sampling_defaults()
         sampling = (planner.optim_steps, defaults["num_candidates"], defaults["top_k"])
     iterations, candidates, top_k = sampling
     sampling = dict(num_candidates=candidates, top_k=top_k)
     policies = {
         "gdp": (planner, f"T={planner.planning_horizon}, {planner.optim_steps} steps, impl={planner.impl}"),
-        **{m: (sampling_policy(m, planner, iterations, sampling["num_candidates"], sampling["top_k"]),
+        **{m: (sampling_policy(m, planner, config, iterations, sampling["num_candidates"], sampling["top_k"]),
                f"T={planner.planning_horizon}, {iterations} iterations x {sampling['num_candidates']} candidates, "
                f"top {sampling['top_k']}") for m in SAMPLING_PLANNERS},
     }
@@ -181,7 +187,7 @@ def success(checkpoint: str | None, *, gdp_steps=(1, 2, 4, 8), sampling_settings
     for method in SAMPLING_PLANNERS:
         for iterations, candidates in sampling_settings:
             run(method, dict(iterations=iterations, candidates=candidates),
-                sampling_policy(method, base, iterations, candidates))
+                sampling_policy(method, base, config, iterations, candidates))
     return dict(weights=checkpoint, task=config["task"], episodes=episodes, max_episode_steps=steps,
                 planning_horizon=base.planning_horizon, runs=runs, target=equal_time_target(runs),
                 target_cpu=equal_time_target(runs, "cpu_ms_per_action_1env"))

@@ -147,7 +147,7 @@ def main():
     parser.add_argument("--latency-envs", default="1,64", help="env counts of the planner latency section")
     parser.add_argument("--latency-sampling", default=None,
                         help="CEM / MPPI iterations x candidates of the latency section (default: what "
-                             "upn_trl.evaluate method=cem runs, 8x256: over a minute per call at 64 envs)")
+                             "upn_trl.evaluate planner=cem runs, 8x256: over a minute per call at 64 envs)")
     parser.add_argument("--planners-only", action="store_true", help="only the GDP / CEM / MPPI sections")
     parser.add_argument("--device", default="cpu",
                         help="where the training-update and plan-latency sections run: cpu | cuda (TF32 on; the "

@@ -13,7 +13,7 @@ from upn_trl.modules.blocks import FCLayerNormSwish
 from upn_trl.modules.dynamics import LatentDynamics, LatentDynamicsModule
 from upn_trl.modules.embodiment import EmbodimentProjection
 from upn_trl.modules.encoder import ConvEncoder, EncoderModule, FrozenImageEncoder, conv_output_size, min_image_size
-from upn_trl.modules.planners import GDPPlannerModule, LatentPlanningEnv, gdp_plan, planning_loss
+from upn_trl.modules.planners import GDPPlannerModule, LatentPlanningEnv, Planner, gdp_plan, planning_loss
 from upn_trl.modules.upn import UPN
 
 __all__ = [
@@ -29,6 +29,7 @@ __all__ = [
     "LatentDynamics",
     "LatentDynamicsModule",
     "LatentPlanningEnv",
+    "Planner",
     "ReactiveImitationPolicy",
     "UPN",
     "VAE",

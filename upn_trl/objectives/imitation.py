@@ -9,7 +9,7 @@ from tensordict import TensorDict, TensorDictBase
 from tensordict.utils import NestedKey
 from torchrl.objectives.common import LossModule
 
-from upn_trl.modules.planners.gdp_planner import GDPPlannerModule
+from upn_trl.modules.planners.protocol import Planner
 from upn_trl.objectives.auxiliary import latent_consistency_loss, pose_loss
 
 
@@ -48,7 +48,10 @@ class ImitationLoss(LossModule):
         L_imitate = Σ_valid ||â_j - a*_j||² / (#valid · A)
 
     Args:
-        planner (GDPPlannerModule): holds the UPN and the planner's hyperparameters.
+        planner (Planner): any :class:`~upn_trl.modules.planners.protocol.Planner`: its ``model``
+            encodes the observations, its ``plan`` is differentiated through (``create_graph``),
+            its ``huber_delta`` measures the consistency term (``GDPPlannerModule``: the UPN and
+            the planner's hyperparameters).
         num_steps (int, optional): plan updates during training (the planner's
             ``optim_steps`` by default).
         first_action_weight (float): weight of the plan's first step in the mean (1: the paper's
@@ -113,14 +116,17 @@ class ImitationLoss(LossModule):
     default_keys = _AcceptedKeys
     out_keys = ["loss_imitation", "plan_loss_first", "plan_loss_last", "action_mse"]
 
-    def __init__(self, planner: GDPPlannerModule, *, num_steps: int | None = None, first_action_weight: float = 1.0,
+    def __init__(self, planner: Planner, *, num_steps: int | None = None, first_action_weight: float = 1.0,
                  pose_weight: float = 0.0, consistency_weight: float = 0.0):
         super().__init__()
+        if not isinstance(planner, Planner):
+            raise TypeError(f"ImitationLoss needs a planner with model, huber_delta and plan(...) "
+                            f"(upn_trl.modules.planners.Planner), got {type(planner).__name__}")
         if first_action_weight <= 0:
             raise ValueError(f"first_action_weight must be > 0, got {first_action_weight}")
         if pose_weight < 0 or consistency_weight < 0:
             raise ValueError(f"pose_weight and consistency_weight must be >= 0, got {pose_weight} and {consistency_weight}")
-        if pose_weight and getattr(planner.upn, "pose_decoder", None) is None:
+        if pose_weight and getattr(planner.model, "pose_decoder", None) is None:
             raise ValueError("pose_weight > 0 needs a UPN with a pose decoder (model.pose_decoder=true)")
         self.planner = planner
         self.num_steps = num_steps
@@ -147,9 +153,9 @@ class ImitationLoss(LossModule):
             raise ValueError(f"mask {list(mask.shape)} must be [B, T] of expert_action {list(expert_action.shape)}")
         if int(horizon.max()) > expert_action.shape[1]:
             raise ValueError(f"horizon {int(horizon.max())} is longer than the padded plan length {expert_action.shape[1]}")
-        upn = self.planner.upn
+        model = self.planner.model
         joint_state = tensordict.get(keys.joint_state)
-        x0, x_goal, features = upn.encode_with_features(tensordict.get(keys.pixels), tensordict.get(keys.goal_pixels), joint_state)
+        x0, x_goal, features = model.encode_with_features(tensordict.get(keys.pixels), tensordict.get(keys.goal_pixels), joint_state)
         plan, plan_losses = self.planner.plan(
             x0,
             x_goal,
@@ -171,9 +177,9 @@ class ImitationLoss(LossModule):
         if self.pose_weight:
             frames = torch.stack([features, x_goal])
             states = torch.stack([joint_state, tensordict.get(keys.goal_joint_state)])
-            out["loss_pose"] = self.pose_weight * pose_loss(upn.pose_decoder, frames, states)
+            out["loss_pose"] = self.pose_weight * pose_loss(model.pose_decoder, frames, states)
         if self.consistency_weight:
             reached = tensordict.get(keys.start_step) + horizon >= tensordict.get(keys.goal_step)
             out["loss_consistency"] = self.consistency_weight * latent_consistency_loss(
-                upn.dynamics, x0, expert_action, mask, x_goal, reached, self.planner.huber_delta)
+                model.dynamics, x0, expert_action, mask, x_goal, reached, self.planner.huber_delta)
         return TensorDict(out, [])

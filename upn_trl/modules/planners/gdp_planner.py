@@ -28,13 +28,15 @@ class GDPPlannerModule(MPCPlannerBase):
     step of an ``env.rollout``) is shifted by one step and used as the initial plan.
 
     The functional core :meth:`plan` works on latents and accepts any dynamics module, so it is
-    also what :class:`~upn_trl.objectives.ImitationLoss` differentiates through.
+    also what :class:`~upn_trl.objectives.ImitationLoss` differentiates through: the planner is a
+    :class:`~upn_trl.modules.planners.protocol.Planner` (``model``, ``huber_delta``, ``plan``).
 
     Argument names follow TorchRL's ``CEMPlanner`` (``planning_horizon``, ``optim_steps``,
     ``action_key``) so that ``planner=cem`` is a one-line swap.
 
     Args:
-        upn (UPN): encoder, projection and dynamics.
+        model (UPN): the latent model planned with: encoder, projection and dynamics (the module
+            training changes and a checkpoint stores).
         planning_horizon (int): T, the plan length (50 point robot, 100 reacher in the paper).
         optim_steps (int): n_p, plan updates (40).
         step_sizes: α schedule (0.5 for the first update, 0.25 after).
@@ -55,8 +57,8 @@ class GDPPlannerModule(MPCPlannerBase):
     Examples:
         >>> import torch
         >>> from tensordict import TensorDict
-        >>> upn = UPN(image_size=48, joint_state_dim=4, action_dim=2)
-        >>> planner = GDPPlannerModule(upn, planning_horizon=5, optim_steps=3)
+        >>> model = UPN(image_size=48, joint_state_dim=4, action_dim=2)
+        >>> planner = GDPPlannerModule(model, planning_horizon=5, optim_steps=3)
         >>> td = TensorDict({"pixels": torch.zeros(2, 3, 48, 48, dtype=torch.uint8),
         ...                  "goal_pixels": torch.zeros(2, 3, 48, 48, dtype=torch.uint8),
         ...                  "joint_state": torch.zeros(2, 4)}, [2])
@@ -64,9 +66,11 @@ class GDPPlannerModule(MPCPlannerBase):
         torch.Size([2, 2])
     """
 
+    short_name = "gdp"  # result keys and file names (``upn_trl.builders.planner_name``)
+
     def __init__(
         self,
-        upn: UPN,
+        model: UPN,
         planning_horizon: int = 50,
         optim_steps: int = 40,
         step_sizes: Sequence[float] = (0.5, 0.25),
@@ -93,9 +97,11 @@ class GDPPlannerModule(MPCPlannerBase):
             raise ValueError(f"planner impl must be one of {sorted(PLAN_IMPLS)}, got {impl!r}")
         if impl == "fused":
             fused_kernels_or_none()  # built (or found in the cache) now, not inside the first plan
-        env = LatentPlanningEnv(upn.dynamics, upn.latent_dim, upn.action_dim, huber_delta)
+        # the latent model as MPCPlannerBase's env (its action spec projects the first action), on
+        # the model's device
+        env = LatentPlanningEnv(model.dynamics, model.latent_dim, model.action_dim, huber_delta)
         super().__init__(env, action_key=action_key)
-        self.upn = upn
+        self.model = model
         self.planning_horizon = planning_horizon
         self.optim_steps = optim_steps
         self.step_sizes = tuple(float(s) for s in step_sizes)
@@ -113,7 +119,7 @@ class GDPPlannerModule(MPCPlannerBase):
     def initial_plan(self, batch_size: int, plan_length: int, *, like: torch.Tensor, generator=None) -> torch.Tensor:
         """The paper's element-wise ``U(-1, 1)`` initial plan, ``[B, T, A]``, scaled by ``init_scale``
         (0: every plan starts at zero actions)."""
-        shape = (batch_size, plan_length, self.upn.action_dim)
+        shape = (batch_size, plan_length, self.model.action_dim)
         return (torch.rand(shape, generator=generator, device=like.device, dtype=like.dtype) * 2 - 1) * self.init_scale
 
     def plan(
@@ -145,7 +151,7 @@ class GDPPlannerModule(MPCPlannerBase):
                 plan_length = int(torch.as_tensor(horizon).max())
             init_plan = self.initial_plan(x0.shape[0], plan_length, like=x0)
         return PLAN_IMPLS[self.impl](
-            self.upn.dynamics,
+            self.model.dynamics,
             x0,
             x_goal,
             init_plan,
@@ -170,7 +176,7 @@ class GDPPlannerModule(MPCPlannerBase):
         """Encodes the observations of ``tensordict`` and returns the whole plan ``[*B, T, A]``."""
         batch_shape = tensordict.get(self.pixels_key).shape[:-3]
         with torch.no_grad():
-            x0, x_goal = self.upn.encode(*(tensordict.get(key) for key in self.in_keys))
+            x0, x_goal = self.model.encode(*(tensordict.get(key) for key in self.in_keys))
         x0, x_goal = x0.reshape(-1, x0.shape[-1]), x_goal.reshape(-1, x_goal.shape[-1])
         init_plan = self._warm_start_plan(tensordict, x0.shape[0], x0)
         plan = self.plan(x0, x_goal, horizon=self.planning_horizon, init_plan=init_plan, plan_length=self.planning_horizon)

@@ -29,6 +29,19 @@ class GoalDistanceReward(TensorDictModuleBase):
         return tensordict
 
 
+def _parameter_device(module: nn.Module) -> torch.device:
+    """The device of ``module``'s parameters (the CPU for a module without any).
+
+    Raises:
+        ValueError: parameters on more than one device.
+    """
+    devices = {p.device for p in module.parameters()}
+    if len(devices) > 1:
+        raise ValueError(f"the dynamics' parameters are on several devices ({sorted(map(str, devices))}); "
+                         f"pass LatentPlanningEnv a device")
+    return devices.pop() if devices else torch.device("cpu")
+
+
 class LatentPlanningEnv(ModelBasedEnvBase):
     """A world-model env on the UPN latent space: state ``latent`` (x̂), constant ``goal_latent``
     (x_g), ``latent <- dynamics(latent, action)``, reward ``-Huber(latent, goal_latent)``.
@@ -43,9 +56,13 @@ class LatentPlanningEnv(ModelBasedEnvBase):
         latent_dim (int): latent size.
         action_dim (int): action size; actions are bounded in [-1, 1].
         huber_delta (float): δ of the distance.
+        device: where the specs and the state live; None (default): the dynamics' parameters' device.
     """
 
-    def __init__(self, dynamics: nn.Module, latent_dim: int, action_dim: int, huber_delta: float = 0.85, device="cpu"):
+    def __init__(self, dynamics: nn.Module, latent_dim: int, action_dim: int, huber_delta: float = 0.85,
+                 device: torch.device | str | None = None):
+        if device is None:
+            device = _parameter_device(dynamics)
         world_model = TensorDictSequential(LatentDynamicsModule(dynamics), GoalDistanceReward(huber_delta))
         super().__init__(world_model, device=device)
         self.latent_dim = latent_dim

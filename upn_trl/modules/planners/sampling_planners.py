@@ -23,15 +23,16 @@ class LatentObservationEncoder(TensorDictModuleBase):
     """Writes ``latent`` (x̂_t) and ``goal_latent`` (x_g) from ``pixels``, ``goal_pixels`` and
     ``joint_state`` with a UPN's encoder and embodiment projection (no gradients)."""
 
-    def __init__(self, upn: UPN, in_keys=("pixels", "goal_pixels", "joint_state"), out_keys=("latent", "goal_latent")):
+    def __init__(self, model: UPN, in_keys=("pixels", "goal_pixels", "joint_state"),
+                 out_keys=("latent", "goal_latent")):
         super().__init__()
-        self.upn = upn
+        self.model = model
         self.in_keys = list(in_keys)
         self.out_keys = list(out_keys)
 
     @torch.no_grad()
     def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
-        latent, goal_latent = self.upn.encode(*(tensordict.get(key) for key in self.in_keys))
+        latent, goal_latent = self.model.encode(*(tensordict.get(key) for key in self.in_keys))
         tensordict.set(self.out_keys[0], latent)
         tensordict.set(self.out_keys[1], goal_latent)
         return tensordict
@@ -78,7 +79,7 @@ class _ShiftedAdvantage(TensorDictModuleBase):
 
 
 def latent_cem_policy(
-    upn: UPN,
+    model: UPN,
     planning_horizon: int = 16,
     optim_steps: int = 8,
     num_candidates: int = 256,
@@ -98,13 +99,16 @@ def latent_cem_policy(
         >>> policy(td)["action"].shape
         torch.Size([2, 2])
     """
-    env = LatentPlanningEnv(upn.dynamics, upn.latent_dim, upn.action_dim, huber_delta)
+    env = LatentPlanningEnv(model.dynamics, model.latent_dim, model.action_dim, huber_delta)
     planner = CEMPlanner(env, planning_horizon, optim_steps, num_candidates, top_k)
-    return TensorDictSequential(LatentObservationEncoder(upn), _NoGrad(planner))
+    return TensorDictSequential(LatentObservationEncoder(model), _NoGrad(planner))
+
+
+latent_cem_policy.short_name = "cem"  # result keys and file names (``upn_trl.builders.planner_name``)
 
 
 def latent_mppi_policy(
-    upn: UPN,
+    model: UPN,
     planning_horizon: int = 16,
     optim_steps: int = 8,
     num_candidates: int = 256,
@@ -115,8 +119,11 @@ def latent_mppi_policy(
     """Encoder + TorchRL ``MPPIPlanner`` on the UPN latent model. The UPN has no value function,
     so the advantage is the TD(λ) return of the latent reward with a zero value (λ=1, γ=1: the
     sum of rewards, as CEM scores its candidates)."""
-    env = LatentPlanningEnv(upn.dynamics, upn.latent_dim, upn.action_dim, huber_delta)
+    env = LatentPlanningEnv(model.dynamics, model.latent_dim, model.action_dim, huber_delta)
     value = TensorDictModule(_ZeroValue(), in_keys=["latent"], out_keys=["state_value"])
     advantage = _ShiftedAdvantage(TDLambdaEstimator(gamma=1.0, lmbda=1.0, value_network=value))
     planner = MPPIPlanner(env, advantage, temperature, planning_horizon, optim_steps, num_candidates, top_k)
-    return TensorDictSequential(LatentObservationEncoder(upn), _NoGrad(planner))
+    return TensorDictSequential(LatentObservationEncoder(model), _NoGrad(planner))
+
+
+latent_mppi_policy.short_name = "mppi"

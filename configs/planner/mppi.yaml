@@ -1,0 +1,11 @@
+# TorchRL's MPPIPlanner on a trained UPN's latent model, for test time only (it has no gradient to
+# train through): python -m upn_trl.evaluate checkpoint=<ckpt> planner=mppi
+# Keys left null take the checkpoint's own planner's value (the horizon and Huber delta it was
+# trained with; optim_steps: its updates, or plan_steps=).
+_target_: upn_trl.modules.planners.latent_mppi_policy
+planning_horizon: null        # T
+optim_steps: null             # MPPI iterations
+num_candidates: 256           # action sequences sampled per iteration
+top_k: 32                     # the best ones weighted into the next mean
+temperature: 1.0              # weights exp(temperature * return)
+huber_delta: null             # of the reward -Huber(latent, goal latent), the distance GDP minimises
