@@ -4,7 +4,7 @@ import pytest
 import torch
 from tensordict import TensorDict
 
-from upn_trl.modules import UPN, ConvEncoder, EncoderModule, GDPPlannerModule, min_image_size
+from upn_trl.modules import UPN, ConvEncoder, GDPPlannerModule, min_image_size
 from upn_trl.modules.encoder import conv_output_size
 
 
@@ -33,11 +33,12 @@ def test_pixels_scaled_by_1_over_255():
     torch.testing.assert_close(encoder.convs[:1](images.float() / 255), expected)
 
 
-def test_encoder_module_ties_weights_for_pixels_and_goal_pixels():
-    module = EncoderModule(ConvEncoder(48))
+def test_upn_encodes_pixels_and_goal_pixels_with_one_encoder():
+    upn = UPN(image_size=48, joint_state_dim=4, action_dim=2)
     image = torch.randint(0, 256, (1, 3, 48, 48), dtype=torch.uint8)
-    td = module(TensorDict({"pixels": image, "goal_pixels": image.clone()}, [1]))
-    torch.testing.assert_close(td["latent"], td["goal_latent"])
+    _, goal_latent, features = upn.encode_with_features(image, image.clone(), torch.zeros(1, 4))
+    torch.testing.assert_close(features, goal_latent)  # f(o_t) and x_g = f(o_g): the paper's tied encoders
+    torch.testing.assert_close(goal_latent, upn.encoder(image))
 
 
 def test_upn_encode_needs_matching_images_and_joint_state():

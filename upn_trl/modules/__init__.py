@@ -12,7 +12,7 @@ from upn_trl.modules.baselines import (
 from upn_trl.modules.blocks import FCLayerNormSwish
 from upn_trl.modules.dynamics import LatentDynamics, LatentDynamicsModule
 from upn_trl.modules.embodiment import EmbodimentProjection
-from upn_trl.modules.encoder import ConvEncoder, EncoderModule, FrozenImageEncoder, conv_output_size, min_image_size
+from upn_trl.modules.encoder import ConvEncoder, FrozenImageEncoder, conv_output_size, min_image_size
 from upn_trl.modules.planners import GDPPlannerModule, LatentPlanningEnv, Planner, gdp_plan, planning_loss
 from upn_trl.modules.upn import UPN
 
@@ -21,7 +21,6 @@ __all__ = [
     "ConvDecoder",
     "ConvEncoder",
     "EmbodimentProjection",
-    "EncoderModule",
     "FCLayerNormSwish",
     "FrozenImageEncoder",
     "GDPPlannerModule",

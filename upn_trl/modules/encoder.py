@@ -5,8 +5,6 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import torch
-from tensordict import TensorDictBase
-from tensordict.nn import TensorDictModuleBase
 from torch import nn
 
 from upn_trl.modules.blocks import FCLayerNormSwish
@@ -111,48 +109,6 @@ class ConvEncoder(nn.Module):
             images = torch.cat([images, self.coords.to(dtype).expand(images.shape[0], -1, -1, -1)], dim=1)
         features = self.convs(images).flatten(1)
         return self.fc(features).reshape(*batch_shape, self.latent_dim)
-
-
-class EncoderModule(TensorDictModuleBase):
-    """Applies one :class:`ConvEncoder` (tied weights) to several pixel keys.
-
-    By default it encodes ``pixels`` into ``latent`` and ``goal_pixels`` into ``goal_latent``,
-    the pair of tied encoders of the paper's Figure 1.
-
-    Args:
-        encoder (ConvEncoder): the network.
-        in_keys: pixel keys to read.
-        out_keys: latent keys to write, one per in_key.
-
-    Examples:
-        >>> import torch
-        >>> from tensordict import TensorDict
-        >>> module = EncoderModule(ConvEncoder(image_size=48))
-        >>> td = TensorDict({"pixels": torch.zeros(4, 3, 48, 48, dtype=torch.uint8),
-        ...                  "goal_pixels": torch.zeros(4, 3, 48, 48, dtype=torch.uint8)}, [4])
-        >>> module(td)["goal_latent"].shape
-        torch.Size([4, 128])
-    """
-
-    def __init__(
-        self,
-        encoder: ConvEncoder,
-        in_keys: Sequence[str] = ("pixels", "goal_pixels"),
-        out_keys: Sequence[str] = ("latent", "goal_latent"),
-    ):
-        super().__init__()
-        if len(in_keys) != len(out_keys):
-            raise ValueError(f"EncoderModule needs one out_key per in_key, got {in_keys} -> {out_keys}")
-        self.encoder = encoder
-        self.in_keys = list(in_keys)
-        self.out_keys = list(out_keys)
-
-    def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
-        for in_key, out_key in zip(self.in_keys, self.out_keys):
-            pixels = tensordict.get(in_key)
-            self.encoder.check_pixels(pixels, name=str(in_key))
-            tensordict.set(out_key, self.encoder(pixels))
-        return tensordict
 
 
 class FrozenImageEncoder(nn.Module):
