@@ -113,8 +113,8 @@ def evaluate(
     return results
 
 
-def test_time_planner(planner_cfg, trained_cfg: dict, model, *, plan_steps: int | None = None,
-                      impl: str | None = None):
+def evaluation_planner(planner_cfg, trained_cfg: dict, model, *, plan_steps: int | None = None,
+                       impl: str | None = None):
     """The planner ``planner_cfg`` names (a ``configs/planner/`` entry), built around a checkpoint's
     trained ``model``: each of its keys left null takes the value of the checkpoint's own planner
     config ``trained_cfg`` (the horizon and Huber delta it was trained with, its number of
@@ -146,7 +146,7 @@ def test_time_planner(planner_cfg, trained_cfg: dict, model, *, plan_steps: int 
 
 def policy_from_checkpoint(cfg: DictConfig):
     """The policy to evaluate: the checkpoint's own planner (``planner`` unset), or the planner
-    ``cfg.planner`` configures (:func:`test_time_planner`) on the checkpoint's latent model, with
+    ``cfg.planner`` configures (:func:`evaluation_planner`) on the checkpoint's latent model, with
     ``plan_steps`` optimisation steps and ``impl``; for a baseline checkpoint (RIL, AIL) its own
     policy (no planning updates).
 
@@ -158,7 +158,7 @@ def policy_from_checkpoint(cfg: DictConfig):
     Raises:
         CheckpointMismatchError: a VAE checkpoint (no policy), or ``plan_steps`` / ``impl`` /
             ``planner`` for a checkpoint without a planner.
-        ConfigError: see :func:`test_time_planner`.
+        ConfigError: see :func:`evaluation_planner`.
     """
     chosen = cfg.get("planner")
     overrides = {}
@@ -177,9 +177,9 @@ def policy_from_checkpoint(cfg: DictConfig):
         return policy, config, None, None
     if chosen is None:
         return policy, config, planner_name(config["planner"]), getattr(policy, "optim_steps", None)
-    test_policy, steps = test_time_planner(chosen, config["planner"], trained_module(policy), plan_steps=cfg.plan_steps,
-                                           impl=cfg.impl or None)
-    return test_policy, config, planner_name(chosen), steps
+    chosen_policy, steps = evaluation_planner(chosen, config["planner"], trained_module(policy),
+                                              plan_steps=cfg.plan_steps, impl=cfg.impl or None)
+    return chosen_policy, config, planner_name(chosen), steps
 
 
 @entry_point("evaluate")

@@ -38,7 +38,7 @@ def test_the_libraries_are_built_once_and_then_reused(tmp_path, kernels):
     assert kernel_build.build_libraries(tmp_path) == first
     assert all(path.stat().st_mtime_ns == stamp for path, stamp in stamps.items())
     assert sorted(p.name for p in tmp_path.iterdir()) == sorted(p.name for p in first.values())  # no temporary left
-    assert isinstance(FusedKernels(first).unroll, kernel_binding.Kernel)
+    assert isinstance(FusedKernels(first).unroll.kernel, kernel_binding.Kernel)
 
 
 def test_the_kernels_run_on_torch_s_openmp_runtime_and_gemm(kernels):
@@ -81,6 +81,8 @@ def test_every_kernel_the_planner_calls_is_read_from_the_c_source():
      r"k: each dimension in a shape must be a long parameter"),
     ("void k(const real_t* a,  /* [R, 2 * E] */\n         long R, long E, int threads) {\n}",
      r"k: parameter a: cannot read the dimension '2 \* E'"),
+    ("void k(const real_t* a,  /* [R] */\n         real_t beta, long R, int threads) {\n  PARALLEL_ROWS(R, threads)\n}",
+     r"k: the binding passes tensors .* not real_t beta"),
 ])
 def test_a_prototype_out_of_form_is_refused_by_name(prototype, message):
     with pytest.raises(ValueError, match=message):
@@ -135,10 +137,12 @@ def test_the_binding_refuses_a_wrong_argument_by_name(kernels, change, error, me
 
 def test_the_binding_refuses_missing_unknown_and_ill_typed_arguments(kernels):
     args = _encoder_adjoint_args()
-    with pytest.raises(TypeError, match=r"^action_encoder_adjoint: missing argument\(s\) \['grad'\]$"):
+    with pytest.raises(TypeError, match=r"action_encoder_adjoint\(\) missing 1 required keyword-only argument: 'grad'"):
         kernels.action_encoder_adjoint(**{k: v for k, v in args.items() if k != "grad"})
-    with pytest.raises(TypeError, match=r"^action_encoder_adjoint: unexpected argument\(s\) \['R'\]$"):
+    with pytest.raises(TypeError, match=r"action_encoder_adjoint\(\) got an unexpected keyword argument 'R'"):
         kernels.action_encoder_adjoint(**args, R=5)  # dimensions come from the shapes, never the caller
+    with pytest.raises(TypeError, match=r"action_encoder_adjoint\(\) takes 0 positional arguments"):
+        kernels.action_encoder_adjoint(*args.values())  # by name only: no order to get wrong
     steps, batch, latent, embed = 3, 2, 4, 5
     new = lambda *shape: torch.zeros(*shape)  # noqa: E731
     unroll = dict(u=new(steps, batch, embed), w_u_t=new(embed, latent), bias=new(latent), w_x_t=new(latent, latent),
@@ -154,6 +158,18 @@ def test_the_binding_refuses_missing_unknown_and_ill_typed_arguments(kernels):
     unroll["x"] = new(steps + 1, batch, latent)
     kernels.unroll(**unroll)  # masks=None (NULL) is allowed: every row valid
     assert torch.isfinite(unroll["x"]).all() and (unroll["rstd"] > 0).all()
+
+
+def test_a_bound_call_is_checked_once_and_reruns_on_the_same_tensors(kernels):
+    args = _encoder_adjoint_args()
+    with pytest.raises(ValueError, match=r"^action_encoder_adjoint: argument 'grad' is not contiguous"):
+        kernels.action_encoder_adjoint.bind(**dict(args, grad=args["grad"].t().contiguous().t()))
+    bound = kernels.action_encoder_adjoint.bind(**args)
+    bound()
+    first = args["grad"].clone()
+    args["grad_u"].mul_(2)  # new contents, same tensor
+    bound()
+    torch.testing.assert_close(args["grad"], 2 * first)
 
 
 # -------------------------------------------------------------------- where fused cannot run

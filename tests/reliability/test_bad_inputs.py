@@ -119,7 +119,7 @@ def test_evaluate_planner_choice():
         _compose("evaluate", "checkpoint=x", "planner=random")
 
 
-def test_a_test_time_planner_is_refused_for_training():
+def test_a_planner_for_test_time_only_is_refused_for_training():
     with pytest.raises(ConfigError, match=r"^planner._target_='upn_trl.modules.planners.latent_cem_policy': training "
                                           r"differentiates through a planner's plan"):
         validate_train_config(compose_train("planner=cem"))

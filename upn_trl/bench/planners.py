@@ -35,7 +35,7 @@ from upn_trl.builders import build_planner
 from upn_trl.checkpoint import load_planner
 from upn_trl.config_path import CONFIG_DIR as CONFIGS
 from upn_trl.envs import make_env
-from upn_trl.evaluate import evaluate, test_time_planner
+from upn_trl.evaluate import evaluate, evaluation_planner
 from upn_trl.io import atomic_path
 
 
@@ -72,7 +72,7 @@ def sampling_policy(method: str, planner, config: dict, iterations: int, candida
     top_k = top_k if top_k is not None else min(candidates, max(2, candidates // 8))
     planner_cfg = OmegaConf.merge(OmegaConf.load(CONFIGS / "planner" / f"{method}.yaml"),
                                   {"num_candidates": candidates, "top_k": top_k})
-    return test_time_planner(planner_cfg, config["planner"], planner.model, plan_steps=iterations)[0]
+    return evaluation_planner(planner_cfg, config["planner"], planner.model, plan_steps=iterations)[0]
 
 
 def observation(config: dict, num_envs: int, seed: int = 0) -> TensorDictBase:

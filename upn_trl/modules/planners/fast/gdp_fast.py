@@ -23,7 +23,7 @@ import torch
 from torch.nn import functional as F
 
 from upn_trl.modules.planners.fast.fused_ops import FusedOps
-from upn_trl.modules.planners.fast.inner_gradient import InnerGradient, inner_gradient
+from upn_trl.modules.planners.fast.inner_gradient import InnerGradient
 from upn_trl.modules.planners.fast.kernel_binding import FusedKernels, FusedKernelsUnavailable, load_kernels
 from upn_trl.modules.planners.fast.params import (Consts, Params, consts_of, params_of, supports_fast_path,
                                                   transition_weight)
@@ -44,8 +44,8 @@ def _plan_inference_torch_ops(p: Params, c: Consts, plan, x0, x_goal, masks, mas
     ``plan [H, B, A]`` in place; returns the per-update planning losses.
 
     A third statement of the adjoint, beside the torch ops and the C, kept for its speed: folded
-    into training's forward (as :func:`_plan_inference_fused` is), one plan of T=50, 40 updates
-    took 1.5-1.6x as long on the CPU (B=1 and B=64, measured on one core)."""
+    into training's forward (inner_gradient with TorchOps and an in-place step), one plan of T=50,
+    40 updates took 1.5-1.6x as long on the CPU (B=1 and B=64, measured on one core)."""
     steps, batch, action_dim = plan.shape
     latent_dim, embed_dim = c.w_u.shape
     rows = steps * batch
@@ -105,18 +105,49 @@ def _plan_inference_torch_ops(p: Params, c: Consts, plan, x0, x_goal, masks, mas
     return losses
 
 
-def _plan_inference_fused(ops: FusedOps, p: Params, c: Consts, plan, x0, x_goal, masks, masks_f, hmin: int, *,
+def _plan_inference_fused(kernels: FusedKernels, p: Params, c: Consts, plan, x0, x_goal, masks_f, hmin: int, *,
                           num_steps: int, step_sizes, huber_delta: float, grad_clip: float, return_losses: bool):
-    """Test-time planning with the fused kernels: each update is training's forward
-    (:func:`~.inner_gradient.inner_gradient`) and an in-place step, the same math as
-    :func:`_plan_inference_torch_ops`. Updates the time-major ``plan [H, B, A]`` in place; returns
-    the per-update planning losses."""
+    """Test-time planning with the fused kernels: each update is the forward of
+    :func:`~.inner_gradient.inner_gradient` (the action encoder, the unroll, the adjoint and back
+    through the encoder: :class:`~.fused_ops.FusedOps`' four calls) and an in-place step, on
+    buffers allocated once, each kernel's arguments checked once
+    (:class:`~.kernel_binding.BoundCall`): a plan is 4 x ``num_steps`` kernel calls, and checking
+    and allocating at each of them took a plan (T=50, 40 updates, B=1, one core) from 7 ms to
+    12 ms. Updates the time-major ``plan [H, B, A]`` in place; returns the per-update planning
+    losses."""
+    steps, batch, action_dim = plan.shape
+    latent_dim, embed_dim = c.w_u.shape
+    rows = steps * batch
+    new = plan.new_empty
+    a = plan.view(rows, action_dim)  # the kernels read the plan in place
+    ua, na, d1a, d2a, sa, gna, qa = (new(rows, embed_dim) for _ in range(7))
+    rstd_a, ta, grad = new(rows, 1), new(rows, 1), new(rows, action_dim)
+    x_all = new(steps + 1, batch, latent_dim)
+    x_all[0] = x0
+    n, scale, d1, d2, g_all, q_all = (new(steps, batch, latent_dim) for _ in range(6))
+    rstd, t_all, grad_u = new(steps, batch, 1), new(steps, batch, 1), new(steps, batch, embed_dim)
+    g, latent = new(batch, latent_dim), x_all[steps]
+    masks = masks_f if hmin < steps else None
+    encode = kernels.action_encoder.bind(a=a, Vt=c.enc_w_t, c=p.enc_b, gamma=p.enc_gamma, beta=p.enc_beta,
+                                         eps=p.enc_eps, ua=ua, na=na, rstd=rstd_a, d1=d1a, d2=d2a, sa=sa)
+    unroll = kernels.unroll.bind(u=ua.view(steps, batch, embed_dim), w_u_t=c.w_u_t, bias=p.bias, w_x_t=c.w_x_t,
+                                 gamma=p.gamma, beta=p.beta, eps=p.eps, masks=masks, hmin=hmin, x=x_all, n=n,
+                                 rstd=rstd, scale=scale, d1=d1, d2=d2)
+    adjoint = kernels.adjoint.bind(g_T=g, n=n, scale=scale, w_c=c.w_x_c, w_u_c=c.w_u_c, masks=masks, hmin=hmin,
+                                   g=g_all, q=q_all, t=t_all, grad_u=grad_u)
+    back = kernels.action_encoder_adjoint.bind(grad_u=grad_u.view(rows, embed_dim), sa=sa, na=na, VcT=c.enc_w_c_t,
+                                               gna=gna, ta=ta, qa=qa, grad=grad)
+    step = grad.view(steps, batch, action_dim)
     losses = []
     for update in range(num_steps):
-        grad, latent, _ = inner_gradient(p, c, plan, x0, x_goal, masks, masks_f, hmin, huber_delta, ops)
+        encode()
+        unroll()
         if return_losses:
             losses.append(planning_loss(latent, x_goal, huber_delta))
-        plan.add_(grad.clamp_(-grad_clip, grad_clip), alpha=-step_size_at(step_sizes, update))
+        torch.sub(latent, x_goal, out=g).clamp_(-huber_delta, huber_delta)  # dL/dx_T of the summed Huber loss
+        adjoint()
+        back()
+        plan.add_(step.clamp_(-grad_clip, grad_clip), alpha=-step_size_at(step_sizes, update))
     return losses
 
 
@@ -192,11 +223,12 @@ def gdp_plan_fast(
         # the transposed slice is already contiguous and .contiguous() would alias init_plan.
         plan = plan.contiguous() if create_graph else plan.clone(memory_format=torch.contiguous_format)
         if not create_graph and hmax > 0:
-            inference = _plan_inference_torch_ops if kernels is None else _plan_inference_fused
-            args = (p, c, plan, x0, x_goal, masks, masks_f, hmin) if kernels is None else (ops, p, c, plan, x0, x_goal,
-                                                                                          masks, masks_f, hmin)
-            losses = inference(*args, num_steps=num_steps, step_sizes=step_sizes, huber_delta=huber_delta,
-                               grad_clip=grad_clip, return_losses=return_losses)
+            options = dict(num_steps=num_steps, step_sizes=step_sizes, huber_delta=huber_delta, grad_clip=grad_clip,
+                           return_losses=return_losses)
+            if kernels is None:
+                losses = _plan_inference_torch_ops(p, c, plan, x0, x_goal, masks, masks_f, hmin, **options)
+            else:
+                losses = _plan_inference_fused(kernels, p, c, plan, x0, x_goal, masks_f, hmin, **options)
         for update in range(num_steps if create_graph or hmax == 0 else 0):
             if hmax == 0:
                 latent = x0

@@ -5,13 +5,15 @@ The kernels' ctypes signatures are not written here: :func:`parse_prototypes` re
 exported functions of ``gdp_kernels.c``, whose prototypes follow one form (see the file's header):
 one parameter per line, each ``real_t*`` with a comment opening with its shape (``[H, B, D]``,
 ``[H + 1, B, D]``, ``[R, 1]``; "or NULL" where NULL is allowed; "scratch" for a work buffer this
-binding allocates). At each call (:class:`Kernel`):
+binding allocates). At each call (:class:`Kernel`; or once, for a :class:`BoundCall` rerun on
+the same buffers):
 
 * every tensor must be a contiguous CPU tensor of the call's one dtype (float32 or float64, which
   picks the library), with exactly the shape its comment states;
 * the dimensions (``H, B, D, E`` or ``R, E, A``) are read off the tensors and must agree between
   them; they, the GEMM (``blas``) and the thread count are passed by the binding, not the caller;
-* a missing or unknown argument raises ``TypeError``, as for a Python function.
+* arguments are keyword-only: a missing or unknown one raises ``TypeError``, as for any Python
+  function.
 
 Each error is one line naming the kernel and the argument.
 """
@@ -24,7 +26,7 @@ from pathlib import Path
 
 import torch
 
-from upn_trl.modules.planners.fast.kernel_build import build_libraries, mkl_function
+from upn_trl.modules.planners.fast.kernel_build import SOURCE, build_libraries, mkl_function
 
 __all__ = ["FusedKernels", "FusedKernelsUnavailable", "Kernel", "Prototype", "load_kernels", "parse_prototypes"]
 
@@ -114,6 +116,10 @@ def parse_prototypes(source: str) -> dict[str, Prototype]:
         names = [n for _, n, _ in params]
         if "threads" not in names:
             continue  # a setter (set_mkl_threads_local), not a kernel
+        unbound = [f"{kind} {n}" for kind, n, _ in params if kind not in _CTYPES or (kind == "void*" and n != "blas")]
+        if unbound:
+            raise ValueError(f"{name}: the binding passes tensors (real_t*), long, int, double and 'const void* blas' "
+                             f"only, not {', '.join(unbound)}")
         tensors = []
         for index, (kind, param, comment) in enumerate(params):
             if kind == "real_t*":
@@ -139,10 +145,42 @@ def parse_prototypes(source: str) -> dict[str, Prototype]:
     return kernels
 
 
+def _render(dim) -> str:
+    return str(dim) if not isinstance(dim, tuple) else f"({dim[0]} + {dim[1]})"
+
+
+def _render_shape(shape: tuple) -> str:
+    return "(" + ", ".join(map(_render, shape)) + ("," if len(shape) == 1 else "") + ")"
+
+
+class _Refused(Exception):
+    """Raised inside a kernel's fast path; :meth:`Kernel.diagnose` then finds what is wrong."""
+
+
+class BoundCall:
+    """A kernel call whose arguments were checked once (:attr:`Kernel.bind`): calling it runs the
+    kernel again on the same tensors, which it holds (so their memory stays theirs). For loops that
+    rerun a kernel on buffers allocated once (test-time planning); the tensors' contents may change
+    between calls, their shapes must not (nothing resizes them there)."""
+
+    __slots__ = ("_function", "_arguments", "_tensors")
+
+    def __init__(self, function, arguments: tuple, tensors: tuple):
+        self._function, self._arguments, self._tensors = function, arguments, tensors
+
+    def __call__(self) -> None:
+        self._function(*self._arguments)
+
+
 class Kernel:
-    """One kernel, called as ``kernel(name=tensor_or_number, ...)`` with every argument the caller
-    gives (the tensors that are not scratch, and the numbers that are not dimensions); see the
-    module docstring for what is checked.
+    """One kernel: :attr:`call` runs it, called as ``call(name=tensor_or_number, ...)`` with every
+    argument the caller gives (the tensors that are not scratch, and the numbers that are not
+    dimensions), keyword-only; :attr:`bind` (also ``call.bind``) checks the same arguments and
+    returns the call as a :class:`BoundCall`. See the module docstring for what is checked.
+
+    Both are functions generated from the prototype (:attr:`source`): their checks are one
+    expression over the arguments, about a microsecond per tensor. On any failure
+    :meth:`diagnose` walks the arguments one by one and raises the error naming the first wrong one.
 
     Args:
         prototype (Prototype): what :func:`parse_prototypes` read.
@@ -152,111 +190,110 @@ class Kernel:
     """
 
     def __init__(self, prototype: Prototype, functions: dict, blas: dict, threads: int | None):
-        self.prototype, self._functions, self._threads = prototype, functions, threads
-        tensors = prototype.tensors
-        # (name, position, index among the tensors, nullable) of each tensor the caller gives
-        self._given = tuple((p.name, p.index, k, p.nullable) for k, p in enumerate(tensors) if not p.scratch)
-        self._scratch = tuple((p.index, k) for k, p in enumerate(tensors) if p.scratch)
-        self._scalars = tuple((name, index, kind) for name, (index, kind) in prototype.scalars.items())
-        self._accepted = {p.name for p in tensors if not p.scratch} | set(prototype.scalars)
-        binders = {}  # dimension -> (argument, axis): the first tensor stating it
-        for p in tensors:
+        self.prototype = prototype
+        self._functions = functions
+        given = [p for p in prototype.tensors if not p.scratch]
+        self._dtype_from = next(p.name for p in given if not p.nullable)
+        self._binders = {}  # dimension -> (argument, axis): the first tensor stating it
+        for p in given:
             for axis, dim in enumerate(p.shape):
-                if isinstance(dim, str) and not (p.nullable or p.scratch):
-                    binders.setdefault(dim, (p.name, axis))
-        self._dims = tuple(binders)
-        self._binders = tuple(binders.values())
-        self._dim_positions = tuple(prototype.dims[d] for d in self._dims)
-        self._rows = self._dims.index(prototype.rows)
-        self._dtype_from = next(name for name, _, _, nullable in self._given if not nullable)
-        self._templates = {}  # dtype -> the argument list with the GEMM filled in
-        for dtype in functions:
-            template = [None] * len(prototype.argtypes)
-            if prototype.blas is not None:
-                template[prototype.blas] = blas[dtype]
-            self._templates[dtype] = template
-        self._shapes: dict[tuple, list[tuple]] = {}  # dimension values -> every tensor's shape
+                if isinstance(dim, str) and not p.nullable:
+                    self._binders.setdefault(dim, (p.name, axis))
+        self.source = self._fast_path_source()
+        namespace = {"_functions": functions, "_blas": blas, "_threads": threads, "_Refused": _Refused,
+                     "_Bound": BoundCall, "_diagnose": self.diagnose, "_empty": torch.empty,
+                     "_get_num_threads": torch.get_num_threads}
+        exec(compile(self.source, f"<kernel {prototype.name}>", "exec"), namespace)  # noqa: S102
+        self.call, self.bind = namespace[prototype.name], namespace[f"bind_{prototype.name}"]
+        self.call.kernel = self
+        self.call.bind = self.bind
 
-    def _expected(self, sizes: tuple) -> list[tuple]:
-        dims = dict(zip(self._dims, sizes))
+    def _fast_path_source(self) -> str:
+        """The Python source of :attr:`call` and :attr:`bind`: bind the dimensions, check every
+        argument in one expression, allocate the scratch, then call the C function with the
+        parameters in C order (or return that call, bound)."""
+        proto = self.prototype
+        tensors = {p.name: p for p in proto.tensors}
+        kinds = {name: kind for name, (_, kind) in proto.scalars.items()}
+        arguments = [p.name for p in proto.tensors if not p.scratch] + list(proto.scalars)
+        order = sorted(arguments, key=lambda name: tensors[name].index if name in tensors else proto.scalars[name][0])
+        head = ["    try:", f"        dtype = {self._dtype_from}.dtype", "        function = _functions[dtype]"]
+        head += [f"        {dim} = {name}.shape[{axis}]" for dim, (name, axis) in self._binders.items()]
+        checks = []
+        for name in order:
+            if name in tensors:
+                check = (f"{name}.dtype is dtype and {name}.is_cpu and {name}.shape == "
+                         f"{_render_shape(tensors[name].shape)} and {name}.is_contiguous()")
+                checks.append(f"({name} is None or {check})" if tensors[name].nullable else check)
+            else:
+                number = "(int, float)" if kinds[name] is float else "int"
+                checks.append(f"isinstance({name}, {number}) and not isinstance({name}, bool)")
+        head += ["        if not (" + "\n                and ".join(checks) + "):", "            raise _Refused",
+                 "    except (_Refused, AttributeError, IndexError, KeyError, TypeError):",
+                 f"        _diagnose({', '.join(f'{n}={n}' for n in order)})"]
+        call = [None] * len(proto.argtypes)
+        for p in proto.tensors:
+            if p.scratch:
+                head.append(f"    {p.name} = _empty({_render_shape(p.shape)}, dtype=dtype)")
+            call[p.index] = f"None if {p.name} is None else {p.name}.data_ptr()" if p.nullable else f"{p.name}.data_ptr()"
+        for name, (index, _) in proto.scalars.items():
+            call[index] = name
+        for dim, index in proto.dims.items():
+            call[index] = dim
+        if proto.blas is not None:
+            call[proto.blas] = "_blas[dtype]"
+        call[proto.threads] = f"max(1, min(_threads or _get_num_threads(), {proto.rows}))"
+        signature = f"(*, {', '.join(order)}):"
+        held = ", ".join(p.name for p in proto.tensors) + ","
+        return "\n".join([f"def {proto.name}{signature}", *head,
+                          "    function(" + ",\n             ".join(call) + ")", "",
+                          f"def bind_{proto.name}{signature}", *head,
+                          "    return _Bound(function, (" + ",\n                             ".join(call) + "),",
+                          f"                  ({held}))", ""])
 
-        def size(d):
-            return d if isinstance(d, int) else dims[d] if isinstance(d, str) else dims[d[0]] + d[1]
-        shapes = self._shapes[sizes] = [tuple(size(d) for d in p.shape) for p in self.prototype.tensors]
-        return shapes
-
-    def _refuse(self, name: str, tensor, dtype, sizes) -> None:
-        """Raises the one-line error saying what is wrong with ``tensor`` as argument ``name``."""
-        where = f"{self.prototype.name}: argument {name!r}"
-        k, param = next((k, p) for k, p in enumerate(self.prototype.tensors) if p.name == name)
-        if tensor is None:
-            raise TypeError(f"{where} is None; only {[p.name for p in self.prototype.tensors if p.nullable]} may be")
-        if not isinstance(tensor, torch.Tensor):
-            raise TypeError(f"{where} must be a tensor, got {type(tensor).__name__}")
-        if tensor.dtype is not dtype:
-            raise TypeError(f"{where} is {tensor.dtype}; this call's tensors are {dtype} (from {self._dtype_from!r})")
-        if not tensor.is_cpu:
-            raise ValueError(f"{where} is on {tensor.device}; the kernels run on the CPU")
-        if tensor.dim() != len(param.shape):
-            raise ValueError(f"{where} has shape {list(tensor.shape)}; the kernel reads {param.describe()}")
-        expected = self._expected(sizes)[k]
-        if tensor.shape != expected:
-            bound = ", ".join(f"{d}={v}" for d, v in zip(self._dims, sizes))
-            raise ValueError(f"{where} has shape {list(tensor.shape)}; the kernel reads {param.describe()} = "
-                             f"{list(expected)} ({bound}, from the first tensor stating each)")
-        raise ValueError(f"{where} is not contiguous (strides {tensor.stride()}); the kernel reads its rows in order")
-
-    def _sizes(self, kwargs, dtype) -> tuple:
-        """The dimensions, read off the first tensor stating each (refusing one that cannot state it)."""
-        sizes = []
-        for name, axis in self._binders:
-            tensor = kwargs[name]
-            if not isinstance(tensor, torch.Tensor) or tensor.dim() <= axis:
-                self._refuse(name, tensor, dtype, ())
-            sizes.append(tensor.shape[axis])
-        return tuple(sizes)
-
-    def __call__(self, **kwargs) -> None:
-        if kwargs.keys() != self._accepted:
-            unknown, missing = sorted(kwargs.keys() - self._accepted), sorted(self._accepted - kwargs.keys())
-            raise TypeError(f"{self.prototype.name}: " + (f"unexpected argument(s) {unknown}" if unknown
-                                                          else f"missing argument(s) {missing}"))
+    def diagnose(self, **kwargs) -> None:
+        """Raises the one-line error naming the first argument of ``kwargs`` the kernel refuses."""
+        proto = self.prototype
+        where = f"{proto.name}: argument"
         dtype = getattr(kwargs[self._dtype_from], "dtype", None)
-        function = self._functions.get(dtype)
-        if function is None:
-            raise TypeError(f"{self.prototype.name}: argument {self._dtype_from!r} must be a tensor of "
+        if dtype not in self._functions:
+            raise TypeError(f"{where} {self._dtype_from!r} must be a tensor of "
                             f"{' or '.join(map(str, self._functions))}, got {dtype or type(kwargs[self._dtype_from])}")
-        try:
-            sizes = tuple(kwargs[name].shape[axis] for name, axis in self._binders)
-        except (AttributeError, IndexError):
-            sizes = self._sizes(kwargs, dtype)
-        expected = self._shapes.get(sizes) or self._expected(sizes)
-        args = self._templates[dtype].copy()
-        for name, index, k, nullable in self._given:
-            tensor = kwargs[name]
-            if tensor is None and nullable:
+        dims = {}
+        for param in (p for p in proto.tensors if not p.scratch):
+            tensor = kwargs[param.name]
+            if tensor is None and param.nullable:
                 continue
-            try:  # the fast path; anything else (None, not a tensor) is refused by _refuse
-                ok = tensor.dtype is dtype and tensor.is_cpu and tensor.shape == expected[k] and tensor.is_contiguous()
-            except AttributeError:
-                ok = False
-            if not ok or not isinstance(tensor, torch.Tensor):
-                self._refuse(name, tensor, dtype, sizes)
-            args[index] = tensor.data_ptr()
-        scratch = [torch.empty(expected[k], dtype=dtype) for _, k in self._scratch]  # alive until the call returns
-        for (index, _), tensor in zip(self._scratch, scratch):
-            args[index] = tensor.data_ptr()
-        for name, index, kind in self._scalars:
+            if tensor is None:
+                raise TypeError(f"{where} {param.name!r} is None; only "
+                                f"{[p.name for p in proto.tensors if p.nullable]} may be")
+            if not isinstance(tensor, torch.Tensor):
+                raise TypeError(f"{where} {param.name!r} must be a tensor, got {type(tensor).__name__}")
+            if tensor.dtype is not dtype:
+                raise TypeError(f"{where} {param.name!r} is {tensor.dtype}; this call's tensors are {dtype} "
+                                f"(from {self._dtype_from!r})")
+            if not tensor.is_cpu:
+                raise ValueError(f"{where} {param.name!r} is on {tensor.device}; the kernels run on the CPU")
+            if tensor.dim() != len(param.shape):
+                raise ValueError(f"{where} {param.name!r} has shape {list(tensor.shape)}; the kernel reads "
+                                 f"{param.describe()}")
+            for dim, size in zip(param.shape, tensor.shape):
+                if isinstance(dim, str) and not param.nullable:
+                    dims.setdefault(dim, size)  # the first tensor stating a dimension binds it
+            expected = [d if isinstance(d, int) else dims[d] if isinstance(d, str) else dims[d[0]] + d[1]
+                        for d in param.shape]
+            if list(tensor.shape) != expected:
+                bound = ", ".join(f"{d}={v}" for d, v in dims.items())
+                raise ValueError(f"{where} {param.name!r} has shape {list(tensor.shape)}; the kernel reads "
+                                 f"{param.describe()} = {expected} ({bound}, from the first tensor stating each)")
+            if not tensor.is_contiguous():
+                raise ValueError(f"{where} {param.name!r} is not contiguous (strides {tensor.stride()}); the kernel "
+                                 f"reads its rows in order")
+        for name, (_, kind) in proto.scalars.items():
             value = kwargs[name]
             if isinstance(value, bool) or not isinstance(value, (int, float) if kind is float else int):
-                raise TypeError(f"{self.prototype.name}: argument {name!r} must be "
-                                f"{'a number' if kind is float else 'an int'}, got {value!r}")
-            args[index] = value
-        for index, size in zip(self._dim_positions, sizes):
-            args[index] = size
-        args[self.prototype.threads] = max(1, min(self._threads or torch.get_num_threads(), sizes[self._rows]))
-        function(*args)
-        del scratch
+                raise TypeError(f"{where} {name!r} must be {'a number' if kind is float else 'an int'}, got {value!r}")
+        raise RuntimeError(f"{proto.name}: the fast path refused arguments the diagnosis accepts (a binding bug)")
 
 
 class FusedKernelsUnavailable(RuntimeError):
@@ -264,8 +301,8 @@ class FusedKernelsUnavailable(RuntimeError):
 
 
 class FusedKernels:
-    """The compiled kernels, one :class:`Kernel` attribute per exported function of
-    ``gdp_kernels.c`` (``kernels.unroll(u=..., ...)``).
+    """The compiled kernels, one function attribute per exported function of ``gdp_kernels.c``
+    (``kernels.unroll(u=..., ...)``: :attr:`Kernel.call`; its ``.kernel`` is the :class:`Kernel`).
 
     Args:
         libraries: the library of each dtype (:func:`~.kernel_build.build_libraries`).
@@ -275,8 +312,6 @@ class FusedKernels:
     """
 
     def __init__(self, libraries: dict[torch.dtype, Path], *, blas: bool = True, threads: int | None = None):
-        from upn_trl.modules.planners.fast.kernel_build import SOURCE
-
         self.libraries, self.threads = dict(libraries), threads
         self.prototypes = parse_prototypes(SOURCE.read_text())
         loaded = {dtype: ctypes.CDLL(str(path)) for dtype, path in self.libraries.items()}
@@ -284,17 +319,18 @@ class FusedKernels:
         self._blas = {dtype: mkl_function(names[dtype]) if blas else None for dtype in loaded}
         threads_local = mkl_function("MKL_Set_Num_Threads_Local") if any(self._blas.values()) else None
         for lib in loaded.values():
-            # MKL one-threaded on each kernel thread (a library is shared by every instance: a NULL
-            # here would only let MKL thread inside the kernels again, never break them)
+            # MKL one-threaded on each kernel thread. A library is shared by every instance, so one
+            # without MKL's GEMM (blas=False) leaves the setting as it is instead of clearing it.
             lib.set_mkl_threads_local.argtypes, lib.set_mkl_threads_local.restype = [ctypes.c_void_p], None
-            lib.set_mkl_threads_local(threads_local)
+            if threads_local is not None:
+                lib.set_mkl_threads_local(threads_local)
         for name, prototype in self.prototypes.items():
             functions = {}
             for dtype, lib in loaded.items():
                 function = getattr(lib, name)
                 function.argtypes, function.restype = list(prototype.argtypes), None
                 functions[dtype] = function
-            setattr(self, name, Kernel(prototype, functions, self._blas, threads))
+            setattr(self, name, Kernel(prototype, functions, self._blas, threads).call)
 
     def variant(self, *, blas: bool = True, threads: int | None = None) -> "FusedKernels":
         """The same libraries with another GEMM or thread count."""
