@@ -33,11 +33,11 @@ from tensordict.nn import TensorDictModuleBase
 
 from upn_trl.builders import build_planner
 from upn_trl.checkpoint import load_planner
+from upn_trl.config_path import CONFIG_DIR as CONFIGS
 from upn_trl.envs import make_env
 from upn_trl.evaluate import SAMPLING_PLANNERS, evaluate
 from upn_trl.io import atomic_path
 
-CONFIGS = Path(__file__).resolve().parents[1] / "configs"
 
 
 def _random_config() -> dict:

@@ -1,10 +1,8 @@
 """Where the Hydra configs live, for every ``python -m upn_trl.<verb>`` entry point.
 
-The configs are the repository's top-level ``configs/`` folder (the design card's layout), found
-next to the ``upn_trl`` package. That works from a source checkout and from an editable install
-(``pip install -e .``); a non-editable install copies only the package into site-packages, so the
-folder is missing and :func:`config_dir` says so instead of letting Hydra fail later with a
-"primary config not found" message.
+The configs are moving from the repository's top-level ``configs/`` folder into the package
+(``upn_trl/configs/``), so that a non-editable install ships them. Until the move is done the
+package's folder is preferred and the top-level one is the fallback.
 """
 from __future__ import annotations
 
@@ -12,8 +10,11 @@ from pathlib import Path
 
 import upn_trl
 
-CONFIG_DIR: Path = Path(upn_trl.__file__).resolve().parent.parent / "configs"
-"""Absolute path of the repository's top-level ``configs/`` folder (it may not exist)."""
+_PACKAGED = Path(upn_trl.__file__).resolve().parent / "configs"
+_TOP_LEVEL = Path(upn_trl.__file__).resolve().parent.parent / "configs"
+
+CONFIG_DIR: Path = _PACKAGED if _PACKAGED.is_dir() else _TOP_LEVEL
+"""Absolute path of the Hydra config folder (it may not exist)."""
 
 
 def config_dir() -> str:
