@@ -40,7 +40,7 @@ from omegaconf.errors import OmegaConfBaseException
 
 from upn_trl.checkpoint import CheckpointCorruptError, CheckpointMismatchError
 from upn_trl.config_checks import ConfigError
-from upn_trl.config_path import config_dir
+from upn_trl.config_path import CONFIG_SEARCH_PATH
 from upn_trl.data import DatasetCorruptError, DatasetFormatError, DatasetMismatchError
 
 EXIT_INPUT_ERROR = 2
@@ -103,7 +103,7 @@ def _reported() -> Iterator[None]:
 
 
 def entry_point(config_name: str) -> Callable[[Callable[[DictConfig], Any]], Callable[..., Any]]:
-    """``@hydra.main`` on the repository's ``configs/`` with ``config_name`` as the default config,
+    """``@hydra.main`` on the package's configs (:mod:`upn_trl.config_path`) with ``config_name`` as the default config,
     reporting input errors and stopped runs on one line (see the module docstring)."""
 
     def decorate(task: Callable[[DictConfig], Any]) -> Callable[..., Any]:
@@ -112,7 +112,7 @@ def entry_point(config_name: str) -> Callable[[Callable[[DictConfig], Any]], Cal
             with _reported():
                 return task(cfg)
 
-        hydra_main = hydra.main(config_path=config_dir(), config_name=config_name, version_base="1.3")(job)
+        hydra_main = hydra.main(config_path=CONFIG_SEARCH_PATH, config_name=config_name, version_base="1.3")(job)
 
         @functools.wraps(task)
         def main(cfg: DictConfig | None = None) -> Any:
@@ -122,6 +122,7 @@ def entry_point(config_name: str) -> Callable[[Callable[[DictConfig], Any]], Cal
             with _reported():
                 return hydra_main(cfg)
 
+        main.config_name = config_name  # the primary config, for tests and tools that list the entry points
         return main
 
     return decorate

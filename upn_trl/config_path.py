@@ -1,38 +1,37 @@
 """Where the Hydra configs live, for every ``python -m upn_trl.<verb>`` entry point.
 
-The configs are moving from the repository's top-level ``configs/`` folder into the package
-(``upn_trl/configs/``), so that a non-editable install ships them. Until the move is done the
-package's folder is preferred and the top-level one is the fallback.
+The configs ship inside the package, in ``upn_trl/configs/``: a package (``upn_trl.configs``),
+which Hydra's ``pkg://`` search path finds in a non-editable install as well as in a source
+checkout or an editable one (``setup.cfg``'s ``package_data`` lists the yaml files). The
+repository's top-level ``configs`` is a symlink to that folder, so the README's paths
+(``configs/upn_point.yaml``) and the yaml files a research fork adds there are the ones the
+entry points read.
 """
 from __future__ import annotations
 
 from pathlib import Path
 
-import upn_trl
+import upn_trl.configs
 
-_PACKAGED = Path(upn_trl.__file__).resolve().parent / "configs"
-_TOP_LEVEL = Path(upn_trl.__file__).resolve().parent.parent / "configs"
+CONFIG_MODULE = "upn_trl.configs"
+"""The configs' package, for ``hydra.initialize_config_module``."""
 
-CONFIG_DIR: Path = _PACKAGED if _PACKAGED.is_dir() else _TOP_LEVEL
-"""Absolute path of the Hydra config folder (it may not exist)."""
+CONFIG_SEARCH_PATH = f"pkg://{CONFIG_MODULE}"
+"""The configs as a Hydra ``config_path`` (what every entry point's ``hydra.main`` is given)."""
+
+CONFIG_DIR: Path = Path(upn_trl.configs.__file__).resolve().parent
+"""Absolute path of the same folder, for listing or reading its files (``configs/model/*.yaml``)."""
 
 
 def config_dir() -> str:
-    """Return :data:`CONFIG_DIR` as the absolute string Hydra's ``config_path`` wants.
-
-    Raises:
-        FileNotFoundError: if the folder is missing, which happens for a non-editable install.
+    """:data:`CONFIG_DIR` as the absolute string ``hydra.initialize_config_dir`` wants.
 
     Examples:
-        >>> import hydra
+        >>> from hydra import compose, initialize_config_dir
         >>> from upn_trl.config_path import config_dir
-        >>> @hydra.main(config_path=config_dir(), config_name="collect_point_fovg", version_base="1.3")
-        ... def main(cfg): ...
+        >>> with initialize_config_dir(config_dir=config_dir(), version_base="1.3"):
+        ...     cfg = compose("collect_point_fovg")
+        >>> cfg.task
+        'point_fovg'
     """
-    if not CONFIG_DIR.is_dir():
-        raise FileNotFoundError(
-            f"Hydra config folder {CONFIG_DIR} not found: upn_trl's entry points read the "
-            f"repository's top-level configs/ folder, which only a source checkout or an editable "
-            f"install (pip install -e .) provides"
-        )
     return str(CONFIG_DIR)

@@ -29,14 +29,14 @@ from pathlib import Path
 from typing import Any
 
 import torch
-from hydra import compose, initialize_config_dir
+from hydra import compose, initialize_config_module
 from hydra.core.global_hydra import GlobalHydra
 from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import ConfigKeyError
 from tqdm.auto import tqdm
 
 from upn_trl.config_checks import ConfigError, first_difference
-from upn_trl.config_path import config_dir
+from upn_trl.config_path import CONFIG_MODULE
 from upn_trl.evaluate import write_json
 
 __all__ = ["Cell", "CellMismatchError", "GridOutcome", "cell_path", "compose_config", "merge_into", "read_cell",
@@ -134,12 +134,12 @@ def run_grid(cells: Sequence[Cell], out_dir: str | Path, *, desc: str = "cells")
 
 
 def compose_config(config_name: str, overrides: Iterable[str] = ()) -> DictConfig:
-    """The composed Hydra config ``config_name`` of the repository's ``configs/`` with ``overrides``,
+    """The composed Hydra config ``config_name`` of the package's configs (:mod:`upn_trl.config_path`) with ``overrides``,
     as ``python -m upn_trl.train --config-name <config_name> <overrides>`` sees it; works inside a
     running Hydra job (the experiment runners) and outside one (tests, notebooks)."""
     if GlobalHydra.instance().is_initialized():
         return compose(config_name=config_name, overrides=list(overrides))
-    with initialize_config_dir(config_dir=config_dir(), version_base="1.3"):
+    with initialize_config_module(config_module=CONFIG_MODULE, version_base="1.3"):
         return compose(config_name=config_name, overrides=list(overrides))
 
 
