@@ -1,4 +1,7 @@
 # python -m upn_trl.evaluate checkpoint=outputs/upn_point-s0/checkpoints/best plan_steps=40 episodes=200
+defaults:
+  - override hydra/job_logging: stdout   # no job log file (see hydra: below)
+  - _self_
 checkpoint: ???               # a checkpoint directory written by upn_trl.train
 plan_steps: null              # test-time planning updates (null: as trained)
 method: gdp                   # gdp | cem | mppi (TorchRL's sampling planners on the same latent model)
@@ -13,6 +16,8 @@ max_episode_steps: null       # null: the task's episode length from training
 baselines: true               # also run the expert, the greedy controller and a random policy
 gif_episodes: 4
 out_dir: null                 # null: <checkpoint>/../eval
+# No run folder (results go to out_dir): no .hydra/ record and no job log file in the working
+# directory (the job's logging still reaches the console).
 hydra:
   run:
     dir: .

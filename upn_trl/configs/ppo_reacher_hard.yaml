@@ -20,3 +20,12 @@ goal_conditioned: true        # the policy sees f(o_g); false drops it (enough f
 eval:
   episodes: 100               # held-out test tasks (test split), one batched env, mean action
   max_episode_steps: ${env.max_episode_steps}
+
+# The run's folder: Hydra's config record and the job log (train_rl.log) go there, not into the
+# working directory.
+hydra:
+  run:
+    dir: ${out_dir}
+  output_subdir: .hydra/${now:%Y-%m-%d_%H-%M-%S_%f}   # one per start: a resumed rerun keeps the first run's record
+  job:
+    chdir: false

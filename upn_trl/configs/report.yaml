@@ -1,6 +1,9 @@
 # python -m upn_trl.report                      -> report/README.md and its PNGs
 # Each section: a function (results: str, figures_dir: Path) -> upn_trl.report.Section, in this order.
 # Add one with +sections.<name>={_target_: ..., results: ...}; drop one with ~sections.<name>.
+defaults:
+  - override hydra/job_logging: stdout   # no job log file (see hydra: below)
+  - _self_
 out_dir: report
 sections:
   data_efficiency:
@@ -24,6 +27,8 @@ sections:
     _target_: upn_trl.report.rl_table_section
     results: outputs/rl_table-s0/results.json      # python -m upn_trl.experiments.rl_table (seed 0)
 
+# No run folder (the report goes to out_dir): no .hydra/ record and no job log file in the working
+# directory (the job's logging still reaches the console).
 hydra:
   run:
     dir: .

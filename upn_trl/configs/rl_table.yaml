@@ -24,3 +24,12 @@ imitation:                      # UPN imitation by MPC with 160 planning steps
   plan_steps: 160
   episodes: 200
 expert_episodes: 200
+
+# The run's folder: Hydra's config record and the job log (rl_table.log) go there, not into the
+# working directory.
+hydra:
+  run:
+    dir: ${out_dir}
+  output_subdir: .hydra
+  job:
+    chdir: false
