@@ -12,7 +12,8 @@ between them when the name is empty, and a process killed there loses both names
 :func:`save_checkpoint` publishes in its own steps, each safe to be killed after:
 
 1. torchrl writes the new checkpoint to the hidden sibling ``.<name>.new``;
-2. ``checksums.json`` (size and sha256 of every file) is written into it, everything is fsynced;
+2. ``checksums.json`` (size and sha256 of every file, :mod:`upn_trl.checksums`) is written into it,
+   everything is fsynced;
 3. ``<name>`` is renamed to ``.<name>.old`` and ``.<name>.new`` to ``<name>``;
 4. ``.<name>.old`` is removed.
 
@@ -27,8 +28,6 @@ corrupt file raises :class:`CheckpointCorruptError` naming it, and nothing is lo
 
 from __future__ import annotations
 
-import hashlib
-import json
 import os
 import shutil
 from pathlib import Path
@@ -39,6 +38,7 @@ from omegaconf import OmegaConf
 from torchrl.checkpoint import Checkpoint, GlobalRNGState
 
 from upn_trl.builders import build_model, build_policy, model_name, trained_module
+from upn_trl.checksums import read_manifest, verify_files, write_manifest
 from upn_trl.io import fsync
 from upn_trl.modules import FrozenImageEncoder, GDPPlannerModule
 
@@ -56,11 +56,6 @@ class CheckpointCorruptError(ValueError):
 
 def _sibling(path: Path, kind: str) -> Path:
     return path.with_name(f".{path.name}.{kind}")
-
-
-def _sha256(path: Path) -> str:
-    with open(path, "rb") as stream:
-        return hashlib.file_digest(stream, "sha256").hexdigest()
 
 
 def _files(root: Path) -> list[Path]:
@@ -82,8 +77,7 @@ def _remove(path: Path) -> None:
 
 
 def _write_checksums(root: Path) -> None:
-    files = {rel.as_posix(): {"bytes": (root / rel).stat().st_size, "sha256": _sha256(root / rel)} for rel in _files(root)}
-    (root / CHECKSUMS_NAME).write_text(json.dumps({"files": files}, indent=2, sort_keys=True) + "\n")
+    write_manifest(root, CHECKSUMS_NAME, _files(root))
 
 
 def verify_checkpoint(path: str | Path) -> Path:
@@ -107,20 +101,8 @@ def verify_checkpoint(path: str | Path) -> Path:
             f"{sums_path}: missing; {path} was not completely written by upn_trl.checkpoint.save_checkpoint, "
             f"refusing to load it unverified"
         )
-    try:
-        listed = json.loads(sums_path.read_text())["files"]
-        entries = sorted((str(rel), int(entry["bytes"]), str(entry["sha256"])) for rel, entry in listed.items())
-    except (ValueError, KeyError, TypeError, AttributeError, UnicodeDecodeError) as error:
-        raise CheckpointCorruptError(f"{sums_path}: unreadable checksum table ({type(error).__name__}: {error})") from None
-    for rel, size, sha256 in entries:
-        file = path / rel
-        if not file.is_file():
-            raise CheckpointCorruptError(f"{file}: missing (listed in {sums_path})")
-        actual = file.stat().st_size
-        if actual != size:
-            raise CheckpointCorruptError(f"{file}: {actual} bytes, {CHECKSUMS_NAME} says {size} (truncated or overwritten)")
-        if _sha256(file) != sha256:
-            raise CheckpointCorruptError(f"{file}: sha256 differs from {sums_path} (corrupt)")
+    listed = read_manifest(sums_path, CheckpointCorruptError).get("files")
+    verify_files(path, sums_path, listed, corrupt_error=CheckpointCorruptError)
     return path
 
 

@@ -23,12 +23,11 @@ Demonstrations are stored as simulator *states*, never images (40k reacher demos
 Writes are atomic: :class:`DemoWriter` fills a hidden temporary sibling folder and renames it onto
 ``out_dir`` with :func:`os.replace` only once every file and the manifest are written, so an
 interrupted collection never leaves a folder at ``out_dir``. The manifest lists every file with its
-size and sha256, so :meth:`DemoDataset.load` detects truncated or modified files.
+size and sha256 (:mod:`upn_trl.checksums`, the protocol checkpoints use too), so
+:meth:`DemoDataset.load` detects truncated or modified files.
 """
 from __future__ import annotations
 
-import hashlib
-import json
 import os
 import shutil
 import uuid
@@ -37,6 +36,8 @@ from typing import Any
 
 import torch
 from tensordict import TensorDict
+
+from upn_trl.checksums import read_manifest, verify_files, write_manifest
 
 FORMAT_VERSION = 2
 """Version of the folder layout above; bump it when a field's meaning or layout changes (2: the
@@ -68,11 +69,6 @@ class DatasetCorruptError(ValueError):
 
 class DatasetFormatError(ValueError):
     """The dataset was written in a format version this code does not read."""
-
-
-def _sha256(path: Path) -> str:
-    with open(path, "rb") as stream:
-        return hashlib.file_digest(stream, "sha256").hexdigest()
 
 
 def _data_files(root: Path) -> list[Path]:
@@ -164,17 +160,9 @@ class DemoWriter:
         if missing:
             raise RuntimeError(f"{self.tmp_dir}: splits {missing} were never allocated")
         self._splits.clear()  # drop the memory maps before hashing and renaming
-        files = {}
-        for rel in _data_files(self.tmp_dir):
-            path = self.tmp_dir / rel
-            # fsync so that a crash after the rename cannot leave zero-filled pages behind the
-            # manifest's checksums (load would then report them as corrupt, never load them).
-            with open(path, "rb+") as stream:
-                os.fsync(stream.fileno())
-            files[rel.as_posix()] = {"bytes": path.stat().st_size, "sha256": _sha256(path)}
-        full = {"format_version": FORMAT_VERSION, **manifest, "files": files}
-        manifest_path = self.tmp_dir / MANIFEST_NAME
-        manifest_path.write_text(json.dumps(full, indent=2, sort_keys=True) + "\n")
+        # every file fsynced, then hashed (upn_trl.checksums), before the rename publishes them
+        write_manifest(self.tmp_dir, MANIFEST_NAME, _data_files(self.tmp_dir),
+                       fields={"format_version": FORMAT_VERSION, **manifest})
         if self.out_dir.exists():
             raise FileExistsError(f"{self.out_dir}: appeared while collecting; not overwriting it")
         os.replace(self.tmp_dir, self.out_dir)
@@ -271,11 +259,8 @@ class DemoDataset:
                 f"{manifest_path}: missing; {root} is not a complete dataset (no manifest is written "
                 f"until a collection finishes)"
             )
-        try:
-            manifest = json.loads(manifest_path.read_text())
-        except (json.JSONDecodeError, UnicodeDecodeError) as error:
-            raise DatasetCorruptError(f"{manifest_path}: unreadable manifest ({error})") from None
-        version = manifest.get("format_version") if isinstance(manifest, dict) else None
+        manifest = read_manifest(manifest_path, DatasetCorruptError)
+        version = manifest.get("format_version")
         if version != FORMAT_VERSION:
             raise DatasetFormatError(
                 f"{manifest_path}: format version {version!r}, this upn_trl reads version "
@@ -284,23 +269,8 @@ class DemoDataset:
         for key in ("task", "counts", "files"):
             if key not in manifest:
                 raise DatasetCorruptError(f"{manifest_path}: manifest has no {key!r} field")
-        listed = manifest["files"]
-        for rel, entry in sorted(listed.items()):
-            file = root / rel
-            if not file.is_file():
-                raise DatasetNotFoundError(f"{file}: missing (listed in {manifest_path})")
-            size = file.stat().st_size
-            if size != entry["bytes"]:
-                raise DatasetCorruptError(
-                    f"{file}: {size} bytes, manifest says {entry['bytes']} (truncated or overwritten)"
-                )
-            if verify_checksums and _sha256(file) != entry["sha256"]:
-                raise DatasetCorruptError(
-                    f"{file}: sha256 differs from the manifest (the file was modified or damaged)"
-                )
-        unlisted = [rel.as_posix() for rel in _data_files(root) if rel.as_posix() not in listed]
-        if unlisted:
-            raise DatasetCorruptError(f"{root / unlisted[0]}: file not listed in {manifest_path}")
+        verify_files(root, manifest_path, manifest["files"], corrupt_error=DatasetCorruptError,
+                     missing_error=DatasetNotFoundError, check_sha256=verify_checksums, present=_data_files(root))
         splits = {}
         for name in SPLITS:
             try:
