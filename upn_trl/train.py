@@ -52,7 +52,7 @@ from omegaconf import DictConfig, OmegaConf
 from tensordict import TensorDictBase
 from tensordict.nn import TensorDictModuleBase
 from torchrl.modules.planners import MPCPlannerBase
-from torchrl.record.loggers import CSVLogger
+from torchrl.record.loggers import Logger
 from tqdm.auto import tqdm
 
 from upn_trl.builders import build_policy, model_name, trained_module, uses_planner
@@ -69,7 +69,8 @@ from upn_trl.config_checks import first_difference, validate_train_config
 from upn_trl.data import DemoSampler, ensure_dataset
 from upn_trl.envs import get_task
 from upn_trl.evaluate import evaluate
-from upn_trl.io import write_json, write_text
+from upn_trl.io import write_json
+from upn_trl.loggers import log_rollout_gif, open_run_logger
 
 
 def _model_config(cfg: DictConfig) -> dict[str, Any]:
@@ -217,41 +218,6 @@ def _check_resumable(path: Path, saved_config: dict[str, Any], model_config: dic
         )
 
 
-def _make_logger(cfg: DictConfig, resumed_at: int):
-    """The configured logger, continuing a resumed run's logs where it can.
-
-    * CSV: the same files, appended to; rows a killed run logged after its last checkpoint (steps
-      ``>= resumed_at``, which this run logs again) are dropped first.
-    * TensorBoard: a new events file in the same folder; the steps continue from ``resumed_at``.
-    * wandb: runs here are offline, and offline runs cannot be resumed (DESIGN.md), so a resumed
-      run logs to a new offline run named ``<exp_name>-resumed-u<resumed_at>``: the name links it to
-      the first run, and its steps continue from ``resumed_at``.
-    """
-    target = str(cfg.logger.get("_target_", ""))
-    if resumed_at and target.endswith("WandbLogger"):
-        logger = instantiate(cfg.logger, exp_name=f"{cfg.logger.exp_name}-resumed-u{resumed_at}")
-    else:
-        logger = instantiate(cfg.logger)
-    if isinstance(logger, CSVLogger):  # also at 0: a run killed before its first checkpoint
-        _truncate_csv_logs(Path(logger.experiment.log_dir) / "scalars", resumed_at)
-    return logger
-
-
-def _truncate_csv_logs(scalars_dir: Path, first_step: int) -> None:
-    """Drops rows with step ``>= first_step`` (and a line a kill cut short) from every CSV file."""
-    for path in scalars_dir.rglob("*.csv"):
-        kept = []
-        for line in path.read_text().splitlines():
-            step, _, value = line.partition(",")
-            try:
-                if int(step) < first_step:
-                    float(value)
-                    kept.append(line + "\n")
-            except ValueError:
-                continue
-        write_text("".join(kept), path)
-
-
 def train(cfg: DictConfig) -> dict[str, Any]:
     """Runs the training loop of ``cfg`` (resuming from ``<out_dir>/checkpoints/latest`` if there is
     one) and returns a summary (paths and the best validation loss).
@@ -261,6 +227,13 @@ def train(cfg: DictConfig) -> dict[str, Any]:
         CheckpointCorruptError, CheckpointMismatchError: a ``latest`` checkpoint that cannot be
             resumed from.
     """
+    summary, logger = _train(cfg)
+    logger.close()
+    return summary
+
+
+def _train(cfg: DictConfig) -> tuple[dict[str, Any], Logger]:
+    """:func:`train`, returning the run's logger too (open, for the evaluation to log to)."""
     start = time.time()
     spec = get_task(cfg.env.task)
     out_dir = Path(cfg.out_dir)
@@ -298,7 +271,7 @@ def train(cfg: DictConfig) -> dict[str, Any]:
         saved_config, saved_progress = load_metadata(latest)
         _check_resumable(latest, saved_config, model_config)
         progress.update(saved_progress)
-    logger = _make_logger(cfg, progress["update"])
+    logger = open_run_logger(cfg, progress["update"])
     if latest is not None:
         # Last before the loop: this also restores the RNG states saved after that validation.
         progress.update(load_progress(latest, policy, optimizer, averaged.trained_module if averaged else None))
@@ -382,7 +355,7 @@ def train(cfg: DictConfig) -> dict[str, Any]:
         "updates": total,
         "skipped_updates": progress["skipped_updates"],
         "train_wall_s": round(time.time() - start, 1),
-    }
+    }, logger
 
 
 def train_and_evaluate(cfg: DictConfig, *, baselines: bool = True) -> dict[str, Any]:
@@ -392,10 +365,12 @@ def train_and_evaluate(cfg: DictConfig, *, baselines: bool = True) -> dict[str, 
     ``baselines=False``).
 
     The policy's success rates are under its model's name (``upn``, ``ril``, ``ail``). A VAE has no
-    policy: its results hold the training summary and ``evaluation: skipped (...)``.
+    policy: its results hold the training summary and ``evaluation: skipped (...)``. The rollout GIF
+    also goes to the run's logger, as the video ``eval/rollouts`` at the last update
+    (:func:`upn_trl.loggers.log_rollout_gif`).
     """
     start = time.time()
-    summary = train(cfg)
+    summary, logger = _train(cfg)
     name = model_name(cfg.model)
     if uses_planner(cfg.model):
         policy, config = load_policy(summary["best_checkpoint"], optim_steps=int(cfg.eval.plan_steps))
@@ -421,6 +396,9 @@ def train_and_evaluate(cfg: DictConfig, *, baselines: bool = True) -> dict[str, 
         )
         if isinstance(policy, MPCPlannerBase):
             results["plan_steps"] = policy.optim_steps
+        if "gif" in results:  # the GIF stays on disk too
+            log_rollout_gif(logger, results["gif"], step=summary["updates"])
+    logger.close()
     results["train"] = summary
     results["wall_s"] = round(time.time() - start, 1)
     write_json(results, Path(cfg.out_dir) / "eval.json")

@@ -24,8 +24,9 @@ Reliability (issue 7):
   steps). The collector's position is a function of the iteration alone: every iteration resets the
   envs (``reset_at_each_iter``) after seeding them with ``seed`` and the iteration index, so a run
   killed at any moment and started again with the same ``out_dir`` continues from its last
-  checkpoint and ends, on CPU, with the same metrics as an uninterrupted run. The CSV log
-  continues in place (rows past the checkpoint are dropped first), as in ``upn_trl.train``.
+  checkpoint and ends, on CPU, with the same metrics as an uninterrupted run. The logs continue
+  in place, without the steps past the checkpoint (:mod:`upn_trl.loggers`), as in ``upn_trl.train``;
+  the resolved config is logged as hyperparameters.
 * The config is checked by :func:`upn_trl.config_checks.validate_train_rl_config` before any work;
   a missing or corrupt encoder checkpoint, or one trained on other image sizes, is one
   ``error:`` line with exit status 2 (``upn_trl.cli``).
@@ -55,7 +56,8 @@ from upn_trl.cli import entry_point
 from upn_trl.config_checks import ConfigError, validate_train_rl_config
 from upn_trl.envs import expert_rollout, make_env, sample_layouts
 from upn_trl.evaluate import write_json
-from upn_trl.train import _check_resumable, _make_logger
+from upn_trl.loggers import open_run_logger
+from upn_trl.train import _check_resumable
 
 #: observation keys of the policy's input
 POLICY_KEYS = ("joint_state", "goal_feature")
@@ -189,7 +191,7 @@ def train_rl(cfg: DictConfig) -> dict[str, Any]:
         saved = load_components(latest, {"config": {}, "progress": {}}, names=["config", "progress"])
         _check_resumable(latest, saved["config"], run_config)
         progress.update(saved["progress"])
-    logger = _make_logger(cfg, progress["frames"])
+    logger = open_run_logger(cfg, progress["frames"])
     if latest is not None:
         # Last before the loop: this also restores the RNG states saved after that iteration.
         load_components(latest, {"agent": agent, "optimizer": optimizer, "rng": GlobalRNGState()},
@@ -229,6 +231,7 @@ def train_rl(cfg: DictConfig) -> dict[str, Any]:
                             metadata={"task": cfg.env.task})
     bar.close()
     collector.shutdown()
+    logger.close()  # flushes TensorBoard's events, finishes a wandb run
     train_wall_s = time.time() - start
     done_here = progress["iteration"] - first_iteration
     timing = {
