@@ -23,6 +23,7 @@ import torch
 from omegaconf import DictConfig
 from tensordict import TensorDictBase
 from torchrl.modules.planners import MPCPlannerBase
+from tqdm.auto import tqdm
 
 from upn_trl.builders import model_name
 from upn_trl.checkpoint import CheckpointMismatchError, load_policy
@@ -44,9 +45,17 @@ def _summary(final_distance: torch.Tensor) -> dict[str, float]:
 
 
 @torch.no_grad()
-def rollout_policy(env, policy, max_steps: int) -> TensorDictBase:
-    """Runs ``policy`` (or random actions when None) for ``max_steps`` in a batched env."""
-    return env.rollout(max_steps, policy=policy, break_when_any_done=False, auto_cast_to_device=True)
+def rollout_policy(env, policy, max_steps: int, *, progress: str | None = None) -> TensorDictBase:
+    """Runs ``policy`` (or random actions when None) for ``max_steps`` in a batched env.
+
+    With ``progress`` (its description), a tqdm bar on stderr counts the batched steps: an MPC
+    evaluation of 200 tasks plans at every step and takes about a minute on the CPU."""
+    with tqdm(total=max_steps, desc=progress, unit="step", disable=progress is None, leave=False,
+              dynamic_ncols=True, mininterval=1.0) as bar:
+        rollout = env.rollout(max_steps, policy=policy, break_when_any_done=False, auto_cast_to_device=True,
+                              callback=lambda _env, _td: bar.update())
+        bar.update(rollout.shape[-1] - bar.n)  # torchrl calls back after every step but the last
+    return rollout
 
 
 def save_rollout_gif(rollout: TensorDictBase, path: str | Path, num_episodes: int = 4, fps: int = 10) -> Path:
@@ -100,7 +109,7 @@ def evaluate(
     layouts = sample_layouts(task, split=split, num=episodes, seed=seed)
     env = make_env(task, seed=seed, image_size=image_size, batch_size=(episodes,), renderer=renderer,
                    split=split, max_episode_steps=max_episode_steps, layouts=layouts)
-    rollout = rollout_policy(env, planner, max_episode_steps)
+    rollout = rollout_policy(env, planner, max_episode_steps, progress=f"evaluate {policy_name} ({episodes} tasks)")
     results: dict[str, Any] = {"task": task, policy_name: _summary(rollout["next", "goal_distance"][:, -1])}
     if gif_path is not None and gif_episodes > 0:
         results["gif"] = str(save_rollout_gif(rollout, gif_path, gif_episodes))
