@@ -32,7 +32,7 @@ ENTRY_POINTS = _entry_points()
 
 def test_the_entry_points_are_found():
     assert {"upn_trl.train", "upn_trl.evaluate", "upn_trl.collect", "upn_trl.train_rl", "upn_trl.report",
-            "upn_trl.experiments.rl_table"} <= set(ENTRY_POINTS)
+            "upn_trl.experiments.rl_table", "upn_trl.envs.experts", "upn_trl.envs.show"} <= set(ENTRY_POINTS)
 
 
 @pytest.mark.parametrize("module", sorted(ENTRY_POINTS))

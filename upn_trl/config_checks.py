@@ -36,8 +36,8 @@ from upn_trl.modules import min_image_size
 from upn_trl.modules.planner import PLAN_IMPLS
 
 __all__ = ["ConfigError", "first_difference", "validate_collect_config", "validate_data_efficiency_config", "validate_evaluate_config",
-           "validate_latent_map_config", "validate_planning_steps_config", "validate_report_config",
-           "validate_train_config", "validate_train_rl_config"]
+           "validate_experts_config", "validate_latent_map_config", "validate_planning_steps_config", "validate_report_config",
+           "validate_show_config", "validate_train_config", "validate_train_rl_config"]
 
 _ABSENT = object()
 
@@ -300,6 +300,36 @@ def validate_collect_config(cfg: DictConfig) -> None:
     _int(cfg, "seed", min=0)
     _string(cfg, "out_dir")
     _int(cfg, "chunk_size", min=1)
+
+
+def validate_experts_config(cfg: DictConfig) -> None:
+    """Checks the composed ``python -m upn_trl.envs.experts`` config (``configs/experts.yaml``).
+
+    Raises:
+        ConfigError: naming the first unknown key, missing key, wrong type or impossible value.
+    """
+    _known_keys(cfg, None, ("task", "num", "seed", "split"))
+    _task(cfg, "task")
+    _int(cfg, "num", min=1)
+    _int(cfg, "seed", min=0)
+    _choice(cfg, "split", SPLITS)
+
+
+def validate_show_config(cfg: DictConfig) -> None:
+    """Checks the composed ``python -m upn_trl.envs.show`` config (``configs/show.yaml``).
+
+    Raises:
+        ConfigError: naming the first unknown key, missing key, wrong type or impossible value.
+    """
+    _known_keys(cfg, None, ("task", "num", "seed", "split", "image_size", "backend", "scale", "out"))
+    _task(cfg, "task")
+    _int(cfg, "num", min=1)
+    _int(cfg, "seed", min=0)
+    _choice(cfg, "split", SPLITS)
+    _int(cfg, "image_size", min=8)
+    _choice(cfg, "backend", BACKENDS)
+    _int(cfg, "scale", min=1)
+    _string(cfg, "out", nullable=True)
 
 
 def validate_train_rl_config(cfg: DictConfig) -> None:

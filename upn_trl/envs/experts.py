@@ -11,11 +11,10 @@ The greedy controller drives the point straight at the goal, or the reacher's en
 along the straight line (damped least squares on the Jacobian); it is what the obstacles are
 there to defeat.
 
-Run ``python -m upn_trl.envs.experts point_fovg --num 200 --seed 0`` for success rates as JSON.
+Run ``python -m upn_trl.envs.experts task=point_fovg num=200 seed=0`` for success rates as JSON.
 """
 from __future__ import annotations
 
-import argparse
 import json
 import time
 
@@ -252,22 +251,18 @@ def greedy_rollout(task, layouts: TensorDict, seed: int = 0, max_steps: int | No
     return _rollout(spec, layouts, controller, max_steps, settle_steps)
 
 
-def main(argv=None) -> dict:
-    parser = argparse.ArgumentParser(description="Expert and greedy success rates on held-out tasks, as JSON.")
-    parser.add_argument("task")
-    parser.add_argument("--num", type=int, default=200)
-    parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--split", default="test")
-    args = parser.parse_args(argv)
-    spec = get_task(args.task)
-    layouts = sample_layouts(spec, args.split, args.num, args.seed)
+def success_rates(task: str, num: int = 200, seed: int = 0, split: str = "test") -> dict:
+    """Expert and greedy success rates on ``num`` tasks of ``split``, with the expert's mean length
+    and run time (what ``python -m upn_trl.envs.experts`` prints)."""
+    spec = get_task(task)
+    layouts = sample_layouts(spec, split, num, seed)
     start = time.perf_counter()
-    expert = expert_rollout(spec, layouts, seed=args.seed)
+    expert = expert_rollout(spec, layouts, seed=seed)
     expert_seconds = time.perf_counter() - start
-    greedy = greedy_rollout(spec, layouts, seed=args.seed)
+    greedy = greedy_rollout(spec, layouts, seed=seed)
     blocked = layouts["blocked"]
-    report = {
-        "task": spec.name, "split": args.split, "num": args.num, "seed": args.seed,
+    return {
+        "task": spec.name, "split": split, "num": num, "seed": seed,
         "expert_success": expert["success"].float().mean().item(),
         "greedy_success": greedy["success"].float().mean().item(),
         "greedy_success_blocked": greedy["success"][blocked].float().mean().item(),
@@ -275,8 +270,29 @@ def main(argv=None) -> dict:
         "expert_mean_length": expert["length"].float().mean().item(),
         "expert_seconds": round(expert_seconds, 2),
     }
-    print(json.dumps(report))
-    return report
+
+
+CONFIG_NAME = "experts"
+
+
+def _print_success_rates(cfg) -> None:
+    from upn_trl.config_checks import validate_experts_config  # imported late: see main
+
+    validate_experts_config(cfg)
+    print(json.dumps(success_rates(cfg.task, cfg.num, cfg.seed, cfg.split)))
+
+
+def main() -> None:
+    """``python -m upn_trl.envs.experts task=point_fovg num=200``: :func:`success_rates` as one JSON
+    line (Hydra, ``configs/experts.yaml``; a bad value is one ``error:`` line, exit status 2)."""
+    # Imported here, not at the top: upn_trl.cli and upn_trl.config_checks import the training code
+    # (checkpoints, modules), which envs/ does not, and they import upn_trl.envs, which imports this module.
+    from upn_trl.cli import entry_point
+
+    entry_point(CONFIG_NAME)(_print_success_rates)()
+
+
+main.config_name = CONFIG_NAME
 
 
 if __name__ == "__main__":

@@ -1,10 +1,8 @@
 """Save a PNG grid of random tasks: each row is a task's observation beside its goal image.
 
-    python -m upn_trl.envs.show point_fovg --num 8 --out show_point_fovg.png
+    python -m upn_trl.envs.show task=point_fovg num=8 out=show_point_fovg.png
 """
 from __future__ import annotations
-
-import argparse
 
 import cv2
 import numpy as np
@@ -30,25 +28,41 @@ def task_grid(task: str, num: int = 8, seed: int = 0, split: str = "train", imag
     return np.concatenate(sum(([r, np.full((8, r.shape[1], 3), 255, np.uint8)] for r in rows), [])[:-1], 0)
 
 
-def main(argv=None) -> str:
-    parser = argparse.ArgumentParser(description="PNG grid of random tasks (observation beside goal image).")
-    parser.add_argument("task")
-    parser.add_argument("--num", type=int, default=8)
-    parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--split", default="train")
-    parser.add_argument("--image-size", type=int, default=84)
-    parser.add_argument("--backend", default="opencv")
-    parser.add_argument("--scale", type=int, default=2, help="nearest-neighbour upscaling of the PNG")
-    parser.add_argument("--out", default=None)
-    args = parser.parse_args(argv)
-    spec = get_task(args.task)
-    grid = task_grid(spec.name, args.num, args.seed, args.split, args.image_size, args.backend)
-    grid = cv2.resize(grid, None, fx=args.scale, fy=args.scale, interpolation=cv2.INTER_NEAREST)
-    out = args.out or f"show_{spec.name}.png"
+def save_task_grid(task: str, out: str | None = None, *, num: int = 8, seed: int = 0, split: str = "train",
+                   image_size: int = 84, backend: str = "opencv", scale: int = 2) -> str:
+    """Writes :func:`task_grid` as a PNG, upscaled ``scale`` times (nearest neighbour), to ``out``
+    (default ``show_<task>.png``); returns the path."""
+    spec = get_task(task)
+    grid = task_grid(spec.name, num, seed, split, image_size, backend)
+    grid = cv2.resize(grid, None, fx=scale, fy=scale, interpolation=cv2.INTER_NEAREST)
+    out = out or f"show_{spec.name}.png"
     if not cv2.imwrite(out, grid[..., ::-1]):
         raise OSError(f"could not write {out}")
-    print(out)
     return out
+
+
+CONFIG_NAME = "show"
+
+
+def _print_saved_grid(cfg) -> None:
+    from upn_trl.config_checks import validate_show_config  # imported late: see main
+
+    validate_show_config(cfg)
+    print(save_task_grid(cfg.task, cfg.out, num=cfg.num, seed=cfg.seed, split=cfg.split, image_size=cfg.image_size,
+                         backend=cfg.backend, scale=cfg.scale))
+
+
+def main() -> None:
+    """``python -m upn_trl.envs.show task=point_fovg``: :func:`save_task_grid`, printing the PNG's
+    path (Hydra, ``configs/show.yaml``; a bad value is one ``error:`` line, exit status 2)."""
+    # Imported here, not at the top: upn_trl.cli and upn_trl.config_checks import the training code
+    # (checkpoints, modules), which envs/ does not.
+    from upn_trl.cli import entry_point
+
+    entry_point(CONFIG_NAME)(_print_saved_grid)()
+
+
+main.config_name = CONFIG_NAME
 
 
 if __name__ == "__main__":
