@@ -9,6 +9,7 @@ headlight switched to black, so MuJoCo renders flat colours that match the OpenC
 """
 from __future__ import annotations
 
+import mujoco
 import numpy as np
 
 from upn_trl.envs import scene
@@ -137,3 +138,8 @@ def build_mjcf(spec: TaskSpec, layout: dict[str, np.ndarray]) -> str:
   </actuator>
 </mujoco>
 """
+
+
+def build_model(spec: TaskSpec, layout: dict[str, np.ndarray]) -> mujoco.MjModel:
+    """The compiled model of one task (:func:`build_mjcf`)."""
+    return mujoco.MjModel.from_xml_string(build_mjcf(spec, layout))

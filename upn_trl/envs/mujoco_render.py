@@ -13,7 +13,7 @@ import mujoco
 import numpy as np
 
 from upn_trl.envs import scene
-from upn_trl.envs.mjcf import CAMERA_NAME, build_mjcf
+from upn_trl.envs.mjcf import CAMERA_NAME, build_model
 from upn_trl.envs.tasks import TaskSpec
 
 _RENDERERS: dict[tuple[str, int], tuple] = {}
@@ -23,7 +23,7 @@ def _renderer(spec: TaskSpec, layouts: dict[str, np.ndarray], image_size: int):
     key = (spec.name, image_size)
     if key not in _RENDERERS:
         first = {k: v[0] for k, v in layouts.items()}
-        model = mujoco.MjModel.from_xml_string(build_mjcf(spec, first))
+        model = build_model(spec, first)
         _RENDERERS[key] = (model, mujoco.MjData(model), mujoco.Renderer(model, image_size, image_size))
     return _RENDERERS[key]
 

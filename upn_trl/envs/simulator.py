@@ -7,7 +7,7 @@ import torch
 from tensordict import TensorDict
 
 from upn_trl.envs.geometry import arm_end_effector
-from upn_trl.envs.mjcf import build_mjcf
+from upn_trl.envs.mjcf import build_model
 from upn_trl.envs.tasks import TaskSpec, get_task, layout_arrays
 
 
@@ -59,7 +59,7 @@ class TaskSimulator:
         self.models: list[mujoco.MjModel] = []
         self.datas: list[mujoco.MjData] = []
         for i in range(layouts.shape[0]):
-            model = mujoco.MjModel.from_xml_string(build_mjcf(self.spec, layout_arrays(layouts, i)))
+            model = build_model(self.spec, layout_arrays(layouts, i))
             self.models.append(model)
             self.datas.append(mujoco.MjData(model))
         self.init_qpos = layouts["init_qpos"].numpy().astype(np.float64)
