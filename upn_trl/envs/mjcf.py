@@ -1,4 +1,5 @@
-"""MJCF (MuJoCo XML) for one planar task: arena, obstacles, distractors, goal marker, robot.
+"""The MuJoCo model of one planar task, built as a ``mujoco.MjSpec``: arena, obstacles,
+distractors, goal marker, robot.
 
 One model per task. Walls and obstacle boxes collide with the robot (contype 1 / conaffinity 1
 against the robot's contype 2 / conaffinity 1, so reacher links never collide with each other);
@@ -6,6 +7,10 @@ the floor, distractors and goal marker collide with nothing. Every material is e
 headlight switched to black, so MuJoCo renders flat colours that match the OpenCV renderer
 (:mod:`upn_trl.envs.render`). The ``top`` camera is orthographic and sees
 ``[-VIEW_HALF, VIEW_HALF]^2``.
+
+The scene and each robot are added by their own function onto a spec, so new robots (an N-link
+arm, an ant, a pusher) are composed the same way: a function that adds bodies, joints and
+actuators to :func:`build_spec`'s arena. ``spec.to_xml()`` gives the MJCF text.
 """
 from __future__ import annotations
 
@@ -17,77 +22,96 @@ from upn_trl.envs.tasks import TaskSpec
 
 CAMERA_NAME = "top"
 
+_G = mujoco.mjtGeom
+_ROBOT = {"contype": 2, "conaffinity": 1}  # collides with the walls and obstacles only
+_SOLID = {"contype": 1, "conaffinity": 1}
+_VISUAL = {"contype": 0, "conaffinity": 0}
 
-def _rgba(color) -> str:
+
+def _material(model: mujoco.MjSpec, name: str, color) -> None:
     r, g, b = (int(c) / 255.0 for c in color)
-    return f"{r:.6f} {g:.6f} {b:.6f} 1"
+    model.add_material(name=name, rgba=[r, g, b, 1.0], emission=1.0, specular=0.0, shininess=0.0, reflectance=0.0)
 
 
-def _material(name: str, color) -> str:
-    return f'<material name="{name}" rgba="{_rgba(color)}" emission="1" specular="0" shininess="0" reflectance="0"/>'
+def _motor(model: mujoco.MjSpec, name: str, joint: str, gear: float) -> None:
+    """A torque / force motor on ``joint``: force = ``gear`` x control, control limited to [-1, 1]."""
+    actuator = model.add_actuator(name=name, target=joint, trntype=mujoco.mjtTrn.mjTRN_JOINT)
+    actuator.set_to_motor()
+    actuator.gear[0] = gear
+    actuator.ctrllimited = mujoco.mjtLimited.mjLIMITED_TRUE
+    actuator.ctrlrange = [-1.0, 1.0]
 
 
-def _vec(values) -> str:
-    return " ".join(f"{float(v):.6f}" for v in values)
+def _add_arena(model: mujoco.MjSpec, layout: dict[str, np.ndarray]) -> None:
+    """Floor, walls, obstacle boxes, distractor discs and the goal marker (and their materials)."""
+    world = model.worldbody
+    for name, color in [("background", scene.BACKGROUND_COLOR), ("wall", scene.WALL_COLOR),
+                        ("obstacle", scene.OBSTACLE_COLOR), ("robot", scene.ROBOT_COLOR), ("tip", scene.TIP_COLOR),
+                        ("goal", layout["goal_color"])]:
+        _material(model, name, color)
+    for i, color in enumerate(layout["distractor_color"]):
+        _material(model, f"distractor_{i}", color)
 
-
-def _walls() -> list[str]:
-    a, t, h = scene.ARENA_HALF, scene.WALL_THICKNESS, scene.OBSTACLE_HEIGHT / 2
-    boxes = [((0, a + t / 2), (a + t, t / 2)), ((0, -a - t / 2), (a + t, t / 2)),
+    v, a, t, h = scene.VIEW_HALF, scene.ARENA_HALF, scene.WALL_THICKNESS, scene.OBSTACLE_HEIGHT / 2
+    flat = scene.FLAT_HALF_HEIGHT
+    world.add_geom(name="floor", type=_G.mjGEOM_PLANE, size=[2 * v, 2 * v, 0.01], material="background", **_VISUAL)
+    walls = [((0, a + t / 2), (a + t, t / 2)), ((0, -a - t / 2), (a + t, t / 2)),
              ((a + t / 2, 0), (t / 2, a)), ((-a - t / 2, 0), (t / 2, a))]
-    return [
-        f'<geom name="wall_{i}" type="box" pos="{_vec(c)} {h}" size="{_vec(s)} {h}" material="wall" '
-        f'contype="1" conaffinity="1"/>'
-        for i, (c, s) in enumerate(boxes)
-    ]
+    for i, (center, half) in enumerate(walls):
+        world.add_geom(name=f"wall_{i}", type=_G.mjGEOM_BOX, pos=[*center, h], size=[*half, h], material="wall", **_SOLID)
+    for i, (center, half) in enumerate(zip(layout["obstacle_center"], layout["obstacle_half_size"])):
+        world.add_geom(name=f"obstacle_{i}", type=_G.mjGEOM_BOX, pos=[*map(float, center), h],
+                       size=[*map(float, half), h], material="obstacle", **_SOLID)
+    for i, (position, radius) in enumerate(zip(layout["distractor_position"], layout["distractor_radius"])):
+        world.add_geom(name=f"distractor_{i}", type=_G.mjGEOM_CYLINDER, pos=[*map(float, position), scene.DISTRACTOR_Z],
+                       size=[float(radius), flat, 0.0], material=f"distractor_{i}", **_VISUAL)
+    world.add_geom(name="goal_marker", type=_G.mjGEOM_CYLINDER,
+                   pos=[*map(float, layout["goal_position"]), scene.GOAL_MARKER_Z],
+                   size=[scene.GOAL_MARKER_RADIUS, flat, 0.0], material="goal", **_VISUAL)
 
 
-def _point_robot(spec: TaskSpec) -> tuple[str, str]:
-    body = f"""
-    <body name="robot" pos="0 0 {scene.BODY_Z}">
-      <joint name="slide_x" type="slide" axis="1 0 0" damping="{spec.damping}"/>
-      <joint name="slide_y" type="slide" axis="0 1 0" damping="{spec.damping}"/>
-      <geom name="robot" type="sphere" size="{scene.POINT_RADIUS}" mass="1" material="robot" contype="2" conaffinity="1"/>
-    </body>"""
-    actuators = "\n".join(
-        f'<motor name="motor_{j}" joint="slide_{j}" gear="{spec.gear}" ctrllimited="true" ctrlrange="-1 1"/>'
-        for j in ("x", "y")
-    )
-    return body, actuators
+def _add_point_robot(model: mujoco.MjSpec, spec: TaskSpec) -> None:
+    """A 1 kg sphere on two slide joints, a motor on each."""
+    body = model.worldbody.add_body(name="robot", pos=[0.0, 0.0, scene.BODY_Z])
+    for axis_name, axis in (("x", [1.0, 0.0, 0.0]), ("y", [0.0, 1.0, 0.0])):
+        body.add_joint(name=f"slide_{axis_name}", type=mujoco.mjtJoint.mjJNT_SLIDE, axis=axis, damping=spec.damping)
+    body.add_geom(name="robot", type=_G.mjGEOM_SPHERE, size=[scene.POINT_RADIUS, 0.0, 0.0], mass=1.0,
+                  material="robot", **_ROBOT)
+    for axis_name in ("x", "y"):
+        _motor(model, f"motor_{axis_name}", f"slide_{axis_name}", spec.gear)
 
 
-def _reacher_robot(spec: TaskSpec) -> tuple[str, str]:
+def _add_reacher(model: mujoco.MjSpec, spec: TaskSpec) -> None:
+    """A chain of ``spec.num_links`` capsules on hinges about z, from a base disc at the origin,
+    with a sphere tip and an ``end_effector`` site at the end of the last link; a motor per hinge."""
     lengths = spec.link_lengths
-    body = ""
-    for k in reversed(range(spec.num_links)):
-        length = lengths[k]
-        tip = ""
-        if k == spec.num_links - 1:
-            # the collision sphere's rim would dip below the last capsule's top in the camera's
-            # view, so a flat visual disc on top shows the tip's colour
-            tip = (f'<geom name="tip" type="sphere" pos="{length} 0 0" size="{scene.TIP_RADIUS}" '
-                   f'material="robot" contype="2" conaffinity="1"/>'
-                   f'<geom name="tip_disc" type="cylinder" pos="{length} 0 {scene.TIP_RADIUS + 0.005}" '
-                   f'size="{scene.TIP_RADIUS} {scene.FLAT_HALF_HEIGHT}" material="tip" contype="0" conaffinity="0"/>'
-                   f'<site name="end_effector" pos="{length} 0 0"/>')
-        pos = f"0 0 {scene.BODY_Z}" if k == 0 else f"{lengths[k - 1]} 0 0"
-        body = f"""
-    <body name="link_{k}" pos="{pos}">
-      <joint name="hinge_{k}" type="hinge" axis="0 0 1" damping="{spec.damping}" armature="0.002"/>
-      <geom name="link_{k}" type="capsule" fromto="0 0 0 {length} 0 0" size="{scene.LINK_RADIUS}" material="robot" contype="2" conaffinity="1"/>
-      {tip}{body}
-    </body>"""
-    base = (f'<geom name="base" type="cylinder" pos="0 0 {scene.BODY_Z - 0.01}" '
-            f'size="{scene.BASE_RADIUS} 0.005" material="robot" contype="0" conaffinity="0"/>')
-    actuators = "\n".join(
-        f'<motor name="motor_{k}" joint="hinge_{k}" gear="{spec.gear}" ctrllimited="true" ctrlrange="-1 1"/>'
-        for k in range(spec.num_links)
-    )
-    return base + body, actuators
+    model.worldbody.add_geom(name="base", type=_G.mjGEOM_CYLINDER, pos=[0.0, 0.0, scene.BODY_Z - 0.01],
+                             size=[scene.BASE_RADIUS, 0.005, 0.0], material="robot", **_VISUAL)
+    parent, pos = model.worldbody, [0.0, 0.0, scene.BODY_Z]
+    for k, length in enumerate(map(float, lengths)):
+        link = parent.add_body(name=f"link_{k}", pos=pos)
+        link.add_joint(name=f"hinge_{k}", type=mujoco.mjtJoint.mjJNT_HINGE, axis=[0.0, 0.0, 1.0],
+                       damping=spec.damping, armature=0.002)
+        link.add_geom(name=f"link_{k}", type=_G.mjGEOM_CAPSULE, fromto=[0.0, 0.0, 0.0, length, 0.0, 0.0],
+                      size=[scene.LINK_RADIUS, 0.0, 0.0], material="robot", **_ROBOT)
+        parent, pos = link, [length, 0.0, 0.0]
+    tip = float(lengths[-1])
+    parent.add_geom(name="tip", type=_G.mjGEOM_SPHERE, pos=[tip, 0.0, 0.0], size=[scene.TIP_RADIUS, 0.0, 0.0],
+                    material="robot", **_ROBOT)
+    # the collision sphere's rim would dip below the last capsule's top in the camera's view, so a
+    # flat visual disc on top shows the tip's colour
+    parent.add_geom(name="tip_disc", type=_G.mjGEOM_CYLINDER, pos=[tip, 0.0, scene.TIP_RADIUS + 0.005],
+                    size=[scene.TIP_RADIUS, scene.FLAT_HALF_HEIGHT, 0.0], material="tip", **_VISUAL)
+    parent.add_site(name="end_effector", pos=[tip, 0.0, 0.0])
+    for k in range(spec.num_links):
+        _motor(model, f"motor_{k}", f"hinge_{k}", spec.gear)
 
 
-def build_mjcf(spec: TaskSpec, layout: dict[str, np.ndarray]) -> str:
-    """MJCF string of one task.
+_ROBOTS = {"point": _add_point_robot, "reacher": _add_reacher}
+
+
+def build_spec(spec: TaskSpec, layout: dict[str, np.ndarray]) -> mujoco.MjSpec:
+    """The (uncompiled) model of one task.
 
     Args:
         spec: the task distribution.
@@ -95,51 +119,27 @@ def build_mjcf(spec: TaskSpec, layout: dict[str, np.ndarray]) -> str:
             see :func:`~upn_trl.envs.tasks.layout_arrays`).
 
     Returns:
-        the XML; ``mujoco.MjModel.from_xml_string`` compiles it.
+        the ``mujoco.MjSpec``; ``.compile()`` gives the ``MjModel``, ``.to_xml()`` the MJCF.
     """
-    h = scene.OBSTACLE_HEIGHT / 2
-    materials = [
-        _material("background", scene.BACKGROUND_COLOR), _material("wall", scene.WALL_COLOR),
-        _material("obstacle", scene.OBSTACLE_COLOR), _material("robot", scene.ROBOT_COLOR),
-        _material("tip", scene.TIP_COLOR), _material("goal", layout["goal_color"]),
-    ]
-    materials += [_material(f"distractor_{i}", c) for i, c in enumerate(layout["distractor_color"])]
-    geoms = [f'<geom name="floor" type="plane" size="{2 * scene.VIEW_HALF} {2 * scene.VIEW_HALF} 0.01" '
-             f'material="background" contype="0" conaffinity="0"/>']
-    geoms += _walls()
-    for i, (c, s) in enumerate(zip(layout["obstacle_center"], layout["obstacle_half_size"])):
-        geoms.append(f'<geom name="obstacle_{i}" type="box" pos="{_vec(c)} {h}" size="{_vec(s)} {h}" '
-                     f'material="obstacle" contype="1" conaffinity="1"/>')
-    for i, (p, r) in enumerate(zip(layout["distractor_position"], layout["distractor_radius"])):
-        geoms.append(f'<geom name="distractor_{i}" type="cylinder" pos="{_vec(p)} {scene.DISTRACTOR_Z}" '
-                     f'size="{float(r):.6f} {scene.FLAT_HALF_HEIGHT}" material="distractor_{i}" contype="0" conaffinity="0"/>')
-    geoms.append(f'<geom name="goal_marker" type="cylinder" pos="{_vec(layout["goal_position"])} {scene.GOAL_MARKER_Z}" '
-                 f'size="{scene.GOAL_MARKER_RADIUS} {scene.FLAT_HALF_HEIGHT}" material="goal" contype="0" conaffinity="0"/>')
-    robot, actuators = (_point_robot if spec.robot == "point" else _reacher_robot)(spec)
-    nl = "\n    "
-    return f"""<mujoco model="{spec.name}">
-  <compiler angle="radian"/>
-  <option timestep="{spec.timestep}" gravity="0 0 0"/>
-  <visual>
-    <headlight ambient="0 0 0" diffuse="0 0 0" specular="0 0 0"/>
-    <quality shadowsize="0"/>
-    <global offwidth="1024" offheight="1024"/>
-  </visual>
-  <asset>
-    {nl.join(materials)}
-  </asset>
-  <worldbody>
-    <camera name="{CAMERA_NAME}" pos="0 0 1" xyaxes="1 0 0 0 1 0" projection="orthographic" fovy="{2 * scene.VIEW_HALF}"/>
-    {nl.join(geoms)}
-    {robot}
-  </worldbody>
-  <actuator>
-    {actuators}
-  </actuator>
-</mujoco>
-"""
+    model = mujoco.MjSpec()
+    model.modelname = spec.name
+    model.compiler.degree = False  # angles in radians
+    model.option.timestep = spec.timestep
+    model.option.gravity = [0.0, 0.0, 0.0]
+    model.visual.headlight.ambient = [0.0, 0.0, 0.0]
+    model.visual.headlight.diffuse = [0.0, 0.0, 0.0]
+    model.visual.headlight.specular = [0.0, 0.0, 0.0]
+    model.visual.quality.shadowsize = 0
+    model.visual.global_.offwidth = 1024
+    model.visual.global_.offheight = 1024
+    # looking straight down (the identity orientation: image x along world x, image y along world y)
+    model.worldbody.add_camera(name=CAMERA_NAME, pos=[0.0, 0.0, 1.0], fovy=2 * scene.VIEW_HALF,
+                               proj=mujoco.mjtProjection.mjPROJ_ORTHOGRAPHIC)
+    _add_arena(model, layout)
+    _ROBOTS[spec.robot](model, spec)
+    return model
 
 
 def build_model(spec: TaskSpec, layout: dict[str, np.ndarray]) -> mujoco.MjModel:
-    """The compiled model of one task (:func:`build_mjcf`)."""
-    return mujoco.MjModel.from_xml_string(build_mjcf(spec, layout))
+    """The compiled model of one task (:func:`build_spec`)."""
+    return build_spec(spec, layout).compile()
