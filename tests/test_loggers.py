@@ -44,11 +44,14 @@ def test_csv_logger_gets_the_config_and_the_rollout_video(tiny, tiny_data, tmp_p
     assert "planner.step_sizes: [0.5, 0.25]" in text
 
 
-def test_train_rl_logs_its_config(tmp_path):
+def test_train_rl_logs_its_config_and_rollout_video(tmp_path):
     torch.set_num_threads(1)
-    train_rl(compose_rl(*TINY_RL, "ppo.total_frames=40", f"out_dir={tmp_path / 'rl'}"))
+    results = train_rl(compose_rl(*TINY_RL, "ppo.total_frames=40", "eval.gif_episodes=1", f"out_dir={tmp_path / 'rl'}"))
+    assert results["gif"] == str(tmp_path / "rl" / "eval_rollouts.gif") and Path(results["gif"]).is_file()
     text = _hparams_text(tmp_path / "rl" / "logs")
     assert "reward.name: spatial\n" in text and "ppo.total_frames: 40\n" in text
+    (video_path,) = (tmp_path / "rl" / "logs").rglob("videos/eval/rollouts_40.pt")  # step: env steps collected
+    assert torch.load(video_path).shape == (1, 5, 3, 48, 2 * 48)  # eval.max_episode_steps; observation | goal
 
 
 def _events(log_dir: Path) -> EventAccumulator:

@@ -365,9 +365,10 @@ def validate_train_rl_config(cfg: DictConfig) -> None:
     _number(cfg, "ppo.max_grad_norm", gt=0, nullable=True)
     _number(cfg, "ppo.gamma", gt=0, le=1)
     _number(cfg, "ppo.gae_lambda", ge=0, le=1)
-    _known_keys(cfg, "eval", ("episodes", "max_episode_steps"))
+    _known_keys(cfg, "eval", ("episodes", "max_episode_steps", "gif_episodes"))
     _int(cfg, "eval.episodes", min=1)
     _int(cfg, "eval.max_episode_steps", min=1)
+    _int(cfg, "eval.gif_episodes", min=0)
     for section in ("reward.transform", "agent", "loss", "logger"):
         _target(cfg, section)
 

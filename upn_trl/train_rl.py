@@ -9,7 +9,8 @@ goal). TorchRL components throughout: a ``Collector``, ``GAE``, ``ClipPPOLoss`` 
 actor and critic of ``agent=``, a ``torchrl.record.loggers`` logger (``logger=``, CSV by default).
 At the end the mean action is evaluated on ``eval.episodes`` held-out test tasks beside the expert
 on the same tasks; ``<out_dir>/eval.json`` (written atomically) and the last printed line hold the
-result.
+result, and the first ``eval.gif_episodes`` rollouts are saved as ``eval_rollouts.gif`` and logged
+as a video.
 
 Metrics (logger step = environment steps collected before the iteration): ``train/success_rate``
 (episodes ending within 0.05 m of the goal), ``train/episode_reward`` (return of the reward the
@@ -55,8 +56,8 @@ from upn_trl.checkpoint import load_components, recover_checkpoint, save_compone
 from upn_trl.cli import entry_point
 from upn_trl.config_checks import ConfigError, validate_train_rl_config
 from upn_trl.envs import expert_rollout, make_env, sample_layouts
-from upn_trl.evaluate import write_json
-from upn_trl.loggers import open_run_logger
+from upn_trl.evaluate import save_rollout_gif, write_json
+from upn_trl.loggers import log_rollout_gif, open_run_logger
 from upn_trl.train import _check_resumable
 
 #: observation keys of the policy's input
@@ -76,16 +77,17 @@ def build_reward(cfg: DictConfig):
     return transform
 
 
-def make_rl_env(cfg: DictConfig, *, num_envs: int, split: str, seed: int, layouts=None) -> TransformedEnv:
+def make_rl_env(cfg: DictConfig, *, num_envs: int, split: str, seed: int, layouts=None,
+                keep_pixels: bool = False) -> TransformedEnv:
     """The task env with the configured reward, the episode return (``episode_reward``) and no
-    pixels in the output (the reward has used them; they would fill the batch)."""
+    pixels in the output (the reward has used them; they would fill the batch), unless
+    ``keep_pixels`` (for a GIF of a few rollouts)."""
     env = make_env(cfg.env.task, seed=seed, image_size=cfg.env.image_size, batch_size=(num_envs,), split=split,
                    renderer=cfg.env.renderer, max_episode_steps=cfg.env.max_episode_steps, layouts=layouts)
-    return TransformedEnv(env, Compose(
-        build_reward(cfg),
-        RewardSum(in_keys=["reward"], out_keys=["episode_reward"]),
-        ExcludeTransform("pixels", "goal_pixels"),
-    ))
+    transforms = [build_reward(cfg), RewardSum(in_keys=["reward"], out_keys=["episode_reward"])]
+    if not keep_pixels:
+        transforms.append(ExcludeTransform("pixels", "goal_pixels"))
+    return TransformedEnv(env, Compose(*transforms))
 
 
 def policy_input_dims(env: TransformedEnv, goal_conditioned: bool) -> dict[str, int]:
@@ -149,13 +151,23 @@ def ppo_update(batch: TensorDictBase, loss_module, advantage: GAE, optimizer, *,
 
 
 @torch.no_grad()
-def evaluate_policy(cfg: DictConfig, actor, *, episodes: int, seed: int) -> dict[str, Any]:
-    """Success of the mean action on ``episodes`` held-out test tasks, beside the expert's on the same ones."""
+def evaluate_policy(cfg: DictConfig, actor, *, episodes: int, seed: int, gif_path: Path | None = None) -> dict[str, Any]:
+    """Success of the mean action on ``episodes`` held-out test tasks, beside the expert's on the same
+    ones; with ``gif_path``, the first ``eval.gif_episodes`` of those rollouts run again with their
+    pixels kept and are saved there as a GIF (``"gif"`` in the results)."""
     layouts = sample_layouts(cfg.env.task, split="test", num=episodes, seed=seed)
     env = make_rl_env(cfg, num_envs=episodes, split="test", seed=seed, layouts=layouts)
     with set_exploration_type(ExplorationType.DETERMINISTIC):
         rollout = env.rollout(cfg.eval.max_episode_steps, actor, break_when_any_done=False)
     env.close()
+    gif = {}
+    shown = min(int(cfg.eval.gif_episodes), episodes)
+    if gif_path is not None and shown:
+        gif_env = make_rl_env(cfg, num_envs=shown, split="test", seed=seed, layouts=layouts[:shown], keep_pixels=True)
+        with set_exploration_type(ExplorationType.DETERMINISTIC):
+            gif_rollout = gif_env.rollout(cfg.eval.max_episode_steps, actor, break_when_any_done=False)
+        gif_env.close()
+        gif["gif"] = str(save_rollout_gif(gif_rollout, gif_path, shown))
     expert = expert_rollout(cfg.env.task, layouts, seed=seed)
     return {
         "success_rate": float(rollout["next", "success"][:, -1].float().mean()),
@@ -165,6 +177,7 @@ def evaluate_policy(cfg: DictConfig, actor, *, episodes: int, seed: int) -> dict
         "expert_success_rate": float(expert["success"].float().mean()),
         "episodes": episodes,
         "split": "test",
+        **gif,
     }
 
 
@@ -231,7 +244,6 @@ def train_rl(cfg: DictConfig) -> dict[str, Any]:
                             metadata={"task": cfg.env.task})
     bar.close()
     collector.shutdown()
-    logger.close()  # flushes TensorBoard's events, finishes a wandb run
     train_wall_s = time.time() - start
     done_here = progress["iteration"] - first_iteration
     timing = {
@@ -241,10 +253,14 @@ def train_rl(cfg: DictConfig) -> dict[str, Any]:
     }
 
     results = {"task": cfg.env.task, "reward": cfg.reward.name, "goal_conditioned": bool(cfg.goal_conditioned),
-               **evaluate_policy(cfg, actor, episodes=cfg.eval.episodes, seed=cfg.seed),
+               **evaluate_policy(cfg, actor, episodes=cfg.eval.episodes, seed=cfg.seed,
+                                 gif_path=out_dir / "eval_rollouts.gif"),
                "env_steps": progress["frames"], "iterations": progress["iteration"],
                **timing,
                "train_wall_s": round(train_wall_s, 1), "wall_s": round(time.time() - start, 1)}
+    if "gif" in results:  # the GIF stays on disk too
+        log_rollout_gif(logger, results["gif"], step=progress["frames"])
+    logger.close()  # flushes TensorBoard's events, finishes a wandb run
     write_json(results, out_dir / "eval.json")
     return results
 

@@ -18,6 +18,7 @@ TINY_RL = [
     "ppo.checkpoint_every=1",
     "eval.episodes=2",
     "eval.max_episode_steps=5",
+    "eval.gif_episodes=0",
 ]
 
 

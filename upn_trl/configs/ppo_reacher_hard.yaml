@@ -20,6 +20,7 @@ goal_conditioned: true        # the policy sees f(o_g); false drops it (enough f
 eval:
   episodes: 100               # held-out test tasks (test split), one batched env, mean action
   max_episode_steps: ${env.max_episode_steps}
+  gif_episodes: 4             # rollouts saved as eval_rollouts.gif beside eval.json and logged as a video
 
 # The run's folder: Hydra's config record and the job log (train_rl.log) go there, not into the
 # working directory.
