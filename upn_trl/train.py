@@ -71,6 +71,7 @@ from upn_trl.envs import get_task
 from upn_trl.evaluate import evaluate
 from upn_trl.io import write_json
 from upn_trl.loggers import log_rollout_gif, open_run_logger
+from upn_trl.runtime import configure_cpu
 
 
 def _model_config(cfg: DictConfig) -> dict[str, Any]:
@@ -408,7 +409,7 @@ def train_and_evaluate(cfg: DictConfig, *, baselines: bool = True) -> dict[str, 
 @entry_point("upn_point")
 def main(cfg: DictConfig) -> None:
     validate_train_config(cfg)
-    torch.set_num_threads(cfg.trainer.num_threads)
+    configure_cpu(cfg.trainer.num_threads)
     print(json.dumps(train_and_evaluate(cfg)))
 
 

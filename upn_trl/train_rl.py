@@ -58,6 +58,7 @@ from upn_trl.config_checks import ConfigError, validate_train_rl_config
 from upn_trl.envs import expert_rollout, make_env, sample_layouts
 from upn_trl.evaluate import save_rollout_gif, write_json
 from upn_trl.loggers import log_rollout_gif, open_run_logger
+from upn_trl.runtime import configure_cpu
 from upn_trl.train import _check_resumable
 
 #: observation keys of the policy's input
@@ -268,7 +269,7 @@ def train_rl(cfg: DictConfig) -> dict[str, Any]:
 @entry_point("ppo_reacher_hard")
 def main(cfg: DictConfig) -> None:
     validate_train_rl_config(cfg)
-    torch.set_num_threads(cfg.ppo.num_threads)
+    configure_cpu(cfg.ppo.num_threads)
     print(json.dumps(train_rl(cfg)))
 
 

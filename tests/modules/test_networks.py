@@ -95,3 +95,28 @@ def test_coord_channels_add_two_input_channels():
     assert encoder.convs[0].in_channels == 5
     assert encoder(torch.zeros(2, 3, 48, 48, dtype=torch.uint8)).shape == (2, 128)
     assert encoder.coords[0, 0, 0] == -1 and encoder.coords[0, 0, -1] == 1  # x grows to the right
+
+
+def test_channels_last_encoder_computes_the_nchw_function():
+    # The conv stack runs in NHWC for speed; features and weight gradients equal the NCHW ones,
+    # and a state_dict from an NCHW encoder loads into it.
+    torch.manual_seed(0)
+    encoder = ConvEncoder(48)
+    assert encoder.convs[0].weight.is_contiguous(memory_format=torch.channels_last)
+    nchw = ConvEncoder(48)
+    nchw.convs.to(memory_format=torch.contiguous_format)
+    nchw.load_state_dict({k: v.contiguous() for k, v in encoder.state_dict().items()})
+    images = torch.randint(0, 256, (4, 3, 48, 48), dtype=torch.uint8)
+
+    def nchw_forward(pixels):
+        return nchw.fc(nchw.convs(pixels.float() / 255).flatten(1))
+
+    out, expected = encoder(images), nchw_forward(images)
+    torch.testing.assert_close(out, expected, rtol=1e-5, atol=1e-5)
+    out.square().sum().backward()
+    expected.square().sum().backward()
+    torch.testing.assert_close(encoder.convs[0].weight.grad, nchw.convs[0].weight.grad, rtol=1e-4, atol=1e-5)
+    reloaded = ConvEncoder(48)
+    reloaded.load_state_dict(nchw.state_dict())
+    assert reloaded.convs[0].weight.is_contiguous(memory_format=torch.channels_last)
+    torch.testing.assert_close(reloaded(images), expected, rtol=1e-5, atol=1e-5)

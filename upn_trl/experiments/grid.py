@@ -28,7 +28,6 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import torch
 from hydra import compose, initialize_config_module
 from hydra.core.global_hydra import GlobalHydra
 from omegaconf import DictConfig, OmegaConf
@@ -38,6 +37,7 @@ from tqdm.auto import tqdm
 from upn_trl.config_checks import ConfigError, first_difference
 from upn_trl.config_path import CONFIG_MODULE
 from upn_trl.evaluate import write_json
+from upn_trl.runtime import configure_cpu
 
 __all__ = ["Cell", "CellMismatchError", "GridOutcome", "cell_path", "compose_config", "merge_into", "read_cell",
            "run_experiment", "run_grid"]
@@ -170,7 +170,7 @@ def run_experiment(
     ``cfg.num_threads`` threads), summarise the records, draw the plots into ``cfg.out_dir`` and
     write ``results.json`` = ``{"experiment", "config", "cells", "summary", "plots", "ran",
     "skipped", "redid"}``; returns it."""
-    torch.set_num_threads(int(cfg.num_threads))
+    configure_cpu(cfg.num_threads)
     out_dir = Path(cfg.out_dir)
     outcome = run_grid(cells, out_dir, desc=str(cfg.name))
     results = {"experiment": experiment, "config": OmegaConf.to_container(cfg, resolve=True),

@@ -84,7 +84,9 @@ class ConvEncoder(nn.Module):
         for out_channels, kernel, stride in conv_layers:
             convs += [nn.Conv2d(channels, out_channels, kernel, stride), nn.SiLU()]
             channels = out_channels
-        self.convs = nn.Sequential(*convs)
+        # NHWC ("channels_last") weights and activations: oneDNN's CPU convolutions run forward and
+        # backward about 1.4x faster in it than in NCHW at the paper's sizes; the values are the same.
+        self.convs = nn.Sequential(*convs).to(memory_format=torch.channels_last)
         flat = channels * side * side
         self.fc = nn.Sequential(FCLayerNormSwish(flat, latent_dim), FCLayerNormSwish(latent_dim, latent_dim))
 
@@ -107,7 +109,7 @@ class ConvEncoder(nn.Module):
         images = pixels.reshape(-1, *pixels.shape[-3:]).to(dtype) / 255.0
         if self.coord_channels:
             images = torch.cat([images, self.coords.to(dtype).expand(images.shape[0], -1, -1, -1)], dim=1)
-        features = self.convs(images).flatten(1)
+        features = self.convs(images.contiguous(memory_format=torch.channels_last)).flatten(1)
         return self.fc(features).reshape(*batch_shape, self.latent_dim)
 
 
