@@ -21,7 +21,6 @@ import json
 from pathlib import Path
 from typing import Any
 
-import torch
 from omegaconf import DictConfig, OmegaConf
 
 from upn_trl.checkpoint import load_planner, verify_checkpoint
@@ -31,6 +30,7 @@ from upn_trl.envs import expert_rollout, sample_layouts
 from upn_trl.evaluate import evaluate, write_json
 from upn_trl.experiments.grid import compose_config
 from upn_trl.experiments.plots import save_figure
+from upn_trl.runtime import configure_cpu
 from upn_trl.train_rl import train_rl
 
 #: rows in the paper's order: (row key, label, paper's fixed %, paper's varying %)
@@ -73,6 +73,7 @@ def run_cell(cfg: DictConfig, column: str, row: str) -> dict[str, Any]:
                           image_size=config["image_size"], max_episode_steps=rl_cfg.env.max_episode_steps,
                           renderer=rl_cfg.env.renderer, baselines=False)
         return {"status": "done", "success_rate": result["upn"]["success_rate"], "plan_steps": planner.optim_steps,
+                "trained_plan_steps": int(config["planner"]["optim_steps"]),
                 "episodes": cfg.imitation.episodes, "task": rl_cfg.env.task}
     rl_cfg = _rl_config(cfg, column, row)
     validate_train_rl_config(rl_cfg)
@@ -199,7 +200,7 @@ def run_table(cfg: DictConfig) -> dict[str, Any]:
 
 @entry_point("rl_table")
 def main(cfg: DictConfig) -> None:
-    torch.set_num_threads(1)
+    configure_cpu(1)
     summary = run_table(cfg)
     print(json.dumps({column: {row: cell.get("success_rate", cell["status"]) for row, cell in cells.items()}
                       for column, cells in summary["cells"].items()}))
