@@ -212,6 +212,17 @@ def data_efficiency_section(results: str, figures_dir: Path, title: str = "Imita
     return Section(title, "\n".join(parts), claims, summary)
 
 
+def _paper_planning_steps_note(task: str | None) -> str:
+    """Where the paper's planning-steps numbers are: rows of the table when this run is on the
+    paper's task, else a sentence (they are not comparable with another task's rows)."""
+    if PAPER.get(task, {}).get("upn_plan_steps"):
+        return "Rows marked (paper) are the paper's numbers for this task."
+    parts = [f"{n:,} demos: {', '.join(f'{_pct(v)} with {k} steps' for k, v in sorted(values.items()))}"
+             for task_name, entry in PAPER.items() for n, values in sorted(entry.get("upn_plan_steps", {}).items())]
+    return ("The paper reports this only on reacher VOVG (" + "; ".join(parts) + "), a different task, so it has no row here."
+            if parts else "")
+
+
 PLANNING_STEPS_CLAIM = "More planning steps at test time help: 160 steps beat 40 (for a UPN trained with 40)"
 
 
@@ -239,7 +250,7 @@ def planning_steps_section(results: str, figures_dir: Path) -> Section:
              f"updates; success on held-out test tasks (mean final distance in brackets) for each number of "
              f"planning updates at test time. Expert: {_pct(summary.get('expert', {}).get('success_rate'))}"
              + (f" (paper: {_pct(PAPER[task]['expert'])})" if "expert" in PAPER.get(task, {}) else "")
-             + ". The paper's rows are its reacher VOVG numbers.", "",
+             + ". " + _paper_planning_steps_note(task), "",
              _table(["demos", *[f"{s} steps" for s in steps]], rows)]
     pair = planning_steps.comparison_steps(summary)
     if pair is None:
@@ -298,6 +309,19 @@ RL_TABLE_CLAIMS = (
 )
 
 
+def _imitation_row_note(cells: dict[str, Any]) -> str:
+    """What the "UPN-160 Imitation" row evaluated: how many planning steps the UPN was trained with
+    (the paper's 40, or fewer) and how many it planned with at test time."""
+    trained = {c.get("trained_plan_steps") for column in cells.values() for row, c in column.items()
+               if row == "upn_imitation" and c.get("status") == "done"} - {None}
+    if not trained:
+        return ""
+    tested = {c.get("plan_steps") for column in cells.values() for row, c in column.items()
+              if row == "upn_imitation" and c.get("status") == "done"}
+    return (f" The UPN imitation row plans with {', '.join(map(str, sorted(tested)))} steps at test time, on a UPN "
+            f"trained with {', '.join(map(str, sorted(trained)))} (the paper trains with 40).")
+
+
 def rl_table_section(results: str, figures_dir: Path) -> Section:
     """The hard-reacher table (the paper's "Average Success Rate %" table), its bars and PPO curves."""
     title = "Reinforcement learning with latent-distance rewards (hard reacher)"
@@ -310,7 +334,7 @@ def rl_table_section(results: str, figures_dir: Path) -> Section:
     parts = [f"![RL table and PPO curves]({figure.name})", "",
              "Success within 0.05 m on held-out test tasks of the hard layout (`reacher3_hard_fg` / `_vg`); the "
              "encoders were trained on reacher VOVG demonstrations and are frozen. The curves are the share of "
-             "training episodes ending at the goal in each collected batch.", "",
+             "training episodes ending at the goal in each collected batch." + _imitation_row_note(cells), "",
              rl_table.markdown_table(cells, summary["budget"]).rstrip()]
     def done(column: str, row: str) -> dict[str, Any] | None:
         cell = cells.get(column, {}).get(row)

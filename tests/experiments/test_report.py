@@ -36,7 +36,7 @@ def test_report_from_the_tiny_runs(experiment_runs, tmp_path):
     for name in ("data_efficiency", "data_efficiency_equal_updates", "planning_steps", "latent_map", "rl_table"):
         assert json.loads((tmp_path / "report" / f"{name}.json").read_text())
     claims = _claims(readme)
-    assert f"{report.DATA_EFFICIENCY_CLAIMS[0]} (at the main job's 6,300 updates)" in claims
+    assert f"{report.DATA_EFFICIENCY_CLAIMS[0]} (at 6,300 updates each)" in claims
     assert len(claims) == 7 and set(claims.values()) <= {"supported", "partly supported", "not supported", "inconclusive"}
     # the latent-map verdict follows the numbers in the results file
     result = experiment_runs["latent_map"][1]["cells"][0]["result"]
@@ -131,3 +131,16 @@ def test_an_unreadable_results_file_is_named_and_the_previous_report_kept(experi
     with pytest.raises(ConfigError, match=f"^sections.planning_steps.results: {broken}: unreadable results"):
         report.build_report(_report_config(tmp_path / "report", {**paths, "planning_steps": broken}))
     assert path.read_text() == before
+
+
+def test_planning_steps_note_puts_the_papers_reacher_vovg_numbers_where_they_belong():
+    assert report._paper_planning_steps_note("reacher3_vovg").startswith("Rows marked (paper)")
+    note = report._paper_planning_steps_note("point_fovg")
+    assert "only on reacher VOVG" in note and "38.1% with 40 steps" in note and "64.4% with 160 steps" in note
+
+
+def test_imitation_row_note_says_how_many_steps_the_upn_was_trained_with():
+    cells = {"fixed": {"upn_imitation": {"status": "done", "plan_steps": 160, "trained_plan_steps": 8}},
+             "varying": {"upn_imitation": {"status": "missing"}}}
+    assert "plans with 160 steps at test time, on a UPN trained with 8" in report._imitation_row_note(cells)
+    assert report._imitation_row_note({"fixed": {"upn_imitation": {"status": "done", "plan_steps": 160}}}) == ""

@@ -9,12 +9,12 @@ sections:
   data_efficiency:
     _target_: upn_trl.report.data_efficiency_section
     results: outputs/experiments/data_efficiency/results.json
-  data_efficiency_equal_updates:   # one column of it at the main job's budget (6,300 updates for every method)
+  data_efficiency_equal_updates:   # one column of it at 6,300 updates for every method
     _target_: upn_trl.report.data_efficiency_section
     results: outputs/experiments/data_efficiency_equal_updates/results.json
-    title: "Imitation at the main job's budget: 6,300 updates, 3,000 demos"
+    title: "Imitation at equal updates: 6,300 each, 3,000 demos"
     figure: data_efficiency_equal_updates.png
-    condition: at the main job's 6,300 updates
+    condition: at 6,300 updates each
     command: python -m upn_trl.experiments.data_efficiency --config-name experiments/data_efficiency_equal_updates
     growth_claim: false
   planning_steps:

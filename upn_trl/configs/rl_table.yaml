@@ -19,7 +19,7 @@ encoders:                       # the command that makes each reward's encoder c
   ril: python -m upn_trl.train --config-name upn_reacher_vovg model=ril name=ril_reacher_vovg
   ail: python -m upn_trl.train --config-name upn_reacher_vovg model=ail name=ail_reacher_vovg
   vae: python -m upn_trl.train --config-name upn_reacher_vovg model=vae name=vae_reacher_vovg
-imitation:                      # UPN imitation by MPC with 160 planning steps
+imitation:                      # UPN imitation by MPC with 160 planning steps at test time, on the upn encoder's run (trained with its config's planner.optim_steps, 8; the paper's 40: add planner.optim_steps=40 to encoders.upn)
   checkpoint: outputs/upn_reacher_vovg-s0/checkpoints/best
   plan_steps: 160
   episodes: 200
