@@ -16,11 +16,10 @@ defaults:
 
 name: upn_point
 
-# Deviations from the paper that make the most of a short CPU run (each measured on this job at
-# 4,500 updates, one thread: 28% success without them; see README), with the trainer=cpu
-# settings. The *_paper configs undo them.
+# Departures from the paper that make the most of a short CPU run, with the trainer=cpu settings
+# (each measured on this job: see the README). The *_paper configs undo them.
 planner:
-  init_scale: 0.0               # plans start at zero actions, not U(-1, 1): less noise for the network to cancel (+0-8 pts)
+  init_scale: 0.0               # plans start at zero actions, not U(-1, 1): less noise for the network to cancel
 seed: 0
 out_dir: outputs/${name}-s${seed}       # checkpoints, logs, eval results; rerun with the same folder to resume
 

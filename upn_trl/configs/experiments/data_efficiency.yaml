@@ -9,9 +9,9 @@
 # CPU job the per-update times rose to 0.21 / 0.11 / 0.08 s). 2,000 updates per cell -> about
 # 10 minutes per (task, size) for the three methods, x 3 sizes x 2 tasks = about 60 minutes, plus
 # under a minute of demo collection. More seeds: seeds=[0,1,2] adds an hour per seed and reruns
-# nothing. (The main job trains UPN 6,300 updates for 79% on point_fovg; at 2,000 updates it is at
-# 0-2% while RIL reaches 19-49% and AIL 19-32%: these runs rank the methods early in training.
-# experiments/data_efficiency_equal_updates.yaml is one column of this grid at the main job's budget.)
+# nothing. UPN needs several thousand updates before its plans are usable (the README's main job
+# trains 9,000), so at 2,000 updates a cell ranks the methods early in training;
+# experiments/data_efficiency_equal_updates.yaml is one column of this grid at a larger budget.)
 # Values under train / task_train / method_train are merged into the cells' training configs;
 # a key the default does not list needs Hydra's '+', e.g. +train.trainer.batch_size=32.
 name: data_efficiency
@@ -44,7 +44,7 @@ task_train: {}           # task -> more of the same for that task's cells only
 method_train:            # method -> more of the same for that method's cells only (merged last)
   upn:
     trainer:
-      curriculum_updates: 500   # Poisson-short horizons for the first quarter (the main job: 1,000 of 6,300)
+      curriculum_updates: 500   # Poisson-short horizons for the first quarter of the cell's updates
   ail:
     trainer:
       curriculum_updates: 500   # AIL takes UPN's curriculum (the paper); RIL keeps model=ril's uniform sampling

@@ -2,9 +2,9 @@
 # python -m upn_trl.experiments.data_efficiency --config-name experiments/data_efficiency_equal_updates
 #
 # The default data-efficiency grid gives every method 2,000 updates, enough for RIL and AIL to reach
-# most of what they reach but not for UPN: the main job's UPN needs about 6,300 (0-2% at 2,000,
-# 79% at 6,300). This is one column of the grid at the main job's budget: point_fovg, 3,000 demos,
-# 6,300 updates each, UPN with the main job's curriculum. About 17 min (UPN) + 2 x 8 min (RIL, AIL)
+# most of what they reach but not for UPN, which needs several thousand more. This is one column of
+# the grid at 6,300 updates (the main job's budget when report/ was measured; it trains 9,000 now):
+# point_fovg, 3,000 demos, UPN with the main job's curriculum. About 17 min (UPN) + 2 x 8 min (RIL, AIL)
 # on one core; the methods can run as separate processes into the same out_dir (methods=[upn] and
 # methods=[ril,ail]), and a last rerun with all three (every cell skipped) writes results.json.
 defaults:
@@ -20,7 +20,7 @@ num_demos:
   reacher3_vovg: [3000]
 train:
   trainer:
-    total_updates: 6300        # the main job's (configs/trainer/cpu.yaml)
+    total_updates: 6300        # equal for every method
     val_every: 250
   data:
     num_val_demos: 100

@@ -1,16 +1,15 @@
-# Sized to finish the README's main job in under 15 minutes on a 2-core CPU. Measured on that job
-# (point_fovg, 4,500 updates, one thread, success within 0.05 m on 200 test tasks): the paper's
-# recipe with plans starting at zero (upn_point.yaml) 28%; + first_action_weight 4 36%; + hold_fraction 0.3 44%; + ema_decay
-# 0.995 53% (lr cosine decay instead: 7%; batch 32 or 128 at equal time: worse).
+# Sized to finish the README's main job (collection, training, evaluation) in under 15 minutes on a
+# 2-core CPU. Each value that departs from the paper (configs/trainer/paper.yaml) is listed, with
+# its measured effect, in the README's "departures" paragraph.
 batch_size: 64
 lr: 3.0e-4                     # the paper's; 5e-4 diverged once here
-lr_schedule: constant          # constant (the paper's) | cosine (to final_lr_ratio * lr at total_updates): cosine gave 7% vs 28% here (progress is optimisation-limited)
+lr_schedule: constant          # constant (the paper's) | cosine (to final_lr_ratio * lr at total_updates)
 warmup_updates: 0              # linear warm-up of the learning rate
 final_lr_ratio: 0.0
 first_action_weight: 4.0       # the executed action weighs 4x in the imitation mean (loss/imitation.yaml reads it)
 ema_decay: 0.995               # moving average of the weights (validated, kept, evaluated); null: off (the paper's)
 max_grad_norm: 1.0            # outer gradient-norm clip; without it a prototype diverged (DESIGN.md)
-total_updates: 6300            # about 11.5 min at 2 threads; success is still rising at the end
+total_updates: 9000            # what fits the main job's 15 minutes at 2 threads; the validation loss is still falling at the end
 val_every: 250                # validate on held-out demos and keep the best checkpoint
 val_batches: 4
 curriculum_updates: 1000      # Poisson-skewed short horizons for these updates, then uniform
@@ -20,4 +19,4 @@ hold_fraction: 0.3            # of those, the share starting after the demo's en
 log_every: 25
 checkpoint_every_s: 300        # 'latest' also written this often between validations (seconds)
 max_skipped_updates: 20       # consecutive non-finite updates (skipped, no optimiser step) before the run stops
-num_threads: 2                # 1.4x the updates/s of one thread on 2 idle cores (110 vs 157 ms); with another busy process on the machine, 2 threads ran about 1.2x slower than 1
+num_threads: 2                # torch intra-op threads: one per core of an idle 2-core machine (with another busy process on it, use 1)
