@@ -20,7 +20,7 @@ def experiment_runs(tmp_path_factory):
                           "num_demos.point_fovg=[16]", "episodes=2")
     runs["data_efficiency"] = (cfg, data_efficiency.run(cfg))
     cfg = tiny_experiment("planning_steps", root / "planning_steps", "task=point_fovg", "train_config=upn_point",
-                          "num_demos=[16]", "test_plan_steps=[1,3]", "episodes=2")
+                          "num_demos=[16]", "seeds=[0]", "test_plan_steps=[1,3]", "episodes=2")
     runs["planning_steps"] = (cfg, planning_steps.run(cfg))
     checkpoint = root / "planning_steps" / "runs" / "point_fovg" / "n16-s0" / "checkpoints" / "best"
     cfg = tiny_experiment("latent_map", root / "latent_map", f"checkpoints=[{checkpoint}]", "num_poses=8")

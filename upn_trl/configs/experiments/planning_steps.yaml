@@ -1,29 +1,28 @@
 # @package _global_
 # python -m upn_trl.experiments.planning_steps           (the paper's sizes: --config-name experiments/planning_steps_paper)
 #
-# Success vs test-time planning steps for a UPN trained with 40 planning updates, at two dataset
-# sizes. Sized for a 2-core CPU, small: about 40 minutes on one idle core. Measured here (process
-# CPU time, reacher3_fovg, 84 px, batch 64, plan horizon 24): 0.8 s per update with 40 planning
-# steps -> 1,200 updates about 16 minutes per dataset size; the evaluation sweep on 100 test tasks
-# about 2.5 minutes per size (7 s per 20 tasks at 40 steps); 4,000 reacher demos about 2 minutes.
-# That is far from the paper's 1e6 updates: success rates may stay near 0, so the report also
-# compares the final distance to the goal.
+# Success vs test-time planning steps for a UPN trained with 40 planning updates (the paper's
+# training value; the main job trains with 8). Sized for a 2-core CPU, on the task where a CPU
+# budget learns (point FOVG): 3,000 updates per seed at 40 planning steps, then the sweep on 100
+# test tasks. Each seed is one process on one core; two seeds run side by side as two processes
+# into the same out_dir (seeds=[0] and seeds=[1]), and a last rerun with both (every cell
+# skipped) writes results.json. The reacher: task=reacher3_fovg train_config=upn_reacher.
 name: planning_steps
 out_dir: outputs/experiments/${name}
 seed: 0                  # the test tasks every evaluation meets
 num_threads: 1
-task: reacher3_fovg      # the paper's figure is on reacher VOVG (planning_steps_paper); FOVG is the one a CPU budget can learn
-train_config: upn_reacher
-num_demos: [1000, 3000]
-seeds: [0]
+task: point_fovg         # the paper's figure is on reacher VOVG (planning_steps_paper)
+train_config: upn_point
+num_demos: [3000]
+seeds: [0, 1]
 test_plan_steps: [10, 20, 40, 80, 160]
 episodes: 100
 train:                   # merged into each training config
   planner:
     optim_steps: 40      # the paper's training value (the prototype trained with 5 gained nothing from more)
   trainer:
-    total_updates: 1200
-    val_every: 200
+    total_updates: 3000
+    val_every: 250
   data:
     num_val_demos: 100
   eval:
