@@ -4,3 +4,7 @@ defaults:
   - override env: point_vovg
   - _self_
 name: upn_point_vovg
+trainer:
+  total_updates: 12000        # what fits 20 minutes at 2 threads, with the larger dataset's collection
+data:
+  num_demos: 20000            # the paper's VOVG dataset (collected in about 2 minutes): with 3,000 layouts the validation loss rose after 3,500 updates
