@@ -6,7 +6,7 @@ import math
 import pytest
 from omegaconf import OmegaConf
 
-from upn_trl.train import learning_rate
+from upn_trl.training import learning_rate
 
 
 def _trainer(**kw):

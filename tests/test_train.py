@@ -125,7 +125,7 @@ def test_a_chosen_planner_takes_the_checkpoint_s_values_for_the_keys_it_leaves_n
 
 def test_weight_average_is_an_ema_with_a_short_start():
     from upn_trl.modules import UPN, GDPPlannerModule
-    from upn_trl.train import WeightAverage
+    from upn_trl.training import WeightAverage
 
     torch.manual_seed(0)
     planner = GDPPlannerModule(UPN(image_size=48, joint_state_dim=4, action_dim=2), planning_horizon=3, optim_steps=1)

@@ -39,7 +39,6 @@ Reliability:
 
 from __future__ import annotations
 
-import copy
 import json
 import math
 import time
@@ -49,29 +48,37 @@ from typing import Any
 import torch
 from hydra.utils import instantiate
 from omegaconf import DictConfig, OmegaConf
-from tensordict import TensorDictBase
 from tensordict.nn import TensorDictModuleBase
-from torchrl.modules.planners import MPCPlannerBase
 from torchrl.record.loggers import Logger
 from tqdm.auto import tqdm
 
-from upn_trl.builders import build_policy, model_name, trained_module, uses_planner
+from upn_trl.builders import build_policy, model_name, uses_planner
 from upn_trl.checkpoint import (
-    CheckpointMismatchError,
     load_metadata,
     load_policy,
     load_progress,
     recover_checkpoint,
     save_checkpoint,
 )
-from upn_trl.cli import RunStoppedError, entry_point
-from upn_trl.config_checks import first_difference, validate_train_config
+from upn_trl.cli import entry_point
+from upn_trl.config_checks import validate_train_config
 from upn_trl.data import DemoSampler, ensure_dataset
 from upn_trl.envs import get_task
 from upn_trl.evaluate import evaluate
 from upn_trl.io import write_json
 from upn_trl.loggers import log_rollout_gif, open_run_logger
 from upn_trl.runtime import configure_cpu
+from upn_trl.training import (
+    TrainingDivergedError,
+    WeightAverage,
+    check_resumable,
+    learning_rate,
+    total_loss,
+    update_is_finite,
+    validate,
+    validation_batches,
+    validation_name,
+)
 
 
 def _model_config(cfg: DictConfig) -> dict[str, Any]:
@@ -84,139 +91,6 @@ def _model_config(cfg: DictConfig) -> dict[str, Any]:
         "model": OmegaConf.to_container(cfg.model, resolve=True),
         "planner": OmegaConf.to_container(cfg.planner, resolve=True) if uses_planner(cfg.model) else None,
     }
-
-
-def total_loss(losses: TensorDictBase) -> torch.Tensor:
-    """The quantity minimised: the sum of the loss module's ``loss_*`` entries (TorchRL's convention;
-    UPN, RIL and AIL have one, ``loss_imitation``, returned as it is; the VAE two)."""
-    terms = [value for key, value in losses.items() if str(key).startswith("loss_")]
-    if not terms:
-        raise ValueError(f"the loss module returned no loss_* entry (got {sorted(map(str, losses.keys()))})")
-    return terms[0] if len(terms) == 1 else torch.stack(terms).sum()
-
-
-def validation_score(losses: TensorDictBase) -> torch.Tensor:
-    """What validation compares checkpoints by: the imitation loss where there is one (UPN, RIL,
-    AIL: auxiliary ``loss_*`` terms train the model but do not choose it), else the sum
-    (:func:`total_loss`, the VAE's)."""
-    return losses["loss_imitation"] if "loss_imitation" in losses.keys() else total_loss(losses)
-
-
-def _validation_name(loss_module) -> str:
-    """``val/loss_imitation`` for the imitation losses (UPN, RIL, AIL), ``val/loss`` for a sum."""
-    terms = [key for key in loss_module.out_keys if str(key).startswith("loss_")]
-    return "val/loss_imitation" if "loss_imitation" in terms else f"val/{terms[0]}" if len(terms) == 1 else "val/loss"
-
-
-def _validation_batches(dataset, cfg: DictConfig) -> list:
-    """A fixed set of held-out batches (uniform horizons), the same at every validation."""
-    sampler = DemoSampler(
-        dataset.split("val"),
-        batch_size=cfg.trainer.batch_size,
-        max_horizon=cfg.planner.planning_horizon,
-        image_size=cfg.env.image_size,
-        curriculum_updates=0,
-        poisson_rate=cfg.trainer.poisson_rate,
-        seed=cfg.seed + 1,
-        final_goal_fraction=cfg.trainer.final_goal_fraction,
-        hold_fraction=cfg.trainer.get("hold_fraction", 0.0),
-    )
-    return [sampler.sample(i) for i in range(cfg.trainer.val_batches)]
-
-
-def validate(loss_module, batches, seed: int) -> float:
-    """Mean :func:`validation_score` over the validation batches (the planner still needs
-    gradients inside).
-
-    The planner's random initial plans are drawn from ``seed`` inside a forked RNG, so the score is
-    a function of the weights alone (comparable from one validation to the next, for keeping the
-    best) and the training loop's random stream is left as it was."""
-    with torch.random.fork_rng():
-        torch.manual_seed(seed)
-        losses = [float(validation_score(loss_module(batch)).detach()) for batch in batches]
-    return sum(losses) / len(losses)
-
-
-def learning_rate(trainer_cfg: DictConfig, update: int) -> float:
-    """The learning rate for ``update``: a linear warm-up over ``warmup_updates``, then ``lr`` held
-    (``lr_schedule=constant``, the paper's) or decayed along a half cosine to
-    ``final_lr_ratio * lr`` at ``total_updates`` (``lr_schedule=cosine``).
-
-    A pure function of the update index, like the sampler, so a resumed run continues the schedule
-    with no scheduler state to save (a resume that changes ``total_updates`` stretches the cosine).
-
-    Examples:
-        >>> from omegaconf import OmegaConf
-        >>> t = OmegaConf.create({"lr": 1.0, "lr_schedule": "cosine", "warmup_updates": 10,
-        ...                       "final_lr_ratio": 0.0, "total_updates": 110})
-        >>> [round(learning_rate(t, u), 3) for u in (0, 9, 10, 60, 110)]
-        [0.1, 1.0, 1.0, 0.5, 0.0]
-    """
-    lr = float(trainer_cfg.lr)
-    warmup = int(trainer_cfg.get("warmup_updates", 0))
-    if update < warmup:
-        return lr * (update + 1) / warmup
-    if trainer_cfg.get("lr_schedule", "constant") == "constant":
-        return lr
-    final = lr * float(trainer_cfg.get("final_lr_ratio", 0.0))
-    progress = min(1.0, (update - warmup) / max(1, int(trainer_cfg.total_updates) - warmup))
-    return final + (lr - final) * 0.5 * (1.0 + math.cos(math.pi * progress))
-
-
-class WeightAverage:
-    """An exponential moving average of a policy's trained weights, kept in a second policy of the
-    same config (so it validates, saves and plans like the trained one).
-
-    ``update(k)`` after optimiser step ``k`` applies ``avg <- d avg + (1 - d) w`` with
-    ``d = min(decay, (k + 1) / (k + 10))``: a short memory at first, so the average is not
-    dominated by the random initial weights.
-    """
-
-    def __init__(self, policy, decay: float):
-        self.policy = copy.deepcopy(policy).requires_grad_(False)
-        self.trained_module = trained_module(self.policy)  # what a checkpoint stores of it
-        self.decay = float(decay)
-        self._trained = list(trained_module(policy).parameters())
-        self._averaged = list(self.trained_module.parameters())
-
-    @torch.no_grad()
-    def update(self, step: int) -> None:
-        decay = min(self.decay, (step + 1) / (step + 10))
-        torch._foreach_lerp_(self._averaged, self._trained, 1.0 - decay)
-
-
-class TrainingDivergedError(RunStoppedError):
-    """``trainer.max_skipped_updates`` consecutive updates had a non-finite loss or gradient."""
-
-
-def update_is_finite(losses: TensorDictBase, grad_norm: torch.Tensor) -> bool:
-    """Whether an update may be applied: every entry of the loss module's output (the imitation loss
-    and the planning-loss diagnostics, which a non-finite latent makes non-finite too) and the total
-    gradient norm (``clip_grad_norm_``'s return value, non-finite if any gradient is) are finite.
-
-    One ``torch.isfinite(...).all()`` over a handful of scalars: a single host sync per update.
-
-    Examples:
-        >>> import torch
-        >>> from tensordict import TensorDict
-        >>> update_is_finite(TensorDict({"loss_imitation": torch.tensor(0.5)}), torch.tensor(1.0))
-        True
-        >>> update_is_finite(TensorDict({"loss_imitation": torch.tensor(0.5)}), torch.tensor(float("nan")))
-        False
-    """
-    values = [value.detach().reshape(-1).float() for value in losses.values(include_nested=True, leaves_only=True)]
-    values.append(grad_norm.detach().reshape(-1).float())
-    return bool(torch.isfinite(torch.cat(values)).all())
-
-
-def _check_resumable(path: Path, saved_config: dict[str, Any], model_config: dict[str, Any]) -> None:
-    """A resumed run must build the model the checkpoint holds."""
-    current = json.loads(json.dumps(model_config))  # the checkpoint stores JSON (tuples as lists)
-    difference = first_difference({k: saved_config.get(k) for k in current}, current)
-    if difference:
-        raise CheckpointMismatchError(
-            f"cannot resume from {path}: {difference}; use another out_dir or the checkpoint's config"
-        )
 
 
 def train(cfg: DictConfig) -> dict[str, Any]:
@@ -262,7 +136,7 @@ def _train(cfg: DictConfig) -> tuple[dict[str, Any], Logger]:
         final_goal_fraction=cfg.trainer.final_goal_fraction,
         hold_fraction=cfg.trainer.get("hold_fraction", 0.0),
     )
-    val_batches = _validation_batches(dataset, cfg)
+    val_batches = validation_batches(dataset, cfg)
     model_config = _model_config(cfg)
 
     progress = {"update": 0, "best_val_loss": math.inf, "best_update": -1, "skipped_updates": 0, "skip_streak": 0}
@@ -270,7 +144,7 @@ def _train(cfg: DictConfig) -> tuple[dict[str, Any], Logger]:
     latest = recover_checkpoint(ckpt_dir / "latest")  # finishes a save a kill interrupted
     if latest is not None:
         saved_config, saved_progress = load_metadata(latest)
-        _check_resumable(latest, saved_config, model_config)
+        check_resumable(latest, saved_config, model_config)
         progress.update(saved_progress)
     logger = open_run_logger(cfg, progress["update"])
     if latest is not None:
@@ -279,7 +153,7 @@ def _train(cfg: DictConfig) -> tuple[dict[str, Any], Logger]:
         print(f"resuming from {latest} at update {progress['update']}")
 
     total = cfg.trainer.total_updates
-    val_name = _validation_name(loss_module)
+    val_name = validation_name(loss_module)
     max_skipped = cfg.trainer.max_skipped_updates
     bar = tqdm(range(progress["update"], total), initial=progress["update"], total=total, desc="train", dynamic_ncols=True, mininterval=2.0)
     def save_latest() -> None:
@@ -395,8 +269,8 @@ def train_and_evaluate(cfg: DictConfig, *, baselines: bool = True) -> dict[str, 
             gif_episodes=cfg.eval.gif_episodes,
             policy_name=name,
         )
-        if isinstance(policy, MPCPlannerBase):
-            results["plan_steps"] = policy.optim_steps
+        if getattr(policy, "optim_steps", None) is not None:  # a gradient-descent planner's test-time steps
+            results["plan_steps"] = int(policy.optim_steps)
         if "gif" in results:  # the GIF stays on disk too
             log_rollout_gif(logger, results["gif"], step=summary["updates"])
     logger.close()

@@ -59,7 +59,7 @@ from upn_trl.envs import expert_rollout, make_env, sample_layouts
 from upn_trl.evaluate import save_rollout_gif, write_json
 from upn_trl.loggers import log_rollout_gif, open_run_logger
 from upn_trl.runtime import configure_cpu
-from upn_trl.train import _check_resumable
+from upn_trl.training import check_resumable
 
 #: observation keys of the policy's input
 POLICY_KEYS = ("joint_state", "goal_feature")
@@ -203,7 +203,7 @@ def train_rl(cfg: DictConfig) -> dict[str, Any]:
     latest = recover_checkpoint(ckpt)  # finishes a save a kill interrupted
     if latest is not None:
         saved = load_components(latest, {"config": {}, "progress": {}}, names=["config", "progress"])
-        _check_resumable(latest, saved["config"], run_config)
+        check_resumable(latest, saved["config"], run_config)
         progress.update(saved["progress"])
     logger = open_run_logger(cfg, progress["frames"])
     if latest is not None:

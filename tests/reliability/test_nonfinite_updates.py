@@ -12,7 +12,8 @@ from reliability_support import TINY, compose_train
 from upn_trl.checkpoint import load_metadata, load_planner, load_progress
 from upn_trl.cli import EXIT_RUN_STOPPED, RunStoppedError, _reported
 from upn_trl.data import DemoSampler
-from upn_trl.train import TrainingDivergedError, train, update_is_finite
+from upn_trl.train import train
+from upn_trl.training import TrainingDivergedError, update_is_finite
 
 NAN = float("nan")
 
