@@ -47,7 +47,7 @@ def extra_section(results: str, figures_dir: Path):
     whose verdict is computed from the file's ``success_rate``."""
     import json
 
-    from upn_trl.report import Claim, Section
+    from upn_trl.experiments.verdicts import Claim, Section
 
     value = json.loads(Path(results).read_text())["success_rate"]
     verdict = "supported" if value > 0.5 else "not supported"

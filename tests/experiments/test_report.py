@@ -7,6 +7,7 @@ from pathlib import Path
 import pytest
 
 from upn_trl import report
+from upn_trl.experiments import data_efficiency, latent_map, planning_steps, rl_table, verdicts
 from upn_trl.config_checks import ConfigError
 from upn_trl.experiments.grid import compose_config
 
@@ -36,12 +37,12 @@ def test_report_from_the_tiny_runs(experiment_runs, tmp_path):
     for name in ("data_efficiency", "data_efficiency_equal_updates", "planning_steps", "latent_map", "rl_table"):
         assert json.loads((tmp_path / "report" / f"{name}.json").read_text())
     claims = _claims(readme)
-    assert f"{report.DATA_EFFICIENCY_CLAIMS[0]} (at 6,300 updates each)" in claims
+    assert f"{data_efficiency.DATA_EFFICIENCY_CLAIMS[0]} (at 6,300 updates each)" in claims
     assert len(claims) == 7 and set(claims.values()) <= {"supported", "partly supported", "not supported", "inconclusive"}
     # the latent-map verdict follows the numbers in the results file
     result = experiment_runs["latent_map"][1]["cells"][0]["result"]
     obstacle_aware = result["spearman_latent_vs_path"] > max(result["spearman_latent_vs_euclidean"], 0)
-    assert claims[report.LATENT_MAP_CLAIM] == ("supported" if obstacle_aware else "not supported")
+    assert claims[latent_map.LATENT_MAP_CLAIM] == ("supported" if obstacle_aware else "not supported")
     assert "| demos | UPN | RIL |" in readme and "| 16 |" in readme
 
 
@@ -58,18 +59,18 @@ def test_rl_verdicts_are_computed_from_the_cells(experiment_runs, tmp_path):
     paths["rl_table"].write_text(json.dumps(results))
     readme = report.build_report(_report_config(tmp_path / "report", paths)).read_text()
     claims = _claims(readme)
-    assert claims[report.RL_TABLE_CLAIMS[0]] == "supported" and claims[report.RL_TABLE_CLAIMS[1]] == "supported"
+    assert claims[rl_table.RL_TABLE_CLAIMS[0]] == "supported" and claims[rl_table.RL_TABLE_CLAIMS[1]] == "supported"
     assert "| UPN-RL | 70.00% | 69.84% | 70.00% | 71.12% |" in readme and "| RIL-RL | 10.00% | 0% |" in readme
     assert "| UPN-160 Imitation | missing |" in readme and "| UPN-RL | " in readme.split("Mean final distance")[1]
     cells["fixed"]["upn"]["success_rate"] = 0.05  # below RIL-RL in one column: only partly
     paths["rl_table"].write_text(json.dumps(results))
     readme = report.build_report(_report_config(tmp_path / "report", paths)).read_text()
-    assert _claims(readme)[report.RL_TABLE_CLAIMS[0]] == "partly supported"
+    assert _claims(readme)[rl_table.RL_TABLE_CLAIMS[0]] == "partly supported"
 
 
 def test_differences_within_the_sampling_noise_decide_nothing():
-    assert report.compare(0.02, 0.0, 100, 100) == 0 and report.compare(0.02, 0.0, 10_000, 10_000) == 1
-    assert report.compare(0.3, 0.5, 200, 200) == -1
+    assert verdicts.compare(0.02, 0.0, 100, 100) == 0 and verdicts.compare(0.02, 0.0, 10_000, 10_000) == 1
+    assert verdicts.compare(0.3, 0.5, 200, 200) == -1
 
 
 def _with_success(results_path: Path, out: Path, values: dict[str, float]) -> Path:
@@ -89,7 +90,7 @@ def test_data_efficiency_verdict_is_computed_from_the_numbers(experiment_runs, t
     paths = _results_paths(experiment_runs)
     paths["data_efficiency"] = _with_success(paths["data_efficiency"], tmp_path / "de.json", {"upn": upn, "ril": ril})
     readme = report.build_report(_report_config(tmp_path / "report", paths)).read_text()
-    assert _claims(readme)[report.DATA_EFFICIENCY_CLAIMS[0]] == verdict
+    assert _claims(readme)[data_efficiency.DATA_EFFICIENCY_CLAIMS[0]] == verdict
     assert f"| 16 | {100 * upn:.1f}% | {100 * ril:.1f}% |" in readme
 
 
@@ -104,7 +105,7 @@ def test_planning_steps_verdict_compares_160_with_40_steps(experiment_runs, tmp_
     paths["planning_steps"] = tmp_path / "ps.json"
     paths["planning_steps"].write_text(json.dumps(results))
     readme = report.build_report(_report_config(tmp_path / "report", paths)).read_text()
-    assert _claims(readme)[report.PLANNING_STEPS_CLAIM] == "supported"
+    assert _claims(readme)[planning_steps.PLANNING_STEPS_CLAIM] == "supported"
     assert "16 demos: 38.1% with 40 vs 64.4% with 160 steps" in readme
 
 
@@ -117,7 +118,7 @@ def test_missing_results_say_how_to_make_them_and_other_sections_plug_in(experim
     readme = report.build_report(cfg).read_text()
     assert f"_Not run yet: no `{tmp_path / 'nope.json'}`. Produce it with `python -m upn_trl.experiments.data_efficiency`._" in readme
     claims = _claims(readme)
-    assert claims[report.DATA_EFFICIENCY_CLAIMS[0]] == "not run" and claims["extra claim"] == "supported"
+    assert claims[data_efficiency.DATA_EFFICIENCY_CLAIMS[0]] == "not run" and claims["extra claim"] == "supported"
     assert readme.index("## Planning steps") < readme.index("## Extra results") and "Latent distance" not in readme
     assert json.loads((tmp_path / "report" / "rl.json").read_text()) == {"success_rate": 0.7}
 
@@ -134,13 +135,13 @@ def test_an_unreadable_results_file_is_named_and_the_previous_report_kept(experi
 
 
 def test_planning_steps_note_puts_the_papers_reacher_vovg_numbers_where_they_belong():
-    assert report._paper_planning_steps_note("reacher3_vovg").startswith("Rows marked (paper)")
-    note = report._paper_planning_steps_note("point_fovg")
+    assert planning_steps._paper_planning_steps_note("reacher3_vovg").startswith("Rows marked (paper)")
+    note = planning_steps._paper_planning_steps_note("point_fovg")
     assert "only on reacher VOVG" in note and "38.1% with 40 steps" in note and "64.4% with 160 steps" in note
 
 
 def test_imitation_row_note_says_how_many_steps_the_upn_was_trained_with():
     cells = {"fixed": {"upn_imitation": {"status": "done", "plan_steps": 160, "trained_plan_steps": 8}},
              "varying": {"upn_imitation": {"status": "missing"}}}
-    assert "plans with 160 steps at test time, on a UPN trained with 8" in report._imitation_row_note(cells)
-    assert report._imitation_row_note({"fixed": {"upn_imitation": {"status": "done", "plan_steps": 160}}}) == ""
+    assert "plans with 160 steps at test time, on a UPN trained with 8" in rl_table._imitation_row_note(cells)
+    assert rl_table._imitation_row_note({"fixed": {"upn_imitation": {"status": "done", "plan_steps": 160}}}) == ""

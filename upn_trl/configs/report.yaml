@@ -1,5 +1,6 @@
 # python -m upn_trl.report                      -> report/README.md and its PNGs
-# Each section: a function (results: str, figures_dir: Path) -> upn_trl.report.Section, in this order.
+# Each section: a function (results: str, figures_dir: Path) -> upn_trl.experiments.verdicts.Section, in this order
+# (each experiment module has its own report_section).
 # Add one with +sections.<name>={_target_: ..., results: ...}; drop one with ~sections.<name>.
 defaults:
   - override hydra/job_logging: stdout   # no job log file (see hydra: below)
@@ -7,10 +8,10 @@ defaults:
 out_dir: report
 sections:
   data_efficiency:
-    _target_: upn_trl.report.data_efficiency_section
+    _target_: upn_trl.experiments.data_efficiency.report_section
     results: outputs/experiments/data_efficiency/results.json
   data_efficiency_equal_updates:   # one column of it at 6,300 updates for every method
-    _target_: upn_trl.report.data_efficiency_section
+    _target_: upn_trl.experiments.data_efficiency.report_section
     results: outputs/experiments/data_efficiency_equal_updates/results.json
     title: "Imitation at equal updates: 6,300 each, 3,000 demos"
     figure: data_efficiency_equal_updates.png
@@ -18,13 +19,13 @@ sections:
     command: python -m upn_trl.experiments.data_efficiency --config-name experiments/data_efficiency_equal_updates
     growth_claim: false
   planning_steps:
-    _target_: upn_trl.report.planning_steps_section
+    _target_: upn_trl.experiments.planning_steps.report_section
     results: outputs/experiments/planning_steps/results.json
   latent_map:
-    _target_: upn_trl.report.latent_map_section
+    _target_: upn_trl.experiments.latent_map.report_section
     results: outputs/experiments/latent_map/results.json
   rl_table:
-    _target_: upn_trl.report.rl_table_section
+    _target_: upn_trl.experiments.rl_table.report_section
     results: outputs/rl_table-s0/results.json      # python -m upn_trl.experiments.rl_table (seed 0)
 
 # No run folder (the report goes to out_dir): no .hydra/ record and no job log file in the working

@@ -32,6 +32,7 @@ from upn_trl.evaluate import reference_results
 from upn_trl.experiments.grid import Cell, compose_config, merge_into, print_outcome, run_experiment
 from upn_trl.experiments.plots import save_figure
 from upn_trl.train import train_and_evaluate
+from upn_trl.experiments.verdicts import Claim, PAPER, Section, compare, format_spread, load_results, md_table, not_run, pct, tally
 
 #: The paper's panel order (Figure "Success on test tasks as a function of the dataset size").
 PAPER_PANELS = ("point_vovg", "reacher3_vovg", "point_fovg", "reacher3_fovg")
@@ -174,6 +175,72 @@ def run(cfg: DictConfig) -> dict[str, Any]:
     validate_data_efficiency_config(cfg)
     return run_experiment(cfg, "data_efficiency", build_cells(cfg), summarize,
                           lambda results, out: {"data_efficiency": plot(results["summary"], out / "data_efficiency.png")})
+
+
+
+DATA_EFFICIENCY_CLAIMS = (
+    "UPN outperforms RIL and AIL at every dataset size, in every setting",
+    "AIL improves with more demonstrations",
+)
+
+
+def report_section(results: str, figures_dir: Path, title: str = "Imitation: success vs number of demonstrations",
+                            figure: str = "data_efficiency.png", condition: str | None = None,
+                            command: str = "python -m upn_trl.experiments.data_efficiency",
+                            growth_claim: bool = True) -> Section:
+    """Success vs number of demonstrations (the paper's four-panel figure). Another run of the
+    experiment (e.g. ``experiments/data_efficiency_equal_updates``) is one more section with its
+    own ``title``, ``figure`` file name and ``condition``, which its claims' text ends with
+    (``growth_claim=False``: a run with one dataset size, which says nothing about AIL's growth)."""
+    claim_texts = [text if condition is None else f"{text} ({condition})" for text in DATA_EFFICIENCY_CLAIMS]
+    claim_texts = claim_texts if growth_claim else claim_texts[:1]
+    loaded = load_results(results)
+    if loaded is None:
+        return not_run(title, command, results, claim_texts)
+    summary = loaded["summary"]
+    figure = plot(summary, Path(figures_dir) / figure)
+    parts = [f"![success vs demonstrations]({figure.name})", "",
+             "Success within 0.05 m on held-out test tasks (mean over seeds; ± std, range). The paper gives "
+             "these curves as a figure only; the one number its text states is the expert's on reacher VOVG."]
+    upn_vs_best: list[int] = []
+    ail_growth: list[int] = []
+    examples = []
+    for task in [t for t in PAPER_PANELS if t in summary["tasks"]] + \
+            [t for t in summary["tasks"] if t not in PAPER_PANELS]:
+        entry = summary["tasks"][task]
+        episodes = entry.get("episodes")
+        methods = [m for m in ("upn", "ail", "ril") if m in entry["methods"]] + \
+                  [m for m in entry["methods"] if m not in ("upn", "ail", "ril")]
+        sizes = sorted({p["num_demos"] for m in methods for p in entry["methods"][m]})
+        by = {m: {p["num_demos"]: p["success_rate"] for p in entry["methods"][m]} for m in methods}
+        rows = []
+        for n in sizes:
+            rows.append([str(n)] + [format_spread(by[m][n]) if n in by[m] else "—" for m in methods])
+            if "upn" in by and n in by["upn"] and any(n in by[m] for m in methods if m != "upn"):
+                upn = by["upn"][n]
+                best = max((by[m][n] for m in methods if m != "upn" and n in by[m]), key=lambda e: e["mean"])
+                trials = (episodes * upn["n"] if episodes else None, episodes * best["n"] if episodes else None)
+                upn_vs_best.append(compare(upn["mean"], best["mean"], *trials))
+                examples.append(f"{task} n={n}: UPN {pct(upn['mean'])} vs best baseline {pct(best['mean'])}")
+        paper_expert = PAPER.get(task, {}).get("expert")
+        references = ", ".join(f"{name} {pct(entry[name]['success_rate'])}" for name in ("expert", "greedy", "random")
+                               if name in entry)
+        if paper_expert is not None:
+            references += f"; paper's expert {pct(paper_expert)}"
+        parts += ["", f"**{TITLES.get(task, task)}** ({references}; {episodes} test tasks per cell)", "",
+                  md_table(["demos", *[m.upper() for m in methods]], rows)]
+        if "ail" in by and len(by["ail"]) > 1:
+            first, last = by["ail"][min(by["ail"])], by["ail"][max(by["ail"])]
+            ail_growth.append(compare(last["mean"], first["mean"], episodes and episodes * last["n"],
+                                      episodes and episodes * first["n"]))
+    verdict_1, counts_1 = tally(upn_vs_best)
+    verdict_2, counts_2 = tally(ail_growth)
+    claims = [Claim(claim_texts[0], verdict_1,
+                    f"UPN vs the better baseline at each (setting, size): {counts_1}"
+                    + (f" ({'; '.join(examples[:4])})" if examples else ""))]
+    if growth_claim:
+        claims.append(Claim(claim_texts[1], verdict_2, f"AIL at its largest vs smallest size, per setting: {counts_2}"))
+    return Section(title, "\n".join(parts), claims, summary)
 
 
 @entry_point("experiments/data_efficiency")

@@ -42,6 +42,7 @@ from upn_trl.experiments.data_efficiency import TITLES
 from upn_trl.experiments.grid import Cell, print_outcome, run_experiment
 from upn_trl.experiments.plots import save_figure
 from upn_trl.modules.planners.gdp import planning_loss
+from upn_trl.experiments.verdicts import Claim, Section, load_results, md_table, not_run, verdict_of
 
 
 def _component_of(spec, layout: dict[str, np.ndarray]):
@@ -214,6 +215,39 @@ def run(cfg: DictConfig) -> dict[str, Any]:
     validate_latent_map_config(cfg)
     return run_experiment(cfg, "latent_map", build_cells(cfg), summarize,
                           functools.partial(plots, seed=int(cfg.seed), layout_index=int(cfg.layout_index)))
+
+
+
+LATENT_MAP_CLAIM = "The learned latent distance is obstacle-aware"
+
+
+def report_section(results: str, figures_dir: Path) -> Section:
+    """The latent distance on the arena (the paper's latent-space visualisation), per robot."""
+    title = "Latent distance on the arena"
+    loaded = load_results(results)
+    if loaded is None:
+        return not_run(title, "python -m upn_trl.experiments.latent_map checkpoints=[...]", results, [LATENT_MAP_CLAIM])
+    summary = loaded["summary"]
+    parts = ["Latent distance from the starred initial pose to random final poses, colour-mapped at each final "
+             "end-effector position (lighter: larger), beside the Euclidean distance and the length of the "
+             "shortest collision-free path. An obstacle-aware latent distance ranks the poses like the path length "
+             "(a positive Spearman rank correlation) more than like the Euclidean distance; the claim is counted "
+             "as supported for a robot when ρ(latent, path) > max(ρ(latent, Euclidean), 0)."]
+    rows, hits, notes = [], 0, []
+    for record in loaded["cells"]:
+        result = record["result"]
+        task = result["task"]
+        image = background(task, result, int(record["cell"]["seed"]), int(record["cell"]["layout_index"]))
+        figure = plot(result, image, Path(figures_dir) / f"latent_map_{task}.png")
+        parts += ["", f"![latent map {task}]({figure.name})"]
+        path_rho, euclid_rho = result["spearman_latent_vs_path"], result["spearman_latent_vs_euclidean"]
+        rows.append([TITLES.get(task, task), str(len(result["latent_distance"])), f"{path_rho:.2f}",
+                     f"{euclid_rho:.2f}", f"{result['spearman_path_vs_euclidean']:.2f}"])
+        hits += path_rho > max(euclid_rho, 0.0)
+        notes.append(f"{task}: ρ(latent, path) = {path_rho:.2f} vs ρ(latent, Euclidean) = {euclid_rho:.2f}")
+    parts += ["", md_table(["robot", "poses", "ρ(latent, path length)", "ρ(latent, Euclidean)", "ρ(path, Euclidean)"], rows)]
+    claim = Claim(LATENT_MAP_CLAIM, verdict_of(hits, len(rows)), "; ".join(notes) or "no checkpoints")
+    return Section(title, "\n".join(parts), [claim], summary)
 
 
 @entry_point("experiments/latent_map")

@@ -26,6 +26,7 @@ from upn_trl.experiments.data_efficiency import TITLES, expert_cell, spread
 from upn_trl.experiments.grid import Cell, compose_config, merge_into, print_outcome, run_experiment
 from upn_trl.experiments.plots import save_figure
 from upn_trl.train import train
+from upn_trl.experiments.verdicts import Claim, PAPER, Section, compare, format_spread, load_results, md_table, not_run, pct, tally
 
 
 def cell_train_config(cfg: DictConfig, num_demos: int, seed: int, run_id: str) -> DictConfig:
@@ -170,6 +171,66 @@ def run(cfg: DictConfig) -> dict[str, Any]:
     validate_planning_steps_config(cfg)
     return run_experiment(cfg, "planning_steps", build_cells(cfg), summarize,
                           lambda results, out: {"planning_steps": plot(results["summary"], out / "planning_steps.png")})
+
+
+
+def _paper_planning_steps_note(task: str | None) -> str:
+    """Where the paper's planning-steps numbers are: rows of the table when this run is on the
+    paper's task, else a sentence (they are not comparable with another task's rows)."""
+    if PAPER.get(task, {}).get("upn_plan_steps"):
+        return "Rows marked (paper) are the paper's numbers for this task."
+    parts = [f"{n:,} demos: {', '.join(f'{pct(v)} with {k} steps' for k, v in sorted(values.items()))}"
+             for task_name, entry in PAPER.items() for n, values in sorted(entry.get("upn_plan_steps", {}).items())]
+    return ("The paper reports this only on reacher VOVG (" + "; ".join(parts) + "), a different task, so it has no row here."
+            if parts else "")
+
+
+PLANNING_STEPS_CLAIM = "More planning steps at test time help: 160 steps beat 40 (for a UPN trained with 40)"
+
+
+def report_section(results: str, figures_dir: Path) -> Section:
+    """Success vs test-time planning steps (the paper's planning-steps figure, both panels)."""
+    title = "Planning steps at test time"
+    loaded = load_results(results)
+    if loaded is None:
+        return not_run(title, "python -m upn_trl.experiments.planning_steps", results, [PLANNING_STEPS_CLAIM])
+    summary = loaded["summary"]
+    figure = plot(summary, Path(figures_dir) / "planning_steps.png")
+    task = summary.get("task")
+    steps = sorted({p["plan_steps"] for e in summary["sizes"] for p in e["points"]})
+    rows = []
+    for entry in summary["sizes"]:
+        points = {p["plan_steps"]: p for p in entry["points"]}
+        rows.append([str(entry["num_demos"])] + [
+            f"{format_spread(points[s]['success_rate'])} ({points[s]['final_distance']['mean']:.3f} m)" if s in points else "—"
+            for s in steps])
+    paper = PAPER.get(task, {}).get("upn_plan_steps", {})
+    for n, values in sorted(paper.items()):
+        rows.append([f"{n} (paper)"] + [pct(values.get(s)) if s in values else "" for s in steps])
+    parts = [f"![success vs planning steps]({figure.name})", "",
+             f"{TITLES.get(task, task)}, UPN trained with {summary.get('train_plan_steps')} planning "
+             f"updates; success on held-out test tasks (mean final distance in brackets) for each number of "
+             f"planning updates at test time. Expert: {pct(summary.get('expert', {}).get('success_rate'))}"
+             + (f" (paper: {pct(PAPER[task]['expert'])})" if "expert" in PAPER.get(task, {}) else "")
+             + ". " + _paper_planning_steps_note(task), "",
+             md_table(["demos", *[f"{s} steps" for s in steps]], rows)]
+    pair = comparison_steps(summary)
+    if pair is None:
+        claim = Claim(PLANNING_STEPS_CLAIM, "inconclusive", "fewer than two planning-step values were swept")
+    else:
+        low, high = pair
+        episodes = summary.get("episodes")
+        outcomes, notes = [], []
+        for entry in summary["sizes"]:
+            points = {p["plan_steps"]: p for p in entry["points"]}
+            a, b = points[low]["success_rate"], points[high]["success_rate"]
+            outcomes.append(compare(b["mean"], a["mean"], episodes and episodes * b["n"], episodes and episodes * a["n"]))
+            notes.append(f"{entry['num_demos']} demos: {pct(a['mean'])} with {low} vs {pct(b['mean'])} with {high} steps "
+                         f"(final distance {points[low]['final_distance']['mean']:.3f} vs "
+                         f"{points[high]['final_distance']['mean']:.3f} m)")
+        verdict, counts = tally(outcomes)
+        claim = Claim(PLANNING_STEPS_CLAIM, verdict, f"{counts}: " + "; ".join(notes))
+    return Section(title, "\n".join(parts), [claim], summary)
 
 
 @entry_point("experiments/planning_steps")

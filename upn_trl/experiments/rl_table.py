@@ -32,6 +32,7 @@ from upn_trl.experiments.grid import compose_config
 from upn_trl.experiments.plots import save_figure
 from upn_trl.runtime import configure_cpu
 from upn_trl.train_rl import train_rl
+from upn_trl.experiments.verdicts import Claim, Section, compare, load_results, md_table, not_run, pct, tally
 
 #: rows in the paper's order: (row key, label, paper's fixed %, paper's varying %)
 PAPER_ROWS = (
@@ -196,6 +197,75 @@ def run_table(cfg: DictConfig) -> dict[str, Any]:
     plot(cells, out_dir / "rl_table.png")
     print(table)
     return summary
+
+
+
+RL_TABLE_CLAIMS = (
+    "PPO on the UPN latent distance beats PPO on RIL, AIL and VAE features, for fixed and varying goals",
+    "UPN-RL solves the hard layout more often than the expert and than UPN imitation",
+)
+
+
+def _imitation_row_note(cells: dict[str, Any]) -> str:
+    """What the "UPN-160 Imitation" row evaluated: how many planning steps the UPN was trained with
+    (the paper's 40, or fewer) and how many it planned with at test time."""
+    trained = {c.get("trained_plan_steps") for column in cells.values() for row, c in column.items()
+               if row == "upn_imitation" and c.get("status") == "done"} - {None}
+    if not trained:
+        return ""
+    tested = {c.get("plan_steps") for column in cells.values() for row, c in column.items()
+              if row == "upn_imitation" and c.get("status") == "done"}
+    return (f" The UPN imitation row plans with {', '.join(map(str, sorted(tested)))} steps at test time, on a UPN "
+            f"trained with {', '.join(map(str, sorted(trained)))} (the paper trains with 40).")
+
+
+def report_section(results: str, figures_dir: Path) -> Section:
+    """The hard-reacher table (the paper's "Average Success Rate %" table), its bars and PPO curves."""
+    title = "Reinforcement learning with latent-distance rewards (hard reacher)"
+    loaded = load_results(results)
+    if loaded is None:
+        return not_run(title, "python -m upn_trl.experiments.rl_table", results, list(RL_TABLE_CLAIMS))
+    summary = loaded["summary"]
+    cells = summary["cells"]
+    figure = plot(cells, Path(figures_dir) / "rl_table.png")
+    parts = [f"![RL table and PPO curves]({figure.name})", "",
+             "Success within 0.05 m on held-out test tasks of the hard layout (`reacher3_hard_fg` / `_vg`); the "
+             "encoders were trained on reacher VOVG demonstrations and are frozen. The curves are the share of "
+             "training episodes ending at the goal in each collected batch." + _imitation_row_note(cells), "",
+             markdown_table(cells, summary["budget"]).rstrip()]
+    def done(column: str, row: str) -> dict[str, Any] | None:
+        cell = cells.get(column, {}).get(row)
+        return cell if cell and cell.get("status") == "done" else None
+
+    def distance(column: str, row: str) -> float | None:
+        return (done(column, row) or {}).get("final_distance")
+
+    distance_rows = [[label, *[f"{distance(c, row):.3f}" if distance(c, row) is not None else "—" for c in cells]]
+                     for row, label, *_ in PAPER_ROWS if any(distance(c, row) is not None for c in cells)]
+    if distance_rows:  # still informative where success rates are all near 0
+        parts += ["", "Mean final distance to the goal on the same test tasks (m; the paper reports none):", "",
+                  md_table(["Feature space", *[f"{column} goals" for column in cells]], distance_rows)]
+
+    def versus(claim_rows: tuple[str, ...]) -> tuple[list[int], list[str]]:
+        outcomes, notes = [], []
+        for column in cells:
+            upn = done(column, "upn")
+            for row in claim_rows:
+                other = done(column, row)
+                if upn is None or other is None:
+                    continue
+                outcomes.append(compare(upn["success_rate"], other["success_rate"], upn.get("episodes"),
+                                        other.get("episodes")))
+                notes.append(f"{column}: UPN-RL {pct(upn['success_rate'])} vs {row} {pct(other['success_rate'])}")
+        return outcomes, notes
+
+    claims = []
+    for text, rows in zip(RL_TABLE_CLAIMS, (("ril", "ail", "vae"), ("expert", "upn_imitation"))):
+        outcomes, notes = versus(rows)
+        verdict, counts = tally(outcomes)
+        claims.append(Claim(text, verdict if outcomes else "not run",
+                            f"{counts}" + (f" ({'; '.join(notes)})" if notes else "; the cells have not run")))
+    return Section(title, "\n".join(parts), claims, summary)
 
 
 @entry_point("rl_table")
