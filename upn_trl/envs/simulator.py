@@ -30,8 +30,8 @@ def joint_state(spec: TaskSpec, qpos, qvel):
     The point robot: its position and velocity. The reacher: ``(cos q, sin q, dq)`` per hinge, as
     Gymnasium's Reacher observes its joints. The hinges turn without limit, so raw angles wander
     over several turns (|q| up to 7 rad in the demonstrations), and one pose has many values; a
-    privileged state-based policy imitated the reacher expert to 81% success with (cos, sin), 41%
-    with raw angles (README, "Departures").
+    policy cloned from the exact state imitated the reacher expert to 75% success with (cos, sin),
+    36% with raw angles (``python -m upn_trl.experiments.state_bc [angles=raw]``, README).
     """
     if spec.robot == "point":
         parts = (qpos, qvel)
