@@ -109,3 +109,15 @@ def test_set_keys_renames_inputs(name, renames):
         batch.rename_key_(old, new)
         assert new in loss.in_keys
     assert torch.isfinite(_total(loss(batch)))
+
+
+@pytest.mark.parametrize("name", ["ril", "ail", "vae"])
+def test_in_keys_follow_set_keys_through_the_shared_base(name):
+    from upn_trl.objectives.demo_loss import DemoLoss
+
+    loss = _losses()[name]
+    assert isinstance(loss, DemoLoss) and "pixels" in loss.in_keys
+    loss.set_keys(pixels="rgb")
+    assert "rgb" in loss.in_keys and "pixels" not in loss.in_keys
+    with pytest.raises(ValueError, match="not an accepted tensordict key"):
+        loss.set_keys(no_such_key="x")

@@ -7,14 +7,14 @@ from dataclasses import dataclass
 import torch
 from tensordict import TensorDict, TensorDictBase
 from tensordict.utils import NestedKey
-from torchrl.objectives.common import LossModule
 
+from upn_trl.objectives.demo_loss import DemoBatchKeys, DemoLoss, check_pose_weight
 from upn_trl.modules.baselines.ail import AutoregressiveImitationPolicy
 from upn_trl.objectives.auxiliary import pose_loss
 from upn_trl.objectives.imitation import masked_action_mse
 
 
-class AutoregressiveImitationLoss(LossModule):
+class AutoregressiveImitationLoss(DemoLoss):
     """Mean squared error between the AIL's unrolled action sequence and the expert's over the
     valid steps of each sample's horizon: UPN's :class:`~upn_trl.objectives.ImitationLoss` with
     the RNN in place of the planner, trained on the same batches (the same horizon curriculum,
@@ -48,19 +48,11 @@ class AutoregressiveImitationLoss(LossModule):
     """
 
     @dataclass
-    class _AcceptedKeys:
-        """Configurable tensordict keys (change them with :meth:`set_keys`).
+    class _AcceptedKeys(DemoBatchKeys):
+        """Configurable tensordict keys (change them with :meth:`set_keys`): a demonstration
+        batch's (:class:`~upn_trl.objectives.demo_loss.DemoBatchKeys`, ``expert_action``
+        zero-padded) and mask: the valid steps ``[B, T]``."""
 
-        Attributes:
-            pixels: current image o_t. goal_pixels: goal image o_g. joint_state: s_t.
-            expert_action: demonstrated actions ``[B, T, A]`` (zero-padded). mask: valid steps ``[B, T]``.
-        """
-
-        pixels: NestedKey = "pixels"
-        goal_pixels: NestedKey = "goal_pixels"
-        joint_state: NestedKey = "joint_state"
-        expert_action: NestedKey = "expert_action"
-        goal_joint_state: NestedKey = "goal_joint_state"
         mask: NestedKey = "mask"
 
     tensor_keys: _AcceptedKeys
@@ -69,21 +61,12 @@ class AutoregressiveImitationLoss(LossModule):
 
     def __init__(self, policy: AutoregressiveImitationPolicy, *, pose_weight: float = 0.0):
         super().__init__()
-        if pose_weight < 0:
-            raise ValueError(f"pose_weight must be >= 0, got {pose_weight}")
-        if pose_weight and policy.features.pose_decoder is None:
-            raise ValueError("pose_weight > 0 needs a policy with a pose decoder (model.pose_decoder=true)")
+        self.pose_weight = check_pose_weight(pose_weight, policy.features.pose_decoder)
         self.policy = policy
-        self.pose_weight = float(pose_weight)
 
-    def _forward_value_estimator_keys(self, **kwargs) -> None:
-        pass
-
-    @property
-    def in_keys(self):
-        keys = self.tensor_keys
-        pose = [keys.goal_joint_state] if self.pose_weight else []
-        return [keys.pixels, keys.goal_pixels, keys.joint_state, keys.expert_action, keys.mask, *pose]
+    def used_keys(self) -> list[str]:
+        return ["pixels", "goal_pixels", "joint_state", "expert_action", "mask"] + (
+            ["goal_joint_state"] if self.pose_weight else [])
 
     def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
         keys = self.tensor_keys

@@ -7,9 +7,9 @@ from dataclasses import dataclass
 import torch
 from tensordict import TensorDict, TensorDictBase
 from tensordict.utils import NestedKey
-from torchrl.objectives.common import LossModule
 
 from upn_trl.modules.planners.protocol import Planner
+from upn_trl.objectives.demo_loss import DemoBatchKeys, DemoLoss, check_pose_weight
 from upn_trl.objectives.auxiliary import latent_consistency_loss, pose_loss
 
 
@@ -36,7 +36,7 @@ def masked_action_mse(plan: torch.Tensor, expert_action: torch.Tensor, mask: tor
     return squared_error.sum() / (valid.sum() * plan.shape[-1]).clamp_min(1.0)
 
 
-class ImitationLoss(LossModule):
+class ImitationLoss(DemoLoss):
     """Mean squared error between GDP's plan and the expert's actions over the valid steps,
     back-propagated through every planning update (``create_graph=True``) into the encoder,
     the embodiment projection and the latent dynamics.
@@ -91,24 +91,17 @@ class ImitationLoss(LossModule):
     """
 
     @dataclass
-    class _AcceptedKeys:
-        """Configurable tensordict keys (change them with :meth:`set_keys`).
+    class _AcceptedKeys(DemoBatchKeys):
+        """Configurable tensordict keys (change them with :meth:`set_keys`): a demonstration
+        batch's (:class:`~upn_trl.objectives.demo_loss.DemoBatchKeys`), and
 
         Attributes:
-            pixels: current image o_t. goal_pixels: goal image o_g. joint_state: q_t.
-            expert_action: demonstrated actions ``[B, T, A]``. mask: valid steps ``[B, T]``.
-            horizon: steps to plan over ``[B]``. goal_joint_state: the joint state of the goal
-            frame (read with ``pose_weight``). start_step, goal_step: the frames' indices in their
-            demonstration (read with ``consistency_weight``).
+            mask: valid steps ``[B, T]``. horizon: steps to plan over ``[B]``. start_step,
+            goal_step: the frames' indices in their demonstration (read with ``consistency_weight``).
         """
 
-        pixels: NestedKey = "pixels"
-        goal_pixels: NestedKey = "goal_pixels"
-        joint_state: NestedKey = "joint_state"
-        expert_action: NestedKey = "expert_action"
         mask: NestedKey = "mask"
         horizon: NestedKey = "horizon"
-        goal_joint_state: NestedKey = "goal_joint_state"
         start_step: NestedKey = "start_step"
         goal_step: NestedKey = "goal_step"
 
@@ -124,25 +117,17 @@ class ImitationLoss(LossModule):
                             f"(upn_trl.modules.planners.Planner), got {type(planner).__name__}")
         if first_action_weight <= 0:
             raise ValueError(f"first_action_weight must be > 0, got {first_action_weight}")
-        if pose_weight < 0 or consistency_weight < 0:
-            raise ValueError(f"pose_weight and consistency_weight must be >= 0, got {pose_weight} and {consistency_weight}")
-        if pose_weight and getattr(planner.model, "pose_decoder", None) is None:
-            raise ValueError("pose_weight > 0 needs a UPN with a pose decoder (model.pose_decoder=true)")
+        if consistency_weight < 0:
+            raise ValueError(f"consistency_weight must be >= 0, got {consistency_weight}")
+        self.pose_weight = check_pose_weight(pose_weight, getattr(planner.model, "pose_decoder", None))
         self.planner = planner
         self.num_steps = num_steps
         self.first_action_weight = float(first_action_weight)
-        self.pose_weight = float(pose_weight)
         self.consistency_weight = float(consistency_weight)
 
-    def _forward_value_estimator_keys(self, **kwargs) -> None:
-        pass
-
-    @property
-    def in_keys(self):
-        keys = self.tensor_keys
-        extra = ([keys.goal_joint_state] if self.pose_weight else []) + (
-            [keys.start_step, keys.goal_step] if self.consistency_weight else [])
-        return [keys.pixels, keys.goal_pixels, keys.joint_state, keys.expert_action, keys.mask, keys.horizon, *extra]
+    def used_keys(self) -> list[str]:
+        return ["pixels", "goal_pixels", "joint_state", "expert_action", "mask", "horizon"] + (
+            ["goal_joint_state"] if self.pose_weight else []) + (["start_step", "goal_step"] if self.consistency_weight else [])
 
     def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
         keys = self.tensor_keys

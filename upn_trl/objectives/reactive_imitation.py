@@ -6,14 +6,13 @@ from dataclasses import dataclass
 
 import torch
 from tensordict import TensorDict, TensorDictBase
-from tensordict.utils import NestedKey
-from torchrl.objectives.common import LossModule
 
+from upn_trl.objectives.demo_loss import DemoBatchKeys, DemoLoss, check_pose_weight
 from upn_trl.modules.baselines.ril import ReactiveImitationPolicy
 from upn_trl.objectives.auxiliary import pose_loss
 
 
-class ReactiveImitationLoss(LossModule):
+class ReactiveImitationLoss(DemoLoss):
     """Mean squared error between the RIL's action for ``(o_t, o_g, s_t)`` and the expert's action
     at ``t``, the first step of the sampled sub-sequence (supplementary, "Details relevant to RIL
     and AIL training"; the paper samples RIL's goals uniformly, ``configs/model/ril.yaml`` turns
@@ -46,19 +45,10 @@ class ReactiveImitationLoss(LossModule):
     """
 
     @dataclass
-    class _AcceptedKeys:
-        """Configurable tensordict keys (change them with :meth:`set_keys`).
-
-        Attributes:
-            pixels: current image o_t. goal_pixels: goal image o_g. joint_state: s_t.
-            expert_action: demonstrated actions ``[B, T, A]`` from ``t`` on (only the first is used).
-        """
-
-        pixels: NestedKey = "pixels"
-        goal_pixels: NestedKey = "goal_pixels"
-        joint_state: NestedKey = "joint_state"
-        expert_action: NestedKey = "expert_action"
-        goal_joint_state: NestedKey = "goal_joint_state"
+    class _AcceptedKeys(DemoBatchKeys):
+        """Configurable tensordict keys (change them with :meth:`set_keys`): a demonstration
+        batch's (:class:`~upn_trl.objectives.demo_loss.DemoBatchKeys`); of ``expert_action`` only
+        the first step is used."""
 
     tensor_keys: _AcceptedKeys
     default_keys = _AcceptedKeys
@@ -66,21 +56,11 @@ class ReactiveImitationLoss(LossModule):
 
     def __init__(self, policy: ReactiveImitationPolicy, *, pose_weight: float = 0.0):
         super().__init__()
-        if pose_weight < 0:
-            raise ValueError(f"pose_weight must be >= 0, got {pose_weight}")
-        if pose_weight and policy.features.pose_decoder is None:
-            raise ValueError("pose_weight > 0 needs a policy with a pose decoder (model.pose_decoder=true)")
+        self.pose_weight = check_pose_weight(pose_weight, policy.features.pose_decoder)
         self.policy = policy
-        self.pose_weight = float(pose_weight)
 
-    def _forward_value_estimator_keys(self, **kwargs) -> None:
-        pass
-
-    @property
-    def in_keys(self):
-        keys = self.tensor_keys
-        pose = [keys.goal_joint_state] if self.pose_weight else []
-        return [keys.pixels, keys.goal_pixels, keys.joint_state, keys.expert_action, *pose]
+    def used_keys(self) -> list[str]:
+        return ["pixels", "goal_pixels", "joint_state", "expert_action"] + (["goal_joint_state"] if self.pose_weight else [])
 
     def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
         keys = self.tensor_keys

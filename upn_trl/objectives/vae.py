@@ -7,12 +7,12 @@ from dataclasses import dataclass
 import torch
 from tensordict import TensorDict, TensorDictBase
 from tensordict.utils import NestedKey
-from torchrl.objectives.common import LossModule
 
 from upn_trl.modules.baselines.vae import VAE
+from upn_trl.objectives.demo_loss import DemoLoss
 
 
-class VAELoss(LossModule):
+class VAELoss(DemoLoss):
     """``L = Σ_pixels (ô - o/255)² + β · KL(q(z|o) || N(0, I))`` per image, averaged over the images
     of the batch (supplementary, "VAE Architecture Details": "we learn the decoder with a
     mean-squared-error loss"). The squared error is summed over pixels, the per-image Gaussian
@@ -60,12 +60,8 @@ class VAELoss(LossModule):
         self.vae = vae
         self.kl_weight = float(kl_weight)
 
-    def _forward_value_estimator_keys(self, **kwargs) -> None:
-        pass
-
-    @property
-    def in_keys(self):
-        return [self.tensor_keys.pixels, self.tensor_keys.goal_pixels]
+    def used_keys(self) -> list[str]:
+        return ["pixels", "goal_pixels"]
 
     def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
         keys = self.tensor_keys
