@@ -120,3 +120,14 @@ def test_channels_last_encoder_computes_the_nchw_function():
     reloaded.load_state_dict(nchw.state_dict())
     assert reloaded.convs[0].weight.is_contiguous(memory_format=torch.channels_last)
     torch.testing.assert_close(reloaded(images), expected, rtol=1e-5, atol=1e-5)
+
+
+def test_planner_to_moves_its_latent_envs_specs_with_the_weights():
+    upn = UPN(image_size=48, joint_state_dim=4, action_dim=2)
+    planner = GDPPlannerModule(upn, planning_horizon=4, optim_steps=2, impl="reference")
+    assert planner.env.device == torch.device("cpu")
+    moved = planner.to("meta")  # a second device this CPU machine has
+    assert moved is planner and next(planner.parameters()).device.type == "meta"
+    assert planner.env.device.type == "meta" and planner.env.action_spec.device.type == "meta"
+    planner.to(torch.float64)  # a dtype-only move leaves the device alone
+    assert planner.env.device.type == "meta"

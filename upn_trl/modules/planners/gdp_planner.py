@@ -116,6 +116,16 @@ class GDPPlannerModule(MPCPlannerBase):
         self.in_keys = [pixels_key, goal_pixels_key, joint_state_key]
         self.out_keys = [action_key, plan_key]
 
+    def to(self, *args, **kwargs):
+        """``nn.Module.to``, and the latent env's specs and state along with the weights: module
+        moves do not call a child env's own ``to``, so without this the env's action spec (which
+        projects the first action) would stay on the device the planner was built on."""
+        device = torch._C._nn._parse_to(*args, **kwargs)[0]
+        super().to(*args, **kwargs)
+        if device is not None:
+            self.env.to(device)
+        return self
+
     def initial_plan(self, batch_size: int, plan_length: int, *, like: torch.Tensor, generator=None) -> torch.Tensor:
         """The paper's element-wise ``U(-1, 1)`` initial plan, ``[B, T, A]``, scaled by ``init_scale``
         (0: every plan starts at zero actions)."""
