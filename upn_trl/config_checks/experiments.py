@@ -1,0 +1,139 @@
+"""Validators of the experiment runners and the report."""
+from __future__ import annotations
+
+from omegaconf import DictConfig, OmegaConf
+
+from upn_trl.config_checks.entry_points import validate_train_config
+from upn_trl.config_checks.values import ConfigError, _ABSENT, _get, _int, _int_list, _known_keys, _mapping, _number, _per_task, _string, _string_list, _target, _task, _tasks
+
+
+RUNNER_KEYS = ("name", "seed", "out_dir", "data.num_demos", "data.seed", "data.dir", "eval.episodes", "eval.seed")
+
+
+def _train_values(cfg, key) -> dict:
+    values = _mapping(cfg, key)
+    for reserved in RUNNER_KEYS:
+        if OmegaConf.select(OmegaConf.create(values), reserved, default=_ABSENT) is not _ABSENT:
+            raise ConfigError(f"{key}.{reserved}: set by the experiment runner for each cell (use the experiment's own keys)")
+    return values
+
+
+def _train_config_name(cfg, key) -> None:
+    from upn_trl.config_path import CONFIG_DIR
+
+    name = _get(cfg, key)
+    if not isinstance(name, str) or not (CONFIG_DIR / f"{name}.yaml").is_file():
+        raise ConfigError(f"{key}={name!r}: no such training config in {CONFIG_DIR}")
+
+
+def _policy_methods(cfg, key) -> list[str]:
+    """Model config options that have a policy to evaluate (``configs/model/<name>.yaml``, not vae)."""
+    from upn_trl.config_path import CONFIG_DIR
+
+    methods = _string_list(cfg, key, empty=False)
+    known = sorted(p.stem for p in (CONFIG_DIR / "model").glob("*.yaml"))
+    for method in methods:
+        if method not in known:
+            raise ConfigError(f"{key}: unknown method {method!r}; model configs: {', '.join(known)}")
+        if method == "vae":
+            raise ConfigError(f"{key}: 'vae' has no policy to evaluate (train it with upn_trl.train model=vae)")
+    if len(set(methods)) != len(methods):
+        raise ConfigError(f"{key}={methods!r}: has repeated values")
+    return methods
+
+
+def validate_data_efficiency_config(cfg: DictConfig) -> None:
+    """Checks the composed ``upn_trl.experiments.data_efficiency`` config
+    (``configs/experiments/data_efficiency*.yaml``); each cell's training config is then checked by
+    :func:`validate_train_config` before any cell runs.
+
+    Raises:
+        ConfigError: naming the first unknown key, missing key, wrong type or impossible value.
+    """
+    _known_keys(cfg, None, ("name", "out_dir", "seed", "num_threads", "tasks", "methods", "num_demos", "seeds",
+                            "episodes", "train_configs", "train", "task_train", "method_train"))
+    _string(cfg, "name")
+    _string(cfg, "out_dir")
+    _int(cfg, "seed", min=0)
+    _int(cfg, "num_threads", min=1)
+    tasks = _tasks(cfg, "tasks")
+    _policy_methods(cfg, "methods")
+    _per_task(cfg, "num_demos", tasks)
+    _per_task(cfg, "train_configs", tasks)
+    for task in tasks:
+        _int_list(cfg, f"num_demos.{task}", min=1)
+        _train_config_name(cfg, f"train_configs.{task}")
+    _int_list(cfg, "seeds", min=0)
+    _int(cfg, "episodes", min=1)
+    _train_values(cfg, "train")
+    task_train = _mapping(cfg, "task_train")
+    for task in task_train:
+        _train_values(cfg, f"task_train.{task}")
+    method_train = _mapping(cfg, "method_train")
+    for method in method_train:
+        _train_values(cfg, f"method_train.{method}")
+    # A curriculum set for every method would also replace the uniform sampling model=ril selects.
+    if "ril" in _get(cfg, "methods"):
+        for key in ("train", *(f"task_train.{task}" for task in task_train)):
+            if OmegaConf.select(OmegaConf.create(_get(cfg, key)), "trainer.curriculum_updates", default=None) is not None:
+                raise ConfigError(f"{key}.trainer.curriculum_updates: would replace RIL's uniform sampling too; "
+                                  f"set it per method in method_train")
+
+
+def validate_planning_steps_config(cfg: DictConfig) -> None:
+    """Checks the composed ``upn_trl.experiments.planning_steps`` config
+    (``configs/experiments/planning_steps*.yaml``); the training configs are then checked by
+    :func:`validate_train_config`.
+
+    Raises:
+        ConfigError: naming the first unknown key, missing key, wrong type or impossible value.
+    """
+    _known_keys(cfg, None, ("name", "out_dir", "seed", "num_threads", "task", "train_config", "num_demos", "seeds",
+                            "test_plan_steps", "episodes", "train"))
+    _string(cfg, "name")
+    _string(cfg, "out_dir")
+    _int(cfg, "seed", min=0)
+    _int(cfg, "num_threads", min=1)
+    _task(cfg, "task")
+    _train_config_name(cfg, "train_config")
+    _int_list(cfg, "num_demos", min=1)
+    _int_list(cfg, "seeds", min=0)
+    _int_list(cfg, "test_plan_steps", min=1)
+    _int(cfg, "episodes", min=1)
+    _train_values(cfg, "train")
+
+
+def validate_latent_map_config(cfg: DictConfig) -> None:
+    """Checks the composed ``upn_trl.experiments.latent_map`` config
+    (``configs/experiments/latent_map.yaml``); the checkpoints' existence and integrity are checked
+    when they are read.
+
+    Raises:
+        ConfigError: naming the first unknown key, missing key, wrong type or impossible value.
+    """
+    _known_keys(cfg, None, ("name", "out_dir", "checkpoints", "num_poses", "seed", "layout_index", "huber_delta",
+                            "num_threads"))
+    _string(cfg, "name")
+    _string(cfg, "out_dir")
+    _string_list(cfg, "checkpoints", empty=False)
+    _int(cfg, "num_poses", min=3)
+    _int(cfg, "seed", min=0)
+    _int(cfg, "layout_index", min=0)
+    _number(cfg, "huber_delta", gt=0)
+    _int(cfg, "num_threads", min=1)
+
+
+def validate_report_config(cfg: DictConfig) -> None:
+    """Checks the composed ``upn_trl.report`` config (``configs/report.yaml``).
+
+    Raises:
+        ConfigError: naming the first unknown key, missing key, wrong type or impossible value.
+    """
+    _known_keys(cfg, None, ("out_dir", "sections"))
+    _string(cfg, "out_dir")
+    sections = _mapping(cfg, "sections")
+    if not sections:
+        raise ConfigError("sections: empty (the report needs at least one section)")
+    for name in sections:
+        _target(cfg, f"sections.{name}")
+        _string(cfg, f"sections.{name}.results")
