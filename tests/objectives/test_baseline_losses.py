@@ -121,3 +121,10 @@ def test_in_keys_follow_set_keys_through_the_shared_base(name):
     assert "rgb" in loss.in_keys and "pixels" not in loss.in_keys
     with pytest.raises(ValueError, match="not an accepted tensordict key"):
         loss.set_keys(no_such_key="x")
+
+
+def test_vae_refuses_the_pose_auxiliary_in_one_line():
+    with pytest.raises(ValueError, match="the VAE has no pose auxiliary: set model.pose_decoder=false loss.pose_weight=0"):
+        VAE(image_size=48, latent_dim=16, pose_decoder=True)
+    with pytest.raises(ValueError, match="the VAE has no pose auxiliary"):
+        VAELoss(VAE(image_size=48, latent_dim=16), pose_weight=1.0)

@@ -8,3 +8,7 @@ trainer:
   total_updates: 12000        # what fits 20 minutes at 2 threads, with the larger dataset's collection
 data:
   num_demos: 20000            # the paper's VOVG dataset (collected in about 2 minutes): with 3,000 layouts the validation loss rose after 3,500 updates
+model:
+  pose_decoder: true          # a linear read-out of the robot's pose from each image's features, for the auxiliary loss below
+loss:
+  pose_weight: 1.0            # auxiliary: the encoder must locate the robot in images whose obstacles vary (0: the paper's recipe)

@@ -53,8 +53,10 @@ class VAELoss(DemoLoss):
     default_keys = _AcceptedKeys
     out_keys = ["loss_reconstruction", "loss_kl", "pixel_mse"]
 
-    def __init__(self, vae: VAE, *, kl_weight: float = 1.0):
+    def __init__(self, vae: VAE, *, kl_weight: float = 1.0, pose_weight: float = 0.0):
         super().__init__()
+        if pose_weight:
+            raise ValueError("the VAE has no pose auxiliary: set model.pose_decoder=false loss.pose_weight=0")
         if kl_weight < 0:
             raise ValueError(f"kl_weight must be >= 0, got {kl_weight}")
         self.vae = vae

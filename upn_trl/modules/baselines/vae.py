@@ -108,8 +108,11 @@ class VAE(TensorDictModuleBase):
         action_dim: int | None = None,
         pixels_key: str = "pixels",
         feature_key: str = "vae_mean",
+        pose_decoder: bool = False,
     ):
         super().__init__()
+        if pose_decoder:  # accepted so a recipe that turns it on for the imitation models composes with model=vae
+            raise ValueError("the VAE has no pose auxiliary: set model.pose_decoder=false loss.pose_weight=0")
         self.image_size = image_size
         self.latent_dim = latent_dim
         self.encoder = ConvEncoder(image_size, latent_dim, coord_channels=coord_channels)
