@@ -4,7 +4,8 @@ A training update allocates and frees the same tens of megabytes of activations 
 default glibc serves blocks above its (adaptive) mmap threshold with fresh ``mmap`` pages and
 returns freed heap tops to the kernel, so every update first-touches new pages again; on these VMs
 that costs about a tenth of an update. :func:`keep_freed_memory` makes it keep them, the same
-settings :mod:`upn_trl.bench.run` gives its subprocesses through ``MALLOC_*_THRESHOLD_``.
+settings :mod:`upn_trl.bench.run` gives its subprocesses through ``MALLOC_*_THRESHOLD_`` (from the
+constants here).
 """
 from __future__ import annotations
 
@@ -16,8 +17,13 @@ import torch
 # mallopt parameters (glibc's malloc.h)
 _M_TRIM_THRESHOLD = -1
 _M_MMAP_THRESHOLD = -3
-_MMAP_THRESHOLD_BYTES = 32 * 2**20     # blocks above this still come from mmap (glibc's ceiling)
-_TRIM_THRESHOLD_BYTES = 2**31 - 1      # return a free heap top to the kernel only past 2 GiB
+MMAP_THRESHOLD_BYTES = 32 * 2**20      # blocks above this still come from mmap (glibc's ceiling)
+TRIM_THRESHOLD_BYTES = 2**31 - 1       # return a free heap top to the kernel only past 2 GiB
+
+
+def malloc_environment() -> dict[str, str]:
+    """The same settings as glibc's environment variables, for a subprocess started from a fresh interpreter."""
+    return {"MALLOC_MMAP_THRESHOLD_": str(MMAP_THRESHOLD_BYTES), "MALLOC_TRIM_THRESHOLD_": str(TRIM_THRESHOLD_BYTES)}
 
 
 def keep_freed_memory() -> bool:
@@ -32,7 +38,7 @@ def keep_freed_memory() -> bool:
         return False
     mallopt.argtypes = [ctypes.c_int, ctypes.c_int]
     mallopt.restype = ctypes.c_int
-    return bool(mallopt(_M_MMAP_THRESHOLD, _MMAP_THRESHOLD_BYTES)) and bool(mallopt(_M_TRIM_THRESHOLD, _TRIM_THRESHOLD_BYTES))
+    return bool(mallopt(_M_MMAP_THRESHOLD, MMAP_THRESHOLD_BYTES)) and bool(mallopt(_M_TRIM_THRESHOLD, TRIM_THRESHOLD_BYTES))
 
 
 def configure_cpu(num_threads: int) -> None:

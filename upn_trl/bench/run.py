@@ -33,9 +33,10 @@ import torch
 from upn_trl.bench import RESULTS_DIR
 from upn_trl.bench.train_step import SIZES
 from upn_trl.io import write_text
+from upn_trl.runtime import malloc_environment
 
 RESULTS = RESULTS_DIR / "run.json"
-ENV = dict(os.environ, MALLOC_MMAP_THRESHOLD_="33554432", MALLOC_TRIM_THRESHOLD_="68719476736")
+ENV = dict(os.environ, **malloc_environment())
 
 
 def section(*args, timeout=1800, module="upn_trl.bench.train_step"):

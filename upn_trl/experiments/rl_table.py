@@ -209,12 +209,12 @@ RL_TABLE_CLAIMS = (
 def _imitation_row_note(cells: dict[str, Any]) -> str:
     """What the "UPN-160 Imitation" row evaluated: how many planning steps the UPN was trained with
     (the paper's 40, or fewer) and how many it planned with at test time."""
-    trained = {c.get("trained_plan_steps") for column in cells.values() for row, c in column.items()
-               if row == "upn_imitation" and c.get("status") == "done"} - {None}
+    done = [column["upn_imitation"] for column in cells.values()
+            if column.get("upn_imitation", {}).get("status") == "done"]
+    trained = {c.get("trained_plan_steps") for c in done} - {None}
     if not trained:
         return ""
-    tested = {c.get("plan_steps") for column in cells.values() for row, c in column.items()
-              if row == "upn_imitation" and c.get("status") == "done"}
+    tested = {c.get("plan_steps") for c in done}
     return (f" The UPN imitation row plans with {', '.join(map(str, sorted(tested)))} steps at test time, on a UPN "
             f"trained with {', '.join(map(str, sorted(trained)))} (the paper trains with 40).")
 
