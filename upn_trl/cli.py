@@ -6,7 +6,7 @@ from a crash. :func:`entry_point` replaces ``@hydra.main`` so that
 
 * an input error (an unknown or malformed override, a config value :mod:`upn_trl.config_checks`
   refuses, a missing / corrupt / mismatched checkpoint or dataset, an output folder that already
-  exists) prints ``error: <one line>`` and exits with status :data:`EXIT_INPUT_ERROR` (2);
+  exists or that another run is writing) prints ``error: <one line>`` and exits with status :data:`EXIT_INPUT_ERROR` (2);
 * a run that stopped on purpose (:class:`RunStoppedError`, e.g. training that kept producing
   non-finite updates) prints ``error: <one line>`` and exits with :data:`EXIT_RUN_STOPPED` (3);
 * anything else is a bug and propagates with its full traceback (status 1);
@@ -42,6 +42,7 @@ from upn_trl.checkpoint import CheckpointCorruptError, CheckpointMismatchError
 from upn_trl.config_checks import ConfigError
 from upn_trl.config_path import CONFIG_SEARCH_PATH
 from upn_trl.data import DatasetCorruptError, DatasetFormatError, DatasetMismatchError
+from upn_trl.run_lock import FolderBusyError
 
 EXIT_INPUT_ERROR = 2
 """Exit status for a bad config, override, checkpoint or dataset."""
@@ -64,6 +65,7 @@ INPUT_ERRORS: tuple[type[BaseException], ...] = (
     DatasetCorruptError,
     DatasetFormatError,
     DatasetMismatchError,
+    FolderBusyError,  # another run writes the same output folder
 )
 
 # Whether the user asked for full tracebacks; read once, before :func:`entry_point` sets the variable.

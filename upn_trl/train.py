@@ -34,6 +34,9 @@ Reliability:
   ``train/skipped_updates``; ``trainer.max_skipped_updates`` of them in a row stop the run with
   :class:`TrainingDivergedError` (``upn_trl.cli``: one line, exit status 3), the checkpoints as
   they were after the last validation.
+* One writer. The run holds ``<out_dir>/.lock`` (:mod:`upn_trl.run_lock`) from start to end: a
+  second run on the same ``out_dir`` is refused with one line naming the first one's PID (exit
+  status 2) instead of resuming or deleting its half-written checkpoints.
 * The config is checked by :func:`upn_trl.config_checks.validate_train_config` before any work.
 """
 
@@ -67,6 +70,7 @@ from upn_trl.envs import get_task
 from upn_trl.evaluate import evaluate
 from upn_trl.io import write_json
 from upn_trl.loggers import log_rollout_gif, open_run_logger
+from upn_trl.run_lock import hold_folder
 from upn_trl.runtime import configure_cpu
 from upn_trl.training import (
     TrainingDivergedError,
@@ -102,8 +106,9 @@ def train(cfg: DictConfig) -> dict[str, Any]:
         CheckpointCorruptError, CheckpointMismatchError: a ``latest`` checkpoint that cannot be
             resumed from.
     """
-    summary, logger = _train(cfg)
-    logger.close()
+    with hold_folder(cfg.out_dir):
+        summary, logger = _train(cfg)
+        logger.close()
     return summary
 
 
@@ -244,6 +249,11 @@ def train_and_evaluate(cfg: DictConfig, *, baselines: bool = True) -> dict[str, 
     also goes to the run's logger, as the video ``eval/rollouts`` at the last update
     (:func:`upn_trl.loggers.log_rollout_gif`).
     """
+    with hold_folder(cfg.out_dir):
+        return _train_and_evaluate(cfg, baselines=baselines)
+
+
+def _train_and_evaluate(cfg: DictConfig, *, baselines: bool) -> dict[str, Any]:
     start = time.time()
     summary, logger = _train(cfg)
     name = model_name(cfg.model)

@@ -58,6 +58,7 @@ from upn_trl.config_checks import ConfigError, validate_train_rl_config
 from upn_trl.envs import expert_rollout, make_env, sample_layouts
 from upn_trl.evaluate import save_rollout_gif, write_json
 from upn_trl.loggers import log_rollout_gif, open_run_logger
+from upn_trl.run_lock import hold_folder
 from upn_trl.runtime import configure_cpu
 from upn_trl.training import check_resumable
 
@@ -184,7 +185,13 @@ def evaluate_policy(cfg: DictConfig, actor, *, episodes: int, seed: int, gif_pat
 
 def train_rl(cfg: DictConfig) -> dict[str, Any]:
     """Runs PPO as configured (resuming from ``<out_dir>/checkpoints/latest``), evaluates, writes
-    ``<out_dir>/eval.json`` and returns its content."""
+    ``<out_dir>/eval.json`` and returns its content; holds ``<out_dir>``'s lock throughout
+    (:mod:`upn_trl.run_lock`)."""
+    with hold_folder(cfg.out_dir):
+        return _train_rl(cfg)
+
+
+def _train_rl(cfg: DictConfig) -> dict[str, Any]:
     start = time.time()
     out_dir = Path(cfg.out_dir)
     ckpt = out_dir / "checkpoints" / "latest"

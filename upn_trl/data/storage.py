@@ -31,6 +31,7 @@ from __future__ import annotations
 import os
 import shutil
 import uuid
+from contextlib import ExitStack
 from pathlib import Path
 from typing import Any
 
@@ -38,6 +39,7 @@ import torch
 from tensordict import TensorDict
 
 from upn_trl.checksums import read_manifest, verify_files, write_manifest
+from upn_trl.run_lock import hold_folder
 
 FORMAT_VERSION = 2
 """Version of the folder layout above; bump it when a field's meaning or layout changes (2: the
@@ -81,13 +83,35 @@ def _data_files(root: Path) -> list[Path]:
     return sorted(files, key=lambda p: p.as_posix())
 
 
+def _reserve(file: Path) -> None:
+    """Gives ``file`` its disk blocks now: on a full disk this raises ``ENOSPC`` naming the file,
+    where writing through the memory map would later die with ``SIGBUS``."""
+    size = file.stat().st_size
+    if not size:
+        return
+    fd = os.open(file, os.O_RDWR)
+    try:
+        os.posix_fallocate(fd, 0, size)
+    except OSError as error:
+        raise OSError(error.errno, f"{os.strerror(error.errno)} while reserving {size} bytes", str(file)) from None
+    finally:
+        os.close(fd)
+
+
 class DemoWriter:
     """Writes a dataset into a temporary sibling of ``out_dir`` and renames it into place on commit.
 
     Use it as a context manager: leaving the block without :meth:`commit` (an exception, Ctrl-C)
     deletes the temporary folder, and ``out_dir`` is never created. A process killed outright
     (SIGKILL, power loss) can leave the hidden ``.<name>.partial-*`` sibling behind, never a
-    folder at ``out_dir``.
+    folder at ``out_dir``; the next writer of ``out_dir`` removes it.
+
+    One writer at a time: the block holds the lock ``.<name>.lock`` beside ``out_dir``
+    (:func:`upn_trl.run_lock.hold_folder`), so a second collection into the same folder is refused
+    (:class:`~upn_trl.run_lock.FolderBusyError`) instead of racing the first, and any partial folder
+    found while holding it is a dead writer's. The memory-mapped files are given their disk blocks
+    when allocated (``posix_fallocate``), so a full disk is an ``OSError`` (``ENOSPC``) naming the
+    file, never a ``SIGBUS`` in the middle of a write.
 
     Args:
         out_dir: final dataset folder; must not exist (datasets are never overwritten).
@@ -109,16 +133,26 @@ class DemoWriter:
         self.tmp_dir = self.out_dir.parent / f".{self.out_dir.name}.partial-{os.getpid()}-{uuid.uuid4().hex[:8]}"
         self._splits: dict[str, TensorDict] = {}
         self._committed = False
+        self._held = ExitStack()
 
     def __enter__(self) -> "DemoWriter":
-        self.out_dir.parent.mkdir(parents=True, exist_ok=True)
-        self.tmp_dir.mkdir()
+        with ExitStack() as stack:
+            stack.enter_context(hold_folder(self.out_dir, beside=True))
+            if self.out_dir.exists():
+                raise FileExistsError(f"{self.out_dir}: written by another run meanwhile; datasets are never overwritten")
+            for stale in self.out_dir.parent.glob(f".{self.out_dir.name}.partial-*"):
+                shutil.rmtree(stale, ignore_errors=True)  # a killed writer's: we hold the lock
+            self.tmp_dir.mkdir()
+            self._held = stack.pop_all()
         return self
 
     def __exit__(self, exc_type, exc, tb) -> None:
         self._splits.clear()
-        if not self._committed:
-            shutil.rmtree(self.tmp_dir, ignore_errors=True)
+        try:
+            if not self._committed:
+                shutil.rmtree(self.tmp_dir, ignore_errors=True)
+        finally:
+            self._held.close()
 
     def allocate(self, split: str, template: TensorDict, num: int) -> TensorDict:
         """Create the memory-mapped files of ``split`` for ``num`` demos shaped like ``template``.
@@ -136,6 +170,8 @@ class DemoWriter:
         if template.batch_dims != 0:
             raise ValueError(f"template must be a single demo (batch size []), got {template.batch_size}")
         storage = template.expand(num).memmap_like(prefix=self.tmp_dir / split)
+        for file in sorted((self.tmp_dir / split).rglob("*.memmap")):
+            _reserve(file)
         self._splits[split] = storage
         return storage
 

@@ -37,6 +37,7 @@ from tqdm.auto import tqdm
 from upn_trl.config_checks import ConfigError, first_difference
 from upn_trl.config_path import CONFIG_MODULE
 from upn_trl.evaluate import write_json
+from upn_trl.run_lock import hold_folder
 from upn_trl.runtime import configure_cpu
 
 __all__ = ["Cell", "CellMismatchError", "GridOutcome", "cell_path", "compose_config", "merge_into", "read_cell",
@@ -169,8 +170,15 @@ def run_experiment(
     """What every runner does with its cells: :func:`run_grid` them in ``cfg.out_dir`` (torch at
     ``cfg.num_threads`` threads), summarise the records, draw the plots into ``cfg.out_dir`` and
     write ``results.json`` = ``{"experiment", "config", "cells", "summary", "plots", "ran",
-    "skipped", "redid"}``; returns it."""
+    "skipped", "redid"}``; returns it. The runner holds ``cfg.out_dir``'s lock throughout
+    (:mod:`upn_trl.run_lock`): a second runner on the same folder is refused."""
     configure_cpu(cfg.num_threads)
+    out_dir = Path(cfg.out_dir)
+    with hold_folder(out_dir):
+        return _run_experiment(cfg, experiment, cells, summarize, plots)
+
+
+def _run_experiment(cfg, experiment, cells, summarize, plots) -> dict[str, Any]:
     out_dir = Path(cfg.out_dir)
     outcome = run_grid(cells, out_dir, desc=str(cfg.name))
     results = {"experiment": experiment, "config": OmegaConf.to_container(cfg, resolve=True),

@@ -30,6 +30,7 @@ from upn_trl.envs import expert_rollout, sample_layouts
 from upn_trl.evaluate import evaluate, write_json
 from upn_trl.experiments.grid import compose_config
 from upn_trl.experiments.plots import save_figure
+from upn_trl.run_lock import hold_folder
 from upn_trl.runtime import configure_cpu
 from upn_trl.train_rl import train_rl
 from upn_trl.experiments.verdicts import Claim, Section, compare, load_results, md_table, not_run, pct, tally
@@ -165,6 +166,13 @@ def plot(cells: dict[str, dict[str, dict[str, Any]]], path: str | Path) -> Path:
 
 
 def run_table(cfg: DictConfig) -> dict[str, Any]:
+    """Runs the table's missing cells and writes ``table.md``, ``results.json`` and the plot, holding
+    ``cfg.out_dir``'s lock throughout (:mod:`upn_trl.run_lock`)."""
+    with hold_folder(cfg.out_dir):
+        return _run_table(cfg)
+
+
+def _run_table(cfg: DictConfig) -> dict[str, Any]:
     out_dir = Path(cfg.out_dir)
     rows = [*cfg.rl_rows, "upn_imitation", "expert"]
     unknown = [row for row in cfg.rl_rows if row not in {r for r, *_ in PAPER_ROWS}]
