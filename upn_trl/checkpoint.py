@@ -39,7 +39,8 @@ from torchrl.checkpoint import Checkpoint, GlobalRNGState
 
 from upn_trl.builders import build_model, build_policy, model_name, trained_module
 from upn_trl.checksums import read_manifest, verify_files, write_manifest
-from upn_trl.io import fsync
+from upn_trl.finite import first_nonfinite, named_tensors, state_of
+from upn_trl.io import ensure_free_space, fsync
 from upn_trl.modules import FrozenImageEncoder
 from upn_trl.modules.planners import Planner
 
@@ -53,6 +54,10 @@ class CheckpointMismatchError(ValueError):
 
 class CheckpointCorruptError(ValueError):
     """A checkpoint file is missing, truncated or does not match its recorded checksum."""
+
+
+class NonFiniteCheckpointError(ValueError):
+    """A checkpoint would hold a NaN or an infinity (diverged weights): it is not published."""
 
 
 def _sibling(path: Path, kind: str) -> Path:
@@ -301,9 +306,21 @@ def save_components(path: str | Path, components: dict[str, Any], *, metadata: d
     ``.<name>.new``, checksummed, fsynced, then renamed into place, the previous checkpoint kept as
     ``.<name>.old`` until then. :func:`save_checkpoint` (a planner's) and ``upn_trl.train_rl`` (an
     agent's) publish through this; :func:`verify_checkpoint`, :func:`recover_checkpoint` and
-    :func:`load_components` read them."""
+    :func:`load_components` read them.
+
+    Refused before anything is written: a component with a non-finite tensor
+    (:class:`NonFiniteCheckpointError`), or a file system without room for the tensors
+    (``OSError`` ``ENOSPC`` naming the folder: torchrl writes them through memory maps, which on a
+    full disk would die with ``SIGBUS``)."""
     path = Path(path).absolute()
+    states = {name: state_of(value) for name, value in components.items() if not isinstance(value, GlobalRNGState)}
+    poisoned = first_nonfinite(states)
+    if poisoned is not None:
+        raise NonFiniteCheckpointError(f"refusing to save {path}: {poisoned} is not finite (diverged); "
+                                       f"the checkpoint there, if any, is kept")
     recover_checkpoint(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    ensure_free_space(path.parent, sum(t.nbytes for _, t in named_tensors(states, floating_only=False)))
     new, old = _sibling(path, "new"), _sibling(path, "old")
     Checkpoint(**components).save(new, metadata=metadata or {})
     _write_checksums(new)

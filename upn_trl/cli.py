@@ -38,7 +38,7 @@ from hydra.errors import HydraException
 from omegaconf import DictConfig
 from omegaconf.errors import OmegaConfBaseException
 
-from upn_trl.checkpoint import CheckpointCorruptError, CheckpointMismatchError
+from upn_trl.checkpoint import CheckpointCorruptError, CheckpointMismatchError, NonFiniteCheckpointError
 from upn_trl.config_checks import ConfigError
 from upn_trl.config_path import CONFIG_SEARCH_PATH
 from upn_trl.data import DatasetCorruptError, DatasetFormatError, DatasetMismatchError
@@ -97,7 +97,7 @@ def _reported() -> Iterator[None]:
             raise
         print(f"error: {one_line(error)}", file=sys.stderr)
         sys.exit(EXIT_INPUT_ERROR)
-    except RunStoppedError as error:
+    except (RunStoppedError, NonFiniteCheckpointError) as error:
         if _SHOW_TRACEBACKS:
             raise
         print(f"error: {one_line(error)}", file=sys.stderr)

@@ -6,8 +6,10 @@ built on the same :func:`fsync`.
 """
 from __future__ import annotations
 
+import errno
 import json
 import os
+import shutil
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Any, Iterator
@@ -20,6 +22,15 @@ def fsync(path: str | Path) -> None:
         os.fsync(fd)
     finally:
         os.close(fd)
+
+
+def ensure_free_space(folder: str | Path, nbytes: int) -> None:
+    """Raises ``OSError(ENOSPC)`` naming ``folder`` if its file system has less than ``nbytes`` (plus
+    1 MiB) free: checked before a write through memory maps (checkpoints), which on a full disk
+    would die with ``SIGBUS`` instead of raising."""
+    free = shutil.disk_usage(folder).free
+    if free < nbytes + 2**20:
+        raise OSError(errno.ENOSPC, f"{free / 2**20:.1f} MiB free, {nbytes / 2**20:.1f} MiB needed", str(folder))
 
 
 @contextmanager

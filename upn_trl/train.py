@@ -33,7 +33,10 @@ Reliability:
   finite (a non-finite latent shows in all of them) takes no optimiser step and is counted in
   ``train/skipped_updates``; ``trainer.max_skipped_updates`` of them in a row stop the run with
   :class:`TrainingDivergedError` (``upn_trl.cli``: one line, exit status 3), the checkpoints as
-  they were after the last validation.
+  they were after the last validation. A step that makes a parameter or the optimiser state
+  non-finite (from a finite loss and gradient: an overflowing step) stops the run at once, before
+  the weight average or a checkpoint takes it in; no checkpoint with a non-finite tensor is ever
+  published (:func:`upn_trl.checkpoint.save_components` refuses it).
 * One writer. The run holds ``<out_dir>/.lock`` (:mod:`upn_trl.run_lock`) from start to end: a
   second run on the same ``out_dir`` is refused with one line naming the first one's PID (exit
   status 2) instead of resuming or deleting its half-written checkpoints.
@@ -76,6 +79,7 @@ from upn_trl.training import (
     TrainingDivergedError,
     WeightAverage,
     check_resumable,
+    first_nonfinite_state,
     learning_rate,
     total_loss,
     update_is_finite,
@@ -95,6 +99,13 @@ def _model_config(cfg: DictConfig) -> dict[str, Any]:
         "model": OmegaConf.to_container(cfg.model, resolve=True),
         "planner": OmegaConf.to_container(cfg.planner, resolve=True) if uses_planner(cfg.model) else None,
     }
+
+
+def _kept(ckpt_dir: Path, progress: dict[str, Any]) -> str:
+    """What a stopped run leaves to resume from (every published checkpoint is finite)."""
+    if (ckpt_dir / "latest").exists():
+        return f"the last good checkpoint is {ckpt_dir / 'latest'} (update {progress['update']})"
+    return "no checkpoint was written before"
 
 
 def train(cfg: DictConfig) -> dict[str, Any]:
@@ -178,6 +189,13 @@ def _train(cfg: DictConfig) -> tuple[dict[str, Any], Logger]:
         )
         if update_is_finite(out, grad_norm):
             optimizer.step()
+            poisoned = first_nonfinite_state(loss_module, optimizer)
+            if poisoned is not None:  # before the average and any save can take it in
+                raise TrainingDivergedError(
+                    f"training stopped at update {update}: the optimiser step (lr {optimizer.param_groups[0]['lr']:g}) "
+                    f"made {poisoned} non-finite from a finite loss and gradient; nothing was saved after it; "
+                    f"{_kept(ckpt_dir, progress)}"
+                )
             if averaged:
                 averaged.update(update)
             progress["skip_streak"] = 0
@@ -204,11 +222,9 @@ def _train(cfg: DictConfig) -> tuple[dict[str, Any], Logger]:
             bar.set_postfix(postfix)
 
         if progress["skip_streak"] >= max_skipped:
-            kept = (f"the last good checkpoint is {ckpt_dir / 'latest'} (update {progress['update']})"
-                    if (ckpt_dir / "latest").exists() else "no checkpoint was written before")
             raise TrainingDivergedError(
                 f"training stopped at update {update}: {progress['skip_streak']} consecutive updates had a "
-                f"non-finite loss or gradient (trainer.max_skipped_updates={max_skipped}); {kept}"
+                f"non-finite loss or gradient (trainer.max_skipped_updates={max_skipped}); {_kept(ckpt_dir, progress)}"
             )
 
         if (update + 1) % cfg.trainer.val_every == 0 or update + 1 == total:

@@ -110,3 +110,51 @@ def test_stopped_run_exits_with_status_3_and_one_line(capsys):
     assert issubclass(TrainingDivergedError, RunStoppedError)
     err = capsys.readouterr().err
     assert err == "error: training stopped at update 7: 3 consecutive updates had a non-finite loss\n"
+
+
+def _files(root):
+    return {str(p.relative_to(root)): p.read_bytes() for p in sorted(root.rglob("*")) if p.is_file()}
+
+
+def test_a_step_to_nonfinite_weights_stops_the_run_before_anything_is_saved(tiny_data, tmp_path):
+    """The issue's ``trainer.lr=inf`` (the CLI now refuses it; a fork's own schedule need not): the
+    step from a finite loss and gradient poisons every weight, the run stops there, and the
+    checkpoints stay the finite ones of update 2."""
+    base = [*TINY, f"out_dir={tmp_path / 'run'}", f"data.dir={tiny_data}", "trainer.ema_decay=null"]
+    train(compose_train(*base, "trainer.total_updates=2"))
+    ckpts = tmp_path / "run" / "checkpoints"
+    before = _files(ckpts)
+    with pytest.raises(TrainingDivergedError) as info:
+        train(compose_train(*base, "trainer.total_updates=4", "trainer.lr=inf"))
+    message = str(info.value)
+    assert message.startswith("training stopped at update 2: the optimiser step (lr inf) made model.") and "\n" not in message
+    assert f"non-finite from a finite loss and gradient; nothing was saved after it; the last good checkpoint is " \
+           f"{ckpts / 'latest'} (update 2)" in message
+    assert _files(ckpts) == before
+    planner, _ = load_planner(ckpts / "latest")
+    assert all(torch.isfinite(p).all() for p in planner.model.parameters())
+
+
+def test_a_checkpoint_with_a_nonfinite_tensor_is_never_published(tmp_path):
+    from upn_trl.checkpoint import NonFiniteCheckpointError, save_components
+    layer = torch.nn.Linear(2, 2)
+    save_components(tmp_path / "latest", {"model": layer})
+    before = _files(tmp_path)
+    with torch.no_grad():
+        layer.bias[1] = math.inf
+    with pytest.raises(NonFiniteCheckpointError, match=r"refusing to save .*latest: model\.bias is not finite"):
+        save_components(tmp_path / "latest", {"model": layer})
+    optimizer = torch.optim.Adam(torch.nn.Linear(2, 2).parameters())
+    optimizer.state[0] = {"step": torch.tensor(1.0), "exp_avg": torch.zeros(2, 2), "exp_avg_sq": torch.full((2, 2), NAN)}
+    with pytest.raises(NonFiniteCheckpointError, match=r"optimizer\.state\.0\.exp_avg_sq is not finite"):
+        save_components(tmp_path / "latest", {"model": torch.nn.Linear(2, 2), "optimizer": optimizer})
+    assert _files(tmp_path) == before
+
+
+def test_train_rl_never_saves_diverged_weights(tmp_path):
+    from rl_support import TINY_RL, compose_rl
+    from upn_trl.checkpoint import NonFiniteCheckpointError
+    from upn_trl.train_rl import train_rl
+    with pytest.raises(NonFiniteCheckpointError, match=r"refusing to save .*latest: agent\.actor\..* is not finite"):
+        train_rl(compose_rl(*TINY_RL, "ppo.lr=inf", f"out_dir={tmp_path / 'rl'}"))
+    assert not (tmp_path / "rl" / "checkpoints" / "latest").exists()

@@ -2,6 +2,7 @@
 keys, targets, tasks, lists; :class:`ConfigError`, the one-line error they raise."""
 from __future__ import annotations
 
+import math
 from collections.abc import Iterable, Sequence
 from typing import Any
 
@@ -12,6 +13,9 @@ from upn_trl.envs import TASK_NAMES
 
 
 _ABSENT = object()
+
+FLOAT32_MAX = 3.4028234663852886e38
+"""The largest float32: a weight or rate past it is infinite in the tensors it multiplies."""
 
 
 class ConfigError(ValueError):
@@ -76,6 +80,10 @@ def _number(cfg, key, *, gt: float | None = None, ge: float | None = None, le: f
         return
     if not _is_number(value):
         raise ConfigError(f"{key}={value!r}: expected a number{' or null' if nullable else ''}")
+    if not math.isfinite(value):
+        raise ConfigError(f"{key}={value}: must be a finite number")
+    if abs(value) > FLOAT32_MAX:
+        raise ConfigError(f"{key}={value}: overflows float32 (|value| <= {FLOAT32_MAX:.4g}), the tensors' precision")
     if gt is not None and not value > gt:
         raise ConfigError(f"{key}={value}: must be > {gt}")
     if ge is not None and not value >= ge:
