@@ -23,7 +23,11 @@ leftovers are removed. The previous good checkpoint therefore exists under one o
 until the new one is complete and verified.
 
 Loading. Every load first checks each file against ``checksums.json``; a missing, truncated or
-corrupt file raises :class:`CheckpointCorruptError` naming it, and nothing is loaded.
+corrupt file raises :class:`CheckpointCorruptError` naming it, and nothing is loaded. Then the
+folder must hold only what :func:`save_components` writes (:func:`check_format`): JSON components
+and state dicts of numeric tensors, nothing that tensordict would unpickle; a file or leaf that is
+not part of that format is refused by name before anything is read but JSON. The stored config and
+progress must have the types the trainers write.
 """
 
 from __future__ import annotations
@@ -43,17 +47,19 @@ from upn_trl.finite import first_nonfinite, named_tensors, state_of
 from upn_trl.io import ensure_free_space, fsync
 from upn_trl.modules import FrozenImageEncoder
 from upn_trl.modules.planners import Planner
+from upn_trl.checkpoint_format import (
+    CHECKSUMS_NAME,
+    CheckpointCorruptError,
+    check_format,
+    checked_policy_config,
+    checked_progress,
+    component_file,
+)
 
-CHECKSUMS_NAME = "checksums.json"
-"""File inside each checkpoint directory: ``{"files": {relative path: {"bytes", "sha256"}}}``."""
 
 
 class CheckpointMismatchError(ValueError):
     """A checkpoint was made for another task or model config than the one asked for."""
-
-
-class CheckpointCorruptError(ValueError):
-    """A checkpoint file is missing, truncated or does not match its recorded checksum."""
 
 
 class NonFiniteCheckpointError(ValueError):
@@ -108,7 +114,8 @@ def verify_checkpoint(path: str | Path) -> Path:
             f"refusing to load it unverified"
         )
     listed = read_manifest(sums_path, CheckpointCorruptError).get("files")
-    verify_files(path, sums_path, listed, corrupt_error=CheckpointCorruptError)
+    verify_files(path, sums_path, listed, corrupt_error=CheckpointCorruptError, present=_files(path))
+    check_format(path)
     return path
 
 
@@ -160,7 +167,7 @@ def save_checkpoint(
 
 
 def _load_config_verified(path: Path) -> dict[str, Any]:
-    return Checkpoint(config={}).load(path, components=["config"]).values["config"]
+    return checked_policy_config(path, Checkpoint(config={}).load(path, components=["config"]).values["config"])
 
 
 def load_config(path: str | Path) -> dict[str, Any]:
@@ -172,7 +179,7 @@ def load_metadata(path: str | Path) -> tuple[dict[str, Any], dict[str, Any]]:
     """``(config, progress)`` of a checkpoint (after verifying its files), restoring nothing."""
     path = verify_checkpoint(path)
     values = Checkpoint(config={}, progress={}).load(path, components=["config", "progress"]).values
-    return values["config"], values["progress"]
+    return checked_policy_config(path, values["config"]), checked_progress(path, values["progress"])
 
 
 def load_progress(path: str | Path, policy: torch.nn.Module, optimizer: torch.optim.Optimizer,
@@ -187,7 +194,7 @@ def load_progress(path: str | Path, policy: torch.nn.Module, optimizer: torch.op
     if averaged_model is not None:
         components["averaged_model"] = averaged_model
     result = Checkpoint(**components).load(path, components=list(components))
-    return result.values["progress"]
+    return checked_progress(path, result.values["progress"])
 
 
 def _load_weights(path: Path, module: torch.nn.Module) -> None:
@@ -346,4 +353,9 @@ def load_components(path: str | Path, components: dict[str, Any], *, names: list
     result = Checkpoint(**components).load(path, components=names, strict="error")
     if result.incompatible:
         raise CheckpointMismatchError(f"checkpoint {path} does not match the modules it is loaded into: {result.incompatible}")
+    if "progress" in result.values:
+        checked_progress(path, result.values["progress"])
+    if "config" in result.values and not isinstance(result.values["config"], dict):
+        raise CheckpointCorruptError(f"{component_file(path, 'config')}: a JSON {type(result.values['config']).__name__}, "
+                                     f"expected the run's config (an object)")
     return result.values

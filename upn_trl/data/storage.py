@@ -40,6 +40,7 @@ from tensordict import TensorDict
 
 from upn_trl.checksums import read_manifest, verify_files, write_manifest
 from upn_trl.run_lock import hold_folder
+from upn_trl.tensor_files import NUMERIC_DTYPES, check_tensor_tree
 
 FORMAT_VERSION = 2
 """Version of the folder layout above; bump it when a field's meaning or layout changes (2: the
@@ -47,6 +48,9 @@ reacher's ``joint_state`` holds ``(cos q, sin q, dq)``, see :func:`upn_trl.envs.
 
 MANIFEST_NAME = "manifest.json"
 SPLITS = ("train", "val")
+SPLIT_DTYPES = {"qpos": "float32", "qvel": "float32", "joint_state": "float32", "action": "float32",
+                "length": "int64", "success": "bool", "final_distance": "float32"}
+"""The tensors of a split and their dtypes; ``layouts`` beside them holds numeric tensors of any name."""
 
 __all__ = [
     "FORMAT_VERSION",
@@ -206,6 +210,18 @@ class DemoWriter:
         return self.out_dir
 
 
+def _check_manifest_types(manifest: dict[str, Any], path: Path) -> None:
+    """The manifest's fields that loading uses have the types the writer gives them."""
+    counts = manifest["counts"]
+    if not isinstance(manifest["task"], str):
+        raise DatasetCorruptError(f"{path}: task={manifest['task']!r}, expected a task name")
+    if not isinstance(counts, dict) or any(not isinstance(counts.get(s), int) or isinstance(counts.get(s), bool)
+                                           or counts.get(s) < 0 for s in SPLITS):
+        raise DatasetCorruptError(f"{path}: counts={counts!r}, expected {{'train': <int>, 'val': <int>}}")
+    if not isinstance(manifest["files"], dict):
+        raise DatasetCorruptError(f"{path}: files={type(manifest['files']).__name__}, expected the file table (an object)")
+
+
 class DemoSplit:
     """One split ("train" or "val") of a :class:`DemoDataset`: memory-mapped demos of one task.
 
@@ -284,7 +300,9 @@ class DemoDataset:
             DatasetNotFoundError: the folder, its manifest or a listed file is missing.
             DatasetFormatError: the manifest's format version is not :data:`FORMAT_VERSION`.
             DatasetCorruptError: a file's size or sha256 differs from the manifest, an unlisted
-                file is present, or the manifest or a split is unreadable.
+                file is present, the manifest or a split is unreadable or of the wrong types, or a
+                split holds anything but the format's tensors (a pickled leaf is refused by name,
+                never loaded).
         """
         root = Path(path).absolute()
         if not root.is_dir():
@@ -305,12 +323,17 @@ class DemoDataset:
         for key in ("task", "counts", "files"):
             if key not in manifest:
                 raise DatasetCorruptError(f"{manifest_path}: manifest has no {key!r} field")
+        _check_manifest_types(manifest, manifest_path)
         verify_files(root, manifest_path, manifest["files"], corrupt_error=DatasetCorruptError,
                      missing_error=DatasetNotFoundError, check_sha256=verify_checksums, present=_data_files(root))
         splits = {}
         for name in SPLITS:
+            # JSON only until the split is known to hold the format's tensors and nothing else: a
+            # non-tensor leaf would be unpickled (tensor_files), and pickling stays off regardless.
+            check_tensor_tree(root / name, dtypes=SPLIT_DTYPES, error=DatasetCorruptError,
+                              nested={"layouts": (NUMERIC_DTYPES, None)})
             try:
-                demos = TensorDict.load_memmap(root / name)
+                demos = TensorDict.load_memmap(root / name, allow_pickle=False)
             except Exception as error:  # tensordict raises several types for a malformed meta.json
                 raise DatasetCorruptError(f"{root / name}: unreadable split ({type(error).__name__}: {error})") from None
             expected = manifest["counts"][name]
