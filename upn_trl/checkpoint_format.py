@@ -68,6 +68,8 @@ def check_format(path: str | Path) -> None:
         if "state" in expected:
             read_json(folder / "state.json", CheckpointCorruptError, "state-dict schema")
             check_tensor_tree(folder / "state", dtypes=NUMERIC_DTYPES, error=CheckpointCorruptError)
+        else:
+            read_json(folder / "value.json", CheckpointCorruptError, "checkpoint value")
 
 
 def component_file(path: Path, name: str) -> Path:

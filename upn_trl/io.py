@@ -57,6 +57,10 @@ def atomic_path(path: str | Path) -> Iterator[Path]:
         fsync(tmp)
         os.replace(tmp, path)
         fsync(path.parent)
+    except OSError as error:
+        if error.filename is None:  # a write() on a full disk names no file: name the one being written
+            raise OSError(error.errno, error.strerror, str(path)) from error
+        raise
     finally:
         tmp.unlink(missing_ok=True)
 

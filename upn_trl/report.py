@@ -64,7 +64,8 @@ def build_report(cfg: DictConfig) -> Path:
     nothing is written if a section fails.
 
     Raises:
-        ConfigError: a section's results file is unreadable (named, with the section's key).
+        ConfigError: a section's results file is unreadable or of the wrong shape (named, with the
+            section's key).
     """
     out_dir = Path(cfg.out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -75,6 +76,13 @@ def build_report(cfg: DictConfig) -> Path:
             sections[str(name)] = build(figures_dir=out_dir)
         except UnreadableResultsError as error:
             raise ConfigError(f"sections.{name}.results: {error}") from None
+        except (KeyError, TypeError, ValueError, IndexError, AttributeError) as error:
+            # JSON that parses but is not what the experiment writes (hand-edited, another
+            # experiment's): named, not a traceback. A section without a results file cannot get here.
+            if not Path(str(section_cfg.results)).is_file():
+                raise
+            raise ConfigError(f"sections.{name}.results: {section_cfg.results}: not the results this section reads "
+                              f"({type(error).__name__}: {error}); rerun the experiment to rewrite it") from None
     return write_report(sections, out_dir)
 
 

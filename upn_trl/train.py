@@ -37,6 +37,8 @@ Reliability:
   non-finite (from a finite loss and gradient: an overflowing step) stops the run at once, before
   the weight average or a checkpoint takes it in; no checkpoint with a non-finite tensor is ever
   published (:func:`upn_trl.checkpoint.save_components` refuses it).
+* Ctrl-C. The first SIGINT lets the update under way finish, saves ``latest`` there and stops with
+  one line (exit status 130, :mod:`upn_trl.training.interrupt`); a rerun resumes from it.
 * One writer. The run holds ``<out_dir>/.lock`` (:mod:`upn_trl.run_lock`) from start to end: a
   second run on the same ``out_dir`` is refused with one line naming the first one's PID (exit
   status 2) instead of resuming or deleting its half-written checkpoints.
@@ -77,8 +79,10 @@ from upn_trl.run_lock import hold_folder
 from upn_trl.runtime import configure_cpu
 from upn_trl.training import (
     TrainingDivergedError,
+    TrainingInterruptedError,
     WeightAverage,
     check_resumable,
+    deferred_interrupt,
     first_nonfinite_state,
     learning_rate,
     total_loss,
@@ -177,72 +181,81 @@ def _train(cfg: DictConfig) -> tuple[dict[str, Any], Logger]:
                         averaged_model=averaged.trained_module if averaged else None)
 
     last_save = time.monotonic()
-    for update in bar:
-        for group in optimizer.param_groups:
-            group["lr"] = learning_rate(cfg.trainer, update)
-        batch = sampler.sample(update)
-        out = loss_module(batch)
-        optimizer.zero_grad(set_to_none=True)
-        total_loss(out).backward()
-        grad_norm = torch.nn.utils.clip_grad_norm_(
-            loss_module.parameters(), cfg.trainer.max_grad_norm if cfg.trainer.max_grad_norm else math.inf
-        )
-        if update_is_finite(out, grad_norm):
-            optimizer.step()
-            poisoned = first_nonfinite_state(loss_module, optimizer)
-            if poisoned is not None:  # before the average and any save can take it in
-                raise TrainingDivergedError(
-                    f"training stopped at update {update}: the optimiser step (lr {optimizer.param_groups[0]['lr']:g}) "
-                    f"made {poisoned} non-finite from a finite loss and gradient; nothing was saved after it; "
-                    f"{_kept(ckpt_dir, progress)}"
-                )
-            if averaged:
-                averaged.update(update)
-            progress["skip_streak"] = 0
-        else:
+    with deferred_interrupt() as interrupted, bar:
+        for update in bar:
+            for group in optimizer.param_groups:
+                group["lr"] = learning_rate(cfg.trainer, update)
+            batch = sampler.sample(update)
+            out = loss_module(batch)
             optimizer.zero_grad(set_to_none=True)
-            progress["skipped_updates"] += 1
-            progress["skip_streak"] += 1
-            if update % cfg.trainer.log_every:  # else it is logged with the other scalars below
-                logger.log_scalar("train/skipped_updates", progress["skipped_updates"], step=update)
-            if progress["skip_streak"] == 1:
-                bar.write(f"update {update}: non-finite loss or gradient, update skipped")
-
-        if update % cfg.trainer.log_every == 0:
-            scalars = {f"train/{key}": float(value.detach()) for key, value in out.items()}
-            scalars["train/grad_norm"] = float(grad_norm)
-            scalars["train/lr"] = optimizer.param_groups[0]["lr"]
-            scalars["train/mean_horizon"] = float(batch["horizon"].float().mean())
-            scalars["train/skipped_updates"] = float(progress["skipped_updates"])
-            for key, value in scalars.items():
-                logger.log_scalar(key, value, step=update)
-            postfix = {"loss": f"{float(total_loss(out).detach()):.3f}"}
-            if "train/plan_loss_first" in scalars:
-                postfix["plan"] = f"{scalars['train/plan_loss_first']:.1f}->{scalars['train/plan_loss_last']:.1f}"
-            bar.set_postfix(postfix)
-
-        if progress["skip_streak"] >= max_skipped:
-            raise TrainingDivergedError(
-                f"training stopped at update {update}: {progress['skip_streak']} consecutive updates had a "
-                f"non-finite loss or gradient (trainer.max_skipped_updates={max_skipped}); {_kept(ckpt_dir, progress)}"
+            total_loss(out).backward()
+            grad_norm = torch.nn.utils.clip_grad_norm_(
+                loss_module.parameters(), cfg.trainer.max_grad_norm if cfg.trainer.max_grad_norm else math.inf
             )
+            if update_is_finite(out, grad_norm):
+                optimizer.step()
+                poisoned = first_nonfinite_state(loss_module, optimizer)
+                if poisoned is not None:  # before the average and any save can take it in
+                    raise TrainingDivergedError(
+                        f"training stopped at update {update}: the optimiser step (lr {optimizer.param_groups[0]['lr']:g}) "
+                        f"made {poisoned} non-finite from a finite loss and gradient; nothing was saved after it; "
+                        f"{_kept(ckpt_dir, progress)}"
+                    )
+                if averaged:
+                    averaged.update(update)
+                progress["skip_streak"] = 0
+            else:
+                optimizer.zero_grad(set_to_none=True)
+                progress["skipped_updates"] += 1
+                progress["skip_streak"] += 1
+                if update % cfg.trainer.log_every:  # else it is logged with the other scalars below
+                    logger.log_scalar("train/skipped_updates", progress["skipped_updates"], step=update)
+                if progress["skip_streak"] == 1:
+                    bar.write(f"update {update}: non-finite loss or gradient, update skipped")
 
-        if (update + 1) % cfg.trainer.val_every == 0 or update + 1 == total:
-            val_loss = validate(kept_loss, val_batches, seed=cfg.seed + 1)
-            logger.log_scalar(val_name, val_loss, step=update)
-            progress["update"] = update + 1
-            if val_loss < progress["best_val_loss"]:
-                progress.update(best_val_loss=val_loss, best_update=update + 1)
-                save_checkpoint(ckpt_dir / "best", kept_policy, model_config, progress=dict(progress))
-            save_latest()
-            last_save = time.monotonic()
-            bar.write(f"update {update + 1}: val loss {val_loss:.4f} (best {progress['best_val_loss']:.4f} at {progress['best_update']})")
-        elif time.monotonic() - last_save >= cfg.trainer.checkpoint_every_s:
-            # Between validations too, so a kill loses at most this many seconds of a long run
-            # (the paper's config validates every 10,000 updates).
-            progress["update"] = update + 1
-            save_latest()
-            last_save = time.monotonic()
+            if update % cfg.trainer.log_every == 0:
+                scalars = {f"train/{key}": float(value.detach()) for key, value in out.items()}
+                scalars["train/grad_norm"] = float(grad_norm)
+                scalars["train/lr"] = optimizer.param_groups[0]["lr"]
+                scalars["train/mean_horizon"] = float(batch["horizon"].float().mean())
+                scalars["train/skipped_updates"] = float(progress["skipped_updates"])
+                for key, value in scalars.items():
+                    logger.log_scalar(key, value, step=update)
+                postfix = {"loss": f"{float(total_loss(out).detach()):.3f}"}
+                if "train/plan_loss_first" in scalars:
+                    postfix["plan"] = f"{scalars['train/plan_loss_first']:.1f}->{scalars['train/plan_loss_last']:.1f}"
+                bar.set_postfix(postfix)
+
+            if progress["skip_streak"] >= max_skipped:
+                raise TrainingDivergedError(
+                    f"training stopped at update {update}: {progress['skip_streak']} consecutive updates had a "
+                    f"non-finite loss or gradient (trainer.max_skipped_updates={max_skipped}); {_kept(ckpt_dir, progress)}"
+                )
+
+            if (update + 1) % cfg.trainer.val_every == 0 or update + 1 == total:
+                val_loss = validate(kept_loss, val_batches, seed=cfg.seed + 1)
+                logger.log_scalar(val_name, val_loss, step=update)
+                progress["update"] = update + 1
+                if val_loss < progress["best_val_loss"]:
+                    progress.update(best_val_loss=val_loss, best_update=update + 1)
+                    save_checkpoint(ckpt_dir / "best", kept_policy, model_config, progress=dict(progress))
+                save_latest()
+                last_save = time.monotonic()
+                bar.write(f"update {update + 1}: val loss {val_loss:.4f} (best {progress['best_val_loss']:.4f} at {progress['best_update']})")
+            elif time.monotonic() - last_save >= cfg.trainer.checkpoint_every_s:
+                # Between validations too, so a kill loses at most this many seconds of a long run
+                # (the paper's config validates every 10,000 updates).
+                progress["update"] = update + 1
+                save_latest()
+                last_save = time.monotonic()
+            if interrupted():  # Ctrl-C: at the end of an update, where a checkpoint's state is consistent
+                if progress["update"] != update + 1:
+                    progress["update"] = update + 1
+                    save_latest()
+                raise TrainingInterruptedError(
+                    f"interrupted (Ctrl-C) at update {update + 1}: saved {ckpt_dir / 'latest'}; run again with the "
+                    f"same out_dir to resume"
+                )
 
     return {
         "best_checkpoint": str(ckpt_dir / "best"),

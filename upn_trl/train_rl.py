@@ -28,6 +28,9 @@ Reliability (issue 7):
   checkpoint and ends, on CPU, with the same metrics as an uninterrupted run. The logs continue
   in place, without the steps past the checkpoint (:mod:`upn_trl.loggers`), as in ``upn_trl.train``;
   the resolved config is logged as hyperparameters.
+* Ctrl-C lets the iteration under way finish, saves ``latest`` and stops with one line (exit status
+  130); a checkpoint with non-finite weights is never written (exit status 3); the run holds its
+  ``out_dir``'s lock (:mod:`upn_trl.run_lock`).
 * The config is checked by :func:`upn_trl.config_checks.validate_train_rl_config` before any work;
   a missing or corrupt encoder checkpoint, or one trained on other image sizes, is one
   ``error:`` line with exit status 2 (``upn_trl.cli``).
@@ -60,7 +63,7 @@ from upn_trl.evaluate import save_rollout_gif, write_json
 from upn_trl.loggers import log_rollout_gif, open_run_logger
 from upn_trl.run_lock import hold_folder
 from upn_trl.runtime import configure_cpu
-from upn_trl.training import check_resumable
+from upn_trl.training import TrainingInterruptedError, check_resumable, deferred_interrupt
 
 #: observation keys of the policy's input
 POLICY_KEYS = ("joint_state", "goal_feature")
@@ -227,29 +230,41 @@ def _train_rl(cfg: DictConfig) -> dict[str, Any]:
     first_iteration = progress["iteration"]
     bar = tqdm(total=iterations * fpb, initial=progress["frames"], desc="ppo", unit="step", dynamic_ncols=True,
                mininterval=2.0)
+
+    def save() -> None:
+        save_components(ckpt, {"agent": agent, "optimizer": optimizer, "rng": GlobalRNGState(),
+                               "progress": dict(progress), "config": run_config}, metadata={"task": cfg.env.task})
+
     collect_s = collect_cpu_s = update_cpu_s = 0.0  # CPU seconds too: wall time on a shared machine says little
-    for iteration in range(progress["iteration"], iterations):
-        tick, cpu_tick = time.perf_counter(), time.process_time()
-        collector.set_seed(_iteration_seed(cfg.seed, iteration))
-        batch = next(batches)
-        collect_s += time.perf_counter() - tick
-        collect_cpu_s += time.process_time() - cpu_tick
-        cpu_tick = time.process_time()
-        scalars = _episode_metrics(batch)
-        scalars.update(ppo_update(batch, loss_module, advantage, optimizer, epochs=cfg.ppo.epochs,
-                                  minibatch_size=cfg.ppo.minibatch_size, max_grad_norm=cfg.ppo.max_grad_norm))
-        update_cpu_s += time.process_time() - cpu_tick
-        scalars["train/policy_std"] = float(batch["scale"].mean())
-        for key, value in scalars.items():
-            logger.log_scalar(key, value, step=progress["frames"])
-        progress = {"iteration": iteration + 1, "frames": progress["frames"] + batch.numel()}
-        bar.update(batch.numel())
-        if "train/success_rate" in scalars:
-            bar.set_postfix(success=f"{scalars['train/success_rate']:.2f}", ret=f"{scalars['train/episode_reward']:.1f}")
-        if (iteration + 1) % cfg.ppo.checkpoint_every == 0 or iteration + 1 == iterations:
-            save_components(ckpt, {"agent": agent, "optimizer": optimizer, "rng": GlobalRNGState(),
-                                   "progress": dict(progress), "config": run_config},
-                            metadata={"task": cfg.env.task})
+    with deferred_interrupt() as interrupted, bar:
+        for iteration in range(progress["iteration"], iterations):
+            tick, cpu_tick = time.perf_counter(), time.process_time()
+            collector.set_seed(_iteration_seed(cfg.seed, iteration))
+            batch = next(batches)
+            collect_s += time.perf_counter() - tick
+            collect_cpu_s += time.process_time() - cpu_tick
+            cpu_tick = time.process_time()
+            scalars = _episode_metrics(batch)
+            scalars.update(ppo_update(batch, loss_module, advantage, optimizer, epochs=cfg.ppo.epochs,
+                                      minibatch_size=cfg.ppo.minibatch_size, max_grad_norm=cfg.ppo.max_grad_norm))
+            update_cpu_s += time.process_time() - cpu_tick
+            scalars["train/policy_std"] = float(batch["scale"].mean())
+            for key, value in scalars.items():
+                logger.log_scalar(key, value, step=progress["frames"])
+            progress = {"iteration": iteration + 1, "frames": progress["frames"] + batch.numel()}
+            bar.update(batch.numel())
+            if "train/success_rate" in scalars:
+                bar.set_postfix(success=f"{scalars['train/success_rate']:.2f}", ret=f"{scalars['train/episode_reward']:.1f}")
+            saved = (iteration + 1) % cfg.ppo.checkpoint_every == 0 or iteration + 1 == iterations
+            if saved:
+                save()
+            if interrupted():  # Ctrl-C: after a whole iteration, where a checkpoint's state is consistent
+                if not saved:
+                    save()
+                raise TrainingInterruptedError(
+                    f"interrupted (Ctrl-C) at iteration {progress['iteration']}: saved {ckpt}; run again with the "
+                    f"same out_dir to resume"
+                )
     bar.close()
     collector.shutdown()
     train_wall_s = time.time() - start

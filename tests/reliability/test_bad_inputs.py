@@ -2,15 +2,13 @@
 from __future__ import annotations
 
 import shutil
-import sys
 
 import pytest
 from hydra import compose, initialize_config_dir
 from hydra.errors import HydraException
 from omegaconf import OmegaConf
 
-from reliability_support import TINY, compose_train, run_clis
-import upn_trl.cli as cli
+from reliability_support import TINY, call_main, compose_train, run_clis
 from upn_trl.builders import build_planner
 from upn_trl.checkpoint import save_checkpoint
 from upn_trl.config_checks import ConfigError, validate_collect_config, validate_evaluate_config, validate_train_config
@@ -176,17 +174,7 @@ def broken(tiny_data, tmp_path_factory):
 
 
 def _call(main, *argv, monkeypatch, capsys):
-    """Runs an entry point in this process exactly as ``python -m upn_trl.<verb> argv`` would
-    (the modules' ``__main__`` block only calls ``main()``); returns (exit status, stdout, stderr)."""
-    monkeypatch.setattr(sys, "argv", ["upn_trl", *argv])
-    monkeypatch.setenv("HYDRA_FULL_ERROR", "0")  # main() sets it; restored afterwards
-    monkeypatch.setattr(cli, "_SHOW_TRACEBACKS", False)
-    capsys.readouterr()
-    with pytest.raises(SystemExit) as info:
-        main()
-        raise SystemExit(0)
-    out, err = capsys.readouterr()
-    return info.value.code, out, err
+    return call_main(main, *argv, monkeypatch=monkeypatch, capsys=capsys)
 
 
 _CASES = {

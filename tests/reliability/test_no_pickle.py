@@ -61,12 +61,8 @@ def hostile(tiny_data, trained_checkpoint, tmp_path_factory):
 
 
 @pytest.fixture(scope="module")
-def trained_checkpoint(tiny_data, tmp_path_factory):
-    from reliability_support import compose_train
-    from upn_trl.train import train
-    run = tmp_path_factory.mktemp("clean") / "run"
-    train(compose_train(*TINY, f"out_dir={run}", f"data.dir={tiny_data}", "trainer.total_updates=2"))
-    return run / "checkpoints" / "best"
+def trained_checkpoint(tiny_run):
+    return tiny_run / "checkpoints" / "best"
 
 
 def test_the_pickled_leaf_would_run_code(hostile, tmp_path):

@@ -10,10 +10,9 @@ from pathlib import Path
 
 import pytest
 
-from reliability_support import TINY, compose_train, run_clis
+from reliability_support import TINY, run_clis
 from rl_support import TINY_RL
 from upn_trl.run_lock import FolderBusyError, hold_folder, lock_path
-from upn_trl.train import train
 
 
 def _tree(root: Path) -> dict[str, bytes]:
@@ -30,12 +29,10 @@ def _holder(folder: Path, *, beside: bool = False) -> subprocess.Popen:
     return process
 
 
-@pytest.fixture(scope="module")
-def trained(tiny_data, tmp_path_factory):
+@pytest.fixture
+def trained(tiny_run):
     """A finished tiny training run, to be left alone by the refused second writers."""
-    run = tmp_path_factory.mktemp("writers") / "run"
-    train(compose_train(*TINY, f"out_dir={run}", f"data.dir={tiny_data}", "trainer.total_updates=2"))
-    return run
+    return tiny_run
 
 
 def test_second_writers_are_refused_with_the_holders_pid(trained, tiny_data, tmp_path):

@@ -29,6 +29,7 @@ size and sha256 (:mod:`upn_trl.checksums`, the protocol checkpoints use too), so
 from __future__ import annotations
 
 import os
+import re
 import shutil
 import uuid
 from contextlib import ExitStack
@@ -97,7 +98,7 @@ def _reserve(file: Path) -> None:
     try:
         os.posix_fallocate(fd, 0, size)
     except OSError as error:
-        raise OSError(error.errno, f"{os.strerror(error.errno)} while reserving {size} bytes", str(file)) from None
+        raise OSError(error.errno, f"reserving {size} bytes for it", str(file)) from None
     finally:
         os.close(fd)
 
@@ -173,7 +174,13 @@ class DemoWriter:
             raise ValueError(f"unknown split {split!r}; splits are {SPLITS}")
         if template.batch_dims != 0:
             raise ValueError(f"template must be a single demo (batch size []), got {template.batch_size}")
-        storage = template.expand(num).memmap_like(prefix=self.tmp_dir / split)
+        try:
+            storage = template.expand(num).memmap_like(prefix=self.tmp_dir / split)
+        except RuntimeError as error:  # torch.from_file's "unable to resize file <path> ...: <strerror> (<errno>)"
+            found = re.search(r"file <(.+?)>.*: (.+) \((\d+)\)$", str(error))
+            if found is None:
+                raise
+            raise OSError(int(found[3]), found[2], found[1]) from None
         for file in sorted((self.tmp_dir / split).rglob("*.memmap")):
             _reserve(file)
         self._splits[split] = storage

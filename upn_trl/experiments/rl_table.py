@@ -165,6 +165,14 @@ def plot(cells: dict[str, dict[str, dict[str, Any]]], path: str | Path) -> Path:
     return save_figure(fig, path)
 
 
+def _read_cell(path: Path) -> dict[str, Any]:
+    """A finished cell's record (raises ValueError if it is not one: not JSON, or no ``status``)."""
+    cell = json.loads(path.read_text())
+    if not isinstance(cell, dict) or cell.get("status") != "done" or not isinstance(cell.get("success_rate"), (int, float)):
+        raise ValueError("not a finished cell record (an object with status 'done' and a success_rate)")
+    return cell
+
+
 def run_table(cfg: DictConfig) -> dict[str, Any]:
     """Runs the table's missing cells and writes ``table.md``, ``results.json`` and the plot, holding
     ``cfg.out_dir``'s lock throughout (:mod:`upn_trl.run_lock`)."""
@@ -184,9 +192,13 @@ def _run_table(cfg: DictConfig) -> dict[str, Any]:
         for row in rows:
             path = out_dir / "cells" / f"{column}-{row}.json"
             if path.is_file():
-                cells[column][row] = json.loads(path.read_text())
-                print(f"{column}/{row}: done before, skipped")
-                continue
+                try:
+                    cells[column][row] = _read_cell(path)
+                    print(f"{column}/{row}: done before, skipped")
+                    continue
+                except ValueError as error:  # damage from outside (writes are atomic): redo the cell
+                    path.replace(path.with_name(path.name + ".corrupt"))
+                    print(f"{path}: unreadable cell ({error}); moved to {path.name}.corrupt, redoing the cell")
             print(f"{column}/{row}: running")
             cell = run_cell(cfg, column, row)
             if cell["status"] == "done":

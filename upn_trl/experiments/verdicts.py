@@ -113,7 +113,7 @@ def load_results(results: str | Path) -> dict[str, Any] | None:
         if not isinstance(loaded, dict) or "summary" not in loaded:
             raise ValueError("no 'summary' entry")
         return loaded
-    except (ValueError, UnicodeDecodeError) as error:
+    except (ValueError, UnicodeDecodeError, OSError) as error:  # OSError: a folder, no permission
         raise UnreadableResultsError(f"{path}: unreadable results ({error}); rerun the experiment to rewrite it") from None
 
 
