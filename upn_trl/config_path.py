@@ -6,10 +6,16 @@ checkout or an editable one (``setup.cfg``'s ``package_data`` lists the yaml fil
 repository's top-level ``configs`` is a symlink to that folder, so the README's paths
 (``configs/upn_point.yaml``) and the yaml files a research fork adds there are the ones the
 entry points read.
+
+The run folders: a config's ``hydra.run.dir`` is ``${upn.run_dir:${out_dir}}``, which refuses an
+empty ``out_dir`` before Hydra creates the folder (``''`` would put the ``.hydra/`` record and the
+job log into the working directory).
 """
 from __future__ import annotations
 
 from pathlib import Path
+
+from omegaconf import OmegaConf
 
 import upn_trl.configs
 
@@ -35,3 +41,19 @@ def config_dir() -> str:
         'point_fovg'
     """
     return str(CONFIG_DIR)
+
+
+def run_dir(out_dir: object) -> str:
+    """The ``upn.run_dir`` resolver: ``out_dir`` as Hydra's run folder, refusing an empty one.
+
+    Examples:
+        >>> run_dir("outputs/run")
+        'outputs/run'
+    """
+    if out_dir is None or not str(out_dir).strip():
+        raise ValueError(f"out_dir={out_dir!r}: expected a non-empty string (the run's folder; an empty one would be "
+                         f"the working directory)")
+    return str(out_dir)
+
+
+OmegaConf.register_new_resolver("upn.run_dir", run_dir, replace=True)

@@ -49,6 +49,7 @@ def test_shipped_evaluate_config_passes():
     [
         ("planner.planning_horizon=0", "planner.planning_horizon=0: must be >= 1"),
         ("planner.optim_steps=0", "planner.optim_steps=0: must be >= 1"),
+        ("planner.planning_horizon=51", "planner.planning_horizon=51: longer than an episode (env.max_episode_steps=50)"),
         ("planner.step_sizes=[0.5,-0.25]", "planner.step_sizes=[0.5, -0.25]: expected a non-empty list of positive"),
         ("planner.step_sizes=[]", "planner.step_sizes=[]: expected a non-empty list"),
         ("planner.huber_delta=0", "planner.huber_delta=0: must be > 0"),
@@ -235,6 +236,17 @@ def test_cli_input_error_is_one_line_with_status_2(case, broken, tmp_path, monke
     assert code == 2, err[-3000:]
     assert len(lines) == 1 and lines[0].startswith("error: "), err[-3000:]
     assert needle.format(**names) in lines[0]
+
+
+@pytest.mark.parametrize("main", [train_main, train_rl_main, data_efficiency_main, latent_map_main])
+def test_an_empty_out_dir_writes_nothing_into_the_working_directory(main, tmp_path, monkeypatch, capsys):
+    """``out_dir=''`` would be Hydra's run folder, the working directory: refused before Hydra writes
+    its ``.hydra/`` record and job log there."""
+    monkeypatch.chdir(tmp_path)
+    code, _, err = _call(main, "out_dir=''", monkeypatch=monkeypatch, capsys=capsys)
+    assert code == 2 and err == "error: out_dir='': expected a non-empty string (the run's folder; an empty one would be " \
+                                "the working directory)\n"
+    assert list(tmp_path.iterdir()) == []
 
 
 @pytest.mark.parametrize("main, groups", [

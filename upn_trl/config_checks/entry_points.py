@@ -106,6 +106,10 @@ def validate_train_config(cfg: DictConfig) -> None:
     _int(cfg, "eval.gif_episodes", min=0)
 
     _planner(cfg)
+    horizon, episode = _get(cfg, "planner.planning_horizon"), _get(cfg, "env.max_episode_steps")
+    if horizon > episode:
+        raise ConfigError(f"planner.planning_horizon={horizon}: longer than an episode (env.max_episode_steps={episode}); "
+                          f"no demonstration is that long, so the plan's tail would only ever be padding")
     _model(cfg)
     _number(cfg, "loss.first_action_weight", gt=0, required=False)
     for section in ("model", "planner", "loss", "logger"):

@@ -26,7 +26,7 @@ eval:
 # working directory.
 hydra:
   run:
-    dir: ${out_dir}
+    dir: ${upn.run_dir:${out_dir}}
   output_subdir: .hydra/${now:%Y-%m-%d_%H-%M-%S_%f}   # one per start: a resumed rerun keeps the first run's record
   job:
     chdir: false

@@ -29,7 +29,7 @@ expert_episodes: 200
 # working directory.
 hydra:
   run:
-    dir: ${out_dir}
+    dir: ${upn.run_dir:${out_dir}}
   output_subdir: .hydra
   job:
     chdir: false

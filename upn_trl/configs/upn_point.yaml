@@ -38,7 +38,7 @@ eval:
 
 hydra:
   run:
-    dir: ${out_dir}
+    dir: ${upn.run_dir:${out_dir}}
   output_subdir: .hydra/${now:%Y-%m-%d_%H-%M-%S_%f}   # one per start: a resumed or refused rerun never overwrites the first run's config record
   job:
     chdir: false

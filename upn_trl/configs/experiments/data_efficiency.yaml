@@ -51,7 +51,7 @@ method_train:            # method -> more of the same for that method's cells on
 
 hydra:
   run:
-    dir: ${out_dir}
+    dir: ${upn.run_dir:${out_dir}}
   output_subdir: .hydra
   job:
     chdir: false

@@ -16,7 +16,7 @@ num_threads: 1
 
 hydra:
   run:
-    dir: ${out_dir}
+    dir: ${upn.run_dir:${out_dir}}
   output_subdir: .hydra
   job:
     chdir: false

@@ -30,7 +30,7 @@ train:                   # merged into each training config
 
 hydra:
   run:
-    dir: ${out_dir}
+    dir: ${upn.run_dir:${out_dir}}
   output_subdir: .hydra
   job:
     chdir: false

@@ -32,7 +32,7 @@ max_episode_steps: 100  # the reacher's (point robot: 50)
 
 hydra:
   run:
-    dir: ${out_dir}
+    dir: ${upn.run_dir:${out_dir}}
   output_subdir: .hydra
   job:
     chdir: false
