@@ -29,7 +29,9 @@ Reliability (issue 7):
   in place, without the steps past the checkpoint (:mod:`upn_trl.loggers`), as in ``upn_trl.train``;
   the resolved config is logged as hyperparameters.
 * Ctrl-C lets the iteration under way finish, saves ``latest`` and stops with one line (exit status
-  130); a checkpoint with non-finite weights is never written (exit status 3); the run holds its
+  130); PPO updates that make a weight or the optimiser state non-finite stop the run before
+  anything is logged or saved, and no checkpoint with a non-finite tensor is ever written (exit
+  status 3); the run holds its
   ``out_dir``'s lock (:mod:`upn_trl.run_lock`).
 * The config is checked by :func:`upn_trl.config_checks.validate_train_rl_config` before any work;
   a missing or corrupt encoder checkpoint, or one trained on other image sizes, is one
@@ -63,7 +65,13 @@ from upn_trl.evaluate import save_rollout_gif, write_json
 from upn_trl.loggers import log_rollout_gif, open_run_logger
 from upn_trl.run_lock import hold_folder
 from upn_trl.runtime import configure_cpu
-from upn_trl.training import TrainingInterruptedError, check_resumable, deferred_interrupt
+from upn_trl.training import (
+    TrainingDivergedError,
+    TrainingInterruptedError,
+    check_resumable,
+    deferred_interrupt,
+    first_nonfinite_state,
+)
 
 #: observation keys of the policy's input
 POLICY_KEYS = ("joint_state", "goal_feature")
@@ -248,6 +256,12 @@ def _train_rl(cfg: DictConfig) -> dict[str, Any]:
             scalars.update(ppo_update(batch, loss_module, advantage, optimizer, epochs=cfg.ppo.epochs,
                                       minibatch_size=cfg.ppo.minibatch_size, max_grad_norm=cfg.ppo.max_grad_norm))
             update_cpu_s += time.process_time() - cpu_tick
+            poisoned = first_nonfinite_state(loss_module, optimizer)
+            if poisoned is not None:  # before the logs and a checkpoint take it in
+                kept = (f"the last good checkpoint is {ckpt} (iteration {progress['iteration']})" if ckpt.exists()
+                        else "no checkpoint was written before")
+                raise TrainingDivergedError(f"PPO stopped at iteration {iteration}: its updates made {poisoned} "
+                                            f"non-finite (ppo.lr={cfg.ppo.lr}); nothing was saved after it; {kept}")
             scalars["train/policy_std"] = float(batch["scale"].mean())
             for key, value in scalars.items():
                 logger.log_scalar(key, value, step=progress["frames"])

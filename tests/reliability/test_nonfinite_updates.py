@@ -153,8 +153,10 @@ def test_a_checkpoint_with_a_nonfinite_tensor_is_never_published(tmp_path):
 
 def test_train_rl_never_saves_diverged_weights(tmp_path):
     from rl_support import TINY_RL, compose_rl
-    from upn_trl.checkpoint import NonFiniteCheckpointError
     from upn_trl.train_rl import train_rl
-    with pytest.raises(NonFiniteCheckpointError, match=r"refusing to save .*latest: agent\.actor\..* is not finite"):
+    with pytest.raises(TrainingDivergedError, match=r"^PPO stopped at iteration 0: its updates made model\.actor.* "
+                                                    r"non-finite \(ppo.lr=inf\); nothing was saved after it; no "
+                                                    r"checkpoint was written before$"):
         train_rl(compose_rl(*TINY_RL, "ppo.lr=inf", f"out_dir={tmp_path / 'rl'}"))
     assert not (tmp_path / "rl" / "checkpoints" / "latest").exists()
+    assert not list((tmp_path / "rl" / "logs").rglob("policy_std.csv"))
