@@ -1,6 +1,7 @@
 """rl_table: cells written once and skipped on rerun; missing encoders reported with their command."""
 from __future__ import annotations
 
+import json
 import sys
 from pathlib import Path
 
@@ -40,6 +41,14 @@ def test_table_cells_skip_on_rerun_and_missing_encoders_name_their_command(tmp_p
     assert "varying/spatial: done before, skipped" in capsys.readouterr().out
     assert done.stat().st_mtime_ns == stamp
 
+    done.write_text("{")  # damage from outside: named, kept aside, the cell redone (its PPO run resumes)
+    run_table(cfg)
+    out = capsys.readouterr().out
+    assert f"{done}: unreadable cell (Expecting property name" in out
+    assert "moved to varying-spatial.json.corrupt, redoing the cell" in out
+    assert done.with_name("varying-spatial.json.corrupt").read_text() == "{"
+    assert json.loads(done.read_text())["status"] == "done"
+
 
 def test_each_encoder_command_makes_the_checkpoint_its_reward_reads():
     """The table names a command per missing encoder: it must compose, train the model the reward
@@ -63,7 +72,6 @@ def test_each_encoder_command_makes_the_checkpoint_its_reward_reads():
 def test_the_command_line_runs_inside_its_hydra_job(tmp_path):
     """``python -m upn_trl.experiments.rl_table``: the cells' configs are composed inside the
     runner's own Hydra job (a second Hydra initialisation there once failed every cell)."""
-    import json
     import os
     import subprocess
 
