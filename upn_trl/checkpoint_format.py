@@ -15,6 +15,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
+from upn_trl.envs import TASK_NAMES
 from upn_trl.tensor_files import NUMERIC_DTYPES, check_tensor_tree, read_json
 
 CHECKSUMS_NAME = "checksums.json"
@@ -88,14 +89,29 @@ def checked_progress(path: Path, progress: Any) -> dict[str, Any]:
 
 
 def checked_policy_config(path: Path, config: Any) -> dict[str, Any]:
-    """A policy checkpoint's config has the types :func:`upn_trl.checkpoint.save_checkpoint`'s callers give it."""
-    expected = {"task": str, "image_size": int, "model": dict, "planner": (dict, type(None))}
-    for key, kind in expected.items():
-        value = config.get(key) if isinstance(config, dict) else None
-        if not isinstance(value, kind) or isinstance(value, bool) or (kind is dict and "_target_" not in value):
-            raise CheckpointCorruptError(f"{component_file(path, 'config')}: {key}={value!r} is not a "
-                                         f"{'model config' if kind is dict else getattr(kind, '__name__', 'planner config or null')}")
-    if not isinstance(config.get("max_episode_steps", 1), int):
-        raise CheckpointCorruptError(f"{component_file(path, 'config')}: max_episode_steps="
-                                     f"{config['max_episode_steps']!r} is not an int")
+    """A policy checkpoint's config has the types :func:`upn_trl.checkpoint.save_checkpoint`'s callers
+    give it: a known ``task``, positive ``image_size`` (and ``max_episode_steps``), a ``model`` config
+    with a ``_target_``, a ``planner`` config or null."""
+    file = component_file(path, "config")
+    if not isinstance(config, dict):
+        raise CheckpointCorruptError(f"{file}: a JSON {type(config).__name__}, expected the checkpoint's config (an object)")
+    checks = {
+        "task": (lambda v: v in TASK_NAMES, "a known task name"),
+        "image_size": (_positive_int, "a positive integer"),
+        "max_episode_steps": (lambda v: v is _ABSENT or _positive_int(v), "a positive integer"),
+        "model": (lambda v: isinstance(v, dict) and isinstance(v.get("_target_"), str), "a model config (with _target_)"),
+        "planner": (lambda v: v is None or isinstance(v, dict) and isinstance(v.get("_target_"), str),
+                    "a planner config (with _target_) or null"),
+    }
+    for key, (valid, wanted) in checks.items():
+        value = config.get(key, _ABSENT)
+        if not valid(value):
+            raise CheckpointCorruptError(f"{file}: {key}={'missing' if value is _ABSENT else repr(value)}, expected {wanted}")
     return config
+
+
+_ABSENT = object()
+
+
+def _positive_int(value: Any) -> bool:
+    return isinstance(value, int) and not isinstance(value, bool) and value >= 1

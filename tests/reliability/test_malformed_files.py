@@ -25,7 +25,10 @@ _CHECKPOINT_CASES = {
     "config": ("components/*-config/value.json", "{", "unreadable checkpoint value (JSONDecodeError"),
     "config, wrong types": ("components/*-config/value.json",
                             '{"task": "point_fovg", "image_size": "48", "model": {}, "planner": null}',
-                            "image_size='48' is not a int"),
+                            "image_size='48', expected a positive integer"),
+    "config, unknown task": ("components/*-config/value.json",
+                             '{"task": "ant", "image_size": 48, "model": {"_target_": "x"}, "planner": null}',
+                             "task='ant', expected a known task name"),
     "state-dict schema": ("components/*-model/state.json", '{"kind": ', "unreadable state-dict schema"),
     "tensor metadata": ("components/*-model/state/meta.json", "{", "unreadable tensordict metadata"),
 }
