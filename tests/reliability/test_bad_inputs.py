@@ -49,7 +49,8 @@ def test_shipped_evaluate_config_passes():
     [
         ("planner.planning_horizon=0", "planner.planning_horizon=0: must be >= 1"),
         ("planner.optim_steps=0", "planner.optim_steps=0: must be >= 1"),
-        ("planner.planning_horizon=51", "planner.planning_horizon=51: longer than an episode (env.max_episode_steps=50)"),
+        ("planner.planning_horizon=51", "planner.planning_horizon=51: longer than an episode of point_fovg (50 steps, "
+                                        "the demonstrations' length)"),
         ("planner.step_sizes=[0.5,-0.25]", "planner.step_sizes=[0.5, -0.25]: expected a non-empty list of positive"),
         ("planner.step_sizes=[]", "planner.step_sizes=[]: expected a non-empty list"),
         ("planner.huber_delta=0", "planner.huber_delta=0: must be > 0"),

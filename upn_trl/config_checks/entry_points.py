@@ -4,7 +4,7 @@ from __future__ import annotations
 from hydra.utils import get_object
 from omegaconf import DictConfig
 
-from upn_trl.envs import SPLITS
+from upn_trl.envs import SPLITS, get_task
 from upn_trl.envs.render import BACKENDS
 from upn_trl.modules import min_image_size
 from upn_trl.modules.planners.gdp_planner import PLAN_IMPLS
@@ -106,10 +106,14 @@ def validate_train_config(cfg: DictConfig) -> None:
     _int(cfg, "eval.gif_episodes", min=0)
 
     _planner(cfg)
-    horizon, episode = _get(cfg, "planner.planning_horizon"), _get(cfg, "env.max_episode_steps")
+    # Training plans over demonstration sub-sequences, and a demonstration is one of the task's
+    # episodes: a longer horizon would only ever be padding. (At test time MPC replans every step, so
+    # a plan may outrun a shorter eval.max_episode_steps.)
+    horizon, task = _get(cfg, "planner.planning_horizon"), _get(cfg, "env.task")
+    episode = get_task(task).max_episode_steps
     if horizon > episode:
-        raise ConfigError(f"planner.planning_horizon={horizon}: longer than an episode (env.max_episode_steps={episode}); "
-                          f"no demonstration is that long, so the plan's tail would only ever be padding")
+        raise ConfigError(f"planner.planning_horizon={horizon}: longer than an episode of {task} ({episode} steps, "
+                          f"the demonstrations' length); the plan's tail would only ever be padding")
     _model(cfg)
     _number(cfg, "loss.first_action_weight", gt=0, required=False)
     for section in ("model", "planner", "loss", "logger"):

@@ -146,8 +146,8 @@ def _step_sizes(cfg, key) -> None:
     value = _get(cfg, key, required=False)
     if value is _ABSENT:
         return
-    if not isinstance(value, list) or not value or not all(_is_number(v) and v > 0 for v in value):
-        raise ConfigError(f"{key}={value!r}: expected a non-empty list of positive numbers")
+    if not isinstance(value, list) or not value or not all(_is_number(v) and 0 < v <= FLOAT32_MAX for v in value):
+        raise ConfigError(f"{key}={value!r}: expected a non-empty list of positive finite numbers")
 
 
 def _int_list(cfg, key, *, min: int, unique: bool = True) -> list[int]:
