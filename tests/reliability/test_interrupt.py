@@ -8,9 +8,10 @@ import sys
 import time
 from pathlib import Path
 
-from reliability_support import TINY, cli_env
+from reliability_support import TINY, cli_env, compose_train
 from rl_support import TINY_RL
 from upn_trl.checkpoint import load_components, load_metadata
+from upn_trl.train import train as train_fn
 
 
 def _start(module: str, args: list[str], cwd: Path, tag: str) -> subprocess.Popen:
@@ -39,7 +40,7 @@ def _error_line(err: str) -> str:
     return lines[-1]
 
 
-def test_sigint_saves_latest_and_exits_130(tiny_data, tmp_path):
+def test_sigint_saves_latest_and_exits_130(tiny_data, tmp_path, capsys):
     """train (between validations, so the save is the interrupt's own) and train_rl side by side."""
     run, rl = tmp_path / "run", tmp_path / "rl"
     train = _start("upn_trl.train", [*TINY, f"out_dir={run}", f"data.dir={tiny_data}", "trainer.total_updates=400",
@@ -64,8 +65,8 @@ def test_sigint_saves_latest_and_exits_130(tiny_data, tmp_path):
     assert line == (f"error: interrupted (Ctrl-C) at iteration {progress['iteration']}: saved "
                     f"{rl / 'checkpoints' / 'latest'}; run again with the same out_dir to resume")
 
-    resumed = subprocess.run([sys.executable, "-m", "upn_trl.train", *TINY, f"out_dir={run}", f"data.dir={tiny_data}",
-                              f"trainer.total_updates={update + 1}", "trainer.val_every=200"], cwd=tmp_path,
-                             capture_output=True, text=True, timeout=300, env=cli_env(OMP_NUM_THREADS="1"))
-    assert resumed.returncode == 0, resumed.stderr[-3000:]
-    assert f"resuming from {run / 'checkpoints' / 'latest'} at update {update}" in resumed.stdout
+    train_cfg = compose_train(*TINY, f"out_dir={run}", f"data.dir={tiny_data}", f"trainer.total_updates={update + 1}",
+                              "trainer.val_every=200")
+    capsys.readouterr()
+    assert train_fn(train_cfg)["updates"] == update + 1
+    assert f"resuming from {run / 'checkpoints' / 'latest'} at update {update}" in capsys.readouterr().out

@@ -10,11 +10,13 @@ from pathlib import Path
 import pytest
 from tensordict import TensorDict
 
-from reliability_support import TINY, run_clis
+from reliability_support import TINY, call_main
 from upn_trl.checkpoint import CHECKSUMS_NAME, CheckpointCorruptError, load_policy
 from upn_trl.checksums import write_manifest
 from upn_trl.data import DatasetCorruptError, DemoDataset
 from upn_trl.data.storage import MANIFEST_NAME, _data_files
+from upn_trl.evaluate import main as evaluate_main
+from upn_trl.train import main as train_main
 
 
 class _Payload:
@@ -84,19 +86,22 @@ def test_a_pickled_leaf_is_refused_by_name_in_process(hostile):
     assert not hostile["marker"].exists()
 
 
-def test_a_pickled_leaf_is_refused_by_the_clis(hostile):
+@pytest.mark.parametrize("cli", ["train", "evaluate"])
+def test_a_pickled_leaf_is_refused_by_the_clis(cli, hostile, monkeypatch, capsys):
+    """``train data.dir=...`` and ``evaluate checkpoint=...`` (run in this process, as ``python -m``
+    runs them: a pickle that ran would leave the marker here too)."""
     root = hostile["root"]
-    results = run_clis({
-        "train": ("upn_trl.train", *TINY, f"data.dir={hostile['data']}", f"out_dir={root / 'out'}"),
-        "evaluate": ("upn_trl.evaluate", f"checkpoint={hostile['ckpt']}", "episodes=1", "baselines=false",
-                     f"out_dir={root / 'eval'}"),
-    }, cwd=root)
-    for name, where in (("train", hostile["data"] / "train"), ("evaluate", hostile["state"])):
-        lines = results[name].stderr.strip().splitlines()
-        assert results[name].returncode == 2, (name, results[name].stderr[-3000:])
-        assert len(lines) == 1 and lines[0].startswith(f"error: {where / 'meta.json'}: 'evil' is a 'NonTensorData' leaf"), lines
+    monkeypatch.chdir(root)
+    if cli == "train":
+        argv, where = (train_main, *TINY, f"data.dir={hostile['data']}", f"out_dir={root / 'out'}"), hostile["data"] / "train"
+    else:
+        argv, where = (evaluate_main, f"checkpoint={hostile['ckpt']}", "episodes=1", "baselines=false",
+                       f"out_dir={root / 'eval'}"), hostile["state"]
+    code, _, err = call_main(*argv, monkeypatch=monkeypatch, capsys=capsys)
+    assert code == 2, err[-3000:]
+    assert err.startswith(f"error: {where / 'meta.json'}: 'evil' is a 'NonTensorData' leaf") and err.count("\n") == 1, err
     assert not hostile["marker"].exists()
-    assert not (root / "eval").exists()
+    assert not (root / "eval").exists() and not (root / "out" / "checkpoints").exists()
 
 
 @pytest.mark.parametrize("change, message", [

@@ -10,9 +10,13 @@ from pathlib import Path
 
 import pytest
 
-from reliability_support import TINY, run_clis
+from reliability_support import TINY, call_main
 from rl_support import TINY_RL
+from upn_trl.collect import main as collect_main
+from upn_trl.experiments.latent_map import main as latent_map_main
 from upn_trl.run_lock import FolderBusyError, hold_folder, lock_path
+from upn_trl.train import main as train_main
+from upn_trl.train_rl import main as train_rl_main
 
 
 def _tree(root: Path) -> dict[str, bytes]:
@@ -35,32 +39,32 @@ def trained(tiny_run):
     return tiny_run
 
 
-def test_second_writers_are_refused_with_the_holders_pid(trained, tiny_data, tmp_path):
-    """train (a finished run the second start would resume), collect, train_rl and a runner, each
-    while another process writes the folder."""
-    demos, rl, runner = tmp_path / "demos", tmp_path / "rl", tmp_path / "runner"
-    holders = [_holder(trained), _holder(demos, beside=True), _holder(rl), _holder(runner)]
+@pytest.mark.parametrize("writer", ["train", "collect", "train_rl", "latent_map"])
+def test_a_second_writer_is_refused_with_the_holders_pid(writer, trained, tiny_data, tmp_path, monkeypatch, capsys):
+    """Each CLI (run in this process, as ``python -m`` runs it) while another process writes its
+    folder: train on a finished run it would otherwise resume, collect, train_rl, an experiment runner."""
+    folders = {"train": trained, "collect": tmp_path / "demos", "train_rl": tmp_path / "rl", "latent_map": tmp_path / "runner"}
+    folder = folders[writer]
+    argv = {
+        "train": (train_main, *TINY, f"out_dir={trained}", f"data.dir={tiny_data}", "trainer.total_updates=4"),
+        "collect": (collect_main, "num_demos=3", "num_val_demos=1", f"out_dir={folder}"),
+        "train_rl": (train_rl_main, *TINY_RL, f"out_dir={folder}"),
+        "latent_map": (latent_map_main, f"out_dir={folder}", f"checkpoints=[{trained / 'checkpoints' / 'best'}]",
+                       "num_poses=3"),
+    }[writer]
+    holder = _holder(folder, beside=writer == "collect")
     before = _run_files(trained)
+    monkeypatch.chdir(tmp_path)
     try:
-        results = run_clis({
-            "train": ("upn_trl.train", *TINY, f"out_dir={trained}", f"data.dir={tiny_data}", "trainer.total_updates=4"),
-            "collect": ("upn_trl.collect", "num_demos=3", "num_val_demos=1", f"out_dir={demos}"),
-            "train_rl": ("upn_trl.train_rl", *TINY_RL, f"out_dir={rl}"),
-            "latent_map": ("upn_trl.experiments.latent_map", f"out_dir={runner}",
-                           f"checkpoints=[{trained / 'checkpoints' / 'best'}]", "num_poses=3"),
-        }, cwd=tmp_path)
+        code, _, err = call_main(*argv, monkeypatch=monkeypatch, capsys=capsys)
     finally:
-        for holder in holders:
-            holder.kill()
-            holder.wait()
-    for (name, result), holder, folder in zip(results.items(), holders, (trained, demos, rl, runner)):
-        lines = result.stderr.strip().splitlines()
-        assert result.returncode == 2, (name, result.stderr[-3000:])
-        assert len(lines) == 1, (name, result.stderr[-3000:])
-        assert lines[0] == (f"error: {folder}: in use by another run (PID {holder.pid}, lock "
-                            f"{lock_path(folder, beside=folder == demos).name}); wait for it to finish or choose "
-                            f"another out_dir"), name
-    assert not demos.exists() and not list(tmp_path.glob(".demos.partial-*"))
+        holder.kill()
+        holder.wait()
+    assert code == 2, err[-3000:]
+    assert err == (f"error: {folder}: in use by another run (PID {holder.pid}, lock "
+                   f"{lock_path(folder, beside=writer == 'collect').name}); wait for it to finish or choose "
+                   f"another out_dir\n")
+    assert not (tmp_path / "demos").exists() and not list(tmp_path.glob(".demos.partial-*"))
     assert _run_files(trained) == before
 
 

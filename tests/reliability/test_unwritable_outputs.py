@@ -17,9 +17,12 @@ from pathlib import Path
 
 import pytest
 
-from reliability_support import TINY, cli_env, run_clis
+from reliability_support import TINY, call_main, cli_env
 from rl_support import TINY_RL
 from upn_trl.checkpoint import verify_checkpoint
+from upn_trl.collect import main as collect_main
+from upn_trl.train import main as train_main
+from upn_trl.train_rl import main as train_rl_main
 
 
 def _mount_tmpfs(where: Path, size: str) -> None:
@@ -52,52 +55,57 @@ def _files(root: Path) -> dict[str, bytes]:
     return {str(p.relative_to(root)): p.read_bytes() for p in sorted(root.rglob("*")) if p.is_file()}
 
 
-def _one_line(result, prefix: str) -> None:
-    lines = [line for line in result.stderr.strip().splitlines() if line.strip()]
-    assert result.returncode == 2, result.stderr[-3000:]
-    assert lines[-1].startswith(f"error: {prefix}"), result.stderr[-3000:]
-    assert sum(line.startswith("error:") for line in lines) == 1 and "Traceback" not in result.stderr
+def _one_line(code: int, err: str, prefix: str) -> None:
+    lines = [line for line in err.strip().splitlines() if line.strip()]
+    assert code == 2, err[-3000:]
+    assert lines[-1].startswith(f"error: {prefix}"), err[-3000:]
+    assert sum(line.startswith("error:") for line in lines) == 1 and "Traceback" not in err
 
 
-def test_read_only_output_folders(tmpfs, tiny_run, tiny_data, tmp_path):
-    """train into a new folder, a resume of a finished run, collect and train_rl on a read-only file system."""
+def test_read_only_output_folders(tmpfs, tiny_run, tiny_data, tmp_path, monkeypatch, capsys):
+    """train into a new folder, a resume of a finished run, collect and train_rl on a read-only
+    file system (each CLI run in this process, as ``python -m`` runs it)."""
     mnt = tmpfs("16m")
     shutil.copytree(tiny_run, mnt / "run")
     before = _files(mnt / "run")
     subprocess.run(["mount", "-o", "remount,ro", str(mnt)], check=True)
-    results = run_clis({
-        "train": ("upn_trl.train", *TINY, f"out_dir={mnt / 'new'}", f"data.dir={tiny_data}"),
-        "resume": ("upn_trl.train", *TINY, f"out_dir={mnt / 'run'}", f"data.dir={tiny_data}", "trainer.total_updates=4"),
-        "collect": ("upn_trl.collect", "num_demos=3", "num_val_demos=1", f"out_dir={mnt / 'demos'}"),
-        "train_rl": ("upn_trl.train_rl", *TINY_RL, f"out_dir={mnt / 'rl'}"),
-    }, cwd=tmp_path)
-    for name, result in results.items():
-        _one_line(result, str(mnt))
-        assert "read-only file system: cannot write there (choose another out_dir)" in result.stderr, name
+    monkeypatch.chdir(tmp_path)
+    for argv in [
+        (train_main, *TINY, f"out_dir={mnt / 'new'}", f"data.dir={tiny_data}"),
+        (train_main, *TINY, f"out_dir={mnt / 'run'}", f"data.dir={tiny_data}", "trainer.total_updates=4"),
+        (collect_main, "num_demos=3", "num_val_demos=1", f"out_dir={mnt / 'demos'}"),
+        (train_rl_main, *TINY_RL, f"out_dir={mnt / 'rl'}"),
+    ]:
+        code, _, err = call_main(*argv, monkeypatch=monkeypatch, capsys=capsys)
+        _one_line(code, err, str(mnt))
+        assert "read-only file system: cannot write there (choose another out_dir)" in err, argv
     assert _files(mnt / "run") == before
     assert sorted(p.name for p in mnt.iterdir()) == ["run"]
 
 
-def test_a_full_disk_keeps_the_previous_checkpoints(tmpfs, tiny_run, tiny_data, tmp_path):
+def test_a_full_disk_keeps_the_previous_checkpoints(tmpfs, tiny_run, tiny_data, tmp_path, monkeypatch, capsys):
     """A resumed run whose next checkpoint does not fit: refused before torchrl's memmap writes (which
-    would die with SIGBUS), naming the folder; the previous ``best`` and ``latest`` stay whole."""
+    would die with SIGBUS), naming the folder; the previous ``best`` and ``latest`` stay whole. A
+    collection that does not fit: refused naming the file, its partial folder removed."""
     mnt = tmpfs("5m")
     shutil.copytree(tiny_run, mnt / "run")
     checkpoints = mnt / "run" / "checkpoints"
     before = _files(checkpoints)
     filler = mnt / "filler"
     filler.write_bytes(b"\0" * (shutil.disk_usage(mnt).free - 2**20))  # leave 1 MiB: less than a checkpoint
-    small = tmpfs("256k", "small")  # a separate file system: the two runs do not take each other's space
-    results = run_clis({
-        "train": ("upn_trl.train", *TINY, f"out_dir={mnt / 'run'}", f"data.dir={tiny_data}", "trainer.total_updates=4"),
-        "collect": ("upn_trl.collect", "num_demos=300", "num_val_demos=1", "chunk_size=100", f"out_dir={small / 'demos'}"),
-    }, cwd=tmp_path)
-    _one_line(results["train"], f"{checkpoints}: no space left on device (free some space or choose another out_dir)")
-    _one_line(results["collect"], f"{small}/.demos.partial-")
-    assert "no space left on device" in results["collect"].stderr
+    monkeypatch.chdir(tmp_path)
+    code, _, err = call_main(train_main, *TINY, f"out_dir={mnt / 'run'}", f"data.dir={tiny_data}",
+                             "trainer.total_updates=4", monkeypatch=monkeypatch, capsys=capsys)
+    _one_line(code, err, f"{checkpoints}: no space left on device (free some space or choose another out_dir)")
     assert _files(checkpoints) == before
     verify_checkpoint(checkpoints / "best")
     verify_checkpoint(checkpoints / "latest")
+
+    small = tmpfs("256k", "small")
+    code, _, err = call_main(collect_main, "num_demos=300", "num_val_demos=1", "chunk_size=100",
+                             f"out_dir={small / 'demos'}", monkeypatch=monkeypatch, capsys=capsys)
+    _one_line(code, err, f"{small}/.demos.partial-")
+    assert "no space left on device" in err
     assert list(small.iterdir()) == []  # no partial dataset, no lock left
 
 
@@ -110,6 +118,6 @@ def test_a_file_size_limit_is_one_line(tmp_path):
     result = subprocess.run([sys.executable, "-m", "upn_trl.collect", "num_demos=300", "num_val_demos=1", "chunk_size=100",
                              f"out_dir={tmp_path / 'demos'}"], cwd=tmp_path, capture_output=True, text=True, timeout=300,
                             env=cli_env(OMP_NUM_THREADS="1"), preexec_fn=limit)
-    _one_line(result, f"{tmp_path}/.demos.partial-")
+    _one_line(result.returncode, result.stderr, f"{tmp_path}/.demos.partial-")
     assert "file too large for this file system or the process's file-size limit" in result.stderr
     assert list(tmp_path.iterdir()) == []
