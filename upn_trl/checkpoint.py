@@ -42,11 +42,6 @@ from omegaconf import OmegaConf
 from torchrl.checkpoint import Checkpoint, GlobalRNGState
 
 from upn_trl.builders import build_model, build_policy, model_name, trained_module
-from upn_trl.checksums import read_manifest, verify_files, write_manifest
-from upn_trl.finite import first_nonfinite, named_tensors, state_of
-from upn_trl.io import ensure_free_space, fsync
-from upn_trl.modules import FrozenImageEncoder
-from upn_trl.modules.planners import Planner
 from upn_trl.checkpoint_format import (
     CHECKSUMS_NAME,
     CheckpointCorruptError,
@@ -55,7 +50,11 @@ from upn_trl.checkpoint_format import (
     checked_progress,
     component_file,
 )
-
+from upn_trl.checksums import read_manifest, verify_files, write_manifest
+from upn_trl.finite import first_nonfinite, named_tensors, state_of
+from upn_trl.io import ensure_free_space, fsync
+from upn_trl.modules import FrozenImageEncoder
+from upn_trl.modules.planners import Planner
 
 
 class CheckpointMismatchError(ValueError):

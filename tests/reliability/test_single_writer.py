@@ -6,13 +6,15 @@ import os
 import signal
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import pytest
 
-from reliability_support import TINY, call_main
+from reliability_support import TINY, call_main, cli_env
 from rl_support import TINY_RL
 from upn_trl.collect import main as collect_main
+from upn_trl.data import collect_demos
 from upn_trl.experiments.latent_map import main as latent_map_main
 from upn_trl.run_lock import FolderBusyError, hold_folder, lock_path
 from upn_trl.train import main as train_main
@@ -69,9 +71,12 @@ def test_a_second_writer_is_refused_with_the_holders_pid(writer, trained, tiny_d
 
 
 def _run_files(run: Path) -> dict[str, bytes]:
-    """A run folder's files but the lock, Hydra's per-start config records and its job log (which a
-    refused start also writes to)."""
-    return {k: v for k, v in _tree(run).items() if k not in (".lock", "train.log") and not k.startswith(".hydra/")}
+    """A run folder's files but the lock and Hydra's per-start config records (a refused start adds
+    its own ``.hydra/<time>/``); Hydra's job log may be created by it, empty, but not written to."""
+    files = {k: v for k, v in _tree(run).items() if k != ".lock" and not k.startswith(".hydra/")}
+    if files.get("train.log") == b"":
+        del files["train.log"]
+    return files
 
 
 def test_a_killed_holder_leaves_no_stale_lock(tmp_path):
@@ -87,8 +92,17 @@ def test_a_killed_holder_leaves_no_stale_lock(tmp_path):
 
 
 def test_a_killed_collection_leaves_no_partial_folder_after_the_next_one(tmp_path):
-    from upn_trl.data import collect_demos
-    debris = tmp_path / f".demos.partial-999999-deadbeef"
-    (debris / "train").mkdir(parents=True)
+    """``kill -9`` mid-collection leaves ``.demos.partial-*`` (and an unlocked ``.demos.lock``); the
+    next collection into the folder removes both."""
+    collect = subprocess.Popen([sys.executable, "-m", "upn_trl.collect", "num_demos=2000", "num_val_demos=1",
+                                f"out_dir={tmp_path / 'demos'}"], cwd=tmp_path, stdout=subprocess.DEVNULL,
+                               stderr=subprocess.DEVNULL, env=cli_env(OMP_NUM_THREADS="1"))
+    deadline = time.time() + 120
+    while not list(tmp_path.glob(".demos.partial-*")):
+        assert collect.poll() is None and time.time() < deadline
+        time.sleep(0.05)
+    collect.send_signal(signal.SIGKILL)
+    collect.wait()
+    assert list(tmp_path.glob(".demos.partial-*")) and not (tmp_path / "demos").exists()
     collect_demos("point_fovg", 2, 1, 0, tmp_path / "demos", progress=False)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["demos"]
