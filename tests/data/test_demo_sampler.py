@@ -47,6 +47,10 @@ def test_batch_contract_and_agreement_with_stored_demos(point_dataset, update_in
         assert torch.equal(batch["expert_action"][b, :h], demos["action"][i, t1 : t1 + h])
         assert torch.equal(batch["mask"][b], torch.arange(T) < h)
         assert torch.equal(batch["joint_state"][b], demos["joint_state"][i, t1])
+        # the states the expert's actions led to, the settled last one repeated past the stored end
+        last = demos["joint_state"].shape[1] - 1
+        following = [min(t1 + 1 + j, last) for j in range(T)]
+        assert torch.equal(batch["next_joint_state"][b], demos["joint_state"][i, following])
     layouts = demos["layouts"][index]
     assert torch.equal(batch["pixels"], render_scenes(split.task, layouts, demos["qpos"][index, start], image_size=IMAGE_SIZE))
     assert torch.equal(

@@ -4,7 +4,8 @@ import pytest
 import torch
 from tensordict import TensorDict
 
-from upn_trl.modules import UPN, ConvEncoder, GDPPlannerModule, min_image_size
+from upn_trl.modules import (UPN, AutoregressiveImitationPolicy, ConvEncoder, GDPPlannerModule, ReactiveImitationPolicy,
+                             min_image_size)
 from upn_trl.modules.encoder import conv_output_size
 
 
@@ -131,3 +132,35 @@ def test_planner_to_moves_its_latent_envs_specs_with_the_weights():
     assert planner.env.device.type == "meta" and planner.env.action_spec.device.type == "meta"
     planner.to(torch.float64)  # a dtype-only move leaves the device alone
     assert planner.env.device.type == "meta"
+
+
+@pytest.mark.parametrize("build", [
+    lambda **kw: UPN(image_size=48, joint_state_dim=4, pose_dim=2, action_dim=2, **kw),
+    lambda **kw: ReactiveImitationPolicy(image_size=48, joint_state_dim=4, pose_dim=2, action_dim=2, **kw),
+    lambda **kw: AutoregressiveImitationPolicy(image_size=48, joint_state_dim=4, pose_dim=2, action_dim=2,
+                                               planning_horizon=3, **kw),
+])
+def test_joint_velocities_false_reads_the_pose_and_not_the_velocities(build):
+    def outputs(model, joint_state):
+        pixels = torch.full((3, 3, 48, 48), 100, dtype=torch.uint8)
+        if isinstance(model, UPN):
+            return model.encode(pixels, pixels, joint_state)[0]
+        return model.features(pixels, pixels, joint_state)
+
+    torch.manual_seed(0)
+    joint_state = torch.randn(3, 4)
+    faster = joint_state + torch.tensor([0.0, 0.0, 1.0, -1.0])  # same pose, other velocities
+    moved = joint_state + torch.tensor([0.5, 0.0, 0.0, 0.0])    # another pose
+    pose_only, full = build(joint_velocities=False), build()
+    torch.testing.assert_close(outputs(pose_only, faster), outputs(pose_only, joint_state))
+    assert not torch.allclose(outputs(pose_only, moved), outputs(pose_only, joint_state))
+    assert not torch.allclose(outputs(full, faster), outputs(full, joint_state))
+    with pytest.raises(ValueError, match="joint_state must have 4 features"):
+        outputs(pose_only, joint_state[:, :2])  # the pose alone is not a joint state
+
+
+def test_joint_velocities_false_needs_the_pose_size():
+    with pytest.raises(ValueError, match="joint_velocities=False needs the task's pose_dim"):
+        UPN(image_size=48, joint_state_dim=4, action_dim=2, joint_velocities=False)
+    with pytest.raises(ValueError, match="joint_velocities=False needs the task's pose_dim"):
+        ReactiveImitationPolicy(image_size=48, joint_state_dim=4, action_dim=2, joint_velocities=False)

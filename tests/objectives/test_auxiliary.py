@@ -8,7 +8,7 @@ from torch import nn
 
 from upn_trl.modules import UPN, AutoregressiveImitationPolicy, GDPPlannerModule, ReactiveImitationPolicy
 from upn_trl.objectives import AutoregressiveImitationLoss, ImitationLoss, ReactiveImitationLoss
-from upn_trl.objectives.auxiliary import latent_consistency_loss, pose_loss
+from upn_trl.objectives.auxiliary import latent_consistency_loss, pose_loss, rollout_pose_loss
 
 
 class _Shift(nn.Module):
@@ -51,6 +51,28 @@ def test_pose_loss_reads_only_the_pose_part_of_the_joint_state():
     assert float(pose_loss(decoder, features + 1, joint_state).detach()) == pytest.approx(1.0)
 
 
+def test_rollout_pose_is_zero_for_dynamics_whose_rollout_reads_as_the_expert_poses_and_counts_valid_steps_only():
+    decoder = nn.Linear(4, 2)
+    with torch.no_grad():
+        decoder.weight.copy_(torch.eye(2, 4))
+        decoder.bias.zero_()
+    actions = torch.tensor([[[1.0, 0], [1.0, 0], [1.0, 0]]] * 2)
+    mask = torch.tensor([[True, True, True], [True, False, False]])
+    poses = torch.tensor([1.0, 2.0, 3.0])[None, :, None].expand(2, 3, 2)  # _Shift's latents after 1, 2, 3 steps
+    next_joint_state = torch.cat([poses, torch.randn(2, 3, 3)], -1)     # velocities after the pose: not read
+    x0 = torch.zeros(2, 4, requires_grad=True)
+    assert float(rollout_pose_loss(decoder, _Shift(), x0, actions, mask, next_joint_state)) == 0.0
+    wrong_late = next_joint_state.clone()
+    wrong_late[1, 1:, :2] += 5.0  # masked steps of the second sample: not counted
+    assert float(rollout_pose_loss(decoder, _Shift(), x0, actions, mask, wrong_late)) == 0.0
+    wrong = next_joint_state.clone()
+    wrong[0, 2, :2] += 1.0
+    loss = rollout_pose_loss(decoder, _Shift(), x0, actions, mask, wrong)
+    assert float(loss) == pytest.approx(1.0 / 4)  # one of the four valid steps off by 1 in both pose entries
+    loss.backward()
+    assert float(x0.grad.abs().sum()) > 0
+
+
 def _batch(batch=4, horizon_len=5, size=48):
     g = torch.Generator().manual_seed(0)
     horizon = torch.tensor([5, 3, 1, 5])[:batch]
@@ -65,6 +87,7 @@ def _batch(batch=4, horizon_len=5, size=48):
         "horizon": horizon,
         "start_step": torch.tensor([0, 4, 2, 0]),
         "goal_step": torch.tensor([5, 7, 3, 30]),  # the last sample's goal lies beyond its horizon
+        "next_joint_state": torch.randn(batch, horizon_len, 4, generator=g),
     }, [batch])
 
 
@@ -73,12 +96,14 @@ def test_imitation_loss_adds_weighted_auxiliary_terms_that_train_the_decoder_and
     upn = UPN(image_size=48, joint_state_dim=4, pose_dim=2, action_dim=2, pose_decoder=True)
     planner = GDPPlannerModule(upn, planning_horizon=5, optim_steps=2)
     plain = ImitationLoss(planner)(_batch())
-    out = ImitationLoss(planner, pose_weight=2.0, consistency_weight=3.0)(_batch())
-    assert "loss_pose" not in plain.keys() and "loss_consistency" not in plain.keys()
-    assert float(out["loss_pose"]) > 0 and float(out["loss_consistency"]) > 0
-    half = ImitationLoss(planner, pose_weight=1.0, consistency_weight=1.5)(_batch())
-    torch.testing.assert_close(out["loss_pose"], 2 * half["loss_pose"])
-    torch.testing.assert_close(out["loss_consistency"], 2 * half["loss_consistency"])
+    loss = ImitationLoss(planner, pose_weight=2.0, consistency_weight=3.0, rollout_pose_weight=4.0)
+    out = loss(_batch())
+    assert "next_joint_state" in loss.in_keys and "next_joint_state" not in ImitationLoss(planner).in_keys
+    assert not {"loss_pose", "loss_consistency", "loss_rollout_pose"} & set(plain.keys())
+    assert float(out["loss_pose"]) > 0 and float(out["loss_consistency"]) > 0 and float(out["loss_rollout_pose"]) > 0
+    half = ImitationLoss(planner, pose_weight=1.0, consistency_weight=1.5, rollout_pose_weight=2.0)(_batch())
+    for key in ("loss_pose", "loss_consistency", "loss_rollout_pose"):
+        torch.testing.assert_close(out[key], 2 * half[key])
     upn.zero_grad()
     (out["loss_pose"] + out["loss_consistency"]).backward()
     assert float(upn.pose_decoder.weight.grad.abs().sum()) > 0
@@ -89,6 +114,8 @@ def test_pose_weight_without_a_decoder_is_refused():
     planner = GDPPlannerModule(UPN(image_size=48, joint_state_dim=4, action_dim=2), planning_horizon=5, optim_steps=2)
     with pytest.raises(ValueError, match="pose decoder"):
         ImitationLoss(planner, pose_weight=1.0)
+    with pytest.raises(ValueError, match="rollout_pose_weight > 0 needs a model with a pose decoder"):
+        ImitationLoss(planner, rollout_pose_weight=1.0)
     with pytest.raises(ValueError, match="pose_decoder"):
         UPN(image_size=48, joint_state_dim=4, action_dim=2, pose_decoder=True)
 
@@ -107,3 +134,15 @@ def test_baselines_take_the_pose_term_too(policy_cls, loss_cls, extra):
     assert float(policy.features.encoder.fc[0][0].weight.grad.abs().sum()) > 0
     with pytest.raises(ValueError, match="pose decoder"):
         loss_cls(policy_cls(image_size=48, joint_state_dim=4, action_dim=2, **extra), pose_weight=1.0)
+
+
+def test_rollout_pose_trains_the_dynamics_and_the_decoder_not_the_planner_path_only():
+    torch.manual_seed(0)
+    upn = UPN(image_size=48, joint_state_dim=4, pose_dim=2, action_dim=2, pose_decoder=True)
+    planner = GDPPlannerModule(upn, planning_horizon=5, optim_steps=2)
+    out = ImitationLoss(planner, rollout_pose_weight=1.0)(_batch())
+    upn.zero_grad()
+    out["loss_rollout_pose"].backward()
+    assert float(upn.pose_decoder.weight.grad.abs().sum()) > 0
+    assert float(upn.dynamics.transition[0].weight.grad.abs().sum()) > 0
+    assert float(upn.projection.project[0].weight.grad.abs().sum()) > 0  # through x̂_t, where the rollout starts

@@ -75,6 +75,8 @@ class DemoSampler:
     * ``"joint_state"`` float32 [B, S]: the proprioceptive state at ``t1``
       (:func:`upn_trl.envs.simulator.joint_state`), ``"goal_joint_state"`` the same at ``t2``,
     * ``"expert_action"`` float32 [B, T, A]: actions ``t1 .. t2-1``, zero after the horizon,
+    * ``"next_joint_state"`` float32 [B, T, S]: the joint states ``t1+1 .. t1+T`` those actions
+      led to (past the demo's end, its settled last state; read by the rollout-pose auxiliary),
     * ``"mask"`` bool [B, T]: True on the first ``horizon`` steps,
     * ``"horizon"`` int64 [B]: ``t2 - t1`` (the planned steps; for final-goal samples T, while
       ``t2`` is the demo's end),
@@ -182,6 +184,7 @@ class DemoSampler:
         holding = steps >= torch.from_numpy(self._lengths)[demo_index][:, None]
         steps = steps.clamp_max_(self._action.shape[1] - 1)
         expert_action = self._action[demo_index[:, None], steps].masked_fill_((~mask | holding)[..., None], 0.0)
+        next_steps = (start_step[:, None] + 1 + torch.from_numpy(self._steps)[None]).clamp_max_(self._joint_state.shape[1] - 1)
 
         both = torch.cat([demo_index, demo_index])
         qpos = self._qpos[both, torch.cat([start_step, goal_step])]
@@ -195,6 +198,7 @@ class DemoSampler:
                 "goal_pixels": goal_pixels,
                 "joint_state": self._joint_state[demo_index, start_step],
                 "goal_joint_state": self._joint_state[demo_index, goal_step],
+                "next_joint_state": self._joint_state[demo_index[:, None], next_steps],
                 "expert_action": expert_action,
                 "mask": mask,
                 "horizon": horizon,

@@ -6,7 +6,7 @@ import torch
 from torch import nn
 
 from upn_trl.modules.dynamics import LatentDynamics
-from upn_trl.modules.embodiment import EmbodimentProjection
+from upn_trl.modules.embodiment import EmbodimentProjection, check_joint_velocities
 from upn_trl.modules.encoder import ConvEncoder
 
 
@@ -27,6 +27,9 @@ class UPN(nn.Module):
         coord_channels (bool): CoordConv channels in the default encoder (see :class:`ConvEncoder`).
         pose_dim (int): size of the robot's pose, the leading part of the joint state
             (:func:`upn_trl.envs.simulator.joint_state`); filled from the task by the builder.
+        joint_velocities (bool): the embodiment projection reads the whole joint state (True, the
+            paper's) or only its pose (False: no velocities; see
+            :func:`~upn_trl.modules.embodiment.embodiment_input` for why). Needs ``pose_dim``.
         pose_decoder (bool): add a linear head ``pose_decoder`` reading the pose back from
             ``f(o)``, for :class:`~upn_trl.objectives.ImitationLoss`'s auxiliary ``pose_weight``
             term (not in the paper, which has no such head).
@@ -55,11 +58,13 @@ class UPN(nn.Module):
         coord_channels: bool = False,
         pose_dim: int | None = None,
         pose_decoder: bool = False,
+        joint_velocities: bool = True,
         encoder: nn.Module | None = None,
         projection: nn.Module | None = None,
         dynamics: nn.Module | None = None,
     ):
         super().__init__()
+        embodiment_pose_dim = check_joint_velocities(joint_velocities, pose_dim)
         self.image_size = image_size
         self.joint_state_dim = joint_state_dim
         self.action_dim = action_dim
@@ -68,7 +73,7 @@ class UPN(nn.Module):
         self.projection = (
             projection
             if projection is not None
-            else EmbodimentProjection(latent_dim, joint_state_dim, bias_transform_dim)
+            else EmbodimentProjection(latent_dim, joint_state_dim, bias_transform_dim, pose_dim=embodiment_pose_dim)
         )
         self.dynamics = dynamics if dynamics is not None else LatentDynamics(latent_dim, action_dim, action_embed_dim)
         if pose_decoder and not pose_dim:

@@ -5,6 +5,11 @@ off at weight 0, the paper's setting).
   The demonstrations store the joint state of every frame, so the pose shown by the current and
   the goal image is a free, dense target; it teaches the encoder to see the robot long before the
   action loss alone does (on the reacher, where the goal is a pose of a thin arm).
+* :func:`rollout_pose_loss`: the same linear head reads the pose back from every latent the
+  dynamics reach from ``x̂_t`` under the demonstration's actions, against the poses the expert
+  actually reached. A dense, supervised target for the latent model (the arm's pose after each
+  step), in the space where the planner compares with ``f(o_g)``; on the reacher it is what lets the
+  dynamics learn the arm's motion at CPU budgets (README).
 * :func:`latent_consistency_loss`: the latent dynamics rolled out from ``x̂_t`` under the
   demonstration's actions should reach the encoding of the frame they led to, ``f(o_{t+h})``: the
   planner's own objective, made dense (TD-MPC2 trains its latent model with such a consistency
@@ -34,6 +39,35 @@ def pose_loss(decoder: nn.Module, image_features: torch.Tensor, joint_state: tor
     predicted = decoder(image_features)
     pose = joint_state[..., : predicted.shape[-1]].to(predicted.dtype)
     return (predicted - pose).pow(2).mean()
+
+
+def rollout_pose_loss(
+    decoder: nn.Module, dynamics: nn.Module, x0: torch.Tensor, expert_action: torch.Tensor, mask: torch.Tensor,
+    next_joint_state: torch.Tensor,
+) -> torch.Tensor:
+    """Mean squared error, over the valid steps (``mask`` ``[B, T]``), between ``decoder`` applied to
+    the latents ``x_1 .. x_T`` that ``dynamics`` reaches from ``x0`` ``[B, D]`` under the expert's
+    actions ``[B, T, A]`` and the poses of ``next_joint_state`` ``[B, T, S]`` (its first ``P``
+    entries, ``P`` the decoder's output size). Zero when no step is valid.
+
+    Examples:
+        >>> import torch
+        >>> step = lambda x, a: x + a                     # latent = pose, actions move it
+        >>> decoder = torch.nn.Identity()
+        >>> actions = torch.ones(1, 3, 2)
+        >>> poses = torch.tensor([[[1.0, 1.0], [2.0, 2.0], [9.0, 9.0]]])
+        >>> float(rollout_pose_loss(decoder, step, torch.zeros(1, 2), actions, torch.tensor([[True, True, False]]), poses))
+        0.0
+    """
+    latent, reached = x0, []
+    for step in range(expert_action.shape[1]):
+        latent = dynamics(latent, expert_action[:, step].to(x0.dtype))
+        reached.append(latent)
+    predicted = decoder(torch.stack(reached, 1))
+    pose = next_joint_state[..., : predicted.shape[-1]].to(predicted.dtype)
+    valid = mask.to(predicted.dtype)
+    per_step = (predicted - pose).pow(2).mean(-1)
+    return (per_step * valid).sum() / valid.sum().clamp_min(1.0)
 
 
 def latent_consistency_loss(

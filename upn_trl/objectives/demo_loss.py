@@ -45,10 +45,10 @@ class DemoLoss(LossModule):
         pass
 
 
-def check_pose_weight(pose_weight: float, pose_decoder) -> float:
-    """``pose_weight`` as a float: >= 0, and > 0 only for a model with a pose decoder."""
+def check_pose_weight(pose_weight: float, pose_decoder, name: str = "pose_weight") -> float:
+    """A pose auxiliary's weight (``name``) as a float: >= 0, and > 0 only for a model with a pose decoder."""
     if pose_weight < 0:
-        raise ValueError(f"pose_weight must be >= 0, got {pose_weight}")
+        raise ValueError(f"{name} must be >= 0, got {pose_weight}")
     if pose_weight and pose_decoder is None:
-        raise ValueError("pose_weight > 0 needs a model with a pose decoder (model.pose_decoder=true)")
+        raise ValueError(f"{name} > 0 needs a model with a pose decoder (model.pose_decoder=true)")
     return float(pose_weight)

@@ -10,7 +10,7 @@ from tensordict.utils import NestedKey
 
 from upn_trl.modules.planners.protocol import Planner
 from upn_trl.objectives.demo_loss import DemoBatchKeys, DemoLoss, check_pose_weight
-from upn_trl.objectives.auxiliary import latent_consistency_loss, pose_loss
+from upn_trl.objectives.auxiliary import latent_consistency_loss, pose_loss, rollout_pose_loss
 
 
 def masked_action_mse(plan: torch.Tensor, expert_action: torch.Tensor, mask: torch.Tensor,
@@ -61,13 +61,17 @@ class ImitationLoss(DemoLoss):
         pose_weight (float): weight of :func:`~upn_trl.objectives.auxiliary.pose_loss` on the
             current and the goal image (0: off, the paper's); needs a UPN built with
             ``pose_decoder=True``, and ``goal_joint_state`` in the batch.
+        rollout_pose_weight (float): weight of
+            :func:`~upn_trl.objectives.auxiliary.rollout_pose_loss` (0: off, the paper's): the pose
+            decoder reads the expert's next poses back from the latents the dynamics reach under
+            the expert's actions; needs ``pose_decoder=True`` and ``next_joint_state`` in the batch.
         consistency_weight (float): weight of
             :func:`~upn_trl.objectives.auxiliary.latent_consistency_loss` (0: off, the paper's):
             the dynamics rolled out under the expert's actions should reach ``x_g = f(o_g)`` on the
             samples whose goal frame the horizon reaches (``start_step + horizon >= goal_step``).
 
-    Returns, from ``forward``: a TensorDict with ``loss_imitation`` (to minimise), ``loss_pose`` and
-    ``loss_consistency`` when their weights are set (already weighted; the trainer minimises the
+    Returns, from ``forward``: a TensorDict with ``loss_imitation`` (to minimise), ``loss_pose``,
+    ``loss_rollout_pose`` and ``loss_consistency`` when their weights are set (already weighted; the trainer minimises the
     sum of the ``loss_*`` entries) and detached diagnostics: ``plan_loss_first`` /
     ``plan_loss_last`` (mean planning loss at the first and the last inner update, so a user can
     see the planner learning to plan) and ``action_mse``.
@@ -98,19 +102,22 @@ class ImitationLoss(DemoLoss):
         Attributes:
             mask: valid steps ``[B, T]``. horizon: steps to plan over ``[B]``. start_step,
             goal_step: the frames' indices in their demonstration (read with ``consistency_weight``).
+            next_joint_state: the joint states the expert's actions led to ``[B, T, S]`` (read with
+            ``rollout_pose_weight``).
         """
 
         mask: NestedKey = "mask"
         horizon: NestedKey = "horizon"
         start_step: NestedKey = "start_step"
         goal_step: NestedKey = "goal_step"
+        next_joint_state: NestedKey = "next_joint_state"
 
     tensor_keys: _AcceptedKeys
     default_keys = _AcceptedKeys
     out_keys = ["loss_imitation", "plan_loss_first", "plan_loss_last", "action_mse"]
 
     def __init__(self, planner: Planner, *, num_steps: int | None = None, first_action_weight: float = 1.0,
-                 pose_weight: float = 0.0, consistency_weight: float = 0.0):
+                 pose_weight: float = 0.0, consistency_weight: float = 0.0, rollout_pose_weight: float = 0.0):
         super().__init__()
         if not isinstance(planner, Planner):
             raise TypeError(f"ImitationLoss needs a planner with model, huber_delta and plan(...) "
@@ -120,6 +127,8 @@ class ImitationLoss(DemoLoss):
         if consistency_weight < 0:
             raise ValueError(f"consistency_weight must be >= 0, got {consistency_weight}")
         self.pose_weight = check_pose_weight(pose_weight, getattr(planner.model, "pose_decoder", None))
+        self.rollout_pose_weight = check_pose_weight(rollout_pose_weight, getattr(planner.model, "pose_decoder", None),
+                                                     name="rollout_pose_weight")
         self.planner = planner
         self.num_steps = num_steps
         self.first_action_weight = float(first_action_weight)
@@ -127,7 +136,8 @@ class ImitationLoss(DemoLoss):
 
     def used_keys(self) -> list[str]:
         return ["pixels", "goal_pixels", "joint_state", "expert_action", "mask", "horizon"] + (
-            ["goal_joint_state"] if self.pose_weight else []) + (["start_step", "goal_step"] if self.consistency_weight else [])
+            ["goal_joint_state"] if self.pose_weight else []) + (["start_step", "goal_step"] if self.consistency_weight else []) + (
+            ["next_joint_state"] if self.rollout_pose_weight else [])
 
     def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
         keys = self.tensor_keys
@@ -163,6 +173,9 @@ class ImitationLoss(DemoLoss):
             frames = torch.stack([features, x_goal])
             states = torch.stack([joint_state, tensordict.get(keys.goal_joint_state)])
             out["loss_pose"] = self.pose_weight * pose_loss(model.pose_decoder, frames, states)
+        if self.rollout_pose_weight:
+            out["loss_rollout_pose"] = self.rollout_pose_weight * rollout_pose_loss(
+                model.pose_decoder, model.dynamics, x0, expert_action, mask, tensordict.get(keys.next_joint_state))
         if self.consistency_weight:
             reached = tensordict.get(keys.start_step) + horizon >= tensordict.get(keys.goal_step)
             out["loss_consistency"] = self.consistency_weight * latent_consistency_loss(

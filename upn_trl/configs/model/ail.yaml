@@ -15,3 +15,4 @@ model:
   hidden_dim: 128
   coord_channels: false
   pose_decoder: false           # a linear head f(o) -> the robot's pose, trained by loss.pose_weight (not in the paper)
+  joint_velocities: true        # read the joint velocities with the pose (the paper's); false: the pose only (README: the reacher)

@@ -6,3 +6,4 @@ action_embed_dim: 64
 bias_transform_dim: 20
 coord_channels: false         # CoordConv x/y channels for the encoder (not in the paper)
 pose_decoder: false           # a linear head f(o) -> the robot's pose, trained by loss.pose_weight (not in the paper)
+joint_velocities: true        # read the joint velocities with the pose (the paper's); false: the pose only (README: the reacher)

@@ -34,6 +34,8 @@ class AutoregressiveImitationPolicy(TensorDictModuleBase):
         latent_dim (int): image features (128).
         hidden_dim (int): RNN hidden state (128).
         coord_channels (bool): CoordConv channels for the encoder (not in the paper).
+        joint_velocities (bool): read the joint velocities (the paper's) or only the pose (see
+            :class:`~upn_trl.modules.baselines.goal_features.GoalConditionedFeatures`).
         pose_dim, pose_decoder: the robot's pose size and whether to add a pose head (see
             :class:`~upn_trl.modules.GoalConditionedFeatures`), for the loss's ``pose_weight``.
         pixels_key, goal_pixels_key, joint_state_key, action_key, plan_key: tensordict keys.
@@ -63,6 +65,7 @@ class AutoregressiveImitationPolicy(TensorDictModuleBase):
         coord_channels: bool = False,
         pose_dim: int | None = None,
         pose_decoder: bool = False,
+        joint_velocities: bool = True,
         pixels_key: str = "pixels",
         goal_pixels_key: str = "goal_pixels",
         joint_state_key: str = "joint_state",
@@ -78,7 +81,7 @@ class AutoregressiveImitationPolicy(TensorDictModuleBase):
         self.planning_horizon = planning_horizon
         self.features = GoalConditionedFeatures(
             image_size, joint_state_dim, latent_dim, hidden_dims=(hidden_dim,), coord_channels=coord_channels,
-            pose_dim=pose_dim, pose_decoder=pose_decoder,
+            pose_dim=pose_dim, pose_decoder=pose_decoder, joint_velocities=joint_velocities,
         )
         self.rnn = nn.RNN(hidden_dim, hidden_dim, nonlinearity="tanh", batch_first=True)
         self.head = nn.Linear(hidden_dim, action_dim)

@@ -11,6 +11,7 @@ import torch
 from torch import nn
 
 from upn_trl.modules.blocks import FCLayerNormSwish
+from upn_trl.modules.embodiment import check_joint_velocities, embodiment_input
 from upn_trl.modules.encoder import ConvEncoder
 
 
@@ -30,6 +31,8 @@ class GoalConditionedFeatures(nn.Module):
         pose_dim (int): size of the robot's pose, the joint state's leading part.
         pose_decoder (bool): add a linear head ``pose_decoder``: ``f(o)`` -> pose, for the losses'
             auxiliary ``pose_weight`` term (not in the paper).
+        joint_velocities (bool): fuse the whole joint state (True, the paper's) or only its pose
+            (False; :func:`~upn_trl.modules.embodiment.embodiment_input` says why). Needs ``pose_dim``.
         encoder (nn.Module, optional): a replacement image encoder ``[*B, C, H, W] -> [*B, latent_dim]``.
 
     Shapes:
@@ -53,14 +56,17 @@ class GoalConditionedFeatures(nn.Module):
         coord_channels: bool = False,
         pose_dim: int | None = None,
         pose_decoder: bool = False,
+        joint_velocities: bool = True,
         encoder: nn.Module | None = None,
     ):
         super().__init__()
         if not hidden_dims:
             raise ValueError("hidden_dims must name at least one fusing layer")
         self.joint_state_dim = joint_state_dim
+        self.embodiment_pose_dim = check_joint_velocities(joint_velocities, pose_dim)
         self.encoder = encoder if encoder is not None else ConvEncoder(image_size, latent_dim, coord_channels=coord_channels)
-        sizes = [2 * latent_dim + joint_state_dim, *hidden_dims]
+        read = joint_state_dim if self.embodiment_pose_dim is None else self.embodiment_pose_dim
+        sizes = [2 * latent_dim + read, *hidden_dims]
         self.fuse = nn.Sequential(*(FCLayerNormSwish(a, b) for a, b in zip(sizes[:-1], sizes[1:])))
         self.out_features = int(hidden_dims[-1])
         if pose_decoder and not pose_dim:
@@ -79,11 +85,7 @@ class GoalConditionedFeatures(nn.Module):
             raise ValueError(
                 f"pixels {list(pixels.shape)} and goal_pixels {list(goal_pixels.shape)} must have the same shape"
             )
-        if joint_state.shape[-1] != self.joint_state_dim:
-            raise ValueError(
-                f"joint_state must have {self.joint_state_dim} features (joint positions and velocities), "
-                f"got shape {list(joint_state.shape)}"
-            )
+        joint_state = embodiment_input(joint_state, self.joint_state_dim, self.embodiment_pose_dim)
         batch_shape = pixels.shape[:-3]
         images = torch.cat([pixels.reshape(-1, *pixels.shape[-3:]), goal_pixels.reshape(-1, *pixels.shape[-3:])])
         latent, goal_latent = self.encoder(images).chunk(2, dim=0)

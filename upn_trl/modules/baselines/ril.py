@@ -28,6 +28,8 @@ class ReactiveImitationPolicy(TensorDictModuleBase):
         latent_dim (int): image features (128).
         hidden_dim (int): width of the two fusing layers (128).
         coord_channels (bool): CoordConv channels for the encoder (not in the paper).
+        joint_velocities (bool): read the joint velocities (the paper's) or only the pose (see
+            :class:`~upn_trl.modules.baselines.goal_features.GoalConditionedFeatures`).
         pose_dim, pose_decoder: the robot's pose size and whether to add a pose head (see
             :class:`~upn_trl.modules.GoalConditionedFeatures`), for the loss's ``pose_weight``.
         pixels_key, goal_pixels_key, joint_state_key, action_key: tensordict keys.
@@ -55,6 +57,7 @@ class ReactiveImitationPolicy(TensorDictModuleBase):
         coord_channels: bool = False,
         pose_dim: int | None = None,
         pose_decoder: bool = False,
+        joint_velocities: bool = True,
         pixels_key: str = "pixels",
         goal_pixels_key: str = "goal_pixels",
         joint_state_key: str = "joint_state",
@@ -66,7 +69,7 @@ class ReactiveImitationPolicy(TensorDictModuleBase):
         self.action_dim = action_dim
         self.features = GoalConditionedFeatures(
             image_size, joint_state_dim, latent_dim, hidden_dims=(hidden_dim, hidden_dim), coord_channels=coord_channels,
-            pose_dim=pose_dim, pose_decoder=pose_decoder,
+            pose_dim=pose_dim, pose_decoder=pose_decoder, joint_velocities=joint_velocities,
         )
         self.head = nn.Linear(hidden_dim, action_dim)
         self.in_keys = [pixels_key, goal_pixels_key, joint_state_key]

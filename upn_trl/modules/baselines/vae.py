@@ -84,8 +84,9 @@ class VAE(TensorDictModuleBase):
         image_size (int): side of the square images.
         latent_dim (int): size of the Gaussian posterior (128, the paper's) and of ``f``'s output.
         coord_channels (bool): CoordConv channels for the encoder (not in the paper).
-        joint_state_dim, pose_dim, action_dim: accepted so that every model builds from the same task sizes
-            (:func:`upn_trl.builders.build_model`); a VAE does not use them.
+        joint_state_dim, pose_dim, action_dim, joint_velocities: accepted so that every model builds
+            from the same task sizes and recipe (:func:`upn_trl.builders.build_model`); a VAE reads
+            images only and does not use them.
         pixels_key, feature_key: tensordict keys of ``forward``.
 
     Examples:
@@ -109,6 +110,7 @@ class VAE(TensorDictModuleBase):
         pixels_key: str = "pixels",
         feature_key: str = "vae_mean",
         pose_decoder: bool = False,
+        joint_velocities: bool = True,
     ):
         super().__init__()
         if pose_decoder:  # accepted so a recipe that turns it on for the imitation models composes with model=vae
