@@ -23,6 +23,11 @@ def test_reacher_features_encode_angles_and_the_goal_relative_to_the_arm():
     np.testing.assert_allclose(features[0, 6 * n:], np.sin(g - q[0]), rtol=1e-5, atol=1e-6)
     raw = state_bc.state_features(spec, q, dq, g, angles="raw", relative=False)
     np.testing.assert_allclose(raw[0], np.concatenate([q[0], dq[0], g]), rtol=1e-6)
+    # without the velocities: the pose, the goal's pose, the relative pose, and no dq anywhere
+    pose_only = state_bc.state_features(spec, q, dq, g, velocities=False)
+    np.testing.assert_allclose(pose_only, np.delete(features, np.s_[2 * n:3 * n], axis=1))
+    raw_pose_only = state_bc.state_features(spec, q, dq, g, angles="raw", relative=False, velocities=False)
+    np.testing.assert_allclose(raw_pose_only[0], np.concatenate([q[0], g]), rtol=1e-6)
 
 
 def test_tiny_run_writes_results_and_repeats_with_the_seed(tmp_path):

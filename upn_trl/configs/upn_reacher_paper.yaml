@@ -3,10 +3,13 @@
 defaults:
   - upn_reacher
   - override trainer: paper
+  - override model: upn         # the paper's UPN: no pose read-outs, the uniform imitation mean
   - _self_
 name: upn_reacher_paper
 env:
   image_size: 84
+model:
+  joint_velocities: true      # the paper's embodiment: joint angles and velocities
 planner:
   planning_horizon: 100
   optim_steps: 40

@@ -36,9 +36,9 @@ ANGLES = ("sincos", "raw")
 
 
 def state_features(spec: TaskSpec, qpos: np.ndarray, qvel: np.ndarray, goal_qpos: np.ndarray, *,
-                   angles: str = "sincos", relative: bool = True) -> np.ndarray:
-    """The policy's input ``[..., F]``: the robot's joint state, the goal's pose and (``relative``)
-    the goal's pose relative to the robot's.
+                   angles: str = "sincos", relative: bool = True, velocities: bool = True) -> np.ndarray:
+    """The policy's input ``[..., F]``: the robot's joint state (its pose only without
+    ``velocities``), the goal's pose and (``relative``) the goal's pose relative to the robot's.
 
     ``angles="sincos"`` encodes poses as :func:`~upn_trl.envs.simulator.joint_state` does (the
     reacher's hinges as ``(cos q, sin q)``, the relative pose as ``(cos, sin)(g - q)``); ``"raw"``
@@ -48,24 +48,26 @@ def state_features(spec: TaskSpec, qpos: np.ndarray, qvel: np.ndarray, goal_qpos
     still = np.zeros_like(qvel)
     goal = np.broadcast_to(goal_qpos, qpos.shape)
     if angles == "raw":
-        parts = [qpos, qvel, goal] + ([goal - qpos] if relative else [])
+        parts = [qpos] + ([qvel] if velocities else []) + [goal] + ([goal - qpos] if relative else [])
     else:
-        parts = [joint_state(spec, qpos, qvel), joint_state(spec, goal, still)[..., :spec.pose_dim]]
+        robot = joint_state(spec, qpos, qvel)
+        parts = [robot if velocities else robot[..., :spec.pose_dim], joint_state(spec, goal, still)[..., :spec.pose_dim]]
         if relative:
             parts.append(joint_state(spec, goal - qpos, still)[..., :spec.pose_dim])
     return np.concatenate(parts, -1).astype(np.float32)
 
 
-def demo_pairs(spec: TaskSpec, demos, *, angles: str, relative: bool, hold_steps: int) -> tuple[torch.Tensor, torch.Tensor]:
+def demo_pairs(spec: TaskSpec, demos, *, hold_steps: int, **features) -> tuple[torch.Tensor, torch.Tensor]:
     """(features, expert actions) of every demo step, plus ``hold_steps`` steps after each demo's
-    end (the settled final state, the expert's zero action), towards the demo's (relabelled) goal."""
+    end (the settled final state, the expert's zero action), towards the demo's (relabelled) goal.
+    ``features``: :func:`state_features`' options."""
     lengths = demos["length"].numpy()
     qpos, qvel, action = demos["qpos"].numpy(), demos["qvel"].numpy(), demos["action"].numpy()
     goals = demos["layouts"]["goal_qpos"].numpy()
-    features, targets = [], []
+    options, features, targets = features, [], []
     for i, length in enumerate(lengths):
         steps = min(int(length) + hold_steps, action.shape[1])
-        features.append(state_features(spec, qpos[i, :steps], qvel[i, :steps], goals[i], angles=angles, relative=relative))
+        features.append(state_features(spec, qpos[i, :steps], qvel[i, :steps], goals[i], **options))
         targets.append(action[i, :steps])
     return torch.from_numpy(np.concatenate(features)), torch.from_numpy(np.concatenate(targets))
 
@@ -79,15 +81,16 @@ def mlp(in_features: int, out_features: int, hidden: int, layers: int) -> nn.Seq
     return nn.Sequential(*blocks, nn.Linear(width, out_features))
 
 
-def closed_loop(policy: nn.Module, spec: TaskSpec, layouts, *, steps: int, angles: str, relative: bool) -> dict[str, float]:
-    """Runs ``policy`` on the simulator from the layouts' initial states; success within
+def closed_loop(policy: nn.Module, spec: TaskSpec, layouts, *, steps: int, **features) -> dict[str, float]:
+    """Runs ``policy`` (reading :func:`state_features` with the options ``features``) on the
+    simulator from the layouts' initial states; success within
     :data:`~upn_trl.envs.tasks.SUCCESS_DISTANCE` of the goal at the end."""
     sim = TaskSimulator(spec, layouts)
     goals = layouts["goal_qpos"].numpy().astype(np.float64)
     with torch.no_grad():
         for _ in range(steps):
-            features = state_features(spec, sim.qpos, sim.qvel, goals, angles=angles, relative=relative)
-            sim.step(policy(torch.from_numpy(features)).numpy())
+            inputs = state_features(spec, sim.qpos, sim.qvel, goals, **features)
+            sim.step(policy(torch.from_numpy(inputs)).numpy())
     distance = np.linalg.norm(sim.position - layouts["goal_position"].numpy(), axis=-1)
     return {"success_rate": float((distance < SUCCESS_DISTANCE).mean()), "final_distance": float(distance.mean())}
 
@@ -109,8 +112,8 @@ def run(cfg: DictConfig) -> dict[str, Any]:
     spec = get_task(cfg.task)
     torch.manual_seed(cfg.seed)
     dataset = ensure_dataset(cfg.task, cfg.data.num_demos, cfg.data.num_val_demos, cfg.data.seed, cfg.data.dir)
-    features, targets = demo_pairs(spec, dataset.split("train").demos, angles=cfg.angles,
-                                   relative=cfg.relative, hold_steps=cfg.hold_steps)
+    options = {"angles": cfg.angles, "relative": bool(cfg.relative), "velocities": bool(cfg.velocities)}
+    features, targets = demo_pairs(spec, dataset.split("train").demos, hold_steps=cfg.hold_steps, **options)
     policy = mlp(features.shape[1], spec.action_dim, cfg.hidden, cfg.layers)
     optimizer = torch.optim.Adam(policy.parameters(), lr=cfg.lr)
     generator = torch.Generator().manual_seed(cfg.seed)
@@ -130,10 +133,9 @@ def run(cfg: DictConfig) -> dict[str, Any]:
     per_seed = {}
     for test_seed in cfg.test_seeds:
         layouts = sample_layouts(spec, "test", cfg.episodes, int(test_seed))
-        per_seed[str(test_seed)] = closed_loop(policy, spec, layouts, steps=cfg.max_episode_steps,
-                                               angles=cfg.angles, relative=cfg.relative)
+        per_seed[str(test_seed)] = closed_loop(policy, spec, layouts, steps=cfg.max_episode_steps, **options)
     rates = [r["success_rate"] for r in per_seed.values()]
-    results = {"task": cfg.task, "angles": cfg.angles, "relative": bool(cfg.relative), "pairs": len(features),
+    results = {"task": cfg.task, **options, "pairs": len(features),
                "updates": cfg.updates, "batch_size": cfg.batch_size, "episodes": cfg.episodes,
                "success_rate": {"mean": float(np.mean(rates)), "min": min(rates), "max": max(rates)},
                "test_seeds": per_seed, "train_loss": losses,
@@ -146,7 +148,7 @@ def run(cfg: DictConfig) -> dict[str, Any]:
 def main(cfg: DictConfig) -> None:
     configure_cpu(cfg.num_threads)
     results = run(cfg)
-    print(json.dumps({key: results[key] for key in ("task", "angles", "relative", "success_rate", "test_seeds")}))
+    print(json.dumps({key: results[key] for key in ("task", "angles", "relative", "velocities", "success_rate", "test_seeds")}))
 
 
 if __name__ == "__main__":
