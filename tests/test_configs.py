@@ -27,6 +27,8 @@ def test_config_composes_and_builds(name):
         assert cfg.planner.init_scale == 1.0 and cfg.loss.first_action_weight == 1.0
         assert cfg.trainer.ema_decay is None and cfg.trainer.hold_fraction == 0.0
         assert cfg.trainer.lr_schedule == "constant" and cfg.trainer.final_goal_fraction == 0.0
+        assert cfg.model.joint_velocities and not cfg.model.pose_decoder
+        assert cfg.loss.pose_weight == 0.0 and cfg.loss.rollout_pose_weight == 0.0 and cfg.loss.consistency_weight == 0.0
 
 
 @pytest.mark.parametrize("logger", ["csv", "tensorboard", "wandb"])
@@ -41,8 +43,12 @@ def test_logger_is_one_config_line(logger, tmp_path, monkeypatch):
 
 
 @pytest.mark.parametrize("model", ["ril", "ail", "vae"])
-@pytest.mark.parametrize("name", ["upn_point", "upn_reacher_vovg_paper"])
+@pytest.mark.parametrize("name", ["upn_point", "upn_reacher", "upn_reacher_vovg_paper"])
 def test_baseline_models_compose_and_build_from_any_training_config(name, model):
+    """model=ril|ail|vae swaps out the UPN's recipe (upn_reacher's model=upn_pose_aux with it) for
+    the baseline's own, and the loss builds from what is left."""
+    from hydra.utils import instantiate
+
     from upn_trl.builders import build_policy
     from upn_trl.config_checks import validate_train_config
 
@@ -51,6 +57,19 @@ def test_baseline_models_compose_and_build_from_any_training_config(name, model)
     validate_train_config(cfg)
     policy = build_policy(cfg.model, cfg.planner, task=cfg.env.task, image_size=cfg.env.image_size)
     assert policy.short_name == model and policy.image_size == cfg.env.image_size
+    assert "rollout_pose_weight" not in cfg.loss
+    instantiate(cfg.loss, policy)
+
+
+def test_the_reacher_recipe_reads_the_pose_without_velocities_and_trains_both_pose_read_outs():
+    from hydra.utils import instantiate
+
+    with initialize_config_dir(config_dir=config_dir(), version_base="1.3"):
+        cfg = compose(config_name="upn_reacher")
+    planner = build_planner(cfg.model, cfg.planner, task=cfg.env.task, image_size=cfg.env.image_size)
+    assert planner.model.projection.pose_dim == 6 and planner.model.pose_decoder is not None  # (cos q, sin q) of 3 hinges
+    loss = instantiate(cfg.loss, planner)
+    assert loss.pose_weight == 1.0 and loss.rollout_pose_weight == 1.0 and loss.first_action_weight == 50.0
 
 
 @pytest.mark.parametrize("name", ["data_efficiency", "data_efficiency_paper", "planning_steps", "planning_steps_paper",

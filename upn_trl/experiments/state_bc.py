@@ -57,14 +57,14 @@ def state_features(spec: TaskSpec, qpos: np.ndarray, qvel: np.ndarray, goal_qpos
     return np.concatenate(parts, -1).astype(np.float32)
 
 
-def demo_pairs(spec: TaskSpec, demos, *, hold_steps: int, **features) -> tuple[torch.Tensor, torch.Tensor]:
+def demo_pairs(spec: TaskSpec, demos, *, hold_steps: int, **options) -> tuple[torch.Tensor, torch.Tensor]:
     """(features, expert actions) of every demo step, plus ``hold_steps`` steps after each demo's
     end (the settled final state, the expert's zero action), towards the demo's (relabelled) goal.
-    ``features``: :func:`state_features`' options."""
+    ``options``: :func:`state_features`' keyword arguments."""
     lengths = demos["length"].numpy()
     qpos, qvel, action = demos["qpos"].numpy(), demos["qvel"].numpy(), demos["action"].numpy()
     goals = demos["layouts"]["goal_qpos"].numpy()
-    options, features, targets = features, [], []
+    features, targets = [], []
     for i, length in enumerate(lengths):
         steps = min(int(length) + hold_steps, action.shape[1])
         features.append(state_features(spec, qpos[i, :steps], qvel[i, :steps], goals[i], **options))
@@ -81,15 +81,15 @@ def mlp(in_features: int, out_features: int, hidden: int, layers: int) -> nn.Seq
     return nn.Sequential(*blocks, nn.Linear(width, out_features))
 
 
-def closed_loop(policy: nn.Module, spec: TaskSpec, layouts, *, steps: int, **features) -> dict[str, float]:
-    """Runs ``policy`` (reading :func:`state_features` with the options ``features``) on the
+def closed_loop(policy: nn.Module, spec: TaskSpec, layouts, *, steps: int, **options) -> dict[str, float]:
+    """Runs ``policy`` (reading :func:`state_features` with the keyword arguments ``options``) on the
     simulator from the layouts' initial states; success within
     :data:`~upn_trl.envs.tasks.SUCCESS_DISTANCE` of the goal at the end."""
     sim = TaskSimulator(spec, layouts)
     goals = layouts["goal_qpos"].numpy().astype(np.float64)
     with torch.no_grad():
         for _ in range(steps):
-            inputs = state_features(spec, sim.qpos, sim.qvel, goals, **features)
+            inputs = state_features(spec, sim.qpos, sim.qvel, goals, **options)
             sim.step(policy(torch.from_numpy(inputs)).numpy())
     distance = np.linalg.norm(sim.position - layouts["goal_position"].numpy(), axis=-1)
     return {"success_rate": float((distance < SUCCESS_DISTANCE).mean()), "final_distance": float(distance.mean())}
