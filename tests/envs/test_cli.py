@@ -7,26 +7,13 @@ import sys
 import cv2
 import pytest
 
-import upn_trl.cli as cli
+from cli_support import call_main
 from upn_trl.envs import experts, show
-
-
-def _call(main, *argv, monkeypatch, capsys):
-    """``python -m <module> argv`` in this process; returns (exit status, stdout, stderr)."""
-    monkeypatch.setattr(sys, "argv", ["upn_trl", *argv])
-    monkeypatch.setenv("HYDRA_FULL_ERROR", "0")  # main() sets it; restored afterwards
-    monkeypatch.setattr(cli, "_SHOW_TRACEBACKS", False)
-    capsys.readouterr()
-    with pytest.raises(SystemExit) as info:
-        main()
-        raise SystemExit(0)
-    out, err = capsys.readouterr()
-    return info.value.code, out, err
 
 
 def test_show_writes_png(tmp_path, monkeypatch, capsys):
     out = tmp_path / "s.png"
-    code, printed, _ = _call(show.main, "task=point_vovg", "num=3", "image_size=48", "scale=1", f"out={out}",
+    code, printed, _ = call_main(show.main, "task=point_vovg", "num=3", "image_size=48", "scale=1", f"out={out}",
                              monkeypatch=monkeypatch, capsys=capsys)
     image = cv2.imread(str(out))
     assert code == 0 and printed.strip() == str(out)
@@ -34,7 +21,7 @@ def test_show_writes_png(tmp_path, monkeypatch, capsys):
 
 
 def test_experts_cli_prints_json(monkeypatch, capsys):
-    code, printed, _ = _call(experts.main, "task=point_fovg", "num=4", monkeypatch=monkeypatch, capsys=capsys)
+    code, printed, _ = call_main(experts.main, "task=point_fovg", "num=4", monkeypatch=monkeypatch, capsys=capsys)
     report = json.loads(printed)
     assert code == 0 and report["num"] == 4 and report["split"] == "test"
     again = experts.success_rates("point_fovg", num=4)
@@ -53,7 +40,7 @@ def test_experts_cli_prints_json(monkeypatch, capsys):
     (show.main, ("task=point_fovg", "sizes=3"), "sizes"),
 ])
 def test_bad_values_are_one_line_with_status_2(main, argv, message, monkeypatch, capsys):
-    code, _, err = _call(main, *argv, monkeypatch=monkeypatch, capsys=capsys)
+    code, _, err = call_main(main, *argv, monkeypatch=monkeypatch, capsys=capsys)
     lines = err.strip().splitlines()
     assert code == 2 and len(lines) == 1 and lines[0].startswith("error: ") and message in lines[0], err
 

@@ -7,10 +7,8 @@ import sys
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
-import pytest
+from cli_support import call_main  # noqa: F401  (the suite's modules import it from here)
 from hydra import compose, initialize_config_dir
-
-import upn_trl.cli as cli
 
 from upn_trl.config_path import config_dir
 
@@ -60,17 +58,3 @@ def run_clis(commands: dict[str, tuple], cwd: Path) -> dict[str, subprocess.Comp
         futures = {name: pool.submit(run_cli, module, *args, cwd=cwd, OMP_NUM_THREADS="1")
                    for name, (module, *args) in commands.items()}
         return {name: future.result() for name, future in futures.items()}
-
-
-def call_main(main, *argv, monkeypatch, capsys):
-    """Runs an entry point in this process exactly as ``python -m upn_trl.<verb> argv`` would
-    (the modules' ``__main__`` block only calls ``main()``); returns (exit status, stdout, stderr)."""
-    monkeypatch.setattr(sys, "argv", ["upn_trl", *argv])
-    monkeypatch.setenv("HYDRA_FULL_ERROR", "0")  # main() sets it; restored afterwards
-    monkeypatch.setattr(cli, "_SHOW_TRACEBACKS", False)
-    capsys.readouterr()
-    with pytest.raises(SystemExit) as info:
-        main()
-        raise SystemExit(0)
-    out, err = capsys.readouterr()
-    return info.value.code, out, err
