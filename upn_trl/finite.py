@@ -35,12 +35,22 @@ def named_tensors(value: Any, prefix: str = "", *, floating_only: bool = True) -
 def first_nonfinite(value: Any) -> str | None:
     """The name of the first floating-point tensor of ``value`` with a NaN or an infinity, or None.
 
-    One host sync for all the tensors (a stacked ``isfinite(...).all()``), then a search only when
-    one is not finite."""
+    The training loops call this after every update, so the common case is one fused reduction: the
+    total norm of all the tensors is finite only if every entry is (an infinity or a NaN propagates
+    through it). Only when it is not (a non-finite entry, or a sum of squares past float32's range)
+    are the tensors checked one by one, which names the culprit or finds none.
+
+    Examples:
+        >>> import torch
+        >>> first_nonfinite({"big": torch.full((4,), 3e30)}) is None   # its norm overflows; the entries are finite
+        True
+    """
     tensors = list(named_tensors(value))
     if not tensors:
         return None
     with torch.no_grad():
+        if bool(torch.isfinite(torch.nn.utils.get_total_norm([t.detach() for _, t in tensors], foreach=True))):
+            return None
         flags = torch.stack([torch.isfinite(t.detach()).all().to("cpu") for _, t in tensors])
         if bool(flags.all()):
             return None

@@ -52,17 +52,22 @@ def _model(cfg) -> None:
     _number(cfg, "loss.kl_weight", ge=0, required=False)
 
 
+def _run(cfg, sections: tuple[str, ...]) -> None:
+    """What every training entry point's config opens with: its top-level keys (``name``, ``seed``,
+    ``out_dir`` and ``sections``), a name, a seed and an output folder."""
+    _known_keys(cfg, None, ("name", "seed", "out_dir", *sections))
+    _string(cfg, "name")
+    _int(cfg, "seed", min=0)
+    _string(cfg, "out_dir")
+
+
 def validate_train_config(cfg: DictConfig) -> None:
     """Checks the composed ``upn_trl.train`` config (``configs/upn_*.yaml``).
 
     Raises:
         ConfigError: naming the first unknown key, missing key, wrong type or impossible value.
     """
-    _known_keys(cfg, None, ("name", "seed", "out_dir", "data", "eval", "env", "model", "planner", "loss",
-                            "trainer", "logger"))
-    _string(cfg, "name")
-    _int(cfg, "seed", min=0)
-    _string(cfg, "out_dir")
+    _run(cfg, ("data", "eval", "env", "model", "planner", "loss", "trainer", "logger"))
     _trainable_planner(cfg)
 
     _env(cfg)
@@ -209,11 +214,7 @@ def validate_train_rl_config(cfg: DictConfig) -> None:
     Raises:
         ConfigError: naming the first unknown key, missing key, wrong type or impossible value.
     """
-    _known_keys(cfg, None, ("name", "seed", "out_dir", "goal_conditioned", "env", "reward", "agent", "loss", "ppo",
-                            "logger", "eval"))
-    _string(cfg, "name")
-    _int(cfg, "seed", min=0)
-    _string(cfg, "out_dir")
+    _run(cfg, ("goal_conditioned", "env", "reward", "agent", "loss", "ppo", "logger", "eval"))
     _bool(cfg, "goal_conditioned")
     _env(cfg)
     _known_keys(cfg, "reward", ("name", "transform"))

@@ -182,9 +182,9 @@ class DemoSampler:
         mask = torch.arange(self.max_horizon)[None] < horizon[:, None]  # [B, T]
         # zero past the horizon (padding) and past the demo's end (the expert holds still there)
         holding = steps >= torch.from_numpy(self._lengths)[demo_index][:, None]
+        next_steps = (steps + 1).clamp_max_(self._joint_state.shape[1] - 1)  # the states those actions led to
         steps = steps.clamp_max_(self._action.shape[1] - 1)
         expert_action = self._action[demo_index[:, None], steps].masked_fill_((~mask | holding)[..., None], 0.0)
-        next_steps = (start_step[:, None] + 1 + torch.from_numpy(self._steps)[None]).clamp_max_(self._joint_state.shape[1] - 1)
 
         both = torch.cat([demo_index, demo_index])
         qpos = self._qpos[both, torch.cat([start_step, goal_step])]

@@ -17,8 +17,7 @@ def embodiment_input(joint_state: torch.Tensor, joint_state_dim: int, pose_dim: 
     Why a model may leave the velocities out: on the damped reacher the expert's action is close to
     its previous one, which the current velocity shows, so an imitation learner that sees the
     velocity fits the demonstrations by continuing the arm's motion instead of reading the goal
-    ("causal confusion", de Haan et al. 2019). Measured on reacher3_fovg (README): behaviour cloning
-    from the exact state reached 41% without the velocities against 15.5% with them.
+    ("causal confusion", de Haan et al. 2019); the README's reacher section has the measurements.
 
     Raises a ``ValueError`` naming the shape when the joint state is not ``joint_state_dim`` wide.
 

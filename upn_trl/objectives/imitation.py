@@ -135,9 +135,14 @@ class ImitationLoss(DemoLoss):
         self.consistency_weight = float(consistency_weight)
 
     def used_keys(self) -> list[str]:
-        return ["pixels", "goal_pixels", "joint_state", "expert_action", "mask", "horizon"] + (
-            ["goal_joint_state"] if self.pose_weight else []) + (["start_step", "goal_step"] if self.consistency_weight else []) + (
-            ["next_joint_state"] if self.rollout_pose_weight else [])
+        keys = ["pixels", "goal_pixels", "joint_state", "expert_action", "mask", "horizon"]
+        if self.pose_weight:
+            keys.append("goal_joint_state")
+        if self.consistency_weight:
+            keys += ["start_step", "goal_step"]
+        if self.rollout_pose_weight:
+            keys.append("next_joint_state")
+        return keys
 
     def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
         keys = self.tensor_keys
