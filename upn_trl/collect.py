@@ -7,7 +7,7 @@ Examples::
 
 Config fields (``configs/collect_*.yaml``): ``task``, ``num_demos``, ``num_val_demos``, ``seed``,
 ``out_dir`` (default ``data/${task}-n${num_demos}-s${seed}``, relative to the working directory),
-``chunk_size``. Refuses to overwrite an existing ``out_dir``.
+``chunk_size``, ``workers``. Refuses to overwrite an existing ``out_dir``.
 """
 from __future__ import annotations
 
@@ -29,6 +29,7 @@ def main(cfg: DictConfig) -> None:
         seed=cfg.seed,
         out_dir=hydra.utils.to_absolute_path(cfg.out_dir),
         chunk_size=cfg.chunk_size,
+        workers=cfg.workers,
     )
     manifest = DemoDataset.load(path).manifest
     counts = manifest["counts"]

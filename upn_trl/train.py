@@ -135,7 +135,8 @@ def _train(cfg: DictConfig) -> tuple[dict[str, Any], Logger]:
     ckpt_dir = out_dir / "checkpoints"
     torch.manual_seed(cfg.seed)
 
-    dataset = ensure_dataset(cfg.env.task, cfg.data.num_demos, cfg.data.num_val_demos, cfg.data.seed, cfg.data.dir)
+    dataset = ensure_dataset(cfg.env.task, cfg.data.num_demos, cfg.data.num_val_demos, cfg.data.seed, cfg.data.dir,
+                             workers=cfg.data.workers)
     policy = build_policy(cfg.model, cfg.planner, task=spec.name, image_size=cfg.env.image_size)
     loss_module = instantiate(cfg.loss, policy)
     # The validated, kept and evaluated weights: an exponential moving average of the trained ones

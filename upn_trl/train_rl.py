@@ -94,11 +94,15 @@ def make_rl_env(cfg: DictConfig, *, num_envs: int, split: str, seed: int, layout
                 keep_pixels: bool = False) -> TransformedEnv:
     """The task env with the configured reward, the episode return (``episode_reward``) and no
     pixels in the output (the reward has used them; they would fill the batch), unless
-    ``keep_pixels`` (for a GIF of a few rollouts)."""
+    ``keep_pixels`` (for a GIF of a few rollouts). A reward that reads no image (the spatial one)
+    gets an env that renders none."""
+    reward = build_reward(cfg)
+    pixels = keep_pixels or bool({"pixels", "goal_pixels"} & set(map(str, reward.in_keys)))
     env = make_env(cfg.env.task, seed=seed, image_size=cfg.env.image_size, batch_size=(num_envs,), split=split,
-                   renderer=cfg.env.renderer, max_episode_steps=cfg.env.max_episode_steps, layouts=layouts)
-    transforms = [build_reward(cfg), RewardSum(in_keys=["reward"], out_keys=["episode_reward"])]
-    if not keep_pixels:
+                   renderer=cfg.env.renderer, max_episode_steps=cfg.env.max_episode_steps, layouts=layouts,
+                   pixels=pixels)
+    transforms = [reward, RewardSum(in_keys=["reward"], out_keys=["episode_reward"])]
+    if pixels and not keep_pixels:
         transforms.append(ExcludeTransform("pixels", "goal_pixels"))
     return TransformedEnv(env, Compose(*transforms))
 

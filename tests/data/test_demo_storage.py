@@ -86,6 +86,11 @@ def test_same_seed_gives_byte_identical_files(point_dataset_path, tiny_collect_k
     assert not torch.equal(other_qpos, DemoDataset.load(again).split("train").demos["qpos"])
 
 
+def test_worker_processes_write_the_same_files(point_dataset_path, tiny_collect_kwargs, tmp_path):
+    parallel = collect_demos(out_dir=tmp_path / "parallel", workers=2, **tiny_collect_kwargs)
+    assert _files(parallel) == _files(point_dataset_path)
+
+
 def test_missing_folder(tmp_path):
     with pytest.raises(DatasetNotFoundError, match="does not exist") as info:
         DemoDataset.load(tmp_path / "nowhere")

@@ -81,3 +81,10 @@ def test_reacher_joint_state_is_one_value_per_pose_and_keeps_velocities():
     np.testing.assert_allclose(torch_state.numpy(), state)
     point = get_task("point_fovg")
     np.testing.assert_allclose(joint_state(point, qpos[:, :2], qvel[:, :2]), [[0.3, -2.0, 0.5, 0.0]])
+
+
+def test_layouts_drawn_in_chunks_are_the_layouts_drawn_at_once():
+    whole = sample_layouts("reacher3_vovg", "train", 5, seed=2)
+    assert (sample_layouts("reacher3_vovg", "train", 3, seed=2, first=2) == whole[2:]).all()
+    with pytest.raises(ValueError, match="first >= 0"):
+        sample_layouts("reacher3_vovg", "train", 3, seed=2, first=-1)

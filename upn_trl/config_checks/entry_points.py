@@ -72,11 +72,12 @@ def validate_train_config(cfg: DictConfig) -> None:
 
     _env(cfg)
 
-    _known_keys(cfg, "data", ("num_demos", "num_val_demos", "seed", "dir"))
+    _known_keys(cfg, "data", ("num_demos", "num_val_demos", "seed", "dir", "workers"))
     _int(cfg, "data.num_demos", min=1)
     _int(cfg, "data.num_val_demos", min=1)  # validation needs held-out demos
     _int(cfg, "data.seed", min=0)
     _string(cfg, "data.dir")
+    _int(cfg, "data.workers", min=1)
 
     _known_keys(cfg, "trainer", ("batch_size", "lr", "max_grad_norm", "total_updates", "val_every",
                                  "val_batches", "curriculum_updates", "poisson_rate", "final_goal_fraction",
@@ -165,13 +166,14 @@ def validate_collect_config(cfg: DictConfig) -> None:
     Raises:
         ConfigError: naming the first unknown key, missing key, wrong type or impossible value.
     """
-    _known_keys(cfg, None, ("task", "num_demos", "num_val_demos", "seed", "out_dir", "chunk_size"))
+    _known_keys(cfg, None, ("task", "num_demos", "num_val_demos", "seed", "out_dir", "chunk_size", "workers"))
     _task(cfg, "task")
     _int(cfg, "num_demos", min=1)
     _int(cfg, "num_val_demos", min=0)
     _int(cfg, "seed", min=0)
     _string(cfg, "out_dir")
     _int(cfg, "chunk_size", min=1)
+    _int(cfg, "workers", min=1)
 
 
 def validate_experts_config(cfg: DictConfig) -> None:

@@ -6,6 +6,7 @@ num_val_demos: 500      # held-out split for validation during training (the pap
 seed: 0
 out_dir: data/${task}-n${num_demos}-s${seed}   # relative to the working directory
 chunk_size: 256         # demos per expert_rollout call; part of what the seed determines
+workers: 2              # processes collecting chunks side by side, one per core (the data do not depend on it)
 
 # No run folder: no .hydra/ record and no job log file in the working directory (the job's
 # logging still reaches the console).

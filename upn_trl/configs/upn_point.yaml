@@ -28,6 +28,7 @@ data:
   num_val_demos: 200
   seed: ${seed}
   dir: data/${env.task}-n${data.num_demos}-s${data.seed}   # collected here if missing
+  workers: 2                     # processes collecting demos side by side, one per core (the data do not depend on it)
 
 eval:
   episodes: 200                  # held-out test tasks, run as one batched env

@@ -8,8 +8,12 @@ the expert in chunks and writes the states, actions and layouts (no images) atom
 """
 from __future__ import annotations
 
+import multiprocessing
 import os
 import platform
+from collections import deque
+from concurrent.futures import ProcessPoolExecutor
+from contextlib import contextmanager
 from importlib.metadata import version
 from pathlib import Path
 
@@ -66,6 +70,46 @@ def _created_by() -> dict[str, str]:
             "python": platform.python_version()}
 
 
+def _collect_chunk(task: str, split: str, seed: int, chunk_index: int, start: int, size: int) -> TensorDict:
+    """One chunk's demos: its layouts (tasks ``start, ..., start + size - 1`` of the split) and the
+    expert's rollouts, as stored. A pure function of its arguments, so chunks may run anywhere."""
+    layouts = sample_layouts(task, split=split, num=size, seed=seed, first=start)
+    return _as_stored(get_task(task), expert_rollout(task, layouts, seed=_expert_seed(seed, split, chunk_index)))
+
+
+def _one_thread() -> None:
+    torch.set_num_threads(1)  # a worker per core: the experts are numpy and MuJoCo, one thread each
+
+
+def _chunks(executor, jobs, workers: int):
+    """The chunks' demos in order: in this process, or on ``executor``'s workers with at most two
+    chunks a worker in flight (an interrupted collection waits for those alone)."""
+    if executor is None:
+        yield from (_collect_chunk(*job) for job in jobs)
+        return
+    pending = deque()
+    for job in jobs:
+        pending.append(executor.submit(_collect_chunk, *job))
+        if len(pending) >= 2 * workers:
+            yield pending.popleft().result()
+    while pending:
+        yield pending.popleft().result()
+
+
+@contextmanager
+def _worker_pool(workers: int):
+    """Processes for the chunks (none for one worker), stopped without the queued chunks on exit.
+    Spawned, not forked: a fork of a process whose OpenMP team has run can hang in the child."""
+    if workers == 1:
+        yield None
+        return
+    executor = ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn"), initializer=_one_thread)
+    try:
+        yield executor
+    finally:
+        executor.shutdown(wait=True, cancel_futures=True)
+
+
 def collect_demos(
     task: str,
     num_demos: int,
@@ -74,6 +118,7 @@ def collect_demos(
     out_dir: str | os.PathLike,
     chunk_size: int = DEFAULT_CHUNK_SIZE,
     progress: bool = True,
+    workers: int = 1,
 ) -> Path:
     """Roll out the task's expert and write a dataset of demonstrations to ``out_dir``.
 
@@ -90,6 +135,8 @@ def collect_demos(
         out_dir: dataset folder to create; must not exist. Written atomically.
         chunk_size: demos per ``expert_rollout`` call.
         progress: show a tqdm progress bar.
+        workers: processes that collect chunks side by side (one thread each; the data do not
+            depend on it): the varying-obstacle tasks plan each layout's C-space anew.
 
     Returns:
         ``out_dir`` as an absolute :class:`~pathlib.Path`; open it with :meth:`DemoDataset.load`.
@@ -108,22 +155,19 @@ def collect_demos(
     spec = get_task(task)
     if num_demos < 1 or num_val_demos < 0:
         raise ValueError(f"need num_demos >= 1 and num_val_demos >= 0, got {num_demos} and {num_val_demos}")
-    if chunk_size < 1:
-        raise ValueError(f"chunk_size must be >= 1, got {chunk_size}")
+    if chunk_size < 1 or workers < 1:
+        raise ValueError(f"need chunk_size >= 1 and workers >= 1, got {chunk_size} and {workers}")
     counts = {"train": num_demos, "val": num_val_demos}
     successes = {}
     with DemoWriter(out_dir) as writer, tqdm(
         total=num_demos + num_val_demos, desc=f"collect {task}", unit="demo", disable=not progress
-    ) as bar:
+    ) as bar, _worker_pool(workers) as executor:
         template = None
         for split, num in counts.items():
-            layouts = sample_layouts(task, split=split, num=num, seed=seed) if num else None
             num_success = 0
-            for chunk_index, start in enumerate(range(0, num, chunk_size)):
-                rollout = expert_rollout(
-                    task, layouts[start : start + chunk_size], seed=_expert_seed(seed, split, chunk_index)
-                )
-                demos = _as_stored(spec, rollout)
+            jobs = [(task, split, seed, chunk_index, start, min(chunk_size, num - start))
+                    for chunk_index, start in enumerate(range(0, num, chunk_size))]
+            for (*_, start, _size), demos in zip(jobs, _chunks(executor, jobs, workers)):
                 if template is None:
                     template = demos[0]
                 if not writer.is_allocated(split):
@@ -163,6 +207,7 @@ def ensure_dataset(
     out_dir: str | os.PathLike,
     chunk_size: int = DEFAULT_CHUNK_SIZE,
     progress: bool = True,
+    workers: int = 1,
 ) -> DemoDataset:
     """Load the dataset at ``out_dir``, collecting it first if the folder does not exist.
 
@@ -171,7 +216,8 @@ def ensure_dataset(
     :class:`DemoDataset` (its folder is ``.path``) so the caller does not verify it twice.
 
     Args:
-        task, num_demos, num_val_demos, seed, out_dir, chunk_size, progress: as in :func:`collect_demos`.
+        task, num_demos, num_val_demos, seed, out_dir, chunk_size, progress, workers: as in
+            :func:`collect_demos`.
 
     Returns:
         The verified :class:`DemoDataset` at ``out_dir``.
@@ -188,7 +234,7 @@ def ensure_dataset(
     """
     out_dir = Path(out_dir).absolute()
     if not out_dir.exists():
-        collect_demos(task, num_demos, num_val_demos, seed, out_dir, chunk_size, progress)
+        collect_demos(task, num_demos, num_val_demos, seed, out_dir, chunk_size, progress, workers)
     dataset = DemoDataset.load(out_dir)
     wanted = {"task": task, "seed": seed, "counts": {"train": num_demos, "val": num_val_demos}, "chunk_size": chunk_size}
     found = {key: dataset.manifest.get(key) for key in wanted}

@@ -1,6 +1,6 @@
 """TorchRL environment over a batch of planar UPN tasks.
 
-``batch_size=(B,)`` simulates B tasks at once, each in its own MuJoCo model
+``batch_size=(B,)`` simulates B tasks at once, each in its own MuJoCo data
 (:class:`~upn_trl.envs.simulator.TaskSimulator`). Each reset draws new tasks from ``split``
 (or uses the ``layouts`` given); episodes are truncated after ``max_episode_steps`` and never
 terminate on success (MPC keeps running; evaluation reads ``success`` at the end).
@@ -21,7 +21,8 @@ from upn_trl.envs.tasks import SPLITS, SUCCESS_DISTANCE, get_task, sample_layout
 class PlanarTaskEnv(EnvBase):
     """Goal-conditioned planar MuJoCo tasks with pixel observations.
 
-    Observations: ``pixels`` and ``goal_pixels`` (uint8 ``[*B, 3, H, W]``, top-down), ``joint_state``
+    Observations: ``pixels`` and ``goal_pixels`` (uint8 ``[*B, 3, H, W]``, top-down; unless
+    ``pixels=False``), ``joint_state``
     (float32 ``[*B, S]``: the point's position and velocity, or the reacher's ``(cos q, sin q, dq)``;
     :func:`~upn_trl.envs.simulator.joint_state`), ``goal_distance`` (float32 ``[*B, 1]``,
     metres), ``goal_position`` (float32 ``[*B, 2]``, metres: privileged, for the spatial-reward
@@ -39,6 +40,8 @@ class PlanarTaskEnv(EnvBase):
         renderer: ``"opencv"`` (fast) or ``"mujoco"``.
         max_episode_steps: defaults to the task's (point 50, reacher 100).
         layouts: fixed task layouts ``[B]`` used at every reset instead of drawing new tasks.
+        pixels: render ``pixels`` and ``goal_pixels``; ``False`` leaves both out of the observation
+            (and renders nothing) for consumers that read the state alone, e.g. the spatial reward.
 
     Examples:
         >>> env = PlanarTaskEnv("point_fovg", seed=0, image_size=64, batch_size=(2,))
@@ -50,8 +53,9 @@ class PlanarTaskEnv(EnvBase):
 
     def __init__(self, task: str, seed: int = 0, image_size: int = 84, batch_size=(1,), device="cpu",
                  split: str = "test", renderer: str = "opencv", max_episode_steps: int | None = None,
-                 layouts: TensorDict | None = None):
+                 layouts: TensorDict | None = None, pixels: bool = True):
         self.spec_task = get_task(task)
+        self.pixels = bool(pixels)
         self.image_size = check_image_size(image_size)
         self.renderer = check_backend(renderer)
         if split not in SPLITS:
@@ -76,9 +80,9 @@ class PlanarTaskEnv(EnvBase):
     def _make_specs(self) -> None:
         b, s, hw = self.batch_size, self.spec_task, (3, self.image_size, self.image_size)
         image = Bounded(0, 255, shape=(*b, *hw), dtype=torch.uint8, device=self.device)
+        images = {"pixels": image, "goal_pixels": image.clone()} if self.pixels else {}
         self.observation_spec = Composite(
-            pixels=image,
-            goal_pixels=image.clone(),
+            **images,
             joint_state=Unbounded(shape=(*b, s.joint_state_dim), dtype=torch.float32, device=self.device),
             goal_distance=Unbounded(shape=(*b, 1), dtype=torch.float32, device=self.device),
             goal_position=Unbounded(shape=(*b, 2), dtype=torch.float32, device=self.device),
@@ -98,15 +102,16 @@ class PlanarTaskEnv(EnvBase):
         qpos, qvel = self.sim.qpos, self.sim.qvel
         goal = self.layouts["goal_position"].numpy().astype(np.float64)
         distance = np.linalg.norm(self.sim.position - goal, axis=-1, keepdims=True)
-        pixels = render_scenes(self.spec_task, self.layouts, qpos, self.image_size, self.renderer)
-        obs = {
-            "pixels": pixels,
-            "goal_pixels": self._goal_pixels,
+        obs = {}
+        if self.pixels:
+            obs["pixels"] = render_scenes(self.spec_task, self.layouts, qpos, self.image_size, self.renderer)
+            obs["goal_pixels"] = self._goal_pixels
+        obs.update({
             "joint_state": torch.from_numpy(joint_state(self.spec_task, qpos, qvel)).float(),
             "goal_distance": torch.from_numpy(distance).float(),
             "goal_position": self.layouts["goal_position"].float(),
             "success": torch.from_numpy(distance < SUCCESS_DISTANCE),
-        }
+        })
         return TensorDict({k: self._flat(v) for k, v in obs.items()}, batch_size=self.batch_size).to(self.device)
 
     def _draw_layouts(self) -> TensorDict:
@@ -121,19 +126,21 @@ class PlanarTaskEnv(EnvBase):
             mask = tensordict.get("_reset").reshape(-1).cpu().numpy()
         if self.sim is None or mask is None or mask.all():
             self.layouts = self._draw_layouts()
-            self.sim = TaskSimulator(self.spec_task, self.layouts)
+            if self.sim is None:
+                self.sim = TaskSimulator(self.spec_task, self.layouts)
+            else:  # the MjData of a task whose obstacles stay are reset, not reallocated
+                self.sim.replace(np.arange(self.num_tasks), self.layouts)
             self._step_count[:] = 0
         else:
             new = self._draw_layouts()
             indices = np.flatnonzero(mask)
-            fresh = TaskSimulator(self.spec_task, new[torch.from_numpy(indices)])
-            for j, i in enumerate(indices):
-                self.sim.models[i], self.sim.datas[i] = fresh.models[j], fresh.datas[j]
-                self.sim.init_qpos[i] = fresh.init_qpos[j]
-            self.layouts[torch.from_numpy(indices)] = new[torch.from_numpy(indices)]
+            picked = torch.from_numpy(indices)
+            self.sim.replace(indices, new[picked])
+            self.layouts[picked] = new[picked]
             self._step_count[indices] = 0
-        self._goal_pixels = render_scenes(self.spec_task, self.layouts, self.layouts["goal_qpos"],
-                                          self.image_size, self.renderer)
+        if self.pixels:
+            self._goal_pixels = render_scenes(self.spec_task, self.layouts, self.layouts["goal_qpos"],
+                                              self.image_size, self.renderer)
         out = self._observation()
         false = torch.zeros((*self.batch_size, 1), dtype=torch.bool, device=self.device)
         out.update({"done": false, "terminated": false.clone(), "truncated": false.clone()})
@@ -161,7 +168,7 @@ class PlanarTaskEnv(EnvBase):
 
 def make_env(task: str, seed: int = 0, image_size: int = 84, batch_size=(1,), device="cpu", split: str = "test",
              renderer: str = "opencv", max_episode_steps: int | None = None, layouts: TensorDict | None = None,
-             backend: str | None = None) -> PlanarTaskEnv:
+             backend: str | None = None, pixels: bool = True) -> PlanarTaskEnv:
     """Build a :class:`PlanarTaskEnv` (``backend`` is an alias of ``renderer``).
 
     Examples:
@@ -171,4 +178,5 @@ def make_env(task: str, seed: int = 0, image_size: int = 84, batch_size=(1,), de
     if backend is not None:
         renderer = backend
     return PlanarTaskEnv(task, seed=seed, image_size=image_size, batch_size=batch_size, device=device,
-                         split=split, renderer=renderer, max_episode_steps=max_episode_steps, layouts=layouts)
+                         split=split, renderer=renderer, max_episode_steps=max_episode_steps, layouts=layouts,
+                         pixels=pixels)

@@ -1,5 +1,15 @@
-"""Batched MuJoCo physics: one ``MjModel`` / ``MjData`` per task of a batch of layouts."""
+"""Batched MuJoCo physics: one ``MjData`` per task of a batch of layouts, one compiled ``MjModel``
+per distinct obstacle layout.
+
+A task's physics depends on its obstacles alone: the goal marker and the distractor discs collide
+with nothing and belong to the world body, so they add no mass either (:mod:`upn_trl.envs.mjcf`).
+Tasks whose obstacles are the same therefore share one compiled model, and the models of recent
+layouts are kept (:func:`physics_model`): on the fixed-obstacle tasks a reset compiles nothing
+after the first. Compiling was 1.3 ms a task, a third of a reacher reset.
+"""
 from __future__ import annotations
+
+from collections import OrderedDict
 
 import mujoco
 import numpy as np
@@ -40,8 +50,35 @@ def joint_state(spec: TaskSpec, qpos, qvel):
     return np.concatenate(parts, -1) if isinstance(qpos, np.ndarray) else torch.cat(parts, -1)
 
 
+#: compiled models kept, most recently used last (a fixed-obstacle task needs one)
+MODEL_CACHE_SIZE = 64
+_MODELS: OrderedDict[tuple, mujoco.MjModel] = OrderedDict()
+
+
+def physics_key(spec: TaskSpec, layout: dict[str, np.ndarray]) -> tuple:
+    """What a task's dynamics depend on: the task distribution and its obstacle boxes."""
+    return (spec.name, np.asarray(layout["obstacle_center"], np.float32).tobytes(),
+            np.asarray(layout["obstacle_half_size"], np.float32).tobytes())
+
+
+def physics_model(spec: TaskSpec, layout: dict[str, np.ndarray]) -> mujoco.MjModel:
+    """The compiled model that simulates ``layout``, shared by every task with its obstacles (only
+    its visual-only geoms, the goal marker and distractors, show the first such layout's).
+    Treat it as read-only: the simulators of many tasks step it."""
+    key = physics_key(spec, layout)
+    model = _MODELS.get(key)
+    if model is None:
+        model = _MODELS[key] = build_model(spec, layout)
+        if len(_MODELS) > MODEL_CACHE_SIZE:
+            _MODELS.popitem(last=False)
+    else:
+        _MODELS.move_to_end(key)
+    return model
+
+
 class TaskSimulator:
-    """Simulates a batch of tasks, each in its own compiled MuJoCo model.
+    """Simulates a batch of tasks: one ``MjData`` each, on the shared model of its obstacles
+    (:func:`physics_model`).
 
     Args:
         task: task name or spec.
@@ -58,15 +95,27 @@ class TaskSimulator:
         self.spec = get_task(task)
         self.models: list[mujoco.MjModel] = []
         self.datas: list[mujoco.MjData] = []
-        for i in range(layouts.shape[0]):
-            model = build_model(self.spec, layout_arrays(layouts, i))
-            self.models.append(model)
-            self.datas.append(mujoco.MjData(model))
-        self.init_qpos = layouts["init_qpos"].numpy().astype(np.float64)
-        self.reset()
+        self.init_qpos = np.zeros((0, self.spec.nq))
+        self.replace(np.arange(layouts.shape[0]), layouts)
 
     def __len__(self) -> int:
         return len(self.models)
+
+    def replace(self, indices, layouts: TensorDict) -> None:
+        """Start new tasks in the slots ``indices`` (growing the batch by the slots past its end):
+        slot ``indices[j]`` simulates ``layouts[j]`` from its start configuration, at rest."""
+        indices = np.asarray(indices, dtype=np.int64).reshape(-1)
+        arrays = layout_arrays(layouts)
+        size = max(len(self), int(indices.max()) + 1 if len(indices) else 0)
+        self.models.extend([None] * (size - len(self.models)))
+        self.datas.extend([None] * (size - len(self.datas)))
+        self.init_qpos = np.concatenate([self.init_qpos, np.zeros((size - len(self.init_qpos), self.spec.nq))])
+        for j, i in enumerate(indices):
+            model = physics_model(self.spec, {key: value[j] for key, value in arrays.items()})
+            if self.models[i] is not model or self.datas[i] is None:
+                self.models[i], self.datas[i] = model, mujoco.MjData(model)
+            self.init_qpos[i] = arrays["init_qpos"][j]
+        self.reset(indices)
 
     def reset(self, indices=None) -> None:
         """Put tasks (all, or ``indices``) back at their start configuration, at rest."""

@@ -316,8 +316,8 @@ def _sample_task(spec: TaskSpec, rng: np.random.Generator) -> dict:
     }
 
 
-def sample_layouts(task: str | TaskSpec, split: str, num: int, seed: int) -> TensorDict:
-    """Draw ``num`` tasks of a split.
+def sample_layouts(task: str | TaskSpec, split: str, num: int, seed: int, first: int = 0) -> TensorDict:
+    """Draw ``num`` tasks of a split: its tasks ``first, ..., first + num - 1``.
 
     Args:
         task: task name or spec.
@@ -325,6 +325,8 @@ def sample_layouts(task: str | TaskSpec, split: str, num: int, seed: int) -> Ten
         num: number of tasks.
         seed: base seed; the same (task, split, seed) gives the same tasks, and task ``i``
             does not depend on ``num``.
+        first: index of the first task drawn (``sample_layouts(..., num=n, first=k)`` is
+            ``sample_layouts(..., num=k + n)[k:]``), so that chunks can be drawn apart.
 
     Returns:
         TensorDict of batch ``[num]`` on CPU with ``init_qpos`` / ``goal_qpos`` ``[nq]``,
@@ -341,11 +343,11 @@ def sample_layouts(task: str | TaskSpec, split: str, num: int, seed: int) -> Ten
     spec = get_task(task)
     if split not in SPLITS:
         raise ValueError(f"unknown split {split!r}; expected one of {SPLITS}")
-    if num < 1:
-        raise ValueError(f"num must be >= 1, got {num}")
+    if num < 1 or first < 0:
+        raise ValueError(f"need num >= 1 and first >= 0, got num={num}, first={first}")
     split_index = SPLITS.index(split)
     tasks = []
-    for i in range(num):
+    for i in range(first, first + num):
         seq = np.random.SeedSequence(entropy=int(seed), spawn_key=(split_index, i))
         tasks.append(_sample_task(spec, np.random.default_rng(seq)))
     stacked = {k: np.stack([t[k] for t in tasks]) for k in tasks[0]}
