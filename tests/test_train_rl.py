@@ -52,7 +52,8 @@ def test_tiny_ppo_end_to_end_and_same_seed_same_metrics(tmp_path):
         assert [s for s, _ in rows] == [0, 40, 80, 120]  # logger step = env steps before the iteration
         assert rows == _scalars(tmp_path / "b", name)
     assert (tmp_path / "a" / "checkpoints" / "latest" / "checksums.json").is_file()
-    timing = ("collect_env_steps_per_s", "collect_env_steps_per_cpu_s", "ppo_iterations_per_cpu_s", "train_wall_s", "wall_s")
+    assert (tmp_path / "a" / "curves.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    timing = ("collect_env_steps_per_s", "collect_env_steps_per_cpu_s", "ppo_iterations_per_cpu_s", "train_wall_s", "wall_s", "curves")
     strip = lambda r: {k: v for k, v in r.items() if k not in timing}  # noqa: E731
     assert strip(runs[0]) == strip(runs[1])
 
@@ -93,3 +94,69 @@ def test_bad_rl_config_values_are_named():
         validate_train_rl_config(compose_rl(*TINY_RL, "env.task=reacher9"))
     with pytest.raises(ConfigError, match="ppo.gamma=1.5: must be <= 1"):
         validate_train_rl_config(compose_rl(*TINY_RL, "ppo.gamma=1.5"))
+
+
+_TIMING = ("collect_env_steps_per_s", "collect_env_steps_per_cpu_s", "ppo_iterations_per_cpu_s", "train_wall_s", "wall_s", "curves")
+
+
+def _without_timing(result: dict) -> dict:
+    return {k: v for k, v in result.items() if k not in _TIMING}
+
+
+def test_two_collector_workers_collect_whole_batches_and_resume(tmp_path):
+    """ppo.workers=2 (TorchRL's MultiSyncCollector, one env a process): the configured frames per
+    batch, and a run stopped after two iterations and resumed ends as the uninterrupted one."""
+    torch.set_num_threads(1)
+    two = [*TINY_RL, "ppo.workers=2"]
+    whole = train_rl(compose_rl(*two, f"out_dir={tmp_path / 'whole'}"))
+    assert (whole["iterations"], whole["env_steps"]) == (4, 160)
+    assert [s for s, _ in _scalars(tmp_path / "whole", "loss_objective")] == [0, 40, 80, 120]
+    first = train_rl(compose_rl(*two, "ppo.total_frames=80", f"out_dir={tmp_path / 'split'}"))
+    assert first["iterations"] == 2
+    resumed = train_rl(compose_rl(*two, f"out_dir={tmp_path / 'split'}"))
+    assert _without_timing(resumed) == _without_timing(whole)
+    for name in ("success_rate", "episode_reward", "loss_objective", "loss_critic"):
+        assert _scalars(tmp_path / "split", name) == _scalars(tmp_path / "whole", name)
+    with pytest.raises(ConfigError, match=r"ppo.workers=3: must divide ppo.num_envs \(2\)"):
+        validate_train_rl_config(compose_rl(*TINY_RL, "ppo.workers=3"))
+
+
+def test_linear_schedule_and_observation_norm(tmp_path):
+    """ppo.schedule=linear scales the learning rate and the clip range by 1 - iteration / iterations;
+    agent.normalize_observations keeps one running mean / std for actor and critic, saved with them."""
+    from torch import nn
+    from torchrl.data import Bounded
+
+    from upn_trl.checkpoint import load_components
+    from upn_trl.modules.actor_critic import build_actor_critic
+    from upn_trl.modules.observation_norm import RunningNorm
+
+    torch.set_num_threads(1)
+    cfg = compose_rl(*TINY_RL, "ppo.schedule=linear", "agent.normalize_observations=true", f"out_dir={tmp_path}")
+    train_rl(cfg)
+    assert [v for _, v in _scalars(tmp_path, "lr")] == pytest.approx([cfg.ppo.lr * f for f in (1, 0.75, 0.5, 0.25)])
+    assert [v for _, v in _scalars(tmp_path, "clip_epsilon")] == pytest.approx([0.2 * f for f in (1, 0.75, 0.5, 0.25)])
+    actor, critic = build_actor_critic(Bounded(-1, 1, (3,)), {"joint_state": 9, "goal_feature": 2},
+                                       normalize_observations=True)
+    load_components(tmp_path / "checkpoints" / "latest", {"agent": nn.ModuleDict({"actor": actor, "critic": critic})},
+                    names=["agent"])
+    norms = [m for m in (*actor.modules(), *critic.modules()) if isinstance(m, RunningNorm)]
+    assert len(norms) == 2 and norms[0] is norms[1]  # one normaliser, shared
+    assert float(norms[0].count) == 160  # every collected step, once
+    assert float(norms[0].var.min()) > 0 and not torch.equal(norms[0].mean, torch.zeros_like(norms[0].mean))
+    with pytest.raises(ConfigError, match="ppo.schedule='cosine'"):
+        validate_train_rl_config(compose_rl(*TINY_RL, "ppo.schedule=cosine"))
+
+
+def test_running_norm_matches_the_whole_batch_statistics():
+    from upn_trl.modules.observation_norm import RunningNorm
+
+    data = torch.randn(300, 4, dtype=torch.float64) * torch.tensor([1.0, 10.0, 0.1, 3.0]) + 7.0
+    norm = RunningNorm(["x"], 4, clip=5.0)
+    for chunk in data.split(77):
+        norm.update(chunk)
+    torch.testing.assert_close(norm.mean, data.mean(0))
+    torch.testing.assert_close(norm.var, data.var(0, unbiased=False))
+    out = norm(data.float())
+    torch.testing.assert_close(out.mean(0), torch.zeros(4), atol=1e-5, rtol=0)
+    assert float(norm(torch.full((1, 4), 1e6)).max()) == 5.0  # clipped

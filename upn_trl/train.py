@@ -91,6 +91,7 @@ from upn_trl.training import (
     validation_batches,
     validation_name,
 )
+from upn_trl.training.curves import save_curves
 
 
 def _model_config(cfg: DictConfig) -> dict[str, Any]:
@@ -258,7 +259,11 @@ def _train(cfg: DictConfig) -> tuple[dict[str, Any], Logger]:
                     f"same out_dir to resume"
                 )
 
+    curves = save_curves(logger, [("loss", ["train/" + val_name.split("/", 1)[1], val_name])], out_dir / "curves.png",
+                         title=f"{cfg.name}: training and validation loss", x_label="update",
+                         mark_step=progress["best_update"])
     return {
+        **({"curves": str(curves)} if curves else {}),
         "best_checkpoint": str(ckpt_dir / "best"),
         "best_val_loss": progress["best_val_loss"],
         "best_update": progress["best_update"],

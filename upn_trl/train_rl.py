@@ -5,8 +5,11 @@ replaced by a reward transform chosen with ``reward=`` (``upn`` / ``ril`` / ``ai
 latent distance on that model's frozen encoder, :class:`~upn_trl.rewards.LatentDistanceReward`;
 ``spatial``: ``exp(-sigma * distance)``; ``env``: ``-distance``), and the policy sees
 ``joint_state ++ goal_feature`` (``goal_conditioned=false``: ``joint_state`` only, for one fixed
-goal). TorchRL components throughout: a ``Collector``, ``GAE``, ``ClipPPOLoss`` (``loss=``), the
-actor and critic of ``agent=``, a ``torchrl.record.loggers`` logger (``logger=``, CSV by default).
+goal). TorchRL components throughout: a ``Collector`` (``ppo.workers: N``: a ``MultiSyncCollector``
+of N processes), ``GAE``, ``ClipPPOLoss`` (``loss=``), the actor and critic of ``agent=`` (with
+PPO1's running observation normalisation if ``agent.normalize_observations``), a
+``torchrl.record.loggers`` logger (``logger=``, CSV by default). ``ppo.schedule: linear`` anneals
+the learning rate and the clip range to 0, as PPO1's linear schedule does.
 At the end the mean action is evaluated on ``eval.episodes`` held-out test tasks beside the expert
 on the same tasks; ``<out_dir>/eval.json`` (written atomically) and the last printed line hold the
 result, and the first ``eval.gif_episodes`` rollouts are saved as ``eval_rollouts.gif`` and logged
@@ -42,6 +45,7 @@ from __future__ import annotations
 import json
 import math
 import time
+from functools import partial
 from pathlib import Path
 from typing import Any
 
@@ -51,7 +55,7 @@ from omegaconf import DictConfig, OmegaConf
 from tensordict import TensorDictBase
 from torch import nn
 from torchrl.checkpoint import GlobalRNGState
-from torchrl.collectors import Collector
+from torchrl.collectors import Collector, MultiSyncCollector
 from torchrl.envs import Compose, ExcludeTransform, RewardSum, TransformedEnv
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 from torchrl.objectives.value import GAE
@@ -63,6 +67,7 @@ from upn_trl.config_checks import ConfigError, validate_train_rl_config
 from upn_trl.envs import expert_rollout, make_env, sample_layouts
 from upn_trl.evaluate import save_rollout_gif, write_json
 from upn_trl.loggers import log_rollout_gif, open_run_logger
+from upn_trl.modules.observation_norm import update_observation_norms
 from upn_trl.run_lock import hold_folder
 from upn_trl.runtime import configure_cpu
 from upn_trl.training import (
@@ -72,6 +77,7 @@ from upn_trl.training import (
     deferred_interrupt,
     first_nonfinite_state,
 )
+from upn_trl.training.curves import save_curves
 
 #: observation keys of the policy's input
 POLICY_KEYS = ("joint_state", "goal_feature")
@@ -107,6 +113,21 @@ def make_rl_env(cfg: DictConfig, *, num_envs: int, split: str, seed: int, layout
     return TransformedEnv(env, Compose(*transforms))
 
 
+def build_collector(cfg: DictConfig, env: TransformedEnv, actor):
+    """TorchRL's collector of ``cfg.ppo``: with ``workers: 1`` a ``Collector`` stepping ``env`` in
+    this process; with more, a ``MultiSyncCollector`` of that many processes, one thread each, each
+    stepping ``num_envs / workers`` envs (``env`` only gave the specs). Every env resets at each
+    iteration, so a batch is a function of the seed set before it."""
+    workers = int(cfg.ppo.workers)
+    if workers == 1:
+        return Collector(env, actor, frames_per_batch=cfg.ppo.frames_per_batch, total_frames=-1,
+                         reset_at_each_iter=True, auto_register_policy_transforms=False)  # the MLP keeps no state
+    env.close()
+    make = partial(make_rl_env, cfg, num_envs=cfg.ppo.num_envs // workers, split="train", seed=0)
+    return MultiSyncCollector([make] * workers, actor, frames_per_batch=cfg.ppo.frames_per_batch, total_frames=-1,
+                              reset_at_each_iter=True, num_sub_threads=1, cat_results="stack")
+
+
 def policy_input_dims(env: TransformedEnv, goal_conditioned: bool) -> dict[str, int]:
     keys = POLICY_KEYS if goal_conditioned else POLICY_KEYS[:1]
     return {key: int(env.observation_spec[key].shape[-1]) for key in keys}
@@ -122,6 +143,8 @@ def _run_config(cfg: DictConfig) -> dict[str, Any]:
         "goal_conditioned": bool(cfg.goal_conditioned),
         "num_envs": int(cfg.ppo.num_envs),
         "frames_per_batch": int(cfg.ppo.frames_per_batch),
+        "workers": int(cfg.ppo.workers),  # which env steps which seed
+        "schedule": str(cfg.ppo.schedule),
     }))
 
 
@@ -140,6 +163,17 @@ def _episode_metrics(batch: TensorDictBase) -> dict[str, float]:
         "train/final_distance": float(batch["next", "goal_distance"].squeeze(-1)[done].mean()),
         "train/episodes": float(done.sum()),
     }
+
+
+def anneal(cfg: DictConfig, optimizer, loss_module, iteration: int, iterations: int) -> dict[str, float]:
+    """Set this iteration's learning rate and clip range: constant, or (``ppo.schedule: linear``,
+    PPO1's) both scaled by ``1 - iteration / iterations``. A function of the iteration alone, so a
+    resumed run continues the schedule."""
+    fraction = 1.0 - iteration / iterations if cfg.ppo.schedule == "linear" else 1.0
+    for group in optimizer.param_groups:
+        group["lr"] = cfg.ppo.lr * fraction
+    loss_module.clip_epsilon.fill_(cfg.loss.clip_epsilon * fraction)
+    return {"train/lr": cfg.ppo.lr * fraction, "train/clip_epsilon": cfg.loss.clip_epsilon * fraction}
 
 
 def ppo_update(batch: TensorDictBase, loss_module, advantage: GAE, optimizer, *, epochs: int,
@@ -236,8 +270,7 @@ def _train_rl(cfg: DictConfig) -> dict[str, Any]:
 
     fpb = cfg.ppo.frames_per_batch
     iterations = max(1, cfg.ppo.total_frames // fpb)
-    collector = Collector(env, actor, frames_per_batch=fpb, total_frames=-1, reset_at_each_iter=True,
-                          auto_register_policy_transforms=False)  # the MLP policy keeps no state
+    collector = build_collector(cfg, env, actor)
     batches = iter(collector)
     first_iteration = progress["iteration"]
     bar = tqdm(total=iterations * fpb, initial=progress["frames"], desc="ppo", unit="step", dynamic_ncols=True,
@@ -253,13 +286,18 @@ def _train_rl(cfg: DictConfig) -> dict[str, Any]:
             tick, cpu_tick = time.perf_counter(), time.process_time()
             collector.set_seed(_iteration_seed(cfg.seed, iteration))
             batch = next(batches)
+            if cfg.ppo.workers > 1:  # [workers, envs per worker, T] -> [envs, T], as one collector gives
+                batch = batch.reshape(-1, batch.shape[-1])
             collect_s += time.perf_counter() - tick
             collect_cpu_s += time.process_time() - cpu_tick
             cpu_tick = time.process_time()
             scalars = _episode_metrics(batch)
+            scalars.update(anneal(cfg, optimizer, loss_module, iteration, iterations))
             scalars.update(ppo_update(batch, loss_module, advantage, optimizer, epochs=cfg.ppo.epochs,
                                       minibatch_size=cfg.ppo.minibatch_size, max_grad_norm=cfg.ppo.max_grad_norm))
+            update_observation_norms(agent, batch)  # for the next batch: this one was collected under the old
             update_cpu_s += time.process_time() - cpu_tick
+            collector.update_policy_weights_()  # the workers' copies of the actor (a no-op in one process)
             poisoned = first_nonfinite_state(loss_module, optimizer)
             if poisoned is not None:  # before the logs and a checkpoint take it in
                 kept = (f"the last good checkpoint is {ckpt} (iteration {progress['iteration']})" if ckpt.exists()
@@ -285,6 +323,8 @@ def _train_rl(cfg: DictConfig) -> dict[str, Any]:
                 )
     bar.close()
     collector.shutdown()
+    curves = save_curves(logger, [("success rate", ["train/success_rate"]), ("episode return", ["train/episode_reward"])],
+                         out_dir / "curves.png", title=f"{cfg.name} ({cfg.reward.name} reward)", x_label="env steps")
     train_wall_s = time.time() - start
     done_here = progress["iteration"] - first_iteration
     timing = {
@@ -297,6 +337,7 @@ def _train_rl(cfg: DictConfig) -> dict[str, Any]:
                **evaluate_policy(cfg, actor, episodes=cfg.eval.episodes, seed=cfg.seed,
                                  gif_path=out_dir / "eval_rollouts.gif"),
                "env_steps": progress["frames"], "iterations": progress["iteration"],
+               **({"curves": str(curves)} if curves else {}),
                **timing,
                "train_wall_s": round(train_wall_s, 1), "wall_s": round(time.time() - start, 1)}
     if "gif" in results:  # the GIF stays on disk too

@@ -6,7 +6,7 @@ import pytest
 
 from upn_trl.envs import get_task, sample_layouts, scene
 from upn_trl.envs.mjcf import CAMERA_NAME, build_model
-from upn_trl.envs.tasks import layout_arrays
+from upn_trl.envs.layouts import layout_arrays
 
 TASKS = ["point_fovg", "point_vovg", "reacher3_fovg", "reacher3_vovg", "reacher4_fovg", "reacher5_vovg",
          "reacher3_hard_vg"]

@@ -10,7 +10,8 @@ from torchrl.envs.utils import check_env_specs
 from upn_trl.envs import make_env, sample_layouts
 from upn_trl.envs.mjcf import build_model
 from upn_trl.envs.simulator import TaskSimulator, physics_model
-from upn_trl.envs.tasks import get_task, layout_arrays
+from upn_trl.envs.layouts import layout_arrays
+from upn_trl.envs.tasks import get_task
 
 
 def _one_model_per_task(task, layouts, actions):

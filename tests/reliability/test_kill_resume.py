@@ -16,7 +16,7 @@ from upn_trl.checkpoint import CheckpointCorruptError, CheckpointMismatchError, 
 from upn_trl.train import train
 
 # eval.json entries that are timings or paths, not results
-_NOT_RESULTS = {"eval_wall_s", "wall_s", "train_wall_s", "gif", "best_checkpoint"}
+_NOT_RESULTS = {"eval_wall_s", "wall_s", "train_wall_s", "gif", "best_checkpoint", "curves"}
 
 
 def _results(value):

@@ -13,7 +13,7 @@ from reliability_support import cli_env, run_clis
 from rl_support import TINY_RL
 from upn_trl.checkpoint import load_components
 
-_TIMING = {"collect_env_steps_per_s", "collect_env_steps_per_cpu_s", "ppo_iterations_per_cpu_s", "train_wall_s", "wall_s"}
+_TIMING = {"collect_env_steps_per_s", "collect_env_steps_per_cpu_s", "ppo_iterations_per_cpu_s", "train_wall_s", "wall_s", "curves"}
 
 
 def _start(out_dir: Path, cwd: Path, tag: str) -> subprocess.Popen:

@@ -9,7 +9,8 @@ achieved GFLOP/s against this machine's sgemm rate for the same GEMM shapes; tes
 latency; GDP vs TorchRL's CEM / MPPI latency per action on the same latent model (1 and 64 envs,
 image encoding included) and, with ``--checkpoint``, their MPC success rates vs planning time per
 action (:mod:`upn_trl.bench.planners`, plot ``success_vs_time.png`` beside the JSON); renderer frames/s
-when ``upn_trl/bench/render.py`` provides ``frames_per_second()``. Every measured section runs in its own
+when ``upn_trl/bench/render.py`` provides ``frames_per_second()``; PPO's env steps/s beside their limits
+(:mod:`upn_trl.bench.rl_throughput`; ``--rl-only`` runs that section alone). Every measured section runs in its own
 process (its peak RSS is its own). Writes ``outputs/bench/run.json`` and prints a table.
 
 All subprocesses get ``MALLOC_MMAP_THRESHOLD_``/``MALLOC_TRIM_THRESHOLD_`` so glibc keeps freed
@@ -111,6 +112,24 @@ def optional_hooks(args):
     return hooks
 
 
+def rl_section():
+    """PPO's env steps/s beside MuJoCo's, the renderer's and the encoder's rates, in its own process."""
+    print("[rl] PPO collection throughput", flush=True)
+    try:
+        return section(module="upn_trl.bench.rl_throughput")
+    except Exception as err:  # reported in the results, not hidden
+        return f"failed: {type(err).__name__}: {err}"
+
+
+def print_rl(r):
+    if isinstance(r, dict):
+        from upn_trl.bench.rl_throughput import print_table as print_rl_table
+
+        print_rl_table(r)
+    else:
+        print(f"\nPPO collection throughput: {r}")
+
+
 def planner_sections(args):
     """GDP vs TorchRL's CEM / MPPI (:mod:`upn_trl.bench.planners`): latency per action always, success
     at equal time budgets with ``--checkpoint``, each in its own process."""
@@ -150,6 +169,7 @@ def main():
                         help="CEM / MPPI iterations x candidates of the latency section (default: what "
                              "upn_trl.evaluate planner=cem runs, 8x256: over a minute per call at 64 envs)")
     parser.add_argument("--planners-only", action="store_true", help="only the GDP / CEM / MPPI sections")
+    parser.add_argument("--rl-only", action="store_true", help="only PPO's collection throughput (upn_trl.bench.rl_throughput)")
     parser.add_argument("--device", default="cpu",
                         help="where the training-update and plan-latency sections run: cpu | cuda (TF32 on; the "
                              "other sections stay on the CPU)")
@@ -164,6 +184,12 @@ def main():
                    sizes={s: SIZES[s] for s in sizes},
                    train={}, profile={}, plan={})
     cache = {}
+    if args.rl_only:
+        results["rl_throughput"] = rl_section()
+        save(results, args.out)
+        print_rl(results["rl_throughput"])
+        print(f"\nwrote {args.out}")
+        return
     if not args.planners_only:
         print("[compile] fused planner kernels", flush=True)
         results["compile"] = section("compile", "--impl", "fused")
@@ -214,6 +240,9 @@ def main():
     results["planners"] = planner_sections(args)
     save(results, args.out)
     if not args.planners_only:
+        results["rl_throughput"] = rl_section()
+        save(results, args.out)
+    if not args.planners_only:
         print("[hooks]", flush=True)
         results["hooks"] = optional_hooks(args)
         save(results, args.out)
@@ -252,6 +281,8 @@ def print_table(r):
         print(f"  {key:14} {plan['ms_per_plan']:9.1f} ms  (CPU {plan['cpu_ms_per_plan']:.1f} ms)   "
               f"peak {plan['peak_rss_mb']:.0f} MB")
     print_planners(r.get("planners", {}))
+    if "rl_throughput" in r:
+        print_rl(r["rl_throughput"])
     if "hooks" in r:
         print("\nhooks:", json.dumps(r["hooks"], default=str)[:2000])
 

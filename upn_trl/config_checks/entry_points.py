@@ -224,13 +224,18 @@ def validate_train_rl_config(cfg: DictConfig) -> None:
     _number(cfg, "reward.transform.huber_delta", gt=0, required=False)
     _number(cfg, "reward.transform.sigma", gt=0, required=False)
     _known_keys(cfg, "ppo", ("num_envs", "frames_per_batch", "total_frames", "epochs", "minibatch_size", "lr",
-                             "max_grad_norm", "gamma", "gae_lambda", "checkpoint_every", "num_threads"))
+                             "max_grad_norm", "gamma", "gae_lambda", "checkpoint_every", "num_threads", "workers",
+                             "schedule"))
+    _choice(cfg, "ppo.schedule", ("constant", "linear"))
     for key in ("num_envs", "frames_per_batch", "total_frames", "epochs", "minibatch_size", "checkpoint_every",
-                "num_threads"):
+                "num_threads", "workers"):
         _int(cfg, f"ppo.{key}", min=1)
     if _get(cfg, "ppo.frames_per_batch") % _get(cfg, "ppo.num_envs"):
         raise ConfigError(f"ppo.frames_per_batch={_get(cfg, 'ppo.frames_per_batch')}: must be a multiple of "
                           f"ppo.num_envs ({_get(cfg, 'ppo.num_envs')})")
+    if _get(cfg, "ppo.num_envs") % _get(cfg, "ppo.workers"):
+        raise ConfigError(f"ppo.workers={_get(cfg, 'ppo.workers')}: must divide ppo.num_envs "
+                          f"({_get(cfg, 'ppo.num_envs')}), each worker steps as many envs")
     _number(cfg, "ppo.lr", gt=0)
     _number(cfg, "ppo.max_grad_norm", gt=0, nullable=True)
     _number(cfg, "ppo.gamma", gt=0, le=1)

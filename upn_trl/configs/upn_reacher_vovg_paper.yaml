@@ -1,21 +1,11 @@
 # The paper's full sizes (supplementary tables): 84x84, 40 planning updates, horizon 100,
-# batch 128, Adam 3e-4, 1e6 updates, 40000 demos. For GPUs.
+# batch 128, Adam 3e-4, 1e6 updates, 40000 demos. For GPUs. (upn_reacher_paper on the VOVG task:
+# upn_reacher_vovg's CPU-sized update count stays out.)
 defaults:
-  - upn_reacher_vovg
-  - override trainer: paper
-  - override model: upn         # the paper's UPN: no pose read-outs, the uniform imitation mean
+  - upn_reacher_paper
+  - override env: reacher3_vovg
   - _self_
 name: upn_reacher_vovg_paper
-env:
-  image_size: 84
-model:
-  joint_velocities: true      # the paper's embodiment: joint angles and velocities
-planner:
-  planning_horizon: 100
-  optim_steps: 40
-  init_scale: 1.0             # the paper's U(-1, 1) initial plan (the CPU configs start from zeros)
 data:
   num_demos: 40000
   num_val_demos: 1000
-eval:
-  plan_steps: 40

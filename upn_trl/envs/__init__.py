@@ -7,7 +7,8 @@ import os
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
-from upn_trl.envs.tasks import SPLITS, SUCCESS_DISTANCE, TASK_NAMES, TaskSpec, get_task, sample_layouts  # noqa: E402
+from upn_trl.envs.tasks import SPLITS, SUCCESS_DISTANCE, TASK_NAMES, TaskSpec, get_task  # noqa: E402
+from upn_trl.envs.layouts import sample_layouts  # noqa: E402
 from upn_trl.envs.render import render_scenes  # noqa: E402
 from upn_trl.envs.planar_env import PlanarTaskEnv, make_env  # noqa: E402
 from upn_trl.envs.experts import expert_rollout, greedy_rollout  # noqa: E402

@@ -26,7 +26,8 @@ from upn_trl.envs.cspace import arm_cell_angles, arm_free_grid, point_cell_cente
 from upn_trl.envs import scene
 from upn_trl.envs.geometry import arm_jacobian
 from upn_trl.envs.simulator import TaskSimulator, robot_position
-from upn_trl.envs.tasks import SUCCESS_DISTANCE, TaskSpec, get_task, layout_arrays, sample_layouts
+from upn_trl.envs.layouts import layout_arrays, sample_layouts
+from upn_trl.envs.tasks import SUCCESS_DISTANCE, TaskSpec, get_task
 
 #: a demo counts as settled while within this distance of the goal and nearly at rest
 SETTLE_DISTANCE = 0.6 * SUCCESS_DISTANCE
@@ -186,7 +187,7 @@ def expert_rollout(task, layouts: TensorDict, seed: int = 0, max_steps: int | No
 
     Args:
         task: task name or spec.
-        layouts: TensorDict ``[N]`` from :func:`~upn_trl.envs.tasks.sample_layouts`.
+        layouts: TensorDict ``[N]`` from :func:`~upn_trl.envs.layouts.sample_layouts`.
         seed: unused by the (deterministic) expert; kept so that all rollouts share a signature.
         max_steps: episode limit L (default ``spec.max_episode_steps``).
         settle_steps: a demo ends after the robot stayed settled at the goal this many steps.

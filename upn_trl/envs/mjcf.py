@@ -115,8 +115,8 @@ def build_spec(spec: TaskSpec, layout: dict[str, np.ndarray]) -> mujoco.MjSpec:
 
     Args:
         spec: the task distribution.
-        layout: one task's layout as numpy arrays (a row of :func:`~upn_trl.envs.tasks.sample_layouts`,
-            see :func:`~upn_trl.envs.tasks.layout_arrays`).
+        layout: one task's layout as numpy arrays (a row of :func:`~upn_trl.envs.layouts.sample_layouts`,
+            see :func:`~upn_trl.envs.layouts.layout_arrays`).
 
     Returns:
         the ``mujoco.MjSpec``; ``.compile()`` gives the ``MjModel``, ``.to_xml()`` the MJCF.

@@ -15,7 +15,8 @@ from torchrl.envs import EnvBase
 
 from upn_trl.envs.render import check_backend, check_image_size, render_scenes
 from upn_trl.envs.simulator import TaskSimulator, joint_state
-from upn_trl.envs.tasks import SPLITS, SUCCESS_DISTANCE, get_task, sample_layouts
+from upn_trl.envs.layouts import sample_layouts
+from upn_trl.envs.tasks import SPLITS, SUCCESS_DISTANCE, get_task
 
 
 class PlanarTaskEnv(EnvBase):

@@ -16,7 +16,8 @@ from tensordict import TensorDict
 
 from upn_trl.envs import scene
 from upn_trl.envs.geometry import arm_joint_positions
-from upn_trl.envs.tasks import TaskSpec, get_task, layout_arrays
+from upn_trl.envs.layouts import layout_arrays
+from upn_trl.envs.tasks import TaskSpec, get_task
 
 BACKENDS = ("opencv", "mujoco")
 #: smallest image the UPN encoder accepts (four stride-2 convolutions need >= 44 px)
@@ -89,7 +90,7 @@ def render_opencv(spec: TaskSpec, layouts: dict[str, np.ndarray], qpos: np.ndarr
 
     Args:
         spec: task distribution.
-        layouts: batched layout arrays (see :func:`~upn_trl.envs.tasks.layout_arrays`), ``[N, ...]``.
+        layouts: batched layout arrays (see :func:`~upn_trl.envs.layouts.layout_arrays`), ``[N, ...]``.
         qpos: ``[N, nq]`` configurations to draw the robot at.
         image_size: pixels per side.
 
@@ -153,7 +154,7 @@ def render_scenes(
 
     Args:
         task: task name or spec.
-        layouts: TensorDict ``[N]`` from :func:`~upn_trl.envs.tasks.sample_layouts`.
+        layouts: TensorDict ``[N]`` from :func:`~upn_trl.envs.layouts.sample_layouts`.
         qpos: ``[N, nq]`` robot configurations. The goal image of a task is
             ``render_scenes(task, layouts, layouts["goal_qpos"])``.
         image_size: pixels per side (>= 44).
@@ -163,7 +164,7 @@ def render_scenes(
         uint8 tensor ``[N, 3, H, W]`` on CPU.
 
     Examples:
-        >>> from upn_trl.envs.tasks import sample_layouts
+        >>> from upn_trl.envs.layouts import sample_layouts
         >>> layouts = sample_layouts("point_fovg", "test", 3, seed=0)
         >>> render_scenes("point_fovg", layouts, layouts["init_qpos"], image_size=64).shape
         torch.Size([3, 3, 64, 64])

@@ -8,7 +8,8 @@ import cv2
 import numpy as np
 
 from upn_trl.envs.render import render_scenes
-from upn_trl.envs.tasks import get_task, sample_layouts
+from upn_trl.envs.layouts import sample_layouts
+from upn_trl.envs.tasks import get_task
 
 
 def task_grid(task: str, num: int = 8, seed: int = 0, split: str = "train", image_size: int = 84,

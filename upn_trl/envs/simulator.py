@@ -18,7 +18,8 @@ from tensordict import TensorDict
 
 from upn_trl.envs.geometry import arm_end_effector
 from upn_trl.envs.mjcf import build_model
-from upn_trl.envs.tasks import TaskSpec, get_task, layout_arrays
+from upn_trl.envs.layouts import layout_arrays
+from upn_trl.envs.tasks import TaskSpec, get_task
 
 
 def robot_position(spec: TaskSpec, qpos: np.ndarray) -> np.ndarray:
@@ -82,10 +83,10 @@ class TaskSimulator:
 
     Args:
         task: task name or spec.
-        layouts: TensorDict ``[B]`` from :func:`~upn_trl.envs.tasks.sample_layouts`.
+        layouts: TensorDict ``[B]`` from :func:`~upn_trl.envs.layouts.sample_layouts`.
 
     Examples:
-        >>> from upn_trl.envs.tasks import sample_layouts
+        >>> from upn_trl.envs.layouts import sample_layouts
         >>> sim = TaskSimulator("point_fovg", sample_layouts("point_fovg", "test", 2, seed=0))
         >>> sim.step(np.ones((2, 2))); sim.qpos.shape
         (2, 2)

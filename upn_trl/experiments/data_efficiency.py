@@ -30,7 +30,7 @@ from upn_trl.config_checks import validate_data_efficiency_config, validate_trai
 from upn_trl.envs import sample_layouts
 from upn_trl.evaluate import reference_results
 from upn_trl.experiments.grid import Cell, compose_config, merge_into, print_outcome, run_experiment
-from upn_trl.experiments.plots import save_figure
+from upn_trl.plots import save_figure
 from upn_trl.train import train_and_evaluate
 from upn_trl.experiments.verdicts import Claim, PAPER, Section, compare, format_spread, load_results, md_table, not_run, pct, tally
 

@@ -37,10 +37,10 @@ from upn_trl.envs.experts import plan_path
 from upn_trl.envs.geometry import point_box_distance
 from upn_trl.envs.render import world_to_pixel
 from upn_trl.envs.simulator import robot_position
-from upn_trl.envs.tasks import layout_arrays
+from upn_trl.envs.layouts import layout_arrays
 from upn_trl.experiments.data_efficiency import TITLES
 from upn_trl.experiments.grid import Cell, print_outcome, run_experiment
-from upn_trl.experiments.plots import save_figure
+from upn_trl.plots import save_figure
 from upn_trl.modules.planners.gdp import planning_loss
 from upn_trl.experiments.verdicts import Claim, Section, load_results, md_table, not_run, verdict_of
 

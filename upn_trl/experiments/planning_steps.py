@@ -24,7 +24,7 @@ from upn_trl.config_checks import validate_planning_steps_config, validate_train
 from upn_trl.evaluate import evaluate
 from upn_trl.experiments.data_efficiency import TITLES, expert_cell, spread
 from upn_trl.experiments.grid import Cell, compose_config, merge_into, print_outcome, run_experiment
-from upn_trl.experiments.plots import save_figure
+from upn_trl.plots import save_figure
 from upn_trl.train import train
 from upn_trl.experiments.verdicts import Claim, PAPER, Section, compare, format_spread, load_results, md_table, not_run, pct, tally
 

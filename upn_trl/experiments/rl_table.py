@@ -29,7 +29,7 @@ from upn_trl.config_checks import ConfigError, validate_train_rl_config
 from upn_trl.envs import expert_rollout, sample_layouts
 from upn_trl.evaluate import evaluate, write_json
 from upn_trl.experiments.grid import compose_config
-from upn_trl.experiments.plots import save_figure
+from upn_trl.plots import save_figure
 from upn_trl.run_lock import hold_folder
 from upn_trl.runtime import configure_cpu
 from upn_trl.train_rl import train_rl
