@@ -90,24 +90,6 @@ def test_layouts_drawn_in_chunks_are_the_layouts_drawn_at_once():
         sample_layouts("reacher3_vovg", "train", 3, seed=2, first=-1)
 
 
-@pytest.mark.parametrize("task", ["point_fovg", "reacher3_fovg", "reacher3_hard_vg", "reacher3_hard_fg", "reacher3_free"])
-def test_fixed_obstacle_tasks_judged_together_are_the_tasks_drawn_one_by_one(task):
-    """sample_layouts judges every task's first candidates in one call where the obstacles are fixed;
-    each task must still be the one its own random stream gives (layouts._sample_task)."""
-    import numpy as np
-
-    from upn_trl.envs.layouts import _sample_task
-
-    spec = get_task(task)
-    batched = sample_layouts(task, "test", 40, seed=11)
-    for i in range(40):
-        rng = np.random.default_rng(np.random.SeedSequence(entropy=11, spawn_key=(2, i)))
-        one = _sample_task(spec, rng)
-        for key, value in one.items():
-            expected = torch.from_numpy(np.asarray(value, dtype=np.float32 if np.asarray(value).dtype == np.float64 else None))
-            assert torch.equal(batched[key][i], expected), (task, i, key)
-
-
 def test_obstacle_free_reacher_has_no_obstacles_and_its_expert_reaches_every_goal():
     from upn_trl.envs import expert_rollout
 

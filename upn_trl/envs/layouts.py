@@ -7,10 +7,7 @@ does not depend on how many tasks are drawn. About ``BLOCKED_FRACTION`` of the t
 so that the straight line from start to goal runs into an obstacle, which is what makes a greedy
 controller fail and planning necessary.
 
-A task draws candidate start / goal pairs (256 a try) and keeps the first that fits. Where the
-obstacles are fixed, the candidates of every task of a call are judged in one vectorised pass
-(:func:`sample_layouts`): the same layouts as task by task, a fraction of the time (an env reset
-draws a layout per env).
+A task draws candidate start / goal pairs (256 a try) and keeps the first that fits.
 """
 from __future__ import annotations
 
@@ -67,11 +64,6 @@ def _appearance(spec: TaskSpec, rng: np.random.Generator) -> dict:
     }
 
 
-def _choose_pair(blocked: np.ndarray, clear: np.ndarray, want_blocked: bool) -> int | None:
-    candidates = np.flatnonzero(blocked if want_blocked else clear)
-    return int(candidates[0]) if len(candidates) else None
-
-
 #: candidate start / goal pairs drawn per try
 NUM_CANDIDATES = 256
 
@@ -94,9 +86,21 @@ def _free_space(spec: TaskSpec, centers: np.ndarray, halves: np.ndarray) -> tupl
 
 
 # Each robot draws candidate pairs (configurations [2, M, nq] and whether the two lie in one free
-# component, [M]) and judges them (blocked / clear by the straight line, [M], and the positions
-# [2, M, 2] whose distance decides success). Judging is vectorised over the candidate axis, so the
-# candidates of many tasks with the same obstacles are judged in one call.
+# component, [M]) and picks the first that fits: far enough apart, collision-free, and with the
+# straight line between the two blocked by an obstacle or clear of them, as the task wants. The
+# costly tests run on the candidates that passed the cheap ones (the same pick, several times
+# faster: an env reset draws a layout per env).
+
+def _first_wanted(start, goal, ok, centers, halves, want_blocked: bool, blocked_inflate: float,
+                  clear_inflate: float) -> int | None:
+    """Index of the first candidate in ``ok`` whose line start -> goal hits a box grown by
+    ``blocked_inflate`` (``want_blocked``) or misses every box grown by ``clear_inflate``."""
+    idx = np.flatnonzero(ok)
+    hits = segments_hit_boxes(start[idx], goal[idx], centers, halves,
+                              blocked_inflate if want_blocked else clear_inflate).any(-1)
+    found = idx[hits if want_blocked else ~hits]
+    return int(found[0]) if len(found) else None
+
 
 def _draw_point(spec, space, rng, num_candidates, goal_qpos=None):
     _, labels, cells = space
@@ -111,13 +115,12 @@ def _draw_point(spec, space, rng, num_candidates, goal_qpos=None):
     return points, same
 
 
-def _judge_point(spec, points, same, centers, halves):
+def _pick_point(spec, points, same, centers, halves, want_blocked):
     start, goal = points[0], points[1]
     dist = np.linalg.norm(goal - start, axis=-1)
     ok = same & (dist > 0.35) & (dist < 0.95)
-    blocked = ok & segments_hit_boxes(start, goal, centers, halves, 0.0).any(-1)
-    clear = ok & ~segments_hit_boxes(start, goal, centers, halves, scene.POINT_RADIUS + 0.01).any(-1)
-    return blocked, clear, points, points
+    i = _first_wanted(start, goal, ok, centers, halves, want_blocked, 0.0, scene.POINT_RADIUS + 0.01)
+    return None if i is None else (start[i], goal[i], start[i], goal[i])
 
 
 def _draw_reacher(spec, space, rng, num_candidates, goal_qpos=None):
@@ -138,24 +141,17 @@ def _draw_reacher(spec, space, rng, num_candidates, goal_qpos=None):
     return qpos, labels[tuple(cell_pairs[0].T)] == labels[tuple(cell_pairs[1].T)]
 
 
-def _judge_reacher(spec, qpos, same, centers, halves):
-    ok = same & arm_collision_free(qpos, centers, halves, spec.link_lengths, spec.clearance - 0.005).all(0)
+def _pick_reacher(spec, qpos, same, centers, halves, want_blocked):
     ee = arm_end_effector(qpos, spec.link_lengths)
     dist = np.linalg.norm(ee[1] - ee[0], axis=-1)
-    ok &= (dist > 0.2) & (dist < 0.75) & (np.linalg.norm(ee[1], axis=-1) > 0.1)
-    blocked = ok & segments_hit_boxes(ee[0], ee[1], centers, halves, -0.015).any(-1)
-    clear = ok & ~segments_hit_boxes(ee[0], ee[1], centers, halves, scene.TIP_RADIUS + 0.02).any(-1)
-    return blocked, clear, qpos, ee
+    ok = same & (dist > 0.2) & (dist < 0.75) & (np.linalg.norm(ee[1], axis=-1) > 0.1)
+    idx = np.flatnonzero(ok)
+    ok[idx] = arm_collision_free(qpos[:, idx], centers, halves, spec.link_lengths, spec.clearance - 0.005).all(0)
+    i = _first_wanted(ee[0], ee[1], ok, centers, halves, want_blocked, -0.015, scene.TIP_RADIUS + 0.02)
+    return None if i is None else (qpos[0, i], qpos[1, i], ee[0, i], ee[1, i])
 
 
-_PAIRS = {"point": (_draw_point, _judge_point), "reacher": (_draw_reacher, _judge_reacher)}
-
-
-def _pick(judged, want_blocked: bool):
-    """The first candidate of the wanted kind: ``(init_qpos, goal_qpos, init_position, goal_position)``."""
-    blocked, clear, qpos, position = judged
-    i = _choose_pair(blocked, clear, want_blocked)
-    return None if i is None else (qpos[0, i], qpos[1, i], position[0, i], position[1, i])
+_PAIRS = {"point": (_draw_point, _pick_point), "reacher": (_draw_reacher, _pick_reacher)}
 
 
 # The one goal (joint angles) of each ``fixed_goal`` layout: of 16 goals drawn from
@@ -179,12 +175,12 @@ def _want_blocked(spec: TaskSpec, rng: np.random.Generator) -> bool:
 
 def _try_pairs(spec: TaskSpec, rng: np.random.Generator, want_blocked: bool, tries: int):
     """Draw obstacles (where they vary) and candidates until a pair fits: ``(pair, centers, halves)``."""
-    draw, judge = _PAIRS[spec.robot]
+    draw, pick = _PAIRS[spec.robot]
     goal_qpos = _fixed_goal_qpos(spec)
     for _ in range(tries):
         centers, halves = _random_obstacles(spec, rng) if spec.varying_obstacles else fixed_obstacles(spec)
         drawn = draw(spec, _free_space(spec, centers, halves), rng, NUM_CANDIDATES, goal_qpos)
-        pair = None if drawn is None else _pick(judge(spec, *drawn, centers, halves), want_blocked)
+        pair = None if drawn is None else pick(spec, *drawn, centers, halves, want_blocked)
         if pair is not None:
             return pair, centers, halves
     raise RuntimeError(f"could not sample a start/goal pair for {spec.name}")  # pragma: no cover - layouts admit pairs
@@ -204,33 +200,9 @@ def _task(spec: TaskSpec, rng: np.random.Generator, want_blocked: bool, pair, ce
 
 
 def _sample_task(spec: TaskSpec, rng: np.random.Generator) -> dict:
-    """One task from its own random stream (the reference path)."""
+    """One task from its own random stream."""
     want_blocked = _want_blocked(spec, rng)
     return _task(spec, rng, want_blocked, *_try_pairs(spec, rng, want_blocked, tries=100))
-
-
-def _sample_fixed_tasks(spec: TaskSpec, rngs: list[np.random.Generator]) -> list[dict]:
-    """The tasks of ``rngs`` where the obstacles are fixed, as :func:`_sample_task` draws them, with
-    every task's first try judged in one vectorised call (a task whose first try fits nothing tries
-    again on its own)."""
-    centers, halves = fixed_obstacles(spec)
-    space = _free_space(spec, centers, halves)
-    draw, judge = _PAIRS[spec.robot]
-    goal_qpos = _fixed_goal_qpos(spec)
-    wants = [_want_blocked(spec, rng) for rng in rngs]
-    drawn = [draw(spec, space, rng, NUM_CANDIDATES, goal_qpos) for rng in rngs]
-    if any(d is None for d in drawn):  # pragma: no cover - the fixed layouts have free space
-        raise RuntimeError(f"could not sample a start/goal pair for {spec.name}")
-    blocked, clear, qpos, position = judge(spec, np.concatenate([d[0] for d in drawn], 1),
-                                           np.concatenate([d[1] for d in drawn]), centers, halves)
-    tasks = []
-    for k, (rng, want) in enumerate(zip(rngs, wants)):
-        part = slice(k * NUM_CANDIDATES, (k + 1) * NUM_CANDIDATES)
-        pair = _pick((blocked[part], clear[part], qpos[:, part], position[:, part]), want)
-        if pair is None:  # the reference path's next tries, from where this task's stream stands
-            pair, _, _ = _try_pairs(spec, rng, want, tries=99)
-        tasks.append(_task(spec, rng, want, pair, centers, halves))
-    return tasks
 
 
 def sample_layouts(task: str | TaskSpec, split: str, num: int, seed: int, first: int = 0) -> TensorDict:
@@ -263,12 +235,10 @@ def sample_layouts(task: str | TaskSpec, split: str, num: int, seed: int, first:
     if num < 1 or first < 0:
         raise ValueError(f"need num >= 1 and first >= 0, got num={num}, first={first}")
     split_index = SPLITS.index(split)
-    rngs = [np.random.default_rng(np.random.SeedSequence(entropy=int(seed), spawn_key=(split_index, i)))
-            for i in range(first, first + num)]
-    if spec.varying_obstacles:
-        tasks = [_sample_task(spec, rng) for rng in rngs]
-    else:
-        tasks = _sample_fixed_tasks(spec, rngs)
+    tasks = []
+    for i in range(first, first + num):
+        seq = np.random.SeedSequence(entropy=int(seed), spawn_key=(split_index, i))
+        tasks.append(_sample_task(spec, np.random.default_rng(seq)))
     stacked = {k: np.stack([t[k] for t in tasks]) for k in tasks[0]}
     out = {}
     for key, value in stacked.items():
