@@ -16,7 +16,7 @@ ppo:
   num_envs: 64                  # 32 in each of the two collector processes
   workers: 2
   frames_per_batch: 6400        # one 100-step episode of every env an iteration
-  total_frames: 2000000
+  total_frames: 4500000
   epochs: 4
   minibatch_size: 640
   schedule: linear              # PPO1's: lr and clip range fall linearly to 0
