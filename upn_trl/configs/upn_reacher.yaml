@@ -5,10 +5,13 @@
 defaults:
   - upn_point
   - override env: reacher3_fovg
+  - override trainer: cpu_reacher    # trainer=cpu with the reacher's update budget
   - override model: upn_pose_aux     # the pose read-outs and the first-action weight; model=ril|ail|vae swap it out
   - _self_
 name: upn_reacher
 planner:
   planning_horizon: 24
+data:
+  num_demos: 10000            # collected in about 2 minutes by two worker processes; with 3,000 the validation loss flattened after 8,000 updates
 model:
   joint_velocities: false     # every model reads the arm's pose, not its joint velocities: with them, imitation continues the arm's motion instead of reading the goal
