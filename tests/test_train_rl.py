@@ -160,3 +160,25 @@ def test_running_norm_matches_the_whole_batch_statistics():
     out = norm(data.float())
     torch.testing.assert_close(out.mean(0), torch.zeros(4), atol=1e-5, rtol=0)
     assert float(norm(torch.full((1, 4), 1e6)).max()) == 5.0  # clipped
+
+
+def test_ppo_learns_to_reach_on_the_obstacle_free_reacher(tmp_path):
+    """The sanity task at a tiny budget (320k env steps, about half a minute): the mean action ends
+    far nearer its goals than a random policy does on the same held-out tasks."""
+    from upn_trl.envs import sample_layouts
+    from upn_trl.train_rl import make_rl_env
+
+    torch.set_num_threads(1)
+    cfg = compose_rl("ppo.num_envs=32", "ppo.workers=1", "ppo.frames_per_batch=3200", "ppo.total_frames=320000",
+                     "ppo.checkpoint_every=100", "eval.episodes=50", "eval.gif_episodes=0", "env.image_size=48",
+                     f"out_dir={tmp_path}", config_name="ppo_reacher")
+    validate_train_rl_config(cfg)
+    assert (cfg.env.task, cfg.reward.name, cfg.ppo.schedule, cfg.agent.normalize_observations) == (
+        "reacher3_free", "spatial", "linear", True)
+    result = train_rl(cfg)
+    layouts = sample_layouts(cfg.env.task, split="test", num=50, seed=cfg.seed)
+    env = make_rl_env(cfg, num_envs=50, split="test", seed=cfg.seed, layouts=layouts)
+    torch.manual_seed(0)
+    random = env.rollout(cfg.eval.max_episode_steps, break_when_any_done=False)
+    random_distance = float(random["next", "goal_distance"][:, -1].mean())
+    assert result["final_distance"] < 0.6 * random_distance, (result["final_distance"], random_distance)
