@@ -70,11 +70,20 @@ def _created_by() -> dict[str, str]:
             "python": platform.python_version()}
 
 
-def _collect_chunk(task: str, split: str, seed: int, chunk_index: int, start: int, size: int) -> TensorDict:
+def _collect_chunk(task: str, split: str, seed: int, chunk_index: int, start: int, size: int) -> dict[str, np.ndarray]:
     """One chunk's demos: its layouts (tasks ``start, ..., start + size - 1`` of the split) and the
-    expert's rollouts, as stored. A pure function of its arguments, so chunks may run anywhere."""
+    expert's rollouts, as stored, flattened to numpy arrays (:func:`_from_arrays` rebuilds them). A
+    pure function of its arguments, so chunks may run anywhere; numpy, because torch would hand
+    tensors between processes through shared-memory files, which a file-size limit or a small
+    ``/dev/shm`` breaks."""
     layouts = sample_layouts(task, split=split, num=size, seed=seed, first=start)
-    return _as_stored(get_task(task), expert_rollout(task, layouts, seed=_expert_seed(seed, split, chunk_index)))
+    demos = _as_stored(get_task(task), expert_rollout(task, layouts, seed=_expert_seed(seed, split, chunk_index)))
+    return {key: value.numpy() for key, value in demos.flatten_keys("/").items()}
+
+
+def _from_arrays(arrays: dict[str, np.ndarray]) -> TensorDict:
+    size = len(next(iter(arrays.values())))
+    return TensorDict({key: torch.from_numpy(value) for key, value in arrays.items()}, batch_size=[size]).unflatten_keys("/")
 
 
 def _one_thread() -> None:
@@ -85,15 +94,15 @@ def _chunks(executor, jobs, workers: int):
     """The chunks' demos in order: in this process, or on ``executor``'s workers with at most two
     chunks a worker in flight (an interrupted collection waits for those alone)."""
     if executor is None:
-        yield from (_collect_chunk(*job) for job in jobs)
+        yield from (_from_arrays(_collect_chunk(*job)) for job in jobs)
         return
     pending = deque()
     for job in jobs:
         pending.append(executor.submit(_collect_chunk, *job))
         if len(pending) >= 2 * workers:
-            yield pending.popleft().result()
+            yield _from_arrays(pending.popleft().result())
     while pending:
-        yield pending.popleft().result()
+        yield _from_arrays(pending.popleft().result())
 
 
 @contextmanager
