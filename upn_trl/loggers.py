@@ -61,18 +61,25 @@ def open_run_logger(cfg: DictConfig, resumed_at: int) -> Logger:
     return logger
 
 
+def _csv_row(line: str) -> tuple[int, float] | None:
+    """``(step, value)`` of one line of torchrl's CSV logger, or None for a line a kill cut short."""
+    step, _, value = line.partition(",")
+    try:
+        return int(step), float(value)
+    except ValueError:
+        return None
+
+
+def read_csv_scalar(path: Path) -> list[tuple[int, float]]:
+    """The ``(step, value)`` rows of one CSV logger file (a line a kill cut short is skipped)."""
+    return [row for row in map(_csv_row, path.read_text().splitlines()) if row is not None]
+
+
 def truncate_csv_logs(scalars_dir: Path, first_step: int) -> None:
     """Drops rows with step ``>= first_step`` (and a line a kill cut short) from every CSV file."""
     for path in scalars_dir.rglob("*.csv"):
-        kept = []
-        for line in path.read_text().splitlines():
-            step, _, value = line.partition(",")
-            try:
-                if int(step) < first_step:
-                    float(value)
-                    kept.append(line + "\n")
-            except ValueError:
-                continue
+        kept = [line + "\n" for line in path.read_text().splitlines()
+                if (row := _csv_row(line)) is not None and row[0] < first_step]
         write_text("".join(kept), path)
 
 

@@ -297,7 +297,8 @@ def _train_rl(cfg: DictConfig) -> dict[str, Any]:
                                       minibatch_size=cfg.ppo.minibatch_size, max_grad_norm=cfg.ppo.max_grad_norm))
             update_observation_norms(agent, batch)  # for the next batch: this one was collected under the old
             update_cpu_s += time.process_time() - cpu_tick
-            collector.update_policy_weights_()  # the workers' copies of the actor (a no-op in one process)
+            if cfg.ppo.workers > 1:  # the workers' copies of the actor (in one process it is the actor)
+                collector.update_policy_weights_()
             poisoned = first_nonfinite_state(loss_module, optimizer)
             if poisoned is not None:  # before the logs and a checkpoint take it in
                 kept = (f"the last good checkpoint is {ckpt} (iteration {progress['iteration']})" if ckpt.exists()

@@ -17,7 +17,6 @@ ppo:
   workers: 2
   frames_per_batch: 6400        # one 100-step episode of every env an iteration
   total_frames: 4500000
-  epochs: 4
   minibatch_size: 640
   schedule: linear              # PPO1's: lr and clip range fall linearly to 0
   checkpoint_every: 20

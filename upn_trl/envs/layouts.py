@@ -168,25 +168,20 @@ def _fixed_goal_qpos(spec: TaskSpec) -> np.ndarray | None:
     return np.asarray(_FIXED_GOALS[spec.fixed_layout], dtype=np.float64)
 
 
-def _want_blocked(spec: TaskSpec, rng: np.random.Generator) -> bool:
+def _sample_task(spec: TaskSpec, rng: np.random.Generator) -> dict:
+    """One task from its own random stream."""
     # drawn even where no obstacle can block the way, so that every task stream reads the same draws
-    return bool(rng.random() < BLOCKED_FRACTION) and spec.num_obstacles > 0
-
-
-def _try_pairs(spec: TaskSpec, rng: np.random.Generator, want_blocked: bool, tries: int):
-    """Draw obstacles (where they vary) and candidates until a pair fits: ``(pair, centers, halves)``."""
+    want_blocked = bool(rng.random() < BLOCKED_FRACTION) and spec.num_obstacles > 0
     draw, pick = _PAIRS[spec.robot]
-    goal_qpos = _fixed_goal_qpos(spec)
-    for _ in range(tries):
+    fixed_goal = _fixed_goal_qpos(spec)
+    for _ in range(100):
         centers, halves = _random_obstacles(spec, rng) if spec.varying_obstacles else fixed_obstacles(spec)
-        drawn = draw(spec, _free_space(spec, centers, halves), rng, NUM_CANDIDATES, goal_qpos)
+        drawn = draw(spec, _free_space(spec, centers, halves), rng, NUM_CANDIDATES, fixed_goal)
         pair = None if drawn is None else pick(spec, *drawn, centers, halves, want_blocked)
         if pair is not None:
-            return pair, centers, halves
-    raise RuntimeError(f"could not sample a start/goal pair for {spec.name}")  # pragma: no cover - layouts admit pairs
-
-
-def _task(spec: TaskSpec, rng: np.random.Generator, want_blocked: bool, pair, centers, halves) -> dict:
+            break
+    else:  # pragma: no cover - the layouts above always admit pairs
+        raise RuntimeError(f"could not sample a start/goal pair for {spec.name}")
     init_qpos, goal_qpos, _, goal_position = pair
     return {
         "init_qpos": init_qpos,
@@ -197,12 +192,6 @@ def _task(spec: TaskSpec, rng: np.random.Generator, want_blocked: bool, pair, ce
         "blocked": np.asarray(want_blocked),
         **_appearance(spec, rng),
     }
-
-
-def _sample_task(spec: TaskSpec, rng: np.random.Generator) -> dict:
-    """One task from its own random stream."""
-    want_blocked = _want_blocked(spec, rng)
-    return _task(spec, rng, want_blocked, *_try_pairs(spec, rng, want_blocked, tries=100))
 
 
 def sample_layouts(task: str | TaskSpec, split: str, num: int, seed: int, first: int = 0) -> TensorDict:

@@ -94,26 +94,23 @@ class TaskSimulator:
 
     def __init__(self, task, layouts: TensorDict):
         self.spec = get_task(task)
-        self.models: list[mujoco.MjModel] = []
-        self.datas: list[mujoco.MjData] = []
-        self.init_qpos = np.zeros((0, self.spec.nq))
-        self.replace(np.arange(layouts.shape[0]), layouts)
+        num = layouts.shape[0]
+        self.models: list[mujoco.MjModel | None] = [None] * num
+        self.datas: list[mujoco.MjData | None] = [None] * num
+        self.init_qpos = np.zeros((num, self.spec.nq))
+        self.replace(np.arange(num), layouts)
 
     def __len__(self) -> int:
         return len(self.models)
 
     def replace(self, indices, layouts: TensorDict) -> None:
-        """Start new tasks in the slots ``indices`` (growing the batch by the slots past its end):
-        slot ``indices[j]`` simulates ``layouts[j]`` from its start configuration, at rest."""
+        """Start new tasks in the slots ``indices``: slot ``indices[j]`` simulates ``layouts[j]`` from
+        its start configuration, at rest (its ``MjData`` is kept when its obstacles are)."""
         indices = np.asarray(indices, dtype=np.int64).reshape(-1)
         arrays = layout_arrays(layouts)
-        size = max(len(self), int(indices.max()) + 1 if len(indices) else 0)
-        self.models.extend([None] * (size - len(self.models)))
-        self.datas.extend([None] * (size - len(self.datas)))
-        self.init_qpos = np.concatenate([self.init_qpos, np.zeros((size - len(self.init_qpos), self.spec.nq))])
         for j, i in enumerate(indices):
             model = physics_model(self.spec, {key: value[j] for key, value in arrays.items()})
-            if self.models[i] is not model or self.datas[i] is None:
+            if self.models[i] is not model:
                 self.models[i], self.datas[i] = model, mujoco.MjData(model)
             self.init_qpos[i] = arrays["init_qpos"][j]
         self.reset(indices)

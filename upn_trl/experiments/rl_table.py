@@ -16,7 +16,6 @@ rewritten at the end; the last printed line is the JSON.
 """
 from __future__ import annotations
 
-import csv
 import json
 from pathlib import Path
 from typing import Any
@@ -29,6 +28,7 @@ from upn_trl.config_checks import ConfigError, validate_train_rl_config
 from upn_trl.envs import expert_rollout, sample_layouts
 from upn_trl.evaluate import evaluate, write_json
 from upn_trl.experiments.grid import compose_config
+from upn_trl.loggers import read_csv_scalar
 from upn_trl.plots import save_figure
 from upn_trl.run_lock import hold_folder
 from upn_trl.runtime import configure_cpu
@@ -95,8 +95,7 @@ def training_curve(rl_cfg: DictConfig) -> list[list[float]]:
     path = Path(rl_cfg.out_dir) / "logs" / str(rl_cfg.name) / "scalars" / "train" / "success_rate.csv"
     if OmegaConf.select(rl_cfg, "logger._target_", default="") != "torchrl.record.loggers.CSVLogger" or not path.is_file():
         return []
-    with path.open() as rows:
-        return [[float(step), float(value)] for step, value in csv.reader(rows)]
+    return [[float(step), value] for step, value in read_csv_scalar(path)]
 
 
 def markdown_table(cells: dict[str, dict[str, dict[str, Any]]], budget: str) -> str:

@@ -9,24 +9,10 @@ from __future__ import annotations
 from collections.abc import Sequence
 from pathlib import Path
 
-import numpy as np
 from torchrl.record.loggers import CSVLogger, Logger
 
+from upn_trl.loggers import read_csv_scalar
 from upn_trl.plots import save_figure  # first: it selects matplotlib's headless backend
-
-
-def read_csv_scalar(path: Path) -> tuple[np.ndarray, np.ndarray]:
-    """``(steps, values)`` of one CSV logger file (``step,value`` lines; a line a kill cut short is skipped)."""
-    steps, values = [], []
-    for line in path.read_text().splitlines():
-        parts = line.split(",")
-        try:
-            step, value = int(parts[0]), float(parts[1])
-        except (IndexError, ValueError):
-            continue
-        steps.append(step)
-        values.append(value)
-    return np.asarray(steps), np.asarray(values)
 
 
 def save_curves(logger: Logger, panels: Sequence[tuple[str, Sequence[str]]], path: str | Path, *,
@@ -48,8 +34,8 @@ def save_curves(logger: Logger, panels: Sequence[tuple[str, Sequence[str]]], pat
     fig, axes = plt.subplots(1, len(found), figsize=(5.0 * len(found), 3.6), squeeze=False)
     for ax, (label, files) in zip(axes[0], found):
         for name, file in files:
-            steps, values = read_csv_scalar(file)
-            ax.plot(steps, values, label=name, linewidth=1.2)
+            rows = read_csv_scalar(file)
+            ax.plot([step for step, _ in rows], [value for _, value in rows], label=name, linewidth=1.2)
         if mark_step is not None and mark_step >= 0:
             ax.axvline(mark_step, color="grey", linestyle="--", linewidth=0.8, label=f"kept ({mark_step})")
         ax.set_xlabel(x_label)
