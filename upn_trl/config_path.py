@@ -18,6 +18,7 @@ from pathlib import Path
 from omegaconf import OmegaConf
 
 import upn_trl.configs
+from upn_trl.config_checks.schemas import register_schemas
 
 CONFIG_MODULE = "upn_trl.configs"
 """The configs' package, for ``hydra.initialize_config_module``."""
@@ -57,3 +58,4 @@ def run_dir(out_dir: object) -> str:
 
 
 OmegaConf.register_new_resolver("upn.run_dir", run_dir, replace=True)
+register_schemas()  # the typed configs the primary configs' defaults lists name first

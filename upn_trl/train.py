@@ -143,7 +143,7 @@ def _train(cfg: DictConfig) -> tuple[dict[str, Any], Logger]:
     # The validated, kept and evaluated weights: an exponential moving average of the trained ones
     # when trainer.ema_decay is set (it averages out the update-to-update noise without slowing
     # training as a decaying learning rate does), else the trained weights themselves.
-    averaged = WeightAverage(policy, cfg.trainer.ema_decay) if cfg.trainer.get("ema_decay") else None
+    averaged = WeightAverage(policy, cfg.trainer.ema_decay) if cfg.trainer.ema_decay else None
     kept_policy = averaged.policy if averaged else policy
     kept_loss = instantiate(cfg.loss, kept_policy) if averaged else loss_module
     optimizer = torch.optim.Adam(loss_module.parameters(), lr=cfg.trainer.lr)
@@ -156,7 +156,7 @@ def _train(cfg: DictConfig) -> tuple[dict[str, Any], Logger]:
         poisson_rate=cfg.trainer.poisson_rate,
         seed=cfg.seed,
         final_goal_fraction=cfg.trainer.final_goal_fraction,
-        hold_fraction=cfg.trainer.get("hold_fraction", 0.0),
+        hold_fraction=cfg.trainer.hold_fraction,
     )
     val_batches = validation_batches(dataset, cfg)
     model_config = _model_config(cfg)
@@ -305,7 +305,7 @@ def _train_and_evaluate(cfg: DictConfig, *, baselines: bool) -> dict[str, Any]:
             policy,
             config["task"],
             episodes=cfg.eval.episodes,
-            seed=int(cfg.eval.get("seed", cfg.seed)),
+            seed=cfg.eval.seed,
             image_size=config["image_size"],
             max_episode_steps=cfg.eval.max_episode_steps,
             renderer=cfg.env.renderer,

@@ -11,6 +11,7 @@ from omegaconf import OmegaConf
 from reliability_support import TINY, call_main, compose_train, run_clis
 from upn_trl.builders import build_planner
 from upn_trl.checkpoint import save_checkpoint
+from upn_trl.cli import one_line
 from upn_trl.config_checks import ConfigError, validate_collect_config, validate_evaluate_config, validate_train_config
 from upn_trl.collect import main as collect_main
 from upn_trl.config_path import CONFIG_DIR, config_dir
@@ -56,20 +57,20 @@ def test_shipped_evaluate_config_passes():
         ("planner.huber_delta=0", "planner.huber_delta=0: must be > 0"),
         ("planner.impl=slow", "planner.impl='slow': must be one of"),
         ("env.image_size=43", "env.image_size=43: must be >= 44"),
-        ("env.image_size=64.0", "env.image_size=64.0: expected an integer"),
+        ("env.image_size=64.0", "env.image_size=64.0; Value '64.0' of type 'float' could not be converted to Integer"),
         ("env.task=point_xyz", "env.task='point_xyz': unknown task; known tasks: point_fovg"),
         ("env.renderer=vulkan", "env.renderer='vulkan': must be one of 'opencv', 'mujoco'"),
         ("trainer.batch_size=0", "trainer.batch_size=0: must be >= 1"),
-        ("trainer.batch_size=abc", "trainer.batch_size='abc': expected an integer"),
-        ("trainer.batch_size=true", "trainer.batch_size=True: expected an integer"),
+        ("trainer.batch_size=abc", "trainer.batch_size=abc; Value 'abc' of type 'str' could not be converted to Integer"),
+        ("trainer.batch_size=true", "trainer.batch_size=true; Value 'True' of type 'bool' could not be converted to Integer"),
         ("trainer.lr=-1e-3", "trainer.lr=-0.001: must be > 0"),
-        ("trainer.lr=fast", "trainer.lr='fast': expected a number"),
+        ("trainer.lr=fast", "trainer.lr=fast; Value 'fast' of type 'str' could not be converted to Float"),
         ("trainer.lr=inf", "trainer.lr=inf: must be a finite number"),
         ("trainer.lr=nan", "trainer.lr=nan: must be a finite number"),
         ("trainer.lr=1e39", "trainer.lr=1e+39: overflows float32"),
-        ("trainer.first_action_weight=1e39", "trainer.first_action_weight=1e+39: overflows float32"),
+        ("loss.first_action_weight=1e39", "loss.first_action_weight=1e+39: overflows float32"),
         ("planner.huber_delta=-inf", "planner.huber_delta=-inf: must be a finite number"),
-        ("trainer.max_grad_norm=0", "trainer.max_grad_norm=0: must be > 0"),
+        ("trainer.max_grad_norm=0", "trainer.max_grad_norm=0.0: must be > 0"),
         ("trainer.final_goal_fraction=1.5", "trainer.final_goal_fraction=1.5: must be <= 1"),
         ("trainer.val_every=0", "trainer.val_every=0: must be >= 1"),
         ("trainer.max_skipped_updates=0", "trainer.max_skipped_updates=0: must be >= 1"),
@@ -79,13 +80,16 @@ def test_shipped_evaluate_config_passes():
         ("seed=-1", "seed=-1: must be >= 0"),
         ("+trainer.lr_decay=0.5", "trainer.lr_decay: unknown key"),
         ("+extra=1", "extra: unknown key"),
-        ("~trainer.max_skipped_updates", "trainer.max_skipped_updates: missing from the config"),
+        ("~trainer.max_skipped_updates", "~trainer.max_skipped_updates; TrainerConfig (DictConfig) does not support deletion"),
+        ("trainer.bacth_size=8", "Could not override 'trainer.bacth_size'"),
     ],
 )
 def test_train_config_errors_name_the_key(override, message):
-    with pytest.raises(ConfigError) as info:
+    """A value the schema's type refuses fails while Hydra composes; a range, while validating."""
+    with pytest.raises((ConfigError, HydraException)) as info:
         validate_train_config(compose_train(override))
-    assert str(info.value).startswith(message) and "\n" not in str(info.value)
+    line = one_line(info.value)
+    assert line.removeprefix("Error merging override ").startswith(message), line
 
 
 @pytest.mark.parametrize(
@@ -94,13 +98,14 @@ def test_train_config_errors_name_the_key(override, message):
         ("episodes=0", "episodes=0: must be >= 1"),
         ("plan_steps=-1", "plan_steps=-1: must be >= 0"),
         ("split=dev", "split='dev': must be one of 'train', 'val', 'test'"),
-        ("baselines=maybe", "baselines='maybe': expected true or false"),
+        ("baselines=maybe", "baselines=maybe; Value 'maybe' is not a valid bool"),
+        ("+plan_step=3", "plan_step: unknown key"),
     ],
 )
 def test_evaluate_config_errors_name_the_key(override, message):
-    with pytest.raises(ConfigError) as info:
+    with pytest.raises((ConfigError, HydraException)) as info:
         validate_evaluate_config(_compose("evaluate", "checkpoint=x", override))
-    assert str(info.value).startswith(message)
+    assert one_line(info.value).removeprefix("Error merging override ").startswith(message), one_line(info.value)
 
 
 @pytest.mark.parametrize(
@@ -183,7 +188,8 @@ _CASES = {
     "train: unknown key": (train_main, ("trainer.bacth_size=8",), "trainer.bacth_size"),
     "train: unknown group option": (train_main, ("trainer=gpu",), "trainer"),
     "train: malformed override": (train_main, ("trainer.batch_size=[",), "no viable alternative"),
-    "train: wrong type": (train_main, ("trainer.batch_size=abc",), "trainer.batch_size='abc': expected an integer"),
+    "train: wrong type": (train_main, ("trainer.batch_size=abc",), "trainer.batch_size=abc; Value 'abc' of type 'str' "
+                                                                   "could not be converted to Integer"),
     "train: impossible value": (train_main, ("planner.planning_horizon=0",), "planner.planning_horizon=0: must be >= 1"),
     "train: negative step size": (train_main, ("planner.step_sizes=[0.5,-1]",), "planner.step_sizes=[0.5, -1]"),
     "train: image too small": (train_main, ("env.image_size=32",), "env.image_size=32: must be >= 44"),
@@ -198,7 +204,8 @@ _CASES = {
     "evaluate: corrupt checkpoint": (evaluate_main, ("checkpoint={ckpt}", "episodes=1", "baselines=false"),
                                      "{damaged_ckpt}: "),
     "evaluate: zero episodes": (evaluate_main, ("checkpoint={ckpt}", "episodes=0"), "episodes=0: must be >= 1"),
-    "evaluate: wrong type": (evaluate_main, ("checkpoint={ckpt}", "plan_steps=many"), "plan_steps='many': expected an integer"),
+    "evaluate: wrong type": (evaluate_main, ("checkpoint={ckpt}", "plan_steps=many"), "plan_steps=many; Value 'many' of "
+                                                                                    "type 'str' could not be converted to Integer"),
     "collect: negative demos": (collect_main, ("num_demos=-5",), "num_demos=-5: must be >= 1"),
     "collect: unknown task": (collect_main, ("task=ant",), "task='ant': unknown task"),
     "collect: unknown key": (collect_main, ("num_demo=5",), "num_demo"),

@@ -3,8 +3,9 @@ from __future__ import annotations
 
 from omegaconf import DictConfig, OmegaConf
 
-from upn_trl.config_checks.entry_points import validate_train_config
-from upn_trl.config_checks.values import ConfigError, _ABSENT, _get, _int, _int_list, _known_keys, _mapping, _number, _per_task, _string, _string_list, _target, _task, _tasks
+from upn_trl.config_checks.fields import check_schema
+from upn_trl.config_checks.schemas import DataEfficiencyConfig, LatentMapConfig, PlanningStepsConfig, ReportConfig
+from upn_trl.config_checks.values import ConfigError, _ABSENT, _get, _int_list, _mapping, _per_task, _string, _string_list, _target, _tasks
 
 
 RUNNER_KEYS = ("name", "seed", "out_dir", "data.num_demos", "data.seed", "data.dir", "eval.episodes", "eval.seed")
@@ -45,17 +46,12 @@ def _policy_methods(cfg, key) -> list[str]:
 def validate_data_efficiency_config(cfg: DictConfig) -> None:
     """Checks the composed ``upn_trl.experiments.data_efficiency`` config
     (``configs/experiments/data_efficiency*.yaml``); each cell's training config is then checked by
-    :func:`validate_train_config` before any cell runs.
+    :func:`~upn_trl.config_checks.validate_train_config` before any cell runs.
 
     Raises:
         ConfigError: naming the first unknown key, missing key, wrong type or impossible value.
     """
-    _known_keys(cfg, None, ("name", "out_dir", "seed", "num_threads", "tasks", "methods", "num_demos", "seeds",
-                            "episodes", "train_configs", "train", "task_train", "method_train"))
-    _string(cfg, "name")
-    _string(cfg, "out_dir")
-    _int(cfg, "seed", min=0)
-    _int(cfg, "num_threads", min=1)
+    check_schema(cfg, DataEfficiencyConfig)
     tasks = _tasks(cfg, "tasks")
     _policy_methods(cfg, "methods")
     _per_task(cfg, "num_demos", tasks)
@@ -64,7 +60,6 @@ def validate_data_efficiency_config(cfg: DictConfig) -> None:
         _int_list(cfg, f"num_demos.{task}", min=1)
         _train_config_name(cfg, f"train_configs.{task}")
     _int_list(cfg, "seeds", min=0)
-    _int(cfg, "episodes", min=1)
     _train_values(cfg, "train")
     task_train = _mapping(cfg, "task_train")
     for task in task_train:
@@ -83,23 +78,16 @@ def validate_data_efficiency_config(cfg: DictConfig) -> None:
 def validate_planning_steps_config(cfg: DictConfig) -> None:
     """Checks the composed ``upn_trl.experiments.planning_steps`` config
     (``configs/experiments/planning_steps*.yaml``); the training configs are then checked by
-    :func:`validate_train_config`.
+    :func:`~upn_trl.config_checks.validate_train_config`.
 
     Raises:
         ConfigError: naming the first unknown key, missing key, wrong type or impossible value.
     """
-    _known_keys(cfg, None, ("name", "out_dir", "seed", "num_threads", "task", "train_config", "num_demos", "seeds",
-                            "test_plan_steps", "episodes", "train"))
-    _string(cfg, "name")
-    _string(cfg, "out_dir")
-    _int(cfg, "seed", min=0)
-    _int(cfg, "num_threads", min=1)
-    _task(cfg, "task")
+    check_schema(cfg, PlanningStepsConfig)
     _train_config_name(cfg, "train_config")
     _int_list(cfg, "num_demos", min=1)
     _int_list(cfg, "seeds", min=0)
     _int_list(cfg, "test_plan_steps", min=1)
-    _int(cfg, "episodes", min=1)
     _train_values(cfg, "train")
 
 
@@ -111,16 +99,8 @@ def validate_latent_map_config(cfg: DictConfig) -> None:
     Raises:
         ConfigError: naming the first unknown key, missing key, wrong type or impossible value.
     """
-    _known_keys(cfg, None, ("name", "out_dir", "checkpoints", "num_poses", "seed", "layout_index", "huber_delta",
-                            "num_threads"))
-    _string(cfg, "name")
-    _string(cfg, "out_dir")
+    check_schema(cfg, LatentMapConfig)
     _string_list(cfg, "checkpoints", empty=False)
-    _int(cfg, "num_poses", min=3)
-    _int(cfg, "seed", min=0)
-    _int(cfg, "layout_index", min=0)
-    _number(cfg, "huber_delta", gt=0)
-    _int(cfg, "num_threads", min=1)
 
 
 def validate_report_config(cfg: DictConfig) -> None:
@@ -129,8 +109,7 @@ def validate_report_config(cfg: DictConfig) -> None:
     Raises:
         ConfigError: naming the first unknown key, missing key, wrong type or impossible value.
     """
-    _known_keys(cfg, None, ("out_dir", "sections"))
-    _string(cfg, "out_dir")
+    check_schema(cfg, ReportConfig)
     sections = _mapping(cfg, "sections")
     if not sections:
         raise ConfigError("sections: empty (the report needs at least one section)")

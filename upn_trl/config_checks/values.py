@@ -189,6 +189,3 @@ def _mapping(cfg, key) -> dict:
     if not isinstance(value, dict):
         raise ConfigError(f"{key}={value!r}: expected a mapping (config values merged into the training configs)")
     return value
-
-
-#: Training-config keys an experiment runner sets per cell, which its ``train`` values may not set.

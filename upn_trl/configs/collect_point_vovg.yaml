@@ -11,6 +11,7 @@ workers: 2              # processes collecting chunks side by side, one per core
 # No run folder: no .hydra/ record and no job log file in the working directory (the job's
 # logging still reaches the console).
 defaults:
+  - collect_schema   # the typed config (upn_trl/config_checks/schemas.py): keys, types, ranges
   - override hydra/job_logging: stdout
   - _self_
 hydra:

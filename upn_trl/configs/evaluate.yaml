@@ -1,6 +1,7 @@
 # python -m upn_trl.evaluate checkpoint=outputs/upn_point-s0/checkpoints/best plan_steps=40 episodes=200
 # python -m upn_trl.evaluate checkpoint=outputs/upn_point-s0/checkpoints/best planner=cem   # TorchRL's CEM on the same latent model
 defaults:
+  - evaluate_schema           # the typed config (upn_trl/config_checks/schemas.py): keys, types, ranges
   - planner: null             # null: the checkpoint's own planner, as trained; planner=gdp | cem | mppi | <yours>: configs/planner/<name>.yaml on the checkpoint's latent model
   - override hydra/job_logging: stdout   # no job log file (see hydra: below)
   - _self_

@@ -1,6 +1,7 @@
 # python -m upn_trl.envs.experts task=point_fovg num=200
 # Expert and greedy success rates on held-out tasks, printed as one JSON line.
 defaults:
+  - experts_schema            # the typed config (upn_trl/config_checks/schemas.py): keys, types, ranges
   - override hydra/job_logging: stdout   # no job log file (see hydra: below)
   - _self_
 task: ???                     # a task name (upn_trl.envs.TASK_NAMES)

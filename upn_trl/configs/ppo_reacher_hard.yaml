@@ -4,6 +4,7 @@
 # PPO on the hard reacher layout with a reward from a frozen encoder; the policy sees joint_state ++
 # f(o_g). CPU-sized (ppo=cpu: 200,000 env steps); the paper's sizes are ppo_reacher_hard_paper.yaml.
 defaults:
+  - train_rl_schema   # the typed config (upn_trl/config_checks/schemas.py): keys, types, ranges
   - env: reacher3_hard_vg
   - reward: upn
   - agent: mlp_gaussian

@@ -1,6 +1,7 @@
 # python -m upn_trl.envs.show task=point_fovg num=8 out=show_point_fovg.png
 # A PNG grid of random tasks: each task's observation beside its goal image.
 defaults:
+  - show_schema               # the typed config (upn_trl/config_checks/schemas.py): keys, types, ranges
   - override hydra/job_logging: stdout   # no job log file (see hydra: below)
   - _self_
 task: ???                     # a task name (upn_trl.envs.TASK_NAMES)

@@ -6,9 +6,10 @@
 # The groups come in this order because a model config may set the loss and trainer values its
 # method needs (configs/model/ril.yaml): what comes later in the list wins.
 defaults:
+  - train_schema            # the typed config (upn_trl/config_checks/schemas.py): keys, types, ranges
   - env: point_fovg
   - trainer: cpu
-  - loss: imitation
+  - loss: imitation_cpu         # the imitation loss with the executed action weighed up (model=ril|ail|vae swap in their own)
   - model: upn
   - planner: gdp
   - logger: csv

@@ -3,6 +3,7 @@
 defaults:
   - upn_point
   - override trainer: paper
+  - override model: upn_paper   # the paper's uniform imitation mean
   - _self_
 name: upn_point_paper
 env:

@@ -3,7 +3,7 @@
 defaults:
   - upn_reacher
   - override trainer: paper
-  - override model: upn         # the paper's UPN: no pose read-outs, the uniform imitation mean
+  - override model: upn_paper   # the paper's UPN: no pose read-outs, the uniform imitation mean
   - _self_
 name: upn_reacher_paper
 env:

@@ -8,7 +8,8 @@ Learning Comparisons").
 
 Cells: per task one ``expert`` cell (the expert, the greedy controller and a random policy on the
 test tasks) and one cell per (method, number of demos, seed), which composes the task's
-``upn_trl.train`` config with ``model=<method>``, merges the experiment's ``train`` values (then
+``upn_trl.train`` config with ``model=<method>`` (``upn``: the config's own UPN, its recipe and
+loss included, e.g. ``upn_reacher``'s pose read-outs or a ``*_paper`` config's uniform mean), merges the experiment's ``train`` values (then
 ``task_train[task]``, then ``method_train[method]``) into it and runs
 :func:`upn_trl.train.train_and_evaluate` in ``<out_dir>/runs/<cell_id>``. Every cell of a task is
 evaluated on the same ``episodes`` test tasks (``eval.seed = seed``); the methods of one (size,
@@ -60,7 +61,7 @@ def method_cell(cfg: DictConfig, task: str, method: str, num_demos: int, seed: i
     cell_id = f"{task}/{method}/n{num_demos}-s{seed}"
     out_dir = Path(cfg.out_dir)
     overrides = [
-        f"model={method}",
+        *([f"model={method}"] if method != "upn" else []),
         f"seed={seed}",
         f"data.num_demos={num_demos}",
         f"data.seed={seed}",

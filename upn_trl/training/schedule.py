@@ -22,11 +22,11 @@ def learning_rate(trainer_cfg: DictConfig, update: int) -> float:
         [0.1, 1.0, 1.0, 0.5, 0.0]
     """
     lr = float(trainer_cfg.lr)
-    warmup = int(trainer_cfg.get("warmup_updates", 0))
+    warmup = int(trainer_cfg.warmup_updates)
     if update < warmup:
         return lr * (update + 1) / warmup
-    if trainer_cfg.get("lr_schedule", "constant") == "constant":
+    if trainer_cfg.lr_schedule == "constant":
         return lr
-    final = lr * float(trainer_cfg.get("final_lr_ratio", 0.0))
+    final = lr * float(trainer_cfg.final_lr_ratio)
     progress = min(1.0, (update - warmup) / max(1, int(trainer_cfg.total_updates) - warmup))
     return final + (lr - final) * 0.5 * (1.0 + math.cos(math.pi * progress))

@@ -43,7 +43,7 @@ def validation_batches(dataset, cfg: DictConfig) -> list:
         poisson_rate=cfg.trainer.poisson_rate,
         seed=cfg.seed + 1,
         final_goal_fraction=cfg.trainer.final_goal_fraction,
-        hold_fraction=cfg.trainer.get("hold_fraction", 0.0),
+        hold_fraction=cfg.trainer.hold_fraction,
     )
     return [sampler.sample(i) for i in range(cfg.trainer.val_batches)]
 

@@ -14,6 +14,10 @@
 # experiments/data_efficiency_equal_updates.yaml is one column of this grid at a larger budget.)
 # Values under train / task_train / method_train are merged into the cells' training configs;
 # a key the default does not list needs Hydra's '+', e.g. +train.trainer.batch_size=32.
+defaults:
+  - /data_efficiency_schema        # the typed config (upn_trl/config_checks/schemas.py): keys, types, ranges
+  - _self_
+
 name: data_efficiency
 out_dir: outputs/experiments/${name}    # cells/, runs/, data/, results.json, data_efficiency.png; rerun to resume or extend
 seed: 0                  # the test tasks every cell is evaluated on (each cell's eval.seed)

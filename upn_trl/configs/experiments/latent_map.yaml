@@ -3,6 +3,10 @@
 #
 # The latent distance from a fixed initial pose to random final poses, on the arena image, beside
 # the Euclidean distance and the obstacle-aware path length. One cell per checkpoint (its own task).
+defaults:
+  - /latent_map_schema        # the typed config (upn_trl/config_checks/schemas.py): keys, types, ranges
+  - _self_
+
 name: latent_map
 out_dir: outputs/experiments/${name}
 checkpoints:             # the main job's UPN and the RL table's reacher UPN encoder (rl_table.yaml's encoders.upn) by default

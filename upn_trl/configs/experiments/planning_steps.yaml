@@ -7,6 +7,10 @@
 # test tasks. Each seed is one process on one core; two seeds run side by side as two processes
 # into the same out_dir (seeds=[0] and seeds=[1]), and a last rerun with both (every cell
 # skipped) writes results.json. The reacher: task=reacher3_fovg train_config=upn_reacher.
+defaults:
+  - /planning_steps_schema        # the typed config (upn_trl/config_checks/schemas.py): keys, types, ranges
+  - _self_
+
 name: planning_steps
 out_dir: outputs/experiments/${name}
 seed: 0                  # the test tasks every evaluation meets

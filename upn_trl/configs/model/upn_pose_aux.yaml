@@ -13,6 +13,4 @@ model:
 loss:
   pose_weight: 1.0              # read the pose back from f(o_t) and f(o_g)
   rollout_pose_weight: 1.0      # read the expert's next poses back from the dynamics' rollout under the expert's actions
-
-trainer:
   first_action_weight: 50.0     # the executed action dominates the imitation mean (later plan steps count 1/50 each)

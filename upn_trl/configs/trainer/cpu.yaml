@@ -6,7 +6,6 @@ lr: 3.0e-4                     # the paper's; 5e-4 diverged once here
 lr_schedule: constant          # constant (the paper's) | cosine (to final_lr_ratio * lr at total_updates)
 warmup_updates: 0              # linear warm-up of the learning rate
 final_lr_ratio: 0.0
-first_action_weight: 4.0       # the executed action weighs 4x in the imitation mean (loss/imitation.yaml reads it)
 ema_decay: 0.995               # moving average of the weights (validated, kept, evaluated); null: off (the paper's)
 max_grad_norm: 1.0            # outer gradient-norm clip; without it a prototype diverged (DESIGN.md)
 total_updates: 9000            # what fits the main job's 15 minutes at 2 threads; the validation loss is still falling at the end

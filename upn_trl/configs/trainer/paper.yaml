@@ -4,7 +4,6 @@ lr: 3.0e-4
 lr_schedule: constant
 warmup_updates: 0
 final_lr_ratio: 0.0
-first_action_weight: 1.0
 ema_decay: null                # moving average of the weights (validated, kept, evaluated); null: off
 max_grad_norm: null
 total_updates: 1000000
