@@ -51,6 +51,8 @@ def test_main_job_prints_json_summary_last(trained):
     assert (root / "run" / "eval.json").is_file()
     assert (root / "run" / "eval_rollouts.gif").stat().st_size > 0
     assert any((root / "run" / "logs").rglob("*.csv")), "CSV logs by default"
+    threads = next((root / "run" / "logs").rglob("threads.csv")).read_text().split()  # the governor's count, logged
+    assert threads and all(float(line.split(",")[1]) == 1.0 for line in threads)
     curves = root / "run" / "curves.png"  # the CSV logger's curves, drawn beside them
     assert summary["train"]["curves"] == str(curves) and curves.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 

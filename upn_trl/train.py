@@ -77,6 +77,7 @@ from upn_trl.io import write_json
 from upn_trl.loggers import log_rollout_gif, open_run_logger
 from upn_trl.run_lock import hold_folder
 from upn_trl.runtime import configure_cpu
+from upn_trl.training.threads import ThreadGovernor
 from upn_trl.training import (
     TrainingDivergedError,
     TrainingInterruptedError,
@@ -183,6 +184,7 @@ def _train(cfg: DictConfig) -> tuple[dict[str, Any], Logger]:
                         averaged_model=averaged.trained_module if averaged else None)
 
     last_save = time.monotonic()
+    governor = ThreadGovernor(cfg.trainer.num_threads) if cfg.trainer.adapt_threads else None
     with deferred_interrupt() as interrupted, bar:
         for update in bar:
             for group in optimizer.param_groups:
@@ -221,6 +223,7 @@ def _train(cfg: DictConfig) -> tuple[dict[str, Any], Logger]:
                 scalars["train/lr"] = optimizer.param_groups[0]["lr"]
                 scalars["train/mean_horizon"] = float(batch["horizon"].float().mean())
                 scalars["train/skipped_updates"] = float(progress["skipped_updates"])
+                scalars["train/threads"] = float(torch.get_num_threads())
                 for key, value in scalars.items():
                     logger.log_scalar(key, value, step=update)
                 postfix = {"loss": f"{float(total_loss(out).detach()):.3f}"}
@@ -250,6 +253,9 @@ def _train(cfg: DictConfig) -> tuple[dict[str, Any], Logger]:
                 progress["update"] = update + 1
                 save_latest()
                 last_save = time.monotonic()
+            if governor is not None and (threads := governor.check()) is not None:
+                bar.write(f"update {update + 1}: {threads} torch thread(s): other processes use "
+                          f"{governor.others:.1f} of {governor.cores} cores")
             if interrupted():  # Ctrl-C: at the end of an update, where a checkpoint's state is consistent
                 if progress["update"] != update + 1:
                     progress["update"] = update + 1

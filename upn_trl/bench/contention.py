@@ -4,7 +4,9 @@
 
 On a 2-core machine, a second busy process (even at nice 19) takes one of the two cores the
 training's OpenMP team spins on; with libgomp's default wait policy the team's threads spin for
-the core they lost at every parallel region. Each row times :mod:`upn_trl.bench.train_step`'s
+the core they lost at every parallel region. The ``adapt_threads`` row is the trainer's answer
+(``trainer.adapt_threads``, :mod:`upn_trl.training.threads`): one thread fewer while another process
+keeps a core busy. Each row times :mod:`upn_trl.bench.train_step`'s
 ``train`` section (the fused kernels) in a fresh process with the setting's environment variables
 (libgomp reads them once, when it loads), first alone, then beside a ``while True: pass`` process.
 Prints a table; the last line is the JSON of the results.
@@ -20,17 +22,21 @@ import time
 
 from upn_trl.runtime import malloc_environment
 
-DEFAULT_SETTINGS = ("default", "OMP_WAIT_POLICY=PASSIVE", "GOMP_SPINCOUNT=10000", "OMP_NUM_THREADS=1")
+DEFAULT_SETTINGS = ("default", "adapt_threads", "OMP_WAIT_POLICY=PASSIVE", "GOMP_SPINCOUNT=10000", "OMP_NUM_THREADS=1")
+"""``adapt_threads``: the trainer's default (``trainer.adapt_threads``), its ThreadGovernor."""
 
 
 def updates_per_s(setting: str, size: str, updates: int) -> float:
     env = dict(os.environ, **malloc_environment())
-    if setting != "default":
+    flags = []
+    if setting == "adapt_threads":
+        flags = ["--adapt-threads"]
+    elif setting != "default":
         for assignment in setting.split():
             key, value = assignment.split("=", 1)
             env[key] = value
     cmd = [sys.executable, "-m", "upn_trl.bench.train_step", "train", "--impl", "fused", "--size", size,
-           "--updates", str(updates), "--warmup", "3"]
+           "--updates", str(updates), "--warmup", "3", *flags]
     out = subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=1200, check=True)
     return float(json.loads(out.stdout.strip().splitlines()[-1])["updates_per_s"])
 
@@ -40,7 +46,7 @@ def main(argv=None) -> dict:
     parser.add_argument("--size", default="cpu")
     parser.add_argument("--updates", type=int, default=40)
     parser.add_argument("--settings", nargs="+", default=list(DEFAULT_SETTINGS),
-                        help="'default' or space-separated VAR=value assignments, one process each")
+                        help="'default', 'adapt_threads' or space-separated VAR=value assignments, one process each")
     args = parser.parse_args(argv)
     rows = []
     for setting in args.settings:

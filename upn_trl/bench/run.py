@@ -10,7 +10,9 @@ latency; GDP vs TorchRL's CEM / MPPI latency per action on the same latent model
 image encoding included) and, with ``--checkpoint``, their MPC success rates vs planning time per
 action (:mod:`upn_trl.bench.planners`, plot ``success_vs_time.png`` beside the JSON); renderer frames/s
 when ``upn_trl/bench/render.py`` provides ``frames_per_second()``; PPO's env steps/s beside their limits
-(:mod:`upn_trl.bench.rl_throughput`; ``--rl-only`` runs that section alone). Every measured section runs in its own
+(:mod:`upn_trl.bench.rl_throughput`; ``--rl-only`` runs that section alone); the CPU-size update beside
+one busy process, with and without ``trainer.adapt_threads`` (:mod:`upn_trl.bench.contention`;
+``--contention-only``). Every measured section runs in its own
 process (its peak RSS is its own). Writes ``outputs/bench/run.json`` and prints a table.
 
 All subprocesses get ``MALLOC_MMAP_THRESHOLD_``/``MALLOC_TRIM_THRESHOLD_`` so glibc keeps freed
@@ -121,6 +123,27 @@ def rl_section():
         return f"failed: {type(err).__name__}: {err}"
 
 
+def contention_section():
+    """The CPU-size update alone and beside one busy process, with the trainer's default
+    (``trainer.adapt_threads``) and with the thread count fixed (:mod:`upn_trl.bench.contention`)."""
+    print("[contention] one busy neighbour", flush=True)
+    try:
+        return section("--settings", "default", "adapt_threads", module="upn_trl.bench.contention")
+    except Exception as err:  # reported in the results, not hidden
+        return f"failed: {type(err).__name__}: {err}"
+
+
+def print_contention(r):
+    if not isinstance(r, dict):
+        print(f"\none busy neighbour: {r}")
+        return
+    print("\none busy neighbour (CPU-size update, fused; upd/s, and the slowdown against the same setting idle):")
+    for row in r["rows"]:
+        idle, busy = row["idle_updates_per_s"], row["busy_neighbour_updates_per_s"]
+        name = {"default": "num_threads fixed", "adapt_threads": "trainer.adapt_threads"}.get(row["setting"], row["setting"])
+        print(f"  {name:24} idle {idle:7.2f}   beside a busy process {busy:7.2f}   x{idle / busy:.2f} slower")
+
+
 def print_rl(r):
     if isinstance(r, dict):
         from upn_trl.bench.rl_throughput import print_table as print_rl_table
@@ -170,6 +193,8 @@ def main():
                              "upn_trl.evaluate planner=cem runs, 8x256: over a minute per call at 64 envs)")
     parser.add_argument("--planners-only", action="store_true", help="only the GDP / CEM / MPPI sections")
     parser.add_argument("--rl-only", action="store_true", help="only PPO's collection throughput (upn_trl.bench.rl_throughput)")
+    parser.add_argument("--contention-only", action="store_true",
+                        help="only the update beside one busy process (upn_trl.bench.contention)")
     parser.add_argument("--device", default="cpu",
                         help="where the training-update and plan-latency sections run: cpu | cuda (TF32 on; the "
                              "other sections stay on the CPU)")
@@ -188,6 +213,12 @@ def main():
         results["rl_throughput"] = rl_section()
         save(results, args.out)
         print_rl(results["rl_throughput"])
+        print(f"\nwrote {args.out}")
+        return
+    if args.contention_only:
+        results["contention"] = contention_section()
+        save(results, args.out)
+        print_contention(results["contention"])
         print(f"\nwrote {args.out}")
         return
     if not args.planners_only:
@@ -242,6 +273,8 @@ def main():
     if not args.planners_only:
         results["rl_throughput"] = rl_section()
         save(results, args.out)
+        results["contention"] = contention_section()
+        save(results, args.out)
     if not args.planners_only:
         print("[hooks]", flush=True)
         results["hooks"] = optional_hooks(args)
@@ -283,6 +316,8 @@ def print_table(r):
     print_planners(r.get("planners", {}))
     if "rl_throughput" in r:
         print_rl(r["rl_throughput"])
+    if "contention" in r:
+        print_contention(r["contention"])
     if "hooks" in r:
         print("\nhooks:", json.dumps(r["hooks"], default=str)[:2000])
 

@@ -17,6 +17,7 @@ from tensordict import TensorDict
 from upn_trl.bench.naive_upn import naive_imitation_loss
 from upn_trl.modules import UPN, GDPPlannerModule
 from upn_trl.objectives import ImitationLoss
+from upn_trl.training.threads import ThreadGovernor
 
 SIZES = {
     # The paper's point-robot training size (supplementary): B=128, T=50, n_p=40, 84x84.
@@ -85,17 +86,27 @@ def peak_rss_mb():
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
 
 
-def time_updates(impl, size, updates, warmup, device="cpu"):
+def time_updates(impl, size, updates, warmup, device="cpu", adapt_threads=False):
     update = make_update(impl, size, device=device)
     rss0 = peak_rss_mb()
-    for _ in range(warmup):
+    # With adapt_threads, the trainer's ThreadGovernor after every update, reading the machine every
+    # half second; the warm-up then lasts long enough (2 s) for it to have decided.
+    governor = ThreadGovernor(torch.get_num_threads(), check_every_s=0.5) if adapt_threads else None
+    warm_until = time.perf_counter() + (2.0 if governor else 0.0)
+    done = 0
+    while done < warmup or time.perf_counter() < warm_until:
         update()
+        done += 1
+        if governor:
+            governor.check()
     times, cpu_times = [], []
     for _ in range(updates):
         t, c = time.perf_counter(), time.process_time()
         update()
         times.append(time.perf_counter() - t)
         cpu_times.append(time.process_time() - c)
+        if governor:
+            governor.check()
     med = statistics.median(times)
     # CPU seconds of this process too: on a shared machine wall time includes time descheduled.
     out = dict(impl=impl, size=size, seconds=times, updates_per_s=1.0 / med, cpu_seconds=cpu_times,
@@ -202,6 +213,7 @@ def main():
     parser.add_argument("--num-steps", type=int, default=2)
     parser.add_argument("--batch", type=int, default=1)
     parser.add_argument("--device", default="cpu", help="train and plan only: cpu | cuda (TF32 on)")
+    parser.add_argument("--adapt-threads", action="store_true", help="train only: the trainer's ThreadGovernor")
     args = parser.parse_args()
     device = use_device(args.device)
     torch.manual_seed(0)
@@ -210,7 +222,7 @@ def main():
     elif args.section == "equivalence":
         out = equivalence(args.impl, args.size)
     elif args.section == "train":
-        out = time_updates(args.impl, args.size, args.updates, args.warmup, device)
+        out = time_updates(args.impl, args.size, args.updates, args.warmup, device, args.adapt_threads)
     elif args.section == "profile":
         out = profile_update(args.impl, args.size, args.num_steps)
     else:

@@ -85,6 +85,7 @@ class TrainerConfig:
     checkpoint_every_s: float = number(gt=0)
     max_skipped_updates: int = integer(min=1)
     num_threads: int = integer(min=1)
+    adapt_threads: bool = flag()
 
 
 @dataclass

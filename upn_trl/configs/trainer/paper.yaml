@@ -17,3 +17,4 @@ log_every: 100
 checkpoint_every_s: 600        # 'latest' also written this often between validations (seconds)
 max_skipped_updates: 20       # consecutive non-finite updates (skipped, no optimiser step) before the run stops
 num_threads: 8
+adapt_threads: true           # fewer threads while other processes keep cores busy (upn_trl/training/threads.py)
