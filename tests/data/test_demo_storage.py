@@ -91,6 +91,23 @@ def test_worker_processes_write_the_same_files(point_dataset_path, tiny_collect_
     assert _files(parallel) == _files(point_dataset_path)
 
 
+def test_where_children_cannot_start_the_workers_collect_in_this_process(point_dataset_path, tiny_collect_kwargs,
+                                                                         tmp_path, monkeypatch):
+    """Inside a loky worker (Hydra's joblib launcher) a spawned child cannot restore the 'loky' start
+    method; collection then runs in-process, the same bytes."""
+    import multiprocessing
+    from concurrent import futures
+
+    from upn_trl.data import collect
+
+    monkeypatch.setattr(multiprocessing, "get_start_method", lambda allow_none=False: "loky")
+    monkeypatch.setattr(futures, "ProcessPoolExecutor", lambda *a, **k: pytest.fail("started worker processes"))
+    monkeypatch.setattr(collect, "ProcessPoolExecutor", lambda *a, **k: pytest.fail("started worker processes"))
+    assert not collect.can_start_workers()
+    inline = collect_demos(out_dir=tmp_path / "inline", workers=2, **tiny_collect_kwargs)
+    assert _files(inline) == _files(point_dataset_path)
+
+
 def test_missing_folder(tmp_path):
     with pytest.raises(DatasetNotFoundError, match="does not exist") as info:
         DemoDataset.load(tmp_path / "nowhere")

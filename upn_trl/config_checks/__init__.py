@@ -1,11 +1,14 @@
-"""Value checks for the composed configs of the entry points, run before any work.
+"""The typed configs of the entry points and the checks run on them before any work.
 
-Hydra rejects override keys its configs do not have (struct mode), but it takes any value:
-``trainer.batch_size=abc`` arrives as a string, ``planner.planning_horizon=0`` as a number the
-planner only refuses minutes later, after the dataset is collected. One function per entry point
-(:func:`validate_train_config`, :func:`validate_evaluate_config`, :func:`validate_collect_config`)
-checks keys, types and ranges and raises :class:`ConfigError`, whose one-line message starts with
-the offending key; ``upn_trl.cli`` prints it and exits with status 2.
+Every primary config composes into a dataclass (:mod:`upn_trl.config_checks.schemas`, registered
+with Hydra's ConfigStore), so Hydra itself refuses an unknown key or a value of the wrong type
+(``trainer.batch_size=abc``) while composing. What a type cannot say, such as
+``planner.planning_horizon=0``, which the planner would only refuse minutes later, after the
+dataset is collected, each field says in its metadata (:mod:`upn_trl.config_checks.fields`). One
+function per entry point (:func:`validate_train_config`, :func:`validate_evaluate_config`,
+:func:`validate_collect_config`, ...) runs those checks and the ones that span several keys, and
+raises :class:`ConfigError`, whose one-line message starts with the offending key;
+``upn_trl.cli`` prints it (or Hydra's composition error, on one line) and exits with status 2.
 
 The sections built from a ``_target_`` (``model``, ``loss``, ``logger``, and ``planner`` apart from
 the keys the trainer itself reads) take whatever arguments their target takes, so a research fork

@@ -43,6 +43,12 @@ def _policy_methods(cfg, key) -> list[str]:
     return methods
 
 
+def _shard(cfg) -> None:
+    index, count = _get(cfg, "shard.index"), _get(cfg, "shard.count")
+    if index >= count:
+        raise ConfigError(f"shard.index={index}: must be < shard.count ({count})")
+
+
 def validate_data_efficiency_config(cfg: DictConfig) -> None:
     """Checks the composed ``upn_trl.experiments.data_efficiency`` config
     (``configs/experiments/data_efficiency*.yaml``); each cell's training config is then checked by
@@ -52,6 +58,7 @@ def validate_data_efficiency_config(cfg: DictConfig) -> None:
         ConfigError: naming the first unknown key, missing key, wrong type or impossible value.
     """
     check_schema(cfg, DataEfficiencyConfig)
+    _shard(cfg)
     tasks = _tasks(cfg, "tasks")
     _policy_methods(cfg, "methods")
     _per_task(cfg, "num_demos", tasks)
@@ -84,6 +91,7 @@ def validate_planning_steps_config(cfg: DictConfig) -> None:
         ConfigError: naming the first unknown key, missing key, wrong type or impossible value.
     """
     check_schema(cfg, PlanningStepsConfig)
+    _shard(cfg)
     _train_config_name(cfg, "train_config")
     _int_list(cfg, "num_demos", min=1)
     _int_list(cfg, "seeds", min=0)
@@ -100,6 +108,7 @@ def validate_latent_map_config(cfg: DictConfig) -> None:
         ConfigError: naming the first unknown key, missing key, wrong type or impossible value.
     """
     check_schema(cfg, LatentMapConfig)
+    _shard(cfg)
     _string_list(cfg, "checkpoints", empty=False)
 
 

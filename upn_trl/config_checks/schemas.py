@@ -235,6 +235,14 @@ class ShowConfig:
 
 
 @dataclass
+class ShardConfig:
+    """Which share of a grid's cells this run does (``upn_trl.experiments.grid``: Hydra launchers)."""
+
+    index: int = integer(min=0)
+    count: int = integer(min=1)
+
+
+@dataclass
 class DataEfficiencyConfig:
     """``python -m upn_trl.experiments.data_efficiency`` (``configs/experiments/data_efficiency*.yaml``)."""
 
@@ -242,6 +250,7 @@ class DataEfficiencyConfig:
     out_dir: str = text()
     seed: int = integer(min=0)
     num_threads: int = integer(min=1)
+    shard: ShardConfig = field(default_factory=ShardConfig)
     tasks: list[str] = section_list()
     methods: list[str] = section_list()
     num_demos: dict[str, list[int]] = section()
@@ -261,6 +270,7 @@ class PlanningStepsConfig:
     out_dir: str = text()
     seed: int = integer(min=0)
     num_threads: int = integer(min=1)
+    shard: ShardConfig = field(default_factory=ShardConfig)
     task: str = task_name()
     train_config: str = text()
     num_demos: list[int] = section_list()
@@ -282,6 +292,7 @@ class LatentMapConfig:
     layout_index: int = integer(min=0)
     huber_delta: float = number(gt=0)
     num_threads: int = integer(min=1)
+    shard: ShardConfig = field(default_factory=ShardConfig)
 
 
 @dataclass

@@ -105,11 +105,21 @@ def _chunks(executor, jobs, workers: int):
         yield _from_arrays(pending.popleft().result())
 
 
+def can_start_workers() -> bool:
+    """Whether this process can start worker processes: not a daemonic one (``multiprocessing``
+    pool workers may have no children), and not one whose default start method a spawned child
+    cannot restore (a loky worker, where Hydra's joblib launcher runs its jobs: the child's start-up
+    fails looking for the 'loky' context)."""
+    return (not multiprocessing.current_process().daemon
+            and multiprocessing.get_start_method(allow_none=True) in (None, "fork", "spawn", "forkserver"))
+
+
 @contextmanager
 def _worker_pool(workers: int):
-    """Processes for the chunks (none for one worker), stopped without the queued chunks on exit.
+    """Processes for the chunks (none for one worker, or where :func:`can_start_workers` says no:
+    the data are the same bytes either way), stopped without the queued chunks on exit.
     Spawned, not forked: a fork of a process whose OpenMP team has run can hang in the child."""
-    if workers == 1:
+    if workers == 1 or not can_start_workers():
         yield None
         return
     executor = ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn"), initializer=_one_thread)

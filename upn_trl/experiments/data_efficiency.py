@@ -86,7 +86,7 @@ def method_cell(cfg: DictConfig, task: str, method: str, num_demos: int, seed: i
                 "updates": results["train"]["updates"], "train_wall_s": results["train"]["train_wall_s"],
                 "eval_wall_s": results["eval_wall_s"], "checkpoint": results["train"]["best_checkpoint"]}
 
-    return Cell(cell_id, key, run), train_cfg
+    return Cell(cell_id, key, run, group=f"{task}/n{num_demos}-s{seed}"), train_cfg  # the methods share its dataset
 
 
 def build_cells(cfg: DictConfig) -> list[Cell]:

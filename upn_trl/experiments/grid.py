@@ -16,6 +16,17 @@ settings it ran with). :func:`run_grid` runs the cells in order and writes each 
   warning, and redone; its training resumes from its own checkpoints, so redoing it costs little;
 * a cell killed while running left no JSON and runs again; a training inside it resumes from its
   ``checkpoints/latest`` (``upn_trl.train``).
+
+Sharding, for Hydra's launchers (joblib here; submitit or Ray on a cluster): ``shard.count=N
+shard.index=i`` runs only the i-th of N shards of the cells, so that
+
+    python -m upn_trl.experiments.data_efficiency --multirun hydra/launcher=joblib shard.count=2 shard.index=0,1
+    python -m upn_trl.experiments.data_efficiency      # gathers: every cell is done, results.json and plots
+
+runs the grid in two processes, then writes its results. Cells of one ``group`` (the methods that
+share a dataset) go to the same shard, so two shards never collect one dataset. A shard holds the
+lock of its own folder (``<out_dir>/shards/<i>-of-<N>``), not the experiment's, writes only cells
+and its ``outcome.json``, and leaves ``results.json`` to the gathering run (``shard.count=1``).
 """
 from __future__ import annotations
 
@@ -41,7 +52,7 @@ from upn_trl.run_lock import hold_folder
 from upn_trl.runtime import configure_cpu
 
 __all__ = ["Cell", "CellMismatchError", "GridOutcome", "cell_path", "compose_config", "merge_into", "read_cell",
-           "run_experiment", "run_grid"]
+           "run_experiment", "run_grid", "shard_cells"]
 
 
 class CellMismatchError(ConfigError):
@@ -57,11 +68,14 @@ class Cell:
             make sub-folders.
         key: JSON-able description compared on reruns (what the cell is and its settings).
         run: computes the cell's result, a JSON-able dict.
+        group: cells that must run in one process when the grid is sharded (they share a dataset
+            or a checkpoint); empty: the cell alone.
     """
 
     cell_id: str
     key: dict[str, Any]
     run: Callable[[], dict[str, Any]] = field(compare=False, repr=False)
+    group: str = ""
 
 
 @dataclass
@@ -134,6 +148,21 @@ def run_grid(cells: Sequence[Cell], out_dir: str | Path, *, desc: str = "cells")
     return outcome
 
 
+def shard_cells(cells: Sequence[Cell], index: int, count: int) -> list[Cell]:
+    """The cells of shard ``index`` of ``count``: whole groups, dealt round-robin in the order the
+    groups first appear (a cell without a group is its own).
+
+    Examples:
+        >>> cells = [Cell(name, {}, dict, group) for name, group in [("a", "x"), ("b", "x"), ("c", ""), ("d", "y")]]
+        >>> [[c.cell_id for c in shard_cells(cells, i, 2)] for i in range(2)]
+        [['a', 'b', 'd'], ['c']]
+    """
+    order: dict[str, int] = {}
+    for cell in cells:
+        order.setdefault(cell.group or cell.cell_id, len(order))
+    return [cell for cell in cells if order[cell.group or cell.cell_id] % count == index]
+
+
 def compose_config(config_name: str, overrides: Iterable[str] = ()) -> DictConfig:
     """The composed Hydra config ``config_name`` of the package's configs (:mod:`upn_trl.config_path`) with ``overrides``,
     as ``python -m upn_trl.train --config-name <config_name> <overrides>`` sees it; works inside a
@@ -174,6 +203,15 @@ def run_experiment(
     (:mod:`upn_trl.run_lock`): a second runner on the same folder is refused."""
     configure_cpu(cfg.num_threads)
     out_dir = Path(cfg.out_dir)
+    index, count = int(cfg.shard.index), int(cfg.shard.count)
+    if count > 1:  # one shard of a launcher's sweep: its cells only; the gathering run writes results.json
+        shard_dir = out_dir / "shards" / f"{index}-of-{count}"
+        with hold_folder(shard_dir):
+            outcome = run_grid(shard_cells(cells, index, count), out_dir, desc=f"{cfg.name} shard {index}/{count}")
+            results = {"experiment": experiment, "shard": {"index": index, "count": count}, "ran": outcome.ran,
+                       "skipped": outcome.skipped, "redid": outcome.redid}
+            write_json(results, shard_dir / "outcome.json")
+        return {**results, "results_file": str(shard_dir / "outcome.json"), "plots": {}, "summary": None}
     with hold_folder(out_dir):
         return _run_experiment(cfg, experiment, cells, summarize, plots)
 
@@ -191,5 +229,6 @@ def _run_experiment(cfg, experiment, cells, summarize, plots) -> dict[str, Any]:
 
 def print_outcome(cfg: DictConfig, results: dict[str, Any]) -> None:
     """The runners' last line on stdout: one JSON object with the files written, what ran and the summary."""
-    print(json.dumps({"results": str(Path(cfg.out_dir) / "results.json"), "plots": results["plots"],
+    where = results.get("results_file", str(Path(cfg.out_dir) / "results.json"))
+    print(json.dumps({"results": where, "plots": results["plots"],
                       "ran": len(results["ran"]), "skipped": len(results["skipped"]), "summary": results["summary"]}))

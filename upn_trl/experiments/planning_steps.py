@@ -64,8 +64,10 @@ def build_cells(cfg: DictConfig) -> list[Cell]:
             def run_train(train_cfg=train_cfg) -> dict[str, Any]:
                 return train(train_cfg)
 
+            group = f"{task}/n{n}-s{seed}"  # the training and its evaluations: one shard
             cells.append(Cell(f"{task}/train/n{n}-s{seed}", {**base, "stage": "train",
-                                                              "train_plan_steps": int(train_cfg.planner.optim_steps)}, run_train))
+                                                              "train_plan_steps": int(train_cfg.planner.optim_steps)}, run_train,
+                              group))
             for steps in cfg.test_plan_steps:
                 def run_eval(steps=int(steps), checkpoint=checkpoint, train_cfg=train_cfg) -> dict[str, Any]:
                     planner, config = load_planner(checkpoint, optim_steps=steps)
@@ -78,7 +80,7 @@ def build_cells(cfg: DictConfig) -> list[Cell]:
 
                 key = {**base, "stage": "eval", "train_plan_steps": int(train_cfg.planner.optim_steps),
                        "plan_steps": int(steps), "episodes": int(cfg.episodes), "eval_seed": int(cfg.seed)}
-                cells.append(Cell(f"{task}/eval/n{n}-s{seed}/steps{steps}", key, run_eval))
+                cells.append(Cell(f"{task}/eval/n{n}-s{seed}/steps{steps}", key, run_eval, group))
     return [expert_cell(cfg, task, first), *cells]
 
 

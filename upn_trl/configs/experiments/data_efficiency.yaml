@@ -22,6 +22,9 @@ name: data_efficiency
 out_dir: outputs/experiments/${name}    # cells/, runs/, data/, results.json, data_efficiency.png; rerun to resume or extend
 seed: 0                  # the test tasks every cell is evaluated on (each cell's eval.seed)
 num_threads: 1           # torch threads (see configs/trainer/cpu.yaml)
+shard:                   # this run's share of the cells, for Hydra's launchers (--multirun shard.count=N shard.index=0,...,N-1; then once more without, to gather)
+  index: 0
+  count: 1
 tasks: [point_fovg, point_vovg]
 methods: [upn, ril, ail] # model= choices; the expert, greedy and random run once per task
 num_demos:               # training demonstrations per task (x axis)
@@ -56,6 +59,9 @@ method_train:            # method -> more of the same for that method's cells on
 hydra:
   run:
     dir: ${upn.run_dir:${out_dir}}
+  sweep:                 # --multirun: each launched job's .hydra/ record under the experiment's folder
+    dir: ${upn.run_dir:${out_dir}}/sweeps
+    subdir: shard-${shard.index}-of-${shard.count}
   output_subdir: .hydra
   job:
     chdir: false

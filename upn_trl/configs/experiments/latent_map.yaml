@@ -17,10 +17,16 @@ seed: 0                  # the test layout's split seed and the random poses'
 layout_index: 0          # which test task's layout and initial pose
 huber_delta: 0.85        # the planner's Huber delta (the paper's)
 num_threads: 1
+shard:                   # this run's share of the cells, for Hydra's launchers (--multirun shard.count=N shard.index=0,...,N-1; then once more without, to gather)
+  index: 0
+  count: 1
 
 hydra:
   run:
     dir: ${upn.run_dir:${out_dir}}
+  sweep:                 # --multirun: each launched job's .hydra/ record under the experiment's folder
+    dir: ${upn.run_dir:${out_dir}}/sweeps
+    subdir: shard-${shard.index}-of-${shard.count}
   output_subdir: .hydra
   job:
     chdir: false

@@ -15,6 +15,9 @@ name: planning_steps
 out_dir: outputs/experiments/${name}
 seed: 0                  # the test tasks every evaluation meets
 num_threads: 1
+shard:                   # this run's share of the cells, for Hydra's launchers (--multirun shard.count=N shard.index=0,...,N-1; then once more without, to gather)
+  index: 0
+  count: 1
 task: point_fovg         # the paper's figure is on reacher VOVG (planning_steps_paper)
 train_config: upn_point
 num_demos: [3000]
@@ -35,6 +38,9 @@ train:                   # merged into each training config
 hydra:
   run:
     dir: ${upn.run_dir:${out_dir}}
+  sweep:                 # --multirun: each launched job's .hydra/ record under the experiment's folder
+    dir: ${upn.run_dir:${out_dir}}/sweeps
+    subdir: shard-${shard.index}-of-${shard.count}
   output_subdir: .hydra
   job:
     chdir: false
