@@ -209,16 +209,14 @@ def main():
                    sizes={s: SIZES[s] for s in sizes},
                    train={}, profile={}, plan={})
     cache = {}
-    if args.rl_only:
-        results["rl_throughput"] = rl_section()
-        save(results, args.out)
-        print_rl(results["rl_throughput"])
-        print(f"\nwrote {args.out}")
-        return
-    if args.contention_only:
-        results["contention"] = contention_section()
-        save(results, args.out)
-        print_contention(results["contention"])
+    only = [(name, run, show) for flag, name, run, show in (
+        (args.rl_only, "rl_throughput", rl_section, print_rl),
+        (args.contention_only, "contention", contention_section, print_contention)) if flag]
+    if only:  # one section alone
+        for name, run, show in only:
+            results[name] = run()
+            save(results, args.out)
+            show(results[name])
         print(f"\nwrote {args.out}")
         return
     if not args.planners_only:
