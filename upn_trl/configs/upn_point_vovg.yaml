@@ -11,6 +11,6 @@ data:
 model:
   pose_decoder: true          # a linear read-out of the robot's pose from each image's features, for the auxiliary loss below
 loss:
-  pose_weight: 1.0            # auxiliary: the encoder must locate the robot in images whose obstacles vary (0: the paper's recipe)
+  pose_weight: 3.0            # auxiliary: the encoder must locate the robot in images whose obstacles vary (0: the paper's recipe)
 eval:
   plan_steps: 16              # test-time planning updates of each MPC step (trained with 8): chosen on the val split's tasks (README)
