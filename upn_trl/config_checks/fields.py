@@ -46,11 +46,8 @@ from upn_trl.config_checks.values import (
 Check = Callable[[DictConfig, str], None]
 
 
-def _field(check: Check | None, default: Any, factory: Callable[[], Any] | None = None) -> Any:
-    metadata = {"check": check} if check is not None else {}
-    if factory is not None:
-        return dataclasses.field(default_factory=factory, metadata=metadata)
-    return dataclasses.field(default=default, metadata=metadata)
+def _field(check: Check, default: Any) -> Any:
+    return dataclasses.field(default=default, metadata={"check": check})
 
 
 def integer(*, min: int | None = None, nullable: bool = False, default: Any = MISSING) -> Any:
