@@ -17,12 +17,17 @@ numbers beside ours where its text gives them, :data:`upn_trl.experiments.verdic
 sentence with the numbers behind it; the report opens with all the claims in one table. A section
 whose results file does not exist yet says how to produce it, and its claims read "not run".
 The README and the plots are written atomically, with each section's summary as ``<name>.json``
-beside them (``name``: the section's key in ``sections``).
+beside them (``name``: the section's key in ``sections``) and every section as rendered in
+``sections.json``. ``keep=[name, ...]`` takes those sections from the last build's ``sections.json``
+(and their plots as they are) instead of rebuilding them: one experiment rerun on this machine
+updates its section while the others, whose results live elsewhere, stay as they were; the report
+names the kept sections.
 """
 from __future__ import annotations
 
+import json
 import os
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 from hydra.utils import instantiate
@@ -31,32 +36,64 @@ from omegaconf import DictConfig
 from upn_trl.cli import entry_point
 from upn_trl.config_checks import ConfigError, validate_report_config
 from upn_trl.evaluate import write_json
-from upn_trl.experiments.verdicts import Section, UnreadableResultsError, md_table
+from upn_trl.experiments.verdicts import Claim, Section, UnreadableResultsError, md_table
+
+SECTIONS_FILE = "sections.json"
+"""Every section of the last build as rendered (title, body, claims), for ``keep``."""
 
 
-def render(sections: Mapping[str, Section]) -> str:
-    """The report's markdown: the claims table, then each section."""
+def render(sections: Mapping[str, Section], kept: Sequence[str] = ()) -> str:
+    """The report's markdown: the claims table, then each section (``kept``: names of the sections
+    copied from an earlier build, said in the opening line)."""
     claims = [c for s in sections.values() for c in s.claims]
-    lines = ["# Results", "", "Written by `python -m upn_trl.report` from the experiments' results "
-             "(`configs/report.yaml` lists the sections). Verdicts are computed from the numbers below.", "",
+    opening = ("Written by `python -m upn_trl.report` from the experiments' results "
+               "(`configs/report.yaml` lists the sections). Verdicts are computed from the numbers below.")
+    if kept:
+        titles = ", ".join(f'"{sections[name].title}"' for name in kept)
+        opening += f" Kept as an earlier build wrote them (`keep`): {titles}."
+    lines = ["# Results", "", opening, "",
              md_table(["claim (paper)", "our runs", "evidence"], [[c.text, f"**{c.verdict}**", c.evidence] for c in claims])]
     for section in sections.values():
         lines += ["", f"## {section.title}", "", section.body]
     return "\n".join(lines) + "\n"
 
 
-def write_report(sections: Mapping[str, Section], out_dir: str | Path) -> Path:
-    """Writes ``README.md`` (atomically) and each section's summary as ``<name>.json`` into ``out_dir``."""
+def write_report(sections: Mapping[str, Section], out_dir: str | Path, kept: Sequence[str] = ()) -> Path:
+    """Writes ``README.md`` (atomically), each section's summary as ``<name>.json`` and every section
+    as rendered into ``sections.json`` in ``out_dir``; a kept section's summary stays as it was."""
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     for name, section in sections.items():
-        if section.summary is not None:
+        if section.summary is not None and name not in kept:
             write_json(section.summary, out_dir / f"{name}.json")
+    write_json({name: {"title": s.title, "body": s.body, "claims": [vars(c) for c in s.claims]}
+                for name, s in sections.items()}, out_dir / SECTIONS_FILE)
     path = out_dir / "README.md"
     tmp = path.with_name(".README.md.tmp")
-    tmp.write_text(render(sections))
+    tmp.write_text(render(sections, kept))
     os.replace(tmp, path)
     return path
+
+
+def previous_sections(out_dir: str | Path, names: Sequence[str]) -> dict[str, Section]:
+    """Sections ``names`` as the last build into ``out_dir`` rendered them (``sections.json``).
+
+    Raises:
+        ConfigError: no such file, not a sections file, or a name it does not hold.
+    """
+    if not names:
+        return {}
+    path = Path(out_dir) / SECTIONS_FILE
+    if not path.is_file():
+        raise ConfigError(f"keep: {path} does not exist (no earlier build to keep sections from)")
+    try:
+        stored = json.loads(path.read_text())
+        return {name: Section(title=str(stored[name]["title"]), body=str(stored[name]["body"]),
+                              claims=[Claim(**claim) for claim in stored[name]["claims"]]) for name in names}
+    except KeyError as error:
+        raise ConfigError(f"keep: {path} holds no section {error}") from None
+    except (TypeError, ValueError) as error:  # not JSON, or not the layout write_report writes
+        raise ConfigError(f"keep: {path}: not a sections file ({type(error).__name__}: {error})") from None
 
 
 def build_report(cfg: DictConfig) -> Path:
@@ -69,8 +106,13 @@ def build_report(cfg: DictConfig) -> Path:
     """
     out_dir = Path(cfg.out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
+    kept = [str(name) for name in cfg.keep]
+    previous = previous_sections(out_dir, kept)
     sections = {}
     for name, section_cfg in cfg.sections.items():
+        if str(name) in previous:
+            sections[str(name)] = previous[str(name)]
+            continue
         build = instantiate(section_cfg, _partial_=True)  # called here, so its errors are not wrapped by Hydra
         try:
             sections[str(name)] = build(figures_dir=out_dir)
@@ -83,7 +125,7 @@ def build_report(cfg: DictConfig) -> Path:
                 raise
             raise ConfigError(f"sections.{name}.results: {section_cfg.results}: not the results this section reads "
                               f"({type(error).__name__}: {error}); rerun the experiment to rewrite it") from None
-    return write_report(sections, out_dir)
+    return write_report(sections, out_dir, kept)
 
 
 @entry_point("report")

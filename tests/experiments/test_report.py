@@ -8,7 +8,7 @@ import pytest
 
 from upn_trl import report
 from upn_trl.experiments import data_efficiency, latent_map, planning_steps, rl_table, verdicts
-from upn_trl.config_checks import ConfigError
+from upn_trl.config_checks import ConfigError, validate_report_config
 from upn_trl.experiments.grid import compose_config
 
 
@@ -145,3 +145,34 @@ def test_imitation_row_note_says_how_many_steps_the_upn_was_trained_with():
              "varying": {"upn_imitation": {"status": "missing"}}}
     assert "plans with 160 steps at test time, on a UPN trained with 8" in rl_table._imitation_row_note(cells)
     assert rl_table._imitation_row_note({"fixed": {"upn_imitation": {"status": "done", "plan_steps": 160}}}) == ""
+
+
+def test_kept_sections_come_from_the_last_build_while_the_others_are_rebuilt(experiment_runs, tmp_path):
+    paths = _results_paths(experiment_runs)
+    out = tmp_path / "report"
+    first = report.build_report(_report_config(out, paths)).read_text()
+    stored = json.loads((out / report.SECTIONS_FILE).read_text())
+    assert set(stored) == {"data_efficiency", "data_efficiency_equal_updates", "planning_steps", "latent_map", "rl_table"}
+    rl_summary = (out / "rl_table.json").read_text()
+    # rl_table's results are gone from this machine; planning_steps reran with other numbers
+    results = json.loads(paths["planning_steps"].read_text())
+    results["summary"]["sizes"][0]["points"][0]["success_rate"].update(values=[0.5], mean=0.5, min=0.5, max=0.5)
+    paths["planning_steps"] = tmp_path / "ps.json"
+    paths["planning_steps"].write_text(json.dumps(results))
+    paths["rl_table"] = tmp_path / "gone.json"
+    readme = report.build_report(_report_config(out, paths, "keep=[rl_table]")).read_text()
+
+    section = lambda text, title: text[text.index(f"## {title}"):]  # noqa: E731 (the last section)
+    rl_title = stored["rl_table"]["title"]
+    assert section(readme, rl_title) == section(first, rl_title), "the kept section is as it was"
+    assert f'Kept as an earlier build wrote them (`keep`): "{rl_title}".' in readme
+    assert (out / "rl_table.json").read_text() == rl_summary
+    assert "50.0%" in readme and "Not run yet" not in readme
+    for claim in stored["rl_table"]["claims"]:
+        assert _claims(readme)[claim["text"]] == claim["verdict"]
+
+    with pytest.raises(ConfigError, match="^keep: 'nope' is not a section"):
+        validate_report_config(_report_config(out, paths, "keep=[nope]"))
+    (out / report.SECTIONS_FILE).write_text("[1, 2")
+    with pytest.raises(ConfigError, match="^keep: .*sections.json: not a sections file"):
+        report.build_report(_report_config(out, paths, "keep=[rl_table]"))

@@ -125,3 +125,6 @@ def validate_report_config(cfg: DictConfig) -> None:
     for name in sections:
         _target(cfg, f"sections.{name}")
         _string(cfg, f"sections.{name}.results")
+    for name in cfg.keep:
+        if name not in sections:
+            raise ConfigError(f"keep: {name!r} is not a section (sections: {', '.join(map(str, sections))})")

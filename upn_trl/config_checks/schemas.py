@@ -301,6 +301,7 @@ class ReportConfig:
 
     out_dir: str = text()
     sections: Any = section()
+    keep: list[str] = section_list()
 
 
 #: ConfigStore name -> schema; a primary config lists the name first in its defaults.

@@ -7,6 +7,7 @@ defaults:
   - override hydra/job_logging: stdout   # no job log file (see hydra: below)
   - _self_
 out_dir: report
+keep: []          # sections copied from the last build (out_dir/sections.json) instead of rebuilt from their results, e.g. keep=[rl_table] when only other experiments reran here
 sections:
   data_efficiency:
     _target_: upn_trl.experiments.data_efficiency.report_section

@@ -86,7 +86,8 @@ def build_cells(cfg: DictConfig) -> list[Cell]:
 
 def summarize(records) -> dict[str, Any]:
     """``{"task", "episodes", "expert": {...}, "train_plan_steps", "sizes": [{"num_demos", "points": [{"plan_steps",
-    "success_rate": spread, "final_distance": spread}]}]}`` (spreads over seeds)."""
+    "seeds", "success_rate": spread, "final_distance": spread}]}]}`` (spreads over the training seeds
+    ``seeds``, their values in that order)."""
     summary: dict[str, Any] = {"sizes": []}
     evals: dict[int, dict[int, list]] = {}
     for record in records:
@@ -101,8 +102,10 @@ def summarize(records) -> dict[str, Any]:
     for n in sorted(evals):
         points = []
         for steps in sorted(evals[n]):
-            runs = [r for _, r in sorted(evals[n][steps], key=lambda item: item[0])]
-            points.append({"plan_steps": steps, "success_rate": spread([r["success_rate"] for r in runs]),
+            ordered = sorted(evals[n][steps], key=lambda item: item[0])
+            runs = [r for _, r in ordered]
+            points.append({"plan_steps": steps, "seeds": [seed for seed, _ in ordered],
+                           "success_rate": spread([r["success_rate"] for r in runs]),
                            "final_distance": spread([r["final_distance"] for r in runs])})
         summary["sizes"].append({"num_demos": n, "points": points})
     return summary
@@ -206,6 +209,12 @@ def report_section(results: str, figures_dir: Path) -> Section:
         rows.append([str(entry["num_demos"])] + [
             f"{format_spread(points[s]['success_rate'])} ({points[s]['final_distance']['mean']:.3f} m)" if s in points else "—"
             for s in steps])
+        seeds = entry["points"][0].get("seeds", [])
+        if len(seeds) > 1:  # each training seed's own row: one seed's training can fail where another's works
+            for i, seed in enumerate(seeds):
+                rows.append([f"{entry['num_demos']}, seed {seed}"] + [
+                    f"{pct(points[s]['success_rate']['values'][i])} ({points[s]['final_distance']['values'][i]:.3f} m)"
+                    if s in points and points[s].get("seeds") == seeds else "—" for s in steps])
     paper = PAPER.get(task, {}).get("upn_plan_steps", {})
     for n, values in sorted(paper.items()):
         rows.append([f"{n} (paper)"] + [pct(values.get(s)) if s in values else "" for s in steps])
