@@ -66,3 +66,27 @@ def test_a_joblib_sweep_of_two_shards_then_a_gathering_run(experiment_runs, tmp_
     in_process = [r["result"] for r in experiment_runs["planning_steps"][1]["cells"] if r["cell"].get("stage") == "train"]
     assert ours[0]["best_val_loss"] == in_process[0]["best_val_loss"]  # seed 0, trained in another process
     assert list(cwd.iterdir()) == []  # no multirun/ or outputs/ folder in the working directory
+
+
+@pytest.mark.parametrize("launcher, target", [
+    ("submitit_slurm", "hydra_plugins.hydra_submitit_launcher.submitit_launcher.SlurmLauncher"),
+    ("submitit_local", "hydra_plugins.hydra_submitit_launcher.submitit_launcher.LocalLauncher"),
+])
+def test_a_cluster_launcher_composes_for_a_sharded_sweep_without_submitting(launcher, target):
+    """What README's Slurm command composes (nothing is submitted): the launcher, its resources, and
+    the sweep's records under the experiment's folder."""
+    from hydra import compose, initialize_config_dir
+
+    from upn_trl.config_path import config_dir
+
+    overrides = [f"hydra/launcher={launcher}", "hydra.launcher.cpus_per_task=2", "hydra.launcher.timeout_min=600",
+                 "shard.count=8", "shard.index=3", "out_dir=/scratch/de"]
+    if launcher == "submitit_slurm":
+        overrides.append("hydra.launcher.partition=cpu")
+    with initialize_config_dir(config_dir=config_dir(), version_base="1.3"):
+        cfg = compose("experiments/data_efficiency", overrides=overrides, return_hydra_config=True)
+    assert cfg.hydra.launcher._target_ == target
+    assert (cfg.hydra.launcher.cpus_per_task, cfg.hydra.launcher.timeout_min) == (2, 600)
+    assert cfg.hydra.sweep.dir == "/scratch/de/sweeps" and cfg.hydra.sweep.subdir == "shard-3-of-8"
+    if launcher == "submitit_slurm":
+        assert cfg.hydra.launcher.partition == "cpu"
