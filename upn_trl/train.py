@@ -43,6 +43,12 @@ Reliability:
   second run on the same ``out_dir`` is refused with one line naming the first one's PID (exit
   status 2) instead of resuming or deleting its half-written checkpoints.
 * The config is checked by :func:`upn_trl.config_checks.validate_train_config` before any work.
+
+Data-parallel: ``torchrun --standalone --nproc_per_node=N -m upn_trl.train ...`` runs the same loop
+on N processes, each on its slice of ``trainer.batch_size`` and ``trainer.num_threads / N`` torch
+threads, with gradients averaged by ``DistributedDataParallel``; rank 0 alone writes
+(:mod:`upn_trl.training.distributed` says who does what). Same seed, same parameters as one
+process at the same global batch, within float rounding (``tests/test_distributed_training.py``).
 """
 
 from __future__ import annotations
@@ -50,6 +56,7 @@ from __future__ import annotations
 import json
 import math
 import time
+from contextlib import nullcontext
 from pathlib import Path
 from typing import Any
 
@@ -69,14 +76,16 @@ from upn_trl.checkpoint import (
     save_checkpoint,
 )
 from upn_trl.cli import entry_point
-from upn_trl.config_checks import validate_train_config
+from upn_trl.config_checks import ConfigError, validate_train_config
 from upn_trl.data import DemoSampler, ensure_dataset
 from upn_trl.envs import get_task
 from upn_trl.evaluate import evaluate
 from upn_trl.io import write_json
 from upn_trl.loggers import log_rollout_gif, open_run_logger
+from upn_trl.objectives.reduction import sharded_batch
 from upn_trl.run_lock import hold_folder
 from upn_trl.runtime import configure_cpu
+from upn_trl.training.distributed import ProcessGroupRun
 from upn_trl.training.threads import ThreadGovernor
 from upn_trl.training import (
     TrainingDivergedError,
@@ -114,31 +123,39 @@ def _kept(ckpt_dir: Path, progress: dict[str, Any]) -> str:
     return "no checkpoint was written before"
 
 
-def train(cfg: DictConfig) -> dict[str, Any]:
+def train(cfg: DictConfig, run: ProcessGroupRun = ProcessGroupRun()) -> dict[str, Any]:
     """Runs the training loop of ``cfg`` (resuming from ``<out_dir>/checkpoints/latest`` if there is
-    one) and returns a summary (paths and the best validation loss).
+    one) and returns a summary (paths and the best validation loss). ``run``: this process's rank
+    in a data-parallel run (one process by default).
 
     Raises:
         TrainingDivergedError: ``trainer.max_skipped_updates`` consecutive non-finite updates.
         CheckpointCorruptError, CheckpointMismatchError: a ``latest`` checkpoint that cannot be
             resumed from.
     """
-    with hold_folder(cfg.out_dir):
-        summary, logger = _train(cfg)
-        logger.close()
+    with _hold_run_folder(cfg, run):
+        summary, logger = _train(cfg, run)
+        if logger is not None:
+            logger.close()
     return summary
 
 
-def _train(cfg: DictConfig) -> tuple[dict[str, Any], Logger]:
-    """:func:`train`, returning the run's logger too (open, for the evaluation to log to)."""
+def _hold_run_folder(cfg: DictConfig, run: ProcessGroupRun):
+    """The run folder's lock (:mod:`upn_trl.run_lock`), held by the process that writes: rank 0."""
+    return hold_folder(cfg.out_dir) if run.is_main else nullcontext()
+
+
+def _train(cfg: DictConfig, run: ProcessGroupRun) -> tuple[dict[str, Any], Logger | None]:
+    """:func:`train`, returning the run's logger too (open, for the evaluation to log to; None on
+    ranks other than 0)."""
     start = time.time()
     spec = get_task(cfg.env.task)
     out_dir = Path(cfg.out_dir)
     ckpt_dir = out_dir / "checkpoints"
     torch.manual_seed(cfg.seed)
 
-    dataset = ensure_dataset(cfg.env.task, cfg.data.num_demos, cfg.data.num_val_demos, cfg.data.seed, cfg.data.dir,
-                             workers=cfg.data.workers)
+    dataset = run.main_first(lambda: ensure_dataset(cfg.env.task, cfg.data.num_demos, cfg.data.num_val_demos,
+                                                    cfg.data.seed, cfg.data.dir, workers=cfg.data.workers))
     policy = build_policy(cfg.model, cfg.planner, task=spec.name, image_size=cfg.env.image_size)
     loss_module = instantiate(cfg.loss, policy)
     # The validated, kept and evaluated weights: an exponential moving average of the trained ones
@@ -148,6 +165,7 @@ def _train(cfg: DictConfig) -> tuple[dict[str, Any], Logger]:
     kept_policy = averaged.policy if averaged else policy
     kept_loss = instantiate(cfg.loss, kept_policy) if averaged else loss_module
     optimizer = torch.optim.Adam(loss_module.parameters(), lr=cfg.trainer.lr)
+    trained_loss = run.wrap(loss_module)  # DistributedDataParallel under torchrun: averages the gradients
     sampler = DemoSampler(
         dataset.split("train"),
         batch_size=cfg.trainer.batch_size,
@@ -158,45 +176,50 @@ def _train(cfg: DictConfig) -> tuple[dict[str, Any], Logger]:
         seed=cfg.seed,
         final_goal_fraction=cfg.trainer.final_goal_fraction,
         hold_fraction=cfg.trainer.hold_fraction,
+        rank=run.rank,
+        world_size=run.world_size,
     )
     val_batches = validation_batches(dataset, cfg)
     model_config = _model_config(cfg)
 
     progress = {"update": 0, "best_val_loss": math.inf, "best_update": -1, "skipped_updates": 0, "skip_streak": 0}
-    recover_checkpoint(ckpt_dir / "best")
-    latest = recover_checkpoint(ckpt_dir / "latest")  # finishes a save a kill interrupted
+    run.main_first(lambda: recover_checkpoint(ckpt_dir / "best"))
+    latest = run.main_first(lambda: recover_checkpoint(ckpt_dir / "latest"))  # finishes a save a kill interrupted
     if latest is not None:
         saved_config, saved_progress = load_metadata(latest)
         check_resumable(latest, saved_config, model_config)
         progress.update(saved_progress)
-    logger = open_run_logger(cfg, progress["update"])
+    logger = open_run_logger(cfg, progress["update"]) if run.is_main else None
     if latest is not None:
         # Last before the loop: this also restores the RNG states saved after that validation.
         progress.update(load_progress(latest, policy, optimizer, averaged.trained_module if averaged else None))
-        print(f"resuming from {latest} at update {progress['update']}")
+        if run.is_main:
+            print(f"resuming from {latest} at update {progress['update']}")
 
     total = cfg.trainer.total_updates
     val_name = validation_name(loss_module)
     max_skipped = cfg.trainer.max_skipped_updates
-    bar = tqdm(range(progress["update"], total), initial=progress["update"], total=total, desc="train", dynamic_ncols=True, mininterval=2.0)
+    bar = tqdm(range(progress["update"], total), initial=progress["update"], total=total, desc="train", dynamic_ncols=True, mininterval=2.0,
+               disable=not run.is_main)
     def save_latest() -> None:
         save_checkpoint(ckpt_dir / "latest", policy, model_config, optimizer=optimizer, progress=dict(progress),
                         averaged_model=averaged.trained_module if averaged else None)
 
     last_save = time.monotonic()
-    governor = ThreadGovernor(cfg.trainer.num_threads) if cfg.trainer.adapt_threads else None
+    governor = ThreadGovernor(run.threads_per_rank(cfg.trainer.num_threads)) if cfg.trainer.adapt_threads else None
     with deferred_interrupt() as interrupted, bar:
         for update in bar:
             for group in optimizer.param_groups:
                 group["lr"] = learning_rate(cfg.trainer, update)
             batch = sampler.sample(update)
-            out = loss_module(batch)
+            with sharded_batch() if run.distributed else nullcontext():
+                out = trained_loss(batch)
             optimizer.zero_grad(set_to_none=True)
             total_loss(out).backward()
             grad_norm = torch.nn.utils.clip_grad_norm_(
                 loss_module.parameters(), cfg.trainer.max_grad_norm if cfg.trainer.max_grad_norm else math.inf
             )
-            if update_is_finite(out, grad_norm):
+            if run.all_agree(update_is_finite(out, grad_norm)):
                 optimizer.step()
                 poisoned = first_nonfinite_state(loss_module, optimizer)
                 if poisoned is not None:  # before the average and any save can take it in
@@ -212,12 +235,12 @@ def _train(cfg: DictConfig) -> tuple[dict[str, Any], Logger]:
                 optimizer.zero_grad(set_to_none=True)
                 progress["skipped_updates"] += 1
                 progress["skip_streak"] += 1
-                if update % cfg.trainer.log_every:  # else it is logged with the other scalars below
+                if logger is not None and update % cfg.trainer.log_every:  # else it is logged with the other scalars below
                     logger.log_scalar("train/skipped_updates", progress["skipped_updates"], step=update)
                 if progress["skip_streak"] == 1:
                     bar.write(f"update {update}: non-finite loss or gradient, update skipped")
 
-            if update % cfg.trainer.log_every == 0:
+            if logger is not None and update % cfg.trainer.log_every == 0:
                 scalars = {f"train/{key}": float(value.detach()) for key, value in out.items()}
                 scalars["train/grad_norm"] = float(grad_norm)
                 scalars["train/lr"] = optimizer.param_groups[0]["lr"]
@@ -238,16 +261,18 @@ def _train(cfg: DictConfig) -> tuple[dict[str, Any], Logger]:
                 )
 
             if (update + 1) % cfg.trainer.val_every == 0 or update + 1 == total:
-                val_loss = validate(kept_loss, val_batches, seed=cfg.seed + 1)
-                logger.log_scalar(val_name, val_loss, step=update)
                 progress["update"] = update + 1
-                if val_loss < progress["best_val_loss"]:
-                    progress.update(best_val_loss=val_loss, best_update=update + 1)
-                    save_checkpoint(ckpt_dir / "best", kept_policy, model_config, progress=dict(progress))
-                save_latest()
+                if run.is_main:
+                    val_loss = validate(kept_loss, val_batches, seed=cfg.seed + 1)
+                    logger.log_scalar(val_name, val_loss, step=update)
+                    if val_loss < progress["best_val_loss"]:
+                        progress.update(best_val_loss=val_loss, best_update=update + 1)
+                        save_checkpoint(ckpt_dir / "best", kept_policy, model_config, progress=dict(progress))
+                    save_latest()
+                    bar.write(f"update {update + 1}: val loss {val_loss:.4f} (best {progress['best_val_loss']:.4f} at {progress['best_update']})")
+                run.barrier()  # the other ranks wait while rank 0 validates and writes
                 last_save = time.monotonic()
-                bar.write(f"update {update + 1}: val loss {val_loss:.4f} (best {progress['best_val_loss']:.4f} at {progress['best_update']})")
-            elif time.monotonic() - last_save >= cfg.trainer.checkpoint_every_s:
+            elif run.is_main and time.monotonic() - last_save >= cfg.trainer.checkpoint_every_s:
                 # Between validations too, so a kill loses at most this many seconds of a long run
                 # (the paper's config validates every 10,000 updates).
                 progress["update"] = update + 1
@@ -256,18 +281,20 @@ def _train(cfg: DictConfig) -> tuple[dict[str, Any], Logger]:
             if governor is not None and (threads := governor.check()) is not None:
                 bar.write(f"update {update + 1}: {threads} torch thread(s): other processes use "
                           f"{governor.others:.1f} of {governor.cores} cores")
-            if interrupted():  # Ctrl-C: at the end of an update, where a checkpoint's state is consistent
+            if run.any_rank(interrupted()):  # Ctrl-C: at the end of an update, where a checkpoint's state is consistent
                 if progress["update"] != update + 1:
                     progress["update"] = update + 1
-                    save_latest()
+                    if run.is_main:
+                        save_latest()
+                run.barrier()
                 raise TrainingInterruptedError(
                     f"interrupted (Ctrl-C) at update {update + 1}: saved {ckpt_dir / 'latest'}; run again with the "
                     f"same out_dir to resume"
                 )
 
-    curves = save_curves(logger, [("loss", ["train/" + val_name.split("/", 1)[1], val_name])], out_dir / "curves.png",
-                         title=f"{cfg.name}: training and validation loss", x_label="update",
-                         mark_step=progress["best_update"])
+    curves = None if logger is None else save_curves(
+        logger, [("loss", ["train/" + val_name.split("/", 1)[1], val_name])], out_dir / "curves.png",
+        title=f"{cfg.name}: training and validation loss", x_label="update", mark_step=progress["best_update"])
     return {
         **({"curves": str(curves)} if curves else {}),
         "best_checkpoint": str(ckpt_dir / "best"),
@@ -279,7 +306,8 @@ def _train(cfg: DictConfig) -> tuple[dict[str, Any], Logger]:
     }, logger
 
 
-def train_and_evaluate(cfg: DictConfig, *, baselines: bool = True) -> dict[str, Any]:
+def train_and_evaluate(cfg: DictConfig, *, baselines: bool = True,
+                       run: ProcessGroupRun = ProcessGroupRun()) -> dict[str, Any]:
     """:func:`train`, then the MPC evaluation of the best checkpoint on held-out test tasks; writes
     ``<out_dir>/eval.json`` and returns its content. What ``python -m upn_trl.train`` runs, and
     what the experiment runners run per cell (they evaluate the expert once per task, so they pass
@@ -290,13 +318,15 @@ def train_and_evaluate(cfg: DictConfig, *, baselines: bool = True) -> dict[str, 
     also goes to the run's logger, as the video ``eval/rollouts`` at the last update
     (:func:`upn_trl.loggers.log_rollout_gif`).
     """
-    with hold_folder(cfg.out_dir):
-        return _train_and_evaluate(cfg, baselines=baselines)
+    with _hold_run_folder(cfg, run):
+        return _train_and_evaluate(cfg, baselines=baselines, run=run)
 
 
-def _train_and_evaluate(cfg: DictConfig, *, baselines: bool) -> dict[str, Any]:
+def _train_and_evaluate(cfg: DictConfig, *, baselines: bool, run: ProcessGroupRun) -> dict[str, Any]:
     start = time.time()
-    summary, logger = _train(cfg)
+    summary, logger = _train(cfg, run)
+    if not run.is_main:  # rank 0 evaluates
+        return {"train": summary}
     name = model_name(cfg.model)
     if uses_planner(cfg.model):
         policy, config = load_policy(summary["best_checkpoint"], optim_steps=int(cfg.eval.plan_steps))
@@ -334,8 +364,18 @@ def _train_and_evaluate(cfg: DictConfig, *, baselines: bool) -> dict[str, Any]:
 @entry_point("upn_point")
 def main(cfg: DictConfig) -> None:
     validate_train_config(cfg)
-    configure_cpu(cfg.trainer.num_threads)
-    print(json.dumps(train_and_evaluate(cfg)))
+    run = ProcessGroupRun.from_environment()  # torchrun's ranks, or this one process
+    if cfg.trainer.batch_size % run.world_size:
+        run.close()
+        raise ConfigError(f"trainer.batch_size={cfg.trainer.batch_size} must split evenly over the {run.world_size} "
+                          f"torchrun processes (each takes an equal slice of the batch)")
+    configure_cpu(run.threads_per_rank(cfg.trainer.num_threads))
+    try:
+        results = train_and_evaluate(cfg, run=run)
+    finally:
+        run.close()
+    if run.is_main:
+        print(json.dumps(results))
 
 
 if __name__ == "__main__":

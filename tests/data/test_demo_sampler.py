@@ -108,3 +108,20 @@ def test_hold_samples_start_settled_at_the_goal(point_dataset):
     assert (batch["expert_action"][~held].abs().sum((-1, -2)) > 0).any()
     with pytest.raises(ValueError, match="hold_fraction"):
         _sampler(split, hold_fraction=1.5)
+
+
+@pytest.mark.parametrize("update_index", [0, 50])
+def test_data_parallel_ranks_split_one_processs_batch(point_dataset, update_index):
+    """Each rank's batch is its slice of the global batch, so the ranks together train on it."""
+    split = point_dataset.split("train")
+    settings = dict(final_goal_fraction=0.5, hold_fraction=0.3)
+    whole = _sampler(split, **settings).sample(update_index)
+    ranks = [_sampler(split, **settings, rank=rank, world_size=4).sample(update_index) for rank in range(4)]
+    assert all(part.batch_size == torch.Size([8]) for part in ranks)
+    together = torch.cat(ranks)
+    for key in whole.keys():
+        torch.testing.assert_close(together[key], whole[key], rtol=0, atol=0, msg=key)
+    with pytest.raises(ValueError, match="split evenly over 3"):
+        _sampler(split, world_size=3)
+    with pytest.raises(ValueError, match="rank 2 of 2"):
+        _sampler(split, rank=2, world_size=2)

@@ -12,7 +12,8 @@ action (:mod:`upn_trl.bench.planners`, plot ``success_vs_time.png`` beside the J
 when ``upn_trl/bench/render.py`` provides ``frames_per_second()``; PPO's env steps/s beside their limits
 (:mod:`upn_trl.bench.rl_throughput`; ``--rl-only`` runs that section alone); the CPU-size update beside
 one busy process, with and without ``trainer.adapt_threads`` (:mod:`upn_trl.bench.contention`;
-``--contention-only``). Every measured section runs in its own
+``--contention-only``); updates/s against data-parallel processes under torchrun
+(:mod:`upn_trl.bench.data_parallel`; ``--data-parallel-only``). Every measured section runs in its own
 process (its peak RSS is its own). Writes ``outputs/bench/run.json`` and prints a table.
 
 All subprocesses get ``MALLOC_MMAP_THRESHOLD_``/``MALLOC_TRIM_THRESHOLD_`` so glibc keeps freed
@@ -29,6 +30,7 @@ import platform
 import subprocess
 import sys
 import time
+from functools import partial
 from pathlib import Path
 
 import torch
@@ -114,23 +116,41 @@ def optional_hooks(args):
     return hooks
 
 
+def reported_section(name, description, *args, module):
+    """:func:`section` of ``module``, a failure reported in the results, not hidden or raised."""
+    print(f"[{name}] {description}", flush=True)
+    try:
+        return section(*args, module=module)
+    except Exception as err:
+        return f"failed: {type(err).__name__}: {err}"
+
+
 def rl_section():
     """PPO's env steps/s beside MuJoCo's, the renderer's and the encoder's rates, in its own process."""
-    print("[rl] PPO collection throughput", flush=True)
-    try:
-        return section(module="upn_trl.bench.rl_throughput")
-    except Exception as err:  # reported in the results, not hidden
-        return f"failed: {type(err).__name__}: {err}"
+    return reported_section("rl", "PPO collection throughput", module="upn_trl.bench.rl_throughput")
 
 
 def contention_section():
     """The CPU-size update alone and beside one busy process, with the trainer's default
     (``trainer.adapt_threads``) and with the thread count fixed (:mod:`upn_trl.bench.contention`)."""
-    print("[contention] one busy neighbour", flush=True)
-    try:
-        return section("--settings", "default", "adapt_threads", module="upn_trl.bench.contention")
-    except Exception as err:  # reported in the results, not hidden
-        return f"failed: {type(err).__name__}: {err}"
+    return reported_section("contention", "one busy neighbour", "--settings", "default", "adapt_threads",
+                            module="upn_trl.bench.contention")
+
+
+def data_parallel_section(out):
+    """The CPU-size update as 1 process x 1 / 2 threads and as 2 torchrun processes x 1 thread;
+    the plot ``data_parallel.png`` beside the results ``out``."""
+    return reported_section("data-parallel", "torchrun processes", "--plot", Path(out).with_name("data_parallel.png"),
+                            module="upn_trl.bench.data_parallel")
+
+
+def print_data_parallel(r):
+    if isinstance(r, dict):
+        from upn_trl.bench.data_parallel import print_table as print_data_parallel_table
+
+        print_data_parallel_table(r)
+    else:
+        print(f"\ndata-parallel training: {r}")
 
 
 def print_contention(r):
@@ -195,6 +215,8 @@ def main():
     parser.add_argument("--rl-only", action="store_true", help="only PPO's collection throughput (upn_trl.bench.rl_throughput)")
     parser.add_argument("--contention-only", action="store_true",
                         help="only the update beside one busy process (upn_trl.bench.contention)")
+    parser.add_argument("--data-parallel-only", action="store_true",
+                        help="only updates/s against torchrun processes (upn_trl.bench.data_parallel)")
     parser.add_argument("--device", default="cpu",
                         help="where the training-update and plan-latency sections run: cpu | cuda (TF32 on; the "
                              "other sections stay on the CPU)")
@@ -211,7 +233,8 @@ def main():
     cache = {}
     only = [(name, run, show) for flag, name, run, show in (
         (args.rl_only, "rl_throughput", rl_section, print_rl),
-        (args.contention_only, "contention", contention_section, print_contention)) if flag]
+        (args.contention_only, "contention", contention_section, print_contention),
+        (args.data_parallel_only, "data_parallel", partial(data_parallel_section, args.out), print_data_parallel)) if flag]
     if only:  # one section alone
         for name, run, show in only:
             results[name] = run()
@@ -273,6 +296,8 @@ def main():
         save(results, args.out)
         results["contention"] = contention_section()
         save(results, args.out)
+        results["data_parallel"] = data_parallel_section(args.out)
+        save(results, args.out)
     if not args.planners_only:
         print("[hooks]", flush=True)
         results["hooks"] = optional_hooks(args)
@@ -316,6 +341,8 @@ def print_table(r):
         print_rl(r["rl_throughput"])
     if "contention" in r:
         print_contention(r["contention"])
+    if "data_parallel" in r:
+        print_data_parallel(r["data_parallel"])
     if "hooks" in r:
         print("\nhooks:", json.dumps(r["hooks"], default=str)[:2000])
 

@@ -67,6 +67,10 @@ class DemoSampler:
         hold_fraction: share of those final-goal samples that start after the demo's end, with
             the robot settled at the goal and the expert holding still (action 0) for the whole
             plan: what MPC meets for the rest of an episode once it has arrived.
+        rank, world_size: data-parallel training (:mod:`upn_trl.training.distributed`): the
+            ``batch_size`` samples are the global batch, and this sampler returns its ``rank``-th
+            of ``world_size`` equal slices, so the ranks' batches together are exactly one
+            process's batch (a pure function of ``(seed, update_index, rank)``).
 
     Returns of :meth:`sample`: TensorDict, batch [B], with
 
@@ -105,9 +109,15 @@ class DemoSampler:
         render_backend: str = "opencv",
         final_goal_fraction: float = 0.0,
         hold_fraction: float = 0.0,
+        rank: int = 0,
+        world_size: int = 1,
     ) -> None:
         if batch_size < 1:
             raise ValueError(f"batch_size must be >= 1, got {batch_size}")
+        if world_size < 1 or not 0 <= rank < world_size:
+            raise ValueError(f"need 0 <= rank < world_size, got rank {rank} of {world_size}")
+        if batch_size % world_size:
+            raise ValueError(f"batch_size {batch_size} must split evenly over {world_size} data-parallel ranks")
         if not 1 <= min_horizon <= max_horizon:
             raise ValueError(f"need 1 <= min_horizon <= max_horizon, got {min_horizon} and {max_horizon}")
         if poisson_rate < 0:
@@ -120,7 +130,10 @@ class DemoSampler:
             raise ValueError(f"curriculum_updates must be >= 0, got {curriculum_updates}")
         demos = dataset_split.demos
         self.task = dataset_split.task
-        self.batch_size = batch_size
+        self.global_batch_size = batch_size
+        self.batch_size = batch_size // world_size  # this rank's slice
+        self.rank, self.world_size = rank, world_size
+        self._slice = slice(rank * self.batch_size, (rank + 1) * self.batch_size)
         self.max_horizon = max_horizon
         self.image_size = image_size
         self.curriculum_updates = curriculum_updates
@@ -146,33 +159,34 @@ class DemoSampler:
 
     def sample_indices(self, update_index: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Draw the batch's ``(demo_index, start_step, horizon, goal_step)``, each int64 [B],
-        without rendering.
+        without rendering (this rank's slice of the global batch).
 
-        Deterministic: a pure function of ``(seed, update_index)`` and the stored lengths.
+        Deterministic: a pure function of ``(seed, update_index, rank)`` and the stored lengths.
         """
         if update_index < 0:
             raise ValueError(f"update_index must be >= 0, got {update_index}")
         rng = np.random.default_rng([self.seed, update_index])
-        demo_index = self._eligible[rng.integers(0, self._eligible.size, size=self.batch_size)]
+        size = self.global_batch_size
+        demo_index = self._eligible[rng.integers(0, self._eligible.size, size=size)]
         length = self._lengths[demo_index]
         longest = np.minimum(self.max_horizon, length)
         if update_index < self.curriculum_updates:
-            horizon = np.clip(1 + rng.poisson(self.poisson_rate, size=self.batch_size), self.min_horizon, longest)
+            horizon = np.clip(1 + rng.poisson(self.poisson_rate, size=size), self.min_horizon, longest)
         else:
             horizon = rng.integers(self.min_horizon, longest + 1)
         start_step = rng.integers(0, length - horizon + 1)
         goal_step = start_step + horizon
         if self.final_goal_fraction > 0:
-            final = rng.random(self.batch_size) < self.final_goal_fraction
+            final = rng.random(size) < self.final_goal_fraction
             final_start = rng.integers(0, length - self.min_horizon + 1)
             if self.hold_fraction > 0:
                 # stored states run to the episode's end (the settled last state repeated)
-                hold = rng.random(self.batch_size) < self.hold_fraction
+                hold = rng.random(size) < self.hold_fraction
                 final_start = np.where(hold, rng.integers(length, self._qpos.shape[1]), final_start)
             start_step = np.where(final, final_start, start_step)
             horizon = np.where(final, self.max_horizon, horizon)
             goal_step = np.where(final, length, goal_step)
-        as_int = lambda a: a.astype(np.int64)  # noqa: E731
+        as_int = lambda a: a[self._slice].astype(np.int64)  # noqa: E731
         return as_int(demo_index), as_int(start_step), as_int(horizon), as_int(goal_step)
 
     def sample(self, update_index: int) -> TensorDict:
@@ -214,5 +228,7 @@ class DemoSampler:
             f"DemoSampler(task={self.task!r}, num_demos={self._eligible.size}, batch_size={self.batch_size}, "
             f"max_horizon={self.max_horizon}, image_size={self.image_size}, "
             f"curriculum_updates={self.curriculum_updates}, poisson_rate={self.poisson_rate}, "
-            f"final_goal_fraction={self.final_goal_fraction}, hold_fraction={self.hold_fraction}, seed={self.seed})"
+            f"final_goal_fraction={self.final_goal_fraction}, hold_fraction={self.hold_fraction}, seed={self.seed}"
+            + (f", rank={self.rank} of {self.world_size}" if self.world_size > 1 else "")
+            + ")"
         )

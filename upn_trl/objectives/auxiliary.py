@@ -22,6 +22,7 @@ from torch import nn
 from torch.nn import functional as F
 
 from upn_trl.modules.planners.gdp import rollout_latent
+from upn_trl.objectives.reduction import masked_mean
 
 
 def pose_loss(decoder: nn.Module, image_features: torch.Tensor, joint_state: torch.Tensor) -> torch.Tensor:
@@ -67,7 +68,7 @@ def rollout_pose_loss(
     pose = next_joint_state[..., : predicted.shape[-1]].to(predicted.dtype)
     valid = mask.to(predicted.dtype)
     per_step = (predicted - pose).pow(2).mean(-1)
-    return (per_step * valid).sum() / valid.sum().clamp_min(1.0)
+    return masked_mean((per_step * valid).sum(), valid.sum())
 
 
 def latent_consistency_loss(
@@ -90,4 +91,4 @@ def latent_consistency_loss(
     reached = rollout_latent(dynamics, x0, expert_action.to(x0.dtype), mask)
     per_sample = F.huber_loss(reached, target.detach(), reduction="none", delta=huber_delta).mean(-1)
     weight = valid.to(per_sample.dtype)
-    return (per_sample * weight).sum() / weight.sum().clamp_min(1.0)
+    return masked_mean((per_sample * weight).sum(), weight.sum())

@@ -11,6 +11,7 @@ from tensordict.utils import NestedKey
 from upn_trl.modules.planners.protocol import Planner
 from upn_trl.objectives.demo_loss import DemoBatchKeys, DemoLoss, check_pose_weight
 from upn_trl.objectives.auxiliary import latent_consistency_loss, pose_loss, rollout_pose_loss
+from upn_trl.objectives.reduction import masked_mean
 
 
 def masked_action_mse(plan: torch.Tensor, expert_action: torch.Tensor, mask: torch.Tensor,
@@ -33,7 +34,7 @@ def masked_action_mse(plan: torch.Tensor, expert_action: torch.Tensor, mask: tor
         step_weight = torch.ones_like(valid)
         step_weight[:, 0] = first_step_weight
         squared_error, valid = squared_error * step_weight, valid * step_weight
-    return squared_error.sum() / (valid.sum() * plan.shape[-1]).clamp_min(1.0)
+    return masked_mean(squared_error.sum(), valid.sum() * plan.shape[-1])
 
 
 class ImitationLoss(DemoLoss):
