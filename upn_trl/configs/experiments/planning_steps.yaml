@@ -3,10 +3,10 @@
 #
 # Success vs test-time planning steps for a UPN trained with 40 planning updates (the paper's
 # training value; the main job trains with 8). Sized for a 2-core CPU, on the task where a CPU
-# budget learns (point FOVG): 3,000 updates per seed at 40 planning steps, then the sweep on 100
-# test tasks. Each seed is one process on one core; two seeds run side by side as two processes
-# into the same out_dir (seeds=[0] and seeds=[1]), and a last rerun with both (every cell
-# skipped) writes results.json. The reacher: task=reacher3_fovg train_config=upn_reacher.
+# budget learns (point FOVG): the main job's 9,000 updates per seed at 40 planning steps, then the
+# sweep on 200 test tasks. Each seed is one process on one core; the two run side by side as two
+# shards (--multirun hydra/launcher=joblib shard.count=2 shard.index=0,1), and a last run without
+# them (every cell skipped) writes results.json. The reacher: task=reacher3_fovg train_config=upn_reacher.
 defaults:
   - /planning_steps_schema        # the typed config (upn_trl/config_checks/schemas.py): keys, types, ranges
   - _self_
@@ -23,12 +23,14 @@ train_config: upn_point
 num_demos: [3000]
 seeds: [0, 1]
 test_plan_steps: [10, 20, 40, 80, 160]
-episodes: 100
+episodes: 200
 train:                   # merged into each training config
   planner:
     optim_steps: 40      # the paper's training value (the prototype trained with 5 gained nothing from more)
   trainer:
-    total_updates: 3000
+    total_updates: 9000   # the main job's budget (configs/trainer/cpu.yaml)
+    num_threads: 1        # one core per seed: two seeds run side by side
+    adapt_threads: false
     val_every: 250
   data:
     num_val_demos: 100
