@@ -82,7 +82,6 @@ from upn_trl.envs import get_task
 from upn_trl.evaluate import evaluate
 from upn_trl.io import write_json
 from upn_trl.loggers import log_rollout_gif, open_run_logger
-from upn_trl.objectives.reduction import sharded_batch
 from upn_trl.run_lock import hold_folder
 from upn_trl.runtime import configure_cpu
 from upn_trl.training.distributed import ProcessGroupRun
@@ -212,7 +211,7 @@ def _train(cfg: DictConfig, run: ProcessGroupRun) -> tuple[dict[str, Any], Logge
             for group in optimizer.param_groups:
                 group["lr"] = learning_rate(cfg.trainer, update)
             batch = sampler.sample(update)
-            with sharded_batch() if run.distributed else nullcontext():
+            with run.sharded_forward():
                 out = trained_loss(batch)
             optimizer.zero_grad(set_to_none=True)
             total_loss(out).backward()

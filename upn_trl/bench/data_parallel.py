@@ -33,30 +33,15 @@ def _worker(size: str, updates: int, warmup: int, out: str) -> None:
     """One rank under torchrun: time ``updates`` DDP updates; rank 0 writes the medians to ``out``."""
     import torch
 
-    from upn_trl.bench.train_step import SIZES, make_batch
-    from upn_trl.modules import UPN, GDPPlannerModule
-    from upn_trl.objectives import ImitationLoss
-    from upn_trl.objectives.reduction import sharded_batch
+    from upn_trl.bench.train_step import make_update
     from upn_trl.training.distributed import ProcessGroupRun
 
     run = ProcessGroupRun.from_environment()
-    cfg = SIZES[size]
-    torch.manual_seed(0)
-    upn = UPN(image_size=cfg["image_size"], joint_state_dim=4, action_dim=2)
-    loss_module = ImitationLoss(GDPPlannerModule(upn, planning_horizon=cfg["plan_length"],
-                                                 optim_steps=cfg["num_steps"], impl="fused"))
-    trained = run.wrap(loss_module)
-    optimizer = torch.optim.Adam(loss_module.parameters(), lr=3e-4)
-    share = cfg["batch"] // run.world_size
-    batch = make_batch(cfg["batch"], cfg["plan_length"], cfg["image_size"])[run.rank * share:(run.rank + 1) * share]
+    update = make_update("fused", size, run=run)
     times = []
     for step in range(warmup + updates):
         start = time.perf_counter()
-        optimizer.zero_grad(set_to_none=True)
-        with sharded_batch():
-            loss = trained(batch)["loss_imitation"]
-        loss.backward()
-        optimizer.step()
+        update()
         run.barrier()  # the update ends when every rank is done
         if step >= warmup:
             times.append(time.perf_counter() - start)
@@ -91,12 +76,8 @@ def print_table(result: dict) -> None:
 
 def plot(result: dict, path: str | Path) -> Path:
     """Updates/s against processes, one line per thread count per process, written atomically."""
-    import matplotlib
-
-    matplotlib.use("Agg")
+    from upn_trl.plots import save_figure
     import matplotlib.pyplot as plt
-
-    from upn_trl.io import atomic_path
 
     fig, ax = plt.subplots(figsize=(4.5, 3.2), dpi=100)
     for threads in sorted({row["threads_per_process"] for row in result["rows"]}):
@@ -109,12 +90,7 @@ def plot(result: dict, path: str | Path) -> Path:
     ax.set_ylim(bottom=0)
     ax.set_title(f"data-parallel training, {result['size']} size", fontsize=9)
     ax.legend(fontsize=8)
-    fig.tight_layout()
-    Path(path).parent.mkdir(parents=True, exist_ok=True)
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp)
-    plt.close(fig)
-    return Path(path)
+    return save_figure(fig, path, dpi=100)
 
 
 def main() -> None:

@@ -17,6 +17,7 @@ from tensordict import TensorDict
 from upn_trl.bench.naive_upn import naive_imitation_loss
 from upn_trl.modules import UPN, GDPPlannerModule
 from upn_trl.objectives import ImitationLoss
+from upn_trl.training.distributed import ProcessGroupRun
 from upn_trl.training.threads import ThreadGovernor
 
 SIZES = {
@@ -57,20 +58,27 @@ def synchronize(device) -> None:
         torch.cuda.synchronize(device)
 
 
-def make_update(impl, size, num_steps=None, seed=0, device="cpu"):
-    """A closure doing one ImitationLoss + Adam update (impl: naive | reference | fast | fused)."""
+def make_update(impl, size, num_steps=None, seed=0, device="cpu", run=ProcessGroupRun()):
+    """A closure doing one ImitationLoss + Adam update (impl: naive | reference | fast | fused).
+    Under torchrun (``run``: :mod:`upn_trl.training.distributed`), this rank's slice of the batch
+    through ``DistributedDataParallel``, as :func:`upn_trl.train.train` runs it."""
     cfg = SIZES[size]
     torch.manual_seed(seed)
     upn = UPN(image_size=cfg["image_size"], joint_state_dim=4, action_dim=2).to(device)
     steps = cfg["num_steps"] if num_steps is None else num_steps
-    batch = make_batch(cfg["batch"], cfg["plan_length"], cfg["image_size"], seed).to(device)
+    share = cfg["batch"] // run.world_size
+    batch = make_batch(cfg["batch"], cfg["plan_length"], cfg["image_size"], seed)[run.rank * share:(run.rank + 1) * share]
+    batch = batch.to(device)
     optim = torch.optim.Adam(upn.parameters(), lr=5e-4)
     if impl == "naive":
         loss_fn = lambda: naive_imitation_loss(upn, batch, steps)  # noqa: E731
     else:
         planner = GDPPlannerModule(upn, planning_horizon=cfg["plan_length"], optim_steps=steps, impl=impl)
-        loss_module = ImitationLoss(planner)
-        loss_fn = lambda: loss_module(batch)["loss_imitation"]  # noqa: E731
+        loss_module = run.wrap(ImitationLoss(planner))
+
+        def loss_fn():
+            with run.sharded_forward():
+                return loss_module(batch)["loss_imitation"]
 
     def update():
         optim.zero_grad(set_to_none=True)

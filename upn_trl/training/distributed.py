@@ -27,11 +27,14 @@ from __future__ import annotations
 
 import os
 from collections.abc import Callable
+from contextlib import AbstractContextManager, nullcontext
 from dataclasses import dataclass
 from typing import TypeVar
 
 import torch
 import torch.distributed as dist
+
+from upn_trl.objectives.reduction import sharded_batch
 
 __all__ = ["ProcessGroupRun"]
 
@@ -104,6 +107,12 @@ class ProcessGroupRun:
             return result
         self.barrier()
         return work()
+
+    def sharded_forward(self) -> AbstractContextManager:
+        """The context of a training forward on this rank's slice of the batch: masked means divide
+        by the whole batch's count (:func:`upn_trl.objectives.reduction.sharded_batch`); nothing
+        for one process."""
+        return sharded_batch() if self.distributed else nullcontext()
 
     def barrier(self) -> None:
         if self.distributed:
