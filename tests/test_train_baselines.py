@@ -103,6 +103,35 @@ def test_load_encoder_gives_a_frozen_feature_map(runs, model):
     torch.testing.assert_close(features, expected(pixels))  # UPN: f_phi, the latent compared with the goal's
 
 
+def test_pose_readout_encoder_and_reward(runs, tiny_data, tiny_train_overrides, tmp_path):
+    """readout="pose": f then the model's linear pose head (reward=upn_pose); a model without one is refused."""
+    from torchrl.envs import TransformedEnv
+    from torchrl.envs.utils import check_env_specs
+
+    from upn_trl.envs import make_env
+    from upn_trl.rewards import latent_reward_from_checkpoint
+
+    with pytest.raises(CheckpointMismatchError, match="without a pose read-out"):
+        load_encoder(runs["upn"][1]["train"]["best_checkpoint"], readout="pose")
+    with pytest.raises(ValueError, match="unknown readout 'joints'"):
+        load_encoder(runs["upn"][1]["train"]["best_checkpoint"], readout="joints")
+    cfg = _compose(*tiny_train_overrides, "model=upn_pose_aux", f"out_dir={tmp_path / 'pose'}", f"data.dir={tiny_data}")
+    path = train(cfg)["best_checkpoint"]
+    encoder = load_encoder(path, readout="pose")
+    assert encoder.feature_dim == 2  # the point robot's pose: x, y
+    pixels = torch.randint(0, 256, (3, 3, 48, 48), dtype=torch.uint8)
+    module = trained_module(load_policy(path)[0])
+    torch.testing.assert_close(encoder(pixels), module.pose_decoder(module.encoder(pixels)))
+    env = TransformedEnv(make_env("point_fovg", image_size=48, batch_size=(2,)),
+                         latent_reward_from_checkpoint(path, readout="pose", form="sigma1"))
+    check_env_specs(env)
+    rollout = env.rollout(3)
+    assert rollout["goal_feature"].shape == (2, 3, 2)
+    expected = torch.exp(-(torch.nn.functional.huber_loss(
+        encoder(rollout["next", "pixels"]), rollout["goal_feature"], delta=0.85, reduction="none").sum(-1, keepdim=True)))
+    torch.testing.assert_close(rollout["next", "reward"], expected)
+
+
 def test_baselines_have_no_planner_to_override(runs):
     path = runs["ril"][1]["train"]["best_checkpoint"]
     with pytest.raises(CheckpointMismatchError, match="holds a ril model, which has no planner: optim_steps does not apply"):

@@ -276,7 +276,11 @@ def load_planner(path: str | Path, *, task: str | None = None, **planner_overrid
     return load_policy(path, **planner_overrides)
 
 
-def load_encoder(path: str | Path) -> FrozenImageEncoder:
+#: what :func:`load_encoder` can read out of a checkpoint's image encoder
+READOUTS = ("latent", "pose")
+
+
+def load_encoder(path: str | Path, *, readout: str = "latent") -> FrozenImageEncoder:
     """The image encoder of any checkpoint (UPN, RIL, AIL, VAE) as a frozen feature map.
 
     The returned module is in eval mode and stays there, no parameter requires grad, and it maps
@@ -288,18 +292,33 @@ def load_encoder(path: str | Path) -> FrozenImageEncoder:
     * RIL, AIL: their copy of the same conv encoder, applied to one image;
     * VAE: the posterior mean ``μ(o)``.
 
+    ``readout="pose"`` appends the model's linear pose read-out (``model.pose_decoder: true``, the
+    reacher's recipe) and maps pixels to the robot's pose as the encoder reads it, ``[..., pose_dim]``:
+    not the paper's latent, but a feature whose distance is smooth in joint space everywhere.
+
     Raises:
-        FileNotFoundError, CheckpointCorruptError, CheckpointMismatchError: as :func:`load_policy`.
+        FileNotFoundError, CheckpointCorruptError, CheckpointMismatchError: as :func:`load_policy`;
+            also ``readout="pose"`` on a model without a pose read-out.
+        ValueError: an unknown ``readout``.
 
     Examples:
         >>> encoder = load_encoder("outputs/upn_point-s0/checkpoints/best")     # doctest: +SKIP
         >>> encoder(env.reset()["goal_pixels"]).shape                          # doctest: +SKIP
         torch.Size([1, 128])
     """
+    if readout not in READOUTS:
+        raise ValueError(f"unknown readout {readout!r}; known: {', '.join(READOUTS)}")
     path, config = _verified_config(path, None)
     model = build_model(OmegaConf.create(config["model"]), task=config["task"], image_size=config["image_size"])
     _load_weights(path, model)
     encoder = model.image_encoder()
+    if readout == "pose":
+        pose_decoder = getattr(model, "pose_decoder", None)
+        if pose_decoder is None:
+            raise CheckpointMismatchError(
+                f"checkpoint {path} holds a {model_name(config['model'])} model without a pose read-out "
+                f"(model.pose_decoder: false); readout='pose' needs one")
+        encoder = torch.nn.Sequential(encoder, pose_decoder)
     with torch.no_grad():
         probe = torch.zeros(1, 3, config["image_size"], config["image_size"], dtype=torch.uint8)
         feature_dim = encoder.eval()(probe).shape[-1]

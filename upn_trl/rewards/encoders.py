@@ -9,28 +9,30 @@ from torch import nn
 from upn_trl.checkpoint import load_config, load_encoder
 
 
-def load_feature_encoder(path: str | Path) -> tuple[nn.Module, dict[str, Any]]:
+def load_feature_encoder(path: str | Path, *, readout: str = "latent") -> tuple[nn.Module, dict[str, Any]]:
     """The image encoder ``f`` of a checkpoint (uint8 ``[N, 3, H, W]`` -> ``[N, D]``, frozen, eval
     mode) and the config it was trained with (``task``, ``image_size``, ...).
 
     Any model's checkpoint (:func:`upn_trl.checkpoint.load_encoder`): a UPN's ``f`` is the goal
     branch of ``UPN.encode`` (``x_g = f(o_g)``); RIL's and AIL's their conv encoder; a VAE's the
-    posterior mean.
+    posterior mean. ``readout="pose"``: the UPN's linear pose read-out after ``f`` instead.
 
     Raises:
         FileNotFoundError, CheckpointCorruptError, CheckpointMismatchError: see
             :func:`upn_trl.checkpoint.load_encoder`.
     """
-    return load_encoder(path), load_config(path)
+    return load_encoder(path, readout=readout), load_config(path)
 
 
-def latent_reward_from_checkpoint(checkpoint: str | Path, **reward_kwargs):
+def latent_reward_from_checkpoint(checkpoint: str | Path, *, readout: str = "latent", **reward_kwargs):
     """A :class:`~upn_trl.rewards.LatentDistanceReward` on the frozen encoder of ``checkpoint``
     (the ``reward=upn|ril|ail|vae`` configs' target). The checkpoint's config is kept as
-    ``transform.encoder_config`` (``image_size``: the env must render images of that size)."""
+    ``transform.encoder_config`` (``image_size``: the env must render images of that size).
+    ``readout="pose"`` measures the distance between the poses read out of ``f(o_t)`` and ``f(o_g)``
+    (the ``reward=upn_pose`` config)."""
     from upn_trl.rewards.latent_distance import LatentDistanceReward
 
-    encoder, config = load_feature_encoder(checkpoint)
+    encoder, config = load_feature_encoder(checkpoint, readout=readout)
     transform = LatentDistanceReward(encoder, **reward_kwargs)
     transform.encoder_config = config
     return transform
