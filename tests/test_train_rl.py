@@ -87,6 +87,28 @@ def test_ppo_on_a_latent_reward_keeps_the_encoder_frozen(tmp_path):
         train_rl(missing)
 
 
+def test_policy_goal_key_conditions_the_policy_on_the_goal_coordinates(tmp_path):
+    """policy_goal_key=goal_position: the latent reward stays, the policy reads the goal's x, y instead of f(o_g)."""
+    torch.set_num_threads(1)
+    ckpt = _untrained_upn_checkpoint(tmp_path / "upn")
+    cfg = compose_rl(*TINY_RL, "reward=upn", f"reward.transform.checkpoint={ckpt}", "policy_goal_key=goal_position",
+                     "ppo.total_frames=40", "ppo.checkpoint_every=1", f"out_dir={tmp_path / 'run'}")
+    result = train_rl(cfg)
+    assert result["policy_goal_key"] == "goal_position" and result["reward"] == "upn"
+    from upn_trl.checkpoint import load_components
+
+    saved = load_components(tmp_path / "run" / "checkpoints" / "latest", {"config": {}}, names=["config"])["config"]
+    assert saved["policy_goal_key"] == "goal_position"  # a resume under the other key is refused
+    from upn_trl.train_rl import make_rl_env, policy_input_dims
+
+    env = make_rl_env(cfg, num_envs=2, split="train", seed=0)
+    joints = int(env.observation_spec["joint_state"].shape[-1])  # the 3-link reacher's angles and velocities
+    assert policy_input_dims(env, True, "goal_position") == {"joint_state": joints, "goal_position": 2}
+    assert policy_input_dims(env, True)["goal_feature"] == 128 and list(policy_input_dims(env, False)) == ["joint_state"]
+    with pytest.raises(ConfigError, match="policy_goal_key='goal_pixels'"):
+        validate_train_rl_config(compose_rl(*TINY_RL, "policy_goal_key=goal_pixels"))
+
+
 def test_bad_rl_config_values_are_named():
     with pytest.raises(ConfigError, match=r"ppo.frames_per_batch=41: must be a multiple of ppo.num_envs \(2\)"):
         validate_train_rl_config(compose_rl(*TINY_RL, "ppo.frames_per_batch=41"))

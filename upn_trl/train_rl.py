@@ -5,7 +5,7 @@ replaced by a reward transform chosen with ``reward=`` (``upn`` / ``ril`` / ``ai
 latent distance on that model's frozen encoder, :class:`~upn_trl.rewards.LatentDistanceReward`;
 ``spatial``: ``exp(-sigma * distance)``; ``env``: ``-distance``), and the policy sees
 ``joint_state ++ goal_feature`` (``goal_conditioned=false``: ``joint_state`` only, for one fixed
-goal). TorchRL components throughout: a ``Collector`` (``ppo.workers: N``: a ``MultiSyncCollector``
+goal; ``policy_goal_key=goal_position``: the goal's coordinates instead of the reward's feature). TorchRL components throughout: a ``Collector`` (``ppo.workers: N``: a ``MultiSyncCollector``
 of N processes), ``GAE``, ``ClipPPOLoss`` (``loss=``), the actor and critic of ``agent=`` (with
 PPO1's running observation normalisation if ``agent.normalize_observations``), a
 ``torchrl.record.loggers`` logger (``logger=``, CSV by default). ``ppo.schedule: linear`` anneals
@@ -79,8 +79,10 @@ from upn_trl.training import (
 )
 from upn_trl.training.curves import save_curves
 
-#: observation keys of the policy's input
-POLICY_KEYS = ("joint_state", "goal_feature")
+#: what the policy can be conditioned on: the reward's goal feature (``f(o_g)`` for a latent reward,
+#: the paper's) or the env's goal coordinates (a diagnostic for a latent reward: it separates reading
+#: the goal from the reward's shape)
+POLICY_GOAL_KEYS = ("goal_feature", "goal_position")
 
 
 def build_reward(cfg: DictConfig):
@@ -128,8 +130,11 @@ def build_collector(cfg: DictConfig, env: TransformedEnv, actor):
                               reset_at_each_iter=True, num_sub_threads=1, cat_results="stack")
 
 
-def policy_input_dims(env: TransformedEnv, goal_conditioned: bool) -> dict[str, int]:
-    keys = POLICY_KEYS if goal_conditioned else POLICY_KEYS[:1]
+def policy_input_dims(env: TransformedEnv, goal_conditioned: bool, goal_key: str = "goal_feature") -> dict[str, int]:
+    """Observation key -> size of the policy's (and value's) input: ``joint_state``, then the goal."""
+    if goal_key not in POLICY_GOAL_KEYS:
+        raise ValueError(f"policy_goal_key={goal_key!r}: one of {', '.join(POLICY_GOAL_KEYS)}")
+    keys = ("joint_state", goal_key) if goal_conditioned else ("joint_state",)
     return {key: int(env.observation_spec[key].shape[-1]) for key in keys}
 
 
@@ -141,6 +146,7 @@ def _run_config(cfg: DictConfig) -> dict[str, Any]:
         "reward": OmegaConf.to_container(cfg.reward, resolve=True),
         "agent": OmegaConf.to_container(cfg.agent, resolve=True),
         "goal_conditioned": bool(cfg.goal_conditioned),
+        "policy_goal_key": str(cfg.policy_goal_key),
         "num_envs": int(cfg.ppo.num_envs),
         "frames_per_batch": int(cfg.ppo.frames_per_batch),
         "workers": int(cfg.ppo.workers),  # which env steps which seed
@@ -248,7 +254,8 @@ def _train_rl(cfg: DictConfig) -> dict[str, Any]:
     env = make_rl_env(cfg, num_envs=cfg.ppo.num_envs, split="train", seed=_iteration_seed(cfg.seed, 0))
     # _partial_: the specs and modules passed in are objects, not config values
     actor, critic = instantiate(cfg.agent, _partial_=True)(action_spec=env.action_spec_unbatched,
-                                                           input_dims=policy_input_dims(env, cfg.goal_conditioned))
+                                                           input_dims=policy_input_dims(env, cfg.goal_conditioned,
+                                                                                        cfg.policy_goal_key))
     agent = nn.ModuleDict({"actor": actor, "critic": critic})
     loss_module = instantiate(cfg.loss, _partial_=True)(actor_network=actor, critic_network=critic)
     advantage = GAE(gamma=cfg.ppo.gamma, lmbda=cfg.ppo.gae_lambda, value_network=critic, average_gae=False)
@@ -335,6 +342,7 @@ def _train_rl(cfg: DictConfig) -> dict[str, Any]:
     }
 
     results = {"task": cfg.env.task, "reward": cfg.reward.name, "goal_conditioned": bool(cfg.goal_conditioned),
+               "policy_goal_key": str(cfg.policy_goal_key),
                **evaluate_policy(cfg, actor, episodes=cfg.eval.episodes, seed=cfg.seed,
                                  gif_path=out_dir / "eval_rollouts.gif"),
                "env_steps": progress["frames"], "iterations": progress["iteration"],

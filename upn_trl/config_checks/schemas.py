@@ -163,6 +163,7 @@ class TrainRLConfig:
     seed: int = integer(min=0)
     out_dir: str = text()
     goal_conditioned: bool = flag()
+    policy_goal_key: str = choice(("goal_feature", "goal_position"))
     env: EnvConfig = field(default_factory=EnvConfig)
     reward: RewardConfig = field(default_factory=RewardConfig)
     ppo: PPOConfig = field(default_factory=PPOConfig)

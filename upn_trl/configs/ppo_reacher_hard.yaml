@@ -17,6 +17,8 @@ name: ppo_reacher_hard
 seed: 0
 out_dir: outputs/${name}-${reward.name}-s${seed}   # checkpoints, logs, eval.json; rerun with the same folder to resume
 goal_conditioned: true        # the policy sees f(o_g); false drops it (enough for one fixed goal)
+policy_goal_key: goal_feature # the goal the policy sees: the reward's feature (f(o_g)); goal_position: the goal's
+                              # coordinates whatever the reward (for a latent reward: is the goal or the reward hard?)
 
 eval:
   episodes: 100               # held-out test tasks (test split), one batched env, mean action
