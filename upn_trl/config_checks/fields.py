@@ -32,6 +32,7 @@ from typing import Any
 
 from omegaconf import MISSING, DictConfig
 
+from upn_trl.envs import ENV_NAMES
 from upn_trl.config_checks.values import (
     ConfigError,  # noqa: F401  (re-exported for the doctest above)
     _bool,
@@ -79,6 +80,12 @@ def flag(*, default: Any = MISSING) -> Any:
 def task_name(*, default: Any = MISSING) -> Any:
     """A registered task (:data:`upn_trl.envs.TASK_NAMES`)."""
     return _field(_task, default)
+
+
+def env_name(*, default: Any = MISSING) -> Any:
+    """A task :func:`upn_trl.envs.make_env` builds an env for (:data:`upn_trl.envs.ENV_NAMES`): a
+    planar task or an ant task, for the entry points that need an env and nothing planar."""
+    return _field(functools.partial(_task, names=ENV_NAMES), default)
 
 
 def section() -> Any:

@@ -30,7 +30,7 @@ from typing import Any, Optional
 from hydra.core.config_store import ConfigStore
 from omegaconf import OmegaConf  # noqa: F401  (the doctest)
 
-from upn_trl.config_checks.fields import choice, flag, integer, number, section, section_list, task_name, text
+from upn_trl.config_checks.fields import choice, env_name, flag, integer, number, section, section_list, task_name, text
 from upn_trl.envs import SPLITS
 from upn_trl.envs.render import BACKENDS
 from upn_trl.modules import min_image_size
@@ -47,6 +47,14 @@ class EnvConfig:
     image_size: int = integer(min=min_image_size())
     renderer: str = choice(BACKENDS)
     max_episode_steps: int = integer(min=1)
+
+
+@dataclass
+class RLEnvConfig(EnvConfig):
+    """An env config for PPO: any task ``make_env`` builds, the ant's (``env=ant_point_arena``)
+    included; the imitation entry points keep the planar tasks, which have demonstrations."""
+
+    task: str = env_name()
 
 
 # ------------------------------------------------------------------ python -m upn_trl.train
@@ -164,7 +172,7 @@ class TrainRLConfig:
     out_dir: str = text()
     goal_conditioned: bool = flag()
     policy_goal_key: str = choice(("goal_feature", "goal_position"))
-    env: EnvConfig = field(default_factory=EnvConfig)
+    env: RLEnvConfig = field(default_factory=RLEnvConfig)  # the ant's tasks too
     reward: RewardConfig = field(default_factory=RewardConfig)
     ppo: PPOConfig = field(default_factory=PPOConfig)
     eval: RLEvalConfig = field(default_factory=RLEvalConfig)

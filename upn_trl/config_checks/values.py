@@ -136,10 +136,10 @@ def _target(cfg, section: str) -> None:
         raise ConfigError(f"{key}={value!r}: cannot be imported ({reason})") from None
 
 
-def _task(cfg, key) -> None:
+def _task(cfg, key, names: Sequence[str] = TASK_NAMES) -> None:
     value = _get(cfg, key)
-    if value not in TASK_NAMES:
-        raise ConfigError(f"{key}={value!r}: unknown task; known tasks: {', '.join(TASK_NAMES)}")
+    if value not in names:
+        raise ConfigError(f"{key}={value!r}: unknown task; known tasks: {', '.join(names)}")
 
 
 def _step_sizes(cfg, key) -> None:

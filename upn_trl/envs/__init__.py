@@ -1,4 +1,5 @@
-"""Planar MuJoCo tasks for UPN: task distributions, renderers, TorchRL environments, experts.
+"""MuJoCo tasks for UPN: the planar task distributions, renderers, TorchRL environments and
+experts, and the ant in the point robot's arena (:mod:`upn_trl.envs.ant_env`).
 
 Importing this package sets ``MUJOCO_GL=egl`` (headless OpenGL for MuJoCo's reference renderer)
 unless ``MUJOCO_GL`` is already set: MuJoCo reads it once, when it is first imported.
@@ -10,10 +11,16 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 from upn_trl.envs.tasks import SPLITS, SUCCESS_DISTANCE, TASK_NAMES, TaskSpec, get_task  # noqa: E402
 from upn_trl.envs.layouts import sample_layouts  # noqa: E402
 from upn_trl.envs.render import render_scenes  # noqa: E402
+from upn_trl.envs.ant_tasks import ANT_TASK_NAMES, get_ant_task  # noqa: E402
+from upn_trl.envs.ant_env import AntPointArenaEnv  # noqa: E402
 from upn_trl.envs.planar_env import PlanarTaskEnv, make_env  # noqa: E402
 from upn_trl.envs.experts import expert_rollout, greedy_rollout  # noqa: E402
+
+#: every name :func:`make_env` builds an env for: the planar tasks, then the ant's
+ENV_NAMES = TASK_NAMES + ANT_TASK_NAMES
 
 __all__ = [
     "SPLITS", "SUCCESS_DISTANCE", "TASK_NAMES", "TaskSpec", "get_task", "sample_layouts", "render_scenes",
     "PlanarTaskEnv", "make_env", "expert_rollout", "greedy_rollout",
+    "ANT_TASK_NAMES", "get_ant_task", "AntPointArenaEnv", "ENV_NAMES",
 ]

@@ -28,7 +28,8 @@ _SOLID = {"contype": 1, "conaffinity": 1}
 _VISUAL = {"contype": 0, "conaffinity": 0}
 
 
-def _material(model: mujoco.MjSpec, name: str, color) -> None:
+def add_flat_material(model: mujoco.MjSpec, name: str, color) -> None:
+    """An emissive material of RGB uint8 ``color``: rendered flat, whatever the lighting."""
     r, g, b = (int(c) / 255.0 for c in color)
     model.add_material(name=name, rgba=[r, g, b, 1.0], emission=1.0, specular=0.0, shininess=0.0, reflectance=0.0)
 
@@ -42,15 +43,18 @@ def _motor(model: mujoco.MjSpec, name: str, joint: str, gear: float) -> None:
     actuator.ctrlrange = [-1.0, 1.0]
 
 
-def _add_arena(model: mujoco.MjSpec, layout: dict[str, np.ndarray]) -> None:
-    """Floor, walls, obstacle boxes, distractor discs and the goal marker (and their materials)."""
+def add_arena(model: mujoco.MjSpec, layout: dict[str, np.ndarray]) -> None:
+    """Add the floor, walls, obstacle boxes, distractor discs and the goal marker (and their
+    materials, with ``robot`` and ``tip``) to ``model``'s world body, at the planar scene's size
+    (:mod:`upn_trl.envs.scene`). A larger robot's scene scales these geoms afterwards
+    (:mod:`upn_trl.envs.ant_mjcf`)."""
     world = model.worldbody
     for name, color in [("background", scene.BACKGROUND_COLOR), ("wall", scene.WALL_COLOR),
                         ("obstacle", scene.OBSTACLE_COLOR), ("robot", scene.ROBOT_COLOR), ("tip", scene.TIP_COLOR),
                         ("goal", layout["goal_color"])]:
-        _material(model, name, color)
+        add_flat_material(model, name, color)
     for i, color in enumerate(layout["distractor_color"]):
-        _material(model, f"distractor_{i}", color)
+        add_flat_material(model, f"distractor_{i}", color)
 
     v, a, t, h = scene.VIEW_HALF, scene.ARENA_HALF, scene.WALL_THICKNESS, scene.OBSTACLE_HEIGHT / 2
     flat = scene.FLAT_HALF_HEIGHT
@@ -107,6 +111,20 @@ def _add_reacher(model: mujoco.MjSpec, spec: TaskSpec) -> None:
         _motor(model, f"motor_{k}", f"hinge_{k}", spec.gear)
 
 
+def add_flat_top_view(model: mujoco.MjSpec, view_half: float, camera_height: float) -> None:
+    """Flat colours (no headlight, no shadows) and the orthographic ``top`` camera over
+    ``[-view_half, view_half]^2``, at ``camera_height`` (above everything in the scene)."""
+    model.visual.headlight.ambient = [0.0, 0.0, 0.0]
+    model.visual.headlight.diffuse = [0.0, 0.0, 0.0]
+    model.visual.headlight.specular = [0.0, 0.0, 0.0]
+    model.visual.quality.shadowsize = 0
+    model.visual.global_.offwidth = 1024
+    model.visual.global_.offheight = 1024
+    # looking straight down (the identity orientation: image x along world x, image y along world y)
+    model.worldbody.add_camera(name=CAMERA_NAME, pos=[0.0, 0.0, camera_height], fovy=2 * view_half,
+                               proj=mujoco.mjtProjection.mjPROJ_ORTHOGRAPHIC)
+
+
 _ROBOTS = {"point": _add_point_robot, "reacher": _add_reacher}
 
 
@@ -126,16 +144,8 @@ def build_spec(spec: TaskSpec, layout: dict[str, np.ndarray]) -> mujoco.MjSpec:
     model.compiler.degree = False  # angles in radians
     model.option.timestep = spec.timestep
     model.option.gravity = [0.0, 0.0, 0.0]
-    model.visual.headlight.ambient = [0.0, 0.0, 0.0]
-    model.visual.headlight.diffuse = [0.0, 0.0, 0.0]
-    model.visual.headlight.specular = [0.0, 0.0, 0.0]
-    model.visual.quality.shadowsize = 0
-    model.visual.global_.offwidth = 1024
-    model.visual.global_.offheight = 1024
-    # looking straight down (the identity orientation: image x along world x, image y along world y)
-    model.worldbody.add_camera(name=CAMERA_NAME, pos=[0.0, 0.0, 1.0], fovy=2 * scene.VIEW_HALF,
-                               proj=mujoco.mjtProjection.mjPROJ_ORTHOGRAPHIC)
-    _add_arena(model, layout)
+    add_flat_top_view(model, scene.VIEW_HALF, camera_height=1.0)
+    add_arena(model, layout)
     _ROBOTS[spec.robot](model, spec)
     return model
 

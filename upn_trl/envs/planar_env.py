@@ -13,6 +13,8 @@ from tensordict import TensorDict, TensorDictBase
 from torchrl.data import Binary, Bounded, Composite, Unbounded
 from torchrl.envs import EnvBase
 
+from upn_trl.envs.ant_env import AntPointArenaEnv
+from upn_trl.envs.ant_tasks import ANT_TASK_NAMES
 from upn_trl.envs.render import check_backend, check_image_size, render_scenes
 from upn_trl.envs.simulator import TaskSimulator, joint_state
 from upn_trl.envs.layouts import sample_layouts
@@ -169,8 +171,10 @@ class PlanarTaskEnv(EnvBase):
 
 def make_env(task: str, seed: int = 0, image_size: int = 84, batch_size=(1,), device="cpu", split: str = "test",
              renderer: str = "opencv", max_episode_steps: int | None = None, layouts: TensorDict | None = None,
-             backend: str | None = None, pixels: bool = True) -> PlanarTaskEnv:
-    """Build a :class:`PlanarTaskEnv` (``backend`` is an alias of ``renderer``).
+             backend: str | None = None, pixels: bool = True) -> PlanarTaskEnv | AntPointArenaEnv:
+    """Build the env of a task: a :class:`PlanarTaskEnv`, or an
+    :class:`~upn_trl.envs.ant_env.AntPointArenaEnv` for an ant task
+    (:data:`~upn_trl.envs.ant_tasks.ANT_TASK_NAMES`); ``backend`` is an alias of ``renderer``.
 
     Examples:
         >>> from torchrl.envs.utils import check_env_specs
@@ -178,6 +182,9 @@ def make_env(task: str, seed: int = 0, image_size: int = 84, batch_size=(1,), de
     """
     if backend is not None:
         renderer = backend
-    return PlanarTaskEnv(task, seed=seed, image_size=image_size, batch_size=batch_size, device=device,
+    # the ant's tasks have their own registry: a planar TaskSpec's robot, C-space and expert are
+    # the planar ones, and the ant has none of them
+    env_class = AntPointArenaEnv if task in ANT_TASK_NAMES else PlanarTaskEnv
+    return env_class(task, seed=seed, image_size=image_size, batch_size=batch_size, device=device,
                          split=split, renderer=renderer, max_episode_steps=max_episode_steps, layouts=layouts,
                          pixels=pixels)

@@ -22,8 +22,8 @@ from upn_trl.envs.tasks import TaskSpec, get_task
 BACKENDS = ("opencv", "mujoco")
 #: smallest image the UPN encoder accepts (four stride-2 convolutions need >= 44 px)
 MIN_IMAGE_SIZE = 44
-_SHIFT = 4
-_ONE = 1 << _SHIFT
+SHIFT = 4  #: fractional bits of the sub-pixel coordinates OpenCV draws with
+_ONE = 1 << SHIFT
 #: OpenCV's anti-aliased fills cover more than the exact outline (measured: polygons ~0.68 px
 #: per side, discs ~0.55 px of radius, but with a wider ramp: 0.3 px puts their half-coverage
 #: contour on the exact one); shapes are drawn that much smaller to match MuJoCo's rasterisation
@@ -52,7 +52,8 @@ def world_to_pixel(xy: np.ndarray, image_size: int) -> np.ndarray:
     return np.stack([u, v], -1)
 
 
-def _fixed(values: np.ndarray) -> np.ndarray:
+def to_fixed_point(values: np.ndarray) -> np.ndarray:
+    """Pixel coordinates or lengths as OpenCV's sub-pixel integers (``SHIFT`` fractional bits)."""
     return np.round(values * _ONE).astype(np.int64)
 
 
@@ -70,19 +71,56 @@ def _background(image_size: int) -> np.ndarray:
              ((a + t / 2, 0), (t / 2, a)), ((-a - t / 2, 0), (t / 2, a))]
     for c, h in walls:
         shrink = POLYGON_GROWTH_PX * 2 * scene.VIEW_HALF / image_size
-        corners = _fixed(world_to_pixel(_box_corners(np.array(c, float), np.array(h, float) - shrink), image_size))
-        cv2.fillConvexPoly(image, corners.astype(np.int32), scene.WALL_COLOR, cv2.LINE_AA, _SHIFT)
+        corners = to_fixed_point(world_to_pixel(_box_corners(np.array(c, float), np.array(h, float) - shrink), image_size))
+        cv2.fillConvexPoly(image, corners.astype(np.int32), scene.WALL_COLOR, cv2.LINE_AA, SHIFT)
     image.setflags(write=False)
     return image
 
 
-def _capsule_polygons(joints: np.ndarray, radius: float) -> np.ndarray:
+def capsule_polygons(joints: np.ndarray, radius: float) -> np.ndarray:
     """Rectangles around consecutive joint pairs ``[..., N+1, 2]`` -> ``[..., N, 4, 2]``."""
     start, end = joints[..., :-1, :], joints[..., 1:, :]
     direction = end - start
     normal = np.stack([-direction[..., 1], direction[..., 0]], -1)
     normal = normal / np.maximum(np.linalg.norm(normal, axis=-1, keepdims=True), 1e-9) * radius
     return np.stack([start + normal, end + normal, end - normal, start - normal], -2)
+
+
+def draw_arena(layouts: dict[str, np.ndarray], image_size: int) -> np.ndarray:
+    """The scenes without their robot: floor, walls, distractors, goal marker and obstacles.
+
+    Args:
+        layouts: batched layout arrays (see :func:`~upn_trl.envs.layouts.layout_arrays`), ``[N, ...]``.
+        image_size: pixels per side.
+
+    Returns:
+        uint8 ``[N, H, W, 3]`` (RGB), for a robot to be drawn on.
+    """
+    n = layouts["goal_position"].shape[0]
+    scale = image_size / (2 * scene.VIEW_HALF)
+    shrink = POLYGON_GROWTH_PX / scale  # metres
+    px = functools.partial(world_to_pixel, image_size=image_size)
+    images = np.empty((n, image_size, image_size, 3), dtype=np.uint8)
+    images[:] = _background(image_size)
+
+    distractor_xy = to_fixed_point(px(layouts["distractor_position"])).tolist()
+    distractor_r = to_fixed_point(layouts["distractor_radius"] * scale - DISC_GROWTH_PX).tolist()
+    distractor_c = layouts["distractor_color"].tolist()
+    goal_xy = to_fixed_point(px(layouts["goal_position"])).tolist()
+    goal_c = layouts["goal_color"].tolist()
+    goal_r = int(to_fixed_point(np.float64(scene.GOAL_MARKER_RADIUS * scale - DISC_GROWTH_PX)))
+    obstacles = to_fixed_point(px(_box_corners(layouts["obstacle_center"].astype(np.float64),
+                                               layouts["obstacle_half_size"].astype(np.float64) - shrink)))
+    obstacles = obstacles.astype(np.int32)
+    aa, shift = cv2.LINE_AA, SHIFT
+    for b in range(n):
+        image = images[b]
+        for xy, r, c in zip(distractor_xy[b], distractor_r[b], distractor_c[b]):
+            cv2.circle(image, xy, r, c, -1, aa, shift)
+        cv2.circle(image, goal_xy[b], goal_r, goal_c[b], -1, aa, shift)
+        for corners in obstacles[b]:
+            cv2.fillConvexPoly(image, corners, scene.OBSTACLE_COLOR, aa, shift)
+    return images
 
 
 def render_opencv(spec: TaskSpec, layouts: dict[str, np.ndarray], qpos: np.ndarray, image_size: int) -> np.ndarray:
@@ -101,37 +139,22 @@ def render_opencv(spec: TaskSpec, layouts: dict[str, np.ndarray], qpos: np.ndarr
     scale = image_size / (2 * scene.VIEW_HALF)
     shrink = POLYGON_GROWTH_PX / scale  # metres
     px = functools.partial(world_to_pixel, image_size=image_size)
-    images = np.empty((n, image_size, image_size, 3), dtype=np.uint8)
-    images[:] = _background(image_size)
-
-    distractor_xy = _fixed(px(layouts["distractor_position"])).tolist()
-    distractor_r = _fixed(layouts["distractor_radius"] * scale - DISC_GROWTH_PX).tolist()
-    distractor_c = layouts["distractor_color"].tolist()
-    goal_xy = _fixed(px(layouts["goal_position"])).tolist()
-    goal_c = layouts["goal_color"].tolist()
-    goal_r = int(_fixed(np.float64(scene.GOAL_MARKER_RADIUS * scale - DISC_GROWTH_PX)))
-    obstacles = _fixed(px(_box_corners(layouts["obstacle_center"].astype(np.float64),
-                                       layouts["obstacle_half_size"].astype(np.float64) - shrink))).astype(np.int32)
+    images = draw_arena(layouts, image_size)
     if spec.robot == "point":
-        robot_xy = _fixed(px(qpos[:, :2].astype(np.float64))).tolist()
-        robot_r = int(_fixed(np.float64(scene.POINT_RADIUS * scale - DISC_GROWTH_PX)))
+        robot_xy = to_fixed_point(px(qpos[:, :2].astype(np.float64))).tolist()
+        robot_r = int(to_fixed_point(np.float64(scene.POINT_RADIUS * scale - DISC_GROWTH_PX)))
     else:
         joints = arm_joint_positions(qpos, spec.link_lengths)
         joints_px = px(joints)
-        joint_xy = _fixed(joints_px).tolist()
-        links = _fixed(px(_capsule_polygons(joints, scene.LINK_RADIUS - shrink))).astype(np.int32)
-        link_r = int(_fixed(np.float64(scene.LINK_RADIUS * scale - DISC_GROWTH_PX)))
-        base_r = int(_fixed(np.float64(scene.BASE_RADIUS * scale - DISC_GROWTH_PX)))
-        tip_r = int(_fixed(np.float64(scene.TIP_RADIUS * scale - DISC_GROWTH_PX)))
+        joint_xy = to_fixed_point(joints_px).tolist()
+        links = to_fixed_point(px(capsule_polygons(joints, scene.LINK_RADIUS - shrink))).astype(np.int32)
+        link_r = int(to_fixed_point(np.float64(scene.LINK_RADIUS * scale - DISC_GROWTH_PX)))
+        base_r = int(to_fixed_point(np.float64(scene.BASE_RADIUS * scale - DISC_GROWTH_PX)))
+        tip_r = int(to_fixed_point(np.float64(scene.TIP_RADIUS * scale - DISC_GROWTH_PX)))
 
-    aa, shift = cv2.LINE_AA, _SHIFT
+    aa, shift = cv2.LINE_AA, SHIFT
     for b in range(n):
         image = images[b]
-        for xy, r, c in zip(distractor_xy[b], distractor_r[b], distractor_c[b]):
-            cv2.circle(image, xy, r, c, -1, aa, shift)
-        cv2.circle(image, goal_xy[b], goal_r, goal_c[b], -1, aa, shift)
-        for corners in obstacles[b]:
-            cv2.fillConvexPoly(image, corners, scene.OBSTACLE_COLOR, aa, shift)
         if spec.robot == "point":
             cv2.circle(image, robot_xy[b], robot_r, scene.ROBOT_COLOR, -1, aa, shift)
         else:

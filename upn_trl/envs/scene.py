@@ -34,6 +34,9 @@ WALL_COLOR = (110, 130, 175)
 OBSTACLE_COLOR = (45, 45, 45)
 ROBOT_COLOR = (30, 90, 220)
 TIP_COLOR = (250, 120, 0)
+#: the ant's legs keep Gymnasium's ant colour (rgba 0.8 0.6 0.4); its torso is ``ROBOT_COLOR``, the
+#: point robot's, the one shape the point robot's encoder has learnt to follow
+ANT_LEG_COLOR = (204, 153, 102)
 #: goal marker and distractor colours: each task draws its goal colour from here and its
 #: distractors from the rest
 PALETTE = (

@@ -62,14 +62,17 @@ def physics_key(spec: TaskSpec, layout: dict[str, np.ndarray]) -> tuple:
             np.asarray(layout["obstacle_half_size"], np.float32).tobytes())
 
 
-def physics_model(spec: TaskSpec, layout: dict[str, np.ndarray]) -> mujoco.MjModel:
+def physics_model(spec: TaskSpec, layout: dict[str, np.ndarray], build=None) -> mujoco.MjModel:
     """The compiled model that simulates ``layout``, shared by every task with its obstacles (only
     its visual-only geoms, the goal marker and distractors, show the first such layout's).
-    Treat it as read-only: the simulators of many tasks step it."""
+    Treat it as read-only: the simulators of many tasks step it.
+
+    ``build(layout)`` compiles a model for another robot's tasks (the ant's,
+    :func:`~upn_trl.envs.ant_mjcf.build_ant_model`); ``spec.name`` keeps their models apart."""
     key = physics_key(spec, layout)
     model = _MODELS.get(key)
     if model is None:
-        model = _MODELS[key] = build_model(spec, layout)
+        model = _MODELS[key] = build_model(spec, layout) if build is None else build(layout)
         if len(_MODELS) > MODEL_CACHE_SIZE:
             _MODELS.popitem(last=False)
     else:

@@ -1,0 +1,87 @@
+"""The MuJoCo model of one ant task: Gymnasium's ``ant.xml`` in the point robot's arena, scaled by
+:data:`~upn_trl.envs.ant_tasks.ARENA_SCALE`, composed with ``mujoco.MjSpec``.
+
+The ant is Gymnasium's as shipped (read from the installed ``gymnasium`` package, not copied): its
+bodies, joints, actuators, defaults and options stay; its floor and its light go. The arena is
+:func:`~upn_trl.envs.mjcf.add_arena`'s, added at the point robot's size and then scaled (positions
+and sizes of every world geom, heights included). The floor collides with the ant as Gymnasium's
+floor did (the ant's geoms have ``conaffinity`` 0, so they touch what has ``conaffinity`` 1: the
+floor, walls and obstacle boxes, and not each other); distractors and the goal marker collide with
+nothing. Colours are flat (emissive materials, no light), as in the planar scenes: the torso in the
+point robot's colour, the legs in :data:`~upn_trl.envs.scene.ANT_LEG_COLOR`.
+"""
+from __future__ import annotations
+
+import functools
+import importlib.resources
+
+import mujoco
+import numpy as np
+
+from upn_trl.envs import scene
+from upn_trl.envs.ant_tasks import ARENA_SCALE
+from upn_trl.envs.mjcf import add_arena, add_flat_material, add_flat_top_view
+
+TORSO_GEOM = "torso_geom"
+#: MuJoCo's default geom colour: a geom whose rgba differs from it shows its rgba, not its material's
+_MUJOCO_DEFAULT_RGBA = [0.5, 0.5, 0.5, 1.0]
+
+
+@functools.lru_cache(maxsize=1)
+def ant_xml() -> str:
+    """The text of Gymnasium's ``envs/mujoco/assets/ant.xml`` (MJCF: XML, nothing executes)."""
+    try:
+        package = importlib.resources.files("gymnasium")
+    except ModuleNotFoundError:
+        raise ModuleNotFoundError("the ant tasks read Gymnasium's ant.xml: pip install gymnasium==1.4.0") from None
+    return package.joinpath("envs", "mujoco", "assets", "ant.xml").read_text()
+
+
+def _scale_world_geoms(model: mujoco.MjSpec, factor: float) -> None:
+    for geom in model.worldbody.geoms:
+        geom.pos = np.asarray(geom.pos) * factor
+        geom.size = np.asarray(geom.size) * factor
+
+
+def build_ant_spec(layout: dict[str, np.ndarray], name: str = "ant") -> mujoco.MjSpec:
+    """The (uncompiled) model of one ant task.
+
+    Args:
+        layout: one task's layout as numpy arrays, in the point robot's units (a row of
+            :func:`~upn_trl.envs.layouts.layout_arrays` of ant layouts).
+        name: the model's name.
+
+    Returns:
+        the ``mujoco.MjSpec``; ``.compile()`` gives the ``MjModel`` (``nq`` 15, ``nu`` 8).
+
+    Examples:
+        >>> from upn_trl.envs.layouts import layout_arrays, sample_layouts
+        >>> from upn_trl.envs.ant_tasks import get_ant_task
+        >>> layout = layout_arrays(sample_layouts(get_ant_task("ant_fovg").layout_spec, "test", 1, seed=0), 0)
+        >>> build_ant_spec(layout).compile().nu
+        8
+    """
+    model = mujoco.MjSpec.from_string(ant_xml())
+    model.modelname = name
+    for element in [*model.worldbody.geoms, *model.worldbody.lights]:  # Gymnasium's floor and light
+        model.delete(element)
+    add_flat_top_view(model, scene.VIEW_HALF * ARENA_SCALE, camera_height=ARENA_SCALE)
+    add_arena(model, layout)
+    _scale_world_geoms(model, ARENA_SCALE)
+    for geom in model.worldbody.geoms:  # the ant's default class gave them its colour
+        geom.rgba = _MUJOCO_DEFAULT_RGBA
+    floor = model.geom("floor")
+    floor.contype, floor.conaffinity = 1, 1  # Gymnasium's floor collides with the ant
+
+    add_flat_material(model, "ant_leg", scene.ANT_LEG_COLOR)
+    arena = {geom.name for geom in model.worldbody.geoms}
+    for geom in model.geoms:
+        if geom.name not in arena:  # the ant's: its torso sphere and twelve leg capsules
+            geom.material = "robot" if geom.name == TORSO_GEOM else "ant_leg"
+            geom.rgba = _MUJOCO_DEFAULT_RGBA
+    return model
+
+
+def build_ant_model(layout: dict[str, np.ndarray], name: str = "ant") -> mujoco.MjModel:
+    """The compiled model of one ant task (:func:`build_ant_spec`)."""
+    return build_ant_spec(layout, name).compile()
