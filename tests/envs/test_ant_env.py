@@ -131,7 +131,8 @@ def test_falls_terminate(tmp_path, monkeypatch):
     assert healthy(states, np.zeros((5, 14))).tolist() == [False, True, True, False, False]
     # a standing ant with its motors off stays in the healthy range, episode-long, until truncated
     env = make_env("ant_fovg", seed=0, image_size=SIZE, batch_size=(2,), max_episode_steps=20, pixels=False)
-    rollout = env.rollout(25, break_when_any_done=True)
+    motors_off = lambda td: td.set("action", torch.zeros(2, 8))  # noqa: E731  (random actions can flip it)
+    rollout = env.rollout(25, motors_off, break_when_any_done=True)
     assert rollout.shape == (2, 20) and not rollout["next", "terminated"].any()
     assert rollout["next", "truncated"][:, -1].all() and not rollout["next", "done"][:, :-1].any()
     z = rollout["next", "joint_state"][..., 0]

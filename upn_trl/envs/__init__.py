@@ -13,7 +13,8 @@ from upn_trl.envs.layouts import sample_layouts  # noqa: E402
 from upn_trl.envs.render import render_scenes  # noqa: E402
 from upn_trl.envs.ant_tasks import ANT_TASK_NAMES, get_ant_task  # noqa: E402
 from upn_trl.envs.ant_env import AntPointArenaEnv  # noqa: E402
-from upn_trl.envs.planar_env import PlanarTaskEnv, make_env  # noqa: E402
+from upn_trl.envs.planar_env import PlanarTaskEnv  # noqa: E402
+from upn_trl.envs.factory import make_env, sample_task_layouts  # noqa: E402
 from upn_trl.envs.experts import expert_rollout, greedy_rollout  # noqa: E402
 
 #: every name :func:`make_env` builds an env for: the planar tasks, then the ant's
@@ -22,5 +23,5 @@ ENV_NAMES = TASK_NAMES + ANT_TASK_NAMES
 __all__ = [
     "SPLITS", "SUCCESS_DISTANCE", "TASK_NAMES", "TaskSpec", "get_task", "sample_layouts", "render_scenes",
     "PlanarTaskEnv", "make_env", "expert_rollout", "greedy_rollout",
-    "ANT_TASK_NAMES", "get_ant_task", "AntPointArenaEnv", "ENV_NAMES",
+    "ANT_TASK_NAMES", "get_ant_task", "AntPointArenaEnv", "ENV_NAMES", "sample_task_layouts",
 ]
