@@ -32,6 +32,17 @@ def test_rl_configs_compose_and_validate(name):
                 cfg.ppo.minibatch_size) == (4096, 5e-5, 100_000_000, 1, 0.95, 256)
 
 
+@pytest.mark.parametrize("name", ["ppo_ant", "ppo_ant_paper"])
+def test_ant_configs_compose_with_the_papers_discount_and_horizon(name):
+    cfg = compose_rl(config_name=name)
+    validate_train_rl_config(cfg)
+    assert cfg.env.task == "ant_fovg" and cfg.ppo.gamma == 0.999 and cfg.reward.transform.sigma == 0.5
+    assert cfg.env.max_episode_steps == (1500 if name.endswith("_paper") else 500)
+    assert (cfg.ppo.frames_per_batch, cfg.ppo.lr) == ((4096, 5e-5) if name.endswith("_paper") else (8000, 3e-4))
+    latent = compose_rl("reward=upn_point", config_name=name)
+    assert latent.reward.transform.form == "sigma2.5" and "sigma" not in latent.reward.transform
+
+
 def _scalars(run: Path, name: str) -> list[tuple[int, float]]:
     (path,) = (run / "logs").rglob(f"train/{name}.csv")
     return [(int(s), float(v)) for s, v in (line.split(",") for line in path.read_text().splitlines() if line)]
@@ -107,6 +118,32 @@ def test_policy_goal_key_conditions_the_policy_on_the_goal_coordinates(tmp_path)
     assert policy_input_dims(env, True)["goal_feature"] == 128 and list(policy_input_dims(env, False)) == ["joint_state"]
     with pytest.raises(ConfigError, match="policy_goal_key='goal_pixels'"):
         validate_train_rl_config(compose_rl(*TINY_RL, "policy_goal_key=goal_pixels"))
+
+
+def test_tiny_ppo_on_the_ant_ends_episodes_when_it_falls_and_has_no_expert(tmp_path):
+    """env=ant_point_arena through the same train_rl: the spatial reward (no pixels), 30-step episodes."""
+    torch.set_num_threads(1)
+    cfg = compose_rl(*TINY_RL, "env=ant_point_arena", "env.max_episode_steps=30", "ppo.frames_per_batch=60",
+                     "ppo.total_frames=60", "ppo.minibatch_size=30", "eval.max_episode_steps=30",
+                     f"out_dir={tmp_path / 'ant'}")
+    validate_train_rl_config(cfg)
+    result = train_rl(cfg)
+    assert result["task"] == "ant_fovg" and result["expert_success_rate"] is None and result["env_steps"] == 60
+    assert 0.0 <= result["success_rate"] <= 1.0 and result["final_distance"] > 0.0
+
+
+def test_evaluation_reads_each_env_at_the_end_of_its_first_episode():
+    from tensordict import TensorDict
+
+    from upn_trl.train_rl import _first_episode_end
+
+    done = torch.tensor([[0, 1, 0, 1], [0, 0, 0, 0]], dtype=torch.bool)[..., None]  # env 0 falls at step 1
+    value = torch.arange(8.0).reshape(2, 4, 1)
+    rollout = TensorDict({"next": {"done": done, "success": value > 4, "goal_distance": value,
+                                   "episode_reward": value, "env_reward": torch.ones(2, 4, 1)}}, batch_size=[2, 4])
+    end = _first_episode_end(rollout)
+    assert end["goal_distance"].tolist() == [1.0, 7.0] and end["success"].tolist() == [False, True]
+    assert end["env_reward_sum"].tolist() == [2.0, 4.0]
 
 
 def test_bad_rl_config_values_are_named():

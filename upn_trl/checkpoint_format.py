@@ -15,7 +15,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-from upn_trl.envs import TASK_NAMES
+from upn_trl.envs import ENV_NAMES
 from upn_trl.tensor_files import NUMERIC_DTYPES, check_tensor_tree, read_json
 
 CHECKSUMS_NAME = "checksums.json"
@@ -96,7 +96,7 @@ def checked_policy_config(path: Path, config: Any) -> dict[str, Any]:
     if not isinstance(config, dict):
         raise CheckpointCorruptError(f"{file}: a JSON {type(config).__name__}, expected the checkpoint's config (an object)")
     checks = {
-        "task": (lambda v: v in TASK_NAMES, "a known task name"),
+        "task": (lambda v: v in ENV_NAMES, "a known task name"),
         "image_size": (_positive_int, "a positive integer"),
         "max_episode_steps": (lambda v: v is _ABSENT or _positive_int(v), "a positive integer"),
         "model": (lambda v: isinstance(v, dict) and isinstance(v.get("_target_"), str), "a model config (with _target_)"),

@@ -64,7 +64,7 @@ from tqdm.auto import tqdm
 from upn_trl.checkpoint import load_components, recover_checkpoint, save_components
 from upn_trl.cli import entry_point
 from upn_trl.config_checks import ConfigError, validate_train_rl_config
-from upn_trl.envs import expert_rollout, make_env, sample_layouts
+from upn_trl.envs import TASK_NAMES, expert_rollout, make_env, sample_task_layouts
 from upn_trl.evaluate import save_rollout_gif, write_json
 from upn_trl.loggers import log_rollout_gif, open_run_logger
 from upn_trl.modules.observation_norm import update_observation_norms
@@ -207,12 +207,30 @@ def ppo_update(batch: TensorDictBase, loss_module, advantage: GAE, optimizer, *,
     return {f"train/{key}": value / count for key, value in sums.items()}
 
 
+def _first_episode_end(rollout: TensorDictBase) -> dict[str, torch.Tensor]:
+    """Per env ``[N, T]``, the ``("next", ...)`` values at the end of its first episode: the step
+    where it is first done (the ant fell, or truncation), the last step if it never is. The rollout
+    goes on past a done (``break_when_any_done=False``) with a new task in that env."""
+    done = rollout["next", "done"].squeeze(-1)
+    steps = torch.arange(done.shape[-1]).expand_as(done)
+    end = torch.where(done, steps, done.shape[-1] - 1).min(-1).values  # [N]
+    rows = torch.arange(done.shape[0])
+    env_reward = rollout["next", "env_reward"].squeeze(-1)
+    return {
+        "success": rollout["next", "success"].squeeze(-1)[rows, end],
+        "goal_distance": rollout["next", "goal_distance"].squeeze(-1)[rows, end],
+        "episode_reward": rollout["next", "episode_reward"].squeeze(-1)[rows, end],
+        "env_reward_sum": torch.where(steps <= end[:, None], env_reward, 0.0).sum(-1),
+    }
+
+
 @torch.no_grad()
 def evaluate_policy(cfg: DictConfig, actor, *, episodes: int, seed: int, gif_path: Path | None = None) -> dict[str, Any]:
-    """Success of the mean action on ``episodes`` held-out test tasks, beside the expert's on the same
-    ones; with ``gif_path``, the first ``eval.gif_episodes`` of those rollouts run again with their
+    """Success of the mean action on ``episodes`` held-out test tasks at the end of each one's first
+    episode, beside the expert's on the same ones (``None`` for a robot without one, the ant); with
+    ``gif_path``, the first ``eval.gif_episodes`` of those rollouts run again with their
     pixels kept and are saved there as a GIF (``"gif"`` in the results)."""
-    layouts = sample_layouts(cfg.env.task, split="test", num=episodes, seed=seed)
+    layouts = sample_task_layouts(cfg.env.task, split="test", num=episodes, seed=seed)
     env = make_rl_env(cfg, num_envs=episodes, split="test", seed=seed, layouts=layouts)
     with set_exploration_type(ExplorationType.DETERMINISTIC):
         rollout = env.rollout(cfg.eval.max_episode_steps, actor, break_when_any_done=False)
@@ -225,13 +243,15 @@ def evaluate_policy(cfg: DictConfig, actor, *, episodes: int, seed: int, gif_pat
             gif_rollout = gif_env.rollout(cfg.eval.max_episode_steps, actor, break_when_any_done=False)
         gif_env.close()
         gif["gif"] = str(save_rollout_gif(gif_rollout, gif_path, shown))
-    expert = expert_rollout(cfg.env.task, layouts, seed=seed)
+    # a robot without an expert (the ant) is evaluated alone
+    expert = expert_rollout(cfg.env.task, layouts, seed=seed) if cfg.env.task in TASK_NAMES else None
+    end = _first_episode_end(rollout)
     return {
-        "success_rate": float(rollout["next", "success"][:, -1].float().mean()),
-        "final_distance": float(rollout["next", "goal_distance"][:, -1].mean()),
-        "episode_reward": float(rollout["next", "episode_reward"][:, -1].mean()),
-        "episode_env_reward": float(rollout["next", "env_reward"].sum(1).mean()),
-        "expert_success_rate": float(expert["success"].float().mean()),
+        "success_rate": float(end["success"].float().mean()),
+        "final_distance": float(end["goal_distance"].mean()),
+        "episode_reward": float(end["episode_reward"].mean()),
+        "episode_env_reward": float(end["env_reward_sum"].mean()),
+        "expert_success_rate": float(expert["success"].float().mean()) if expert is not None else None,
         "episodes": episodes,
         "split": "test",
         **gif,
