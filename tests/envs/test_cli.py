@@ -20,6 +20,21 @@ def test_show_writes_png(tmp_path, monkeypatch, capsys):
     assert image is not None and image.shape[0] == 48 and image.shape[1] > 4 * 48
 
 
+def test_show_draws_the_ant_at_its_start_beside_the_point_robot_at_the_goal(tmp_path, monkeypatch, capsys):
+    import numpy as np
+
+    from upn_trl.envs import scene
+
+    out = tmp_path / "ant.png"
+    code, _, _ = call_main(show.main, "task=ant_fovg", "num=2", "image_size=64", "scale=1", f"out={out}",
+                           monkeypatch=monkeypatch, capsys=capsys)
+    image = cv2.imread(str(out))[..., ::-1]
+    observation, goal = image[:, :64], image[:, 66:130]
+    legs = lambda rgb: (np.abs(rgb.astype(int) - scene.ANT_LEG_COLOR).sum(-1) < 60).sum()  # noqa: E731
+    # anti-aliased edges elsewhere may come near the legs' colour in a pixel or two
+    assert code == 0 and legs(observation) > 10 and legs(goal) <= 2
+
+
 def test_experts_cli_prints_json(monkeypatch, capsys):
     code, printed, _ = call_main(experts.main, "task=point_fovg", "num=4", monkeypatch=monkeypatch, capsys=capsys)
     report = json.loads(printed)

@@ -228,7 +228,7 @@ class ExpertsConfig:
 class ShowConfig:
     """``python -m upn_trl.envs.show`` (``configs/show.yaml``)."""
 
-    task: str = task_name()
+    task: str = env_name()  # the ant's tasks too
     num: int = integer(min=1)
     seed: int = integer(min=0)
     split: str = choice(SPLITS)

@@ -1,23 +1,33 @@
 """Save a PNG grid of random tasks: each row is a task's observation beside its goal image.
 
     python -m upn_trl.envs.show task=point_fovg num=8 out=show_point_fovg.png
+    python -m upn_trl.envs.show task=ant_fovg      (the ant in the point robot's arena)
 """
 from __future__ import annotations
 
 import cv2
 import numpy as np
 
-from upn_trl.envs.render import render_scenes
+from upn_trl.envs.ant_tasks import ANT_TASK_NAMES, get_ant_task
 from upn_trl.envs.layouts import sample_layouts
+from upn_trl.envs.factory import make_env, sample_task_layouts
+from upn_trl.envs.render import render_scenes
 from upn_trl.envs.tasks import get_task
 
 
 def task_grid(task: str, num: int = 8, seed: int = 0, split: str = "train", image_size: int = 84,
               backend: str = "opencv", columns: int = 4) -> np.ndarray:
-    """RGB uint8 image: ``num`` tasks as (observation | goal) pairs, ``columns`` pairs per row."""
-    layouts = sample_layouts(task, split, num, seed)
-    observations = render_scenes(task, layouts, layouts["init_qpos"], image_size, backend)
-    goals = render_scenes(task, layouts, layouts["goal_qpos"], image_size, backend)
+    """RGB uint8 image: ``num`` tasks as (observation | goal) pairs, ``columns`` pairs per row. The
+    observation is the task's env at its start (``make_env``), so an ant task shows the ant."""
+    if task in ANT_TASK_NAMES:
+        layouts = sample_task_layouts(task, split, num, seed)
+        start = make_env(task, seed=seed, image_size=image_size, batch_size=(num,), split=split, renderer=backend,
+                         layouts=layouts).reset()
+        observations, goals = start["pixels"], start["goal_pixels"]
+    else:
+        layouts = sample_layouts(task, split, num, seed)
+        observations = render_scenes(task, layouts, layouts["init_qpos"], image_size, backend)
+        goals = render_scenes(task, layouts, layouts["goal_qpos"], image_size, backend)
     gap = np.full((image_size, 2, 3), 255, np.uint8)
     pairs = [np.concatenate([o.permute(1, 2, 0).numpy(), gap, g.permute(1, 2, 0).numpy()], 1)
              for o, g in zip(observations, goals)]
@@ -33,10 +43,10 @@ def save_task_grid(task: str, out: str | None = None, *, num: int = 8, seed: int
                    image_size: int = 84, backend: str = "opencv", scale: int = 2) -> str:
     """Writes :func:`task_grid` as a PNG, upscaled ``scale`` times (nearest neighbour), to ``out``
     (default ``show_<task>.png``); returns the path."""
-    spec = get_task(task)
-    grid = task_grid(spec.name, num, seed, split, image_size, backend)
+    name = get_ant_task(task).name if task in ANT_TASK_NAMES else get_task(task).name  # an unknown name fails here
+    grid = task_grid(name, num, seed, split, image_size, backend)
     grid = cv2.resize(grid, None, fx=scale, fy=scale, interpolation=cv2.INTER_NEAREST)
-    out = out or f"show_{spec.name}.png"
+    out = out or f"show_{name}.png"
     if not cv2.imwrite(out, grid[..., ::-1]):
         raise OSError(f"could not write {out}")
     return out
