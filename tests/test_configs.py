@@ -7,8 +7,8 @@ from upn_trl.builders import build_planner
 from upn_trl.config_path import config_dir
 
 TRAIN_CONFIGS = [
-    "upn_point", "upn_point_vovg", "upn_reacher", "upn_reacher_vovg",
-    "upn_point_paper", "upn_point_vovg_paper", "upn_reacher_paper", "upn_reacher_vovg_paper",
+    "upn_point", "upn_point_vovg", "upn_reacher", "upn_reacher_vovg", "upn_point_limbs",
+    "upn_point_paper", "upn_point_vovg_paper", "upn_reacher_paper", "upn_reacher_vovg_paper", "upn_point_limbs_paper",
 ]
 
 

@@ -25,6 +25,7 @@ from upn_trl.envs.cspace import (
     point_free_grid,
 )
 from upn_trl.envs.geometry import arm_end_effector, point_box_distance, segments_hit_boxes
+from upn_trl.envs.limbs import NUM_APPEARANCES
 from upn_trl.envs.tasks import SPLITS, TaskSpec, fixed_obstacles, get_task
 
 BLOCKED_FRACTION = 0.8
@@ -183,7 +184,7 @@ def _sample_task(spec: TaskSpec, rng: np.random.Generator) -> dict:
     else:  # pragma: no cover - the layouts above always admit pairs
         raise RuntimeError(f"could not sample a start/goal pair for {spec.name}")
     init_qpos, goal_qpos, _, goal_position = pair
-    return {
+    task = {
         "init_qpos": init_qpos,
         "goal_qpos": goal_qpos,
         "goal_position": goal_position,
@@ -192,6 +193,9 @@ def _sample_task(spec: TaskSpec, rng: np.random.Generator) -> dict:
         "blocked": np.asarray(want_blocked),
         **_appearance(spec, rng),
     }
+    if spec.limbs:  # drawn last, so that the rest of the task is the plain point task's
+        task["robot_appearance"] = np.asarray(rng.integers(NUM_APPEARANCES), dtype=np.int64)
+    return task
 
 
 def sample_layouts(task: str | TaskSpec, split: str, num: int, seed: int, first: int = 0) -> TensorDict:
@@ -211,7 +215,10 @@ def sample_layouts(task: str | TaskSpec, split: str, num: int, seed: int, first:
         ``goal_position`` ``[2]`` (metres; point centre / end-effector at ``goal_qpos``),
         ``obstacle_center`` / ``obstacle_half_size`` ``[K, 2]``, ``distractor_position``
         ``[D, 2]``, ``distractor_radius`` ``[D]``, ``distractor_color`` ``[D, 3]`` uint8,
-        ``goal_color`` ``[3]`` uint8 and ``blocked`` (bool: sampled with the straight path blocked).
+        ``goal_color`` ``[3]`` uint8 and ``blocked`` (bool: sampled with the straight path blocked);
+        a limbed task (``spec.limbs``) adds ``robot_appearance`` (int64, its index into
+        :func:`~upn_trl.envs.limbs.limb_bank`), and its other fields are those of the same task
+        without limbs.
 
     Examples:
         >>> layouts = sample_layouts("point_fovg", split="test", num=4, seed=0)

@@ -11,6 +11,11 @@ headlight switched to black, so MuJoCo renders flat colours that match the OpenC
 The scene and each robot are added by their own function onto a spec, so new robots (an N-link
 arm, an ant, a pusher) are composed the same way: a function that adds bodies, joints and
 actuators to :func:`build_spec`'s arena. ``spec.to_xml()`` gives the MJCF text.
+
+A limbed point robot's limbs (:mod:`upn_trl.envs.limbs`) are in the model MuJoCo renders
+(:func:`build_render_spec`) and not in the one it simulates (:func:`build_spec`): visual-only geoms
+on the robot's body, :data:`~upn_trl.envs.limbs.MAX_LIMBS` capsules (those an appearance does
+not have in geom group :data:`HIDDEN_GROUP`) under a flat centre disc.
 """
 from __future__ import annotations
 
@@ -18,6 +23,7 @@ import mujoco
 import numpy as np
 
 from upn_trl.envs import scene
+from upn_trl.envs.limbs import MAX_LIMBS, MIN_LIMB_LENGTH, check_appearance, layout_appearance, limb_bank
 from upn_trl.envs.tasks import TaskSpec
 
 CAMERA_NAME = "top"
@@ -26,6 +32,8 @@ _G = mujoco.mjtGeom
 _ROBOT = {"contype": 2, "conaffinity": 1}  # collides with the walls and obstacles only
 _SOLID = {"contype": 1, "conaffinity": 1}
 _VISUAL = {"contype": 0, "conaffinity": 0}
+#: geoms in this group are not drawn: MuJoCo's default visual options show groups 0 to 2 only
+HIDDEN_GROUP = 3
 
 
 def add_flat_material(model: mujoco.MjSpec, name: str, color) -> None:
@@ -111,6 +119,40 @@ def _add_reacher(model: mujoco.MjSpec, spec: TaskSpec) -> None:
         _motor(model, f"motor_{k}", f"hinge_{k}", spec.gear)
 
 
+def limb_geom_poses(appearance: int) -> dict[str, np.ndarray]:
+    """The limb capsules of one appearance in the robot body's frame: ``pos [MAX_LIMBS, 3]``,
+    ``quat [MAX_LIMBS, 4]`` (the capsule's axis, z, along the limb), ``size [MAX_LIMBS, 3]`` (radius,
+    half length), ``rbound [MAX_LIMBS]`` and ``group [MAX_LIMBS]`` (0, or :data:`HIDDEN_GROUP` for the
+    columns the appearance has no limb in)."""
+    bank, a = limb_bank(), int(check_appearance(appearance))
+    # a hidden slot keeps a valid capsule: MuJoCo compiles no capsule of length 0
+    half = np.where(bank.present[a], bank.length[a], MIN_LIMB_LENGTH) / 2
+    angle, radius = bank.angle[a], bank.radius[a]
+    direction = np.stack([np.cos(angle), np.sin(angle), np.zeros(MAX_LIMBS)], -1)
+    pos = half[:, None] * direction
+    pos[:, 2] = scene.LIMB_Z - scene.BODY_Z
+    quat = np.zeros((MAX_LIMBS, 4))
+    for k in range(MAX_LIMBS):
+        mujoco.mju_quatZ2Vec(quat[k], direction[k])
+    size = np.stack([np.full(MAX_LIMBS, radius), half, np.zeros(MAX_LIMBS)], -1)
+    group = np.where(bank.present[a], 0, HIDDEN_GROUP)
+    return {"pos": pos, "quat": quat, "size": size, "rbound": radius + half, "group": group}
+
+
+def _add_limbs(model: mujoco.MjSpec, appearance: int) -> None:
+    """The limbed appearance's visual-only geoms on the point robot's body: :data:`MAX_LIMBS`
+    capsules above the obstacles (no collision, no mass), and a flat disc of the robot's colour and
+    radius above them, where the camera sees the centre (:data:`~upn_trl.envs.scene.ROBOT_DISC_Z`)."""
+    add_flat_material(model, "limb", scene.LIMB_COLOR)
+    body = model.body("robot")
+    poses = limb_geom_poses(appearance)
+    for k in range(MAX_LIMBS):
+        body.add_geom(name=f"limb_{k}", type=_G.mjGEOM_CAPSULE, pos=poses["pos"][k], quat=poses["quat"][k],
+                      size=poses["size"][k], group=int(poses["group"][k]), mass=0.0, material="limb", **_VISUAL)
+    body.add_geom(name="robot_disc", type=_G.mjGEOM_CYLINDER, pos=[0.0, 0.0, scene.ROBOT_DISC_Z - scene.BODY_Z],
+                  size=[scene.POINT_RADIUS, scene.FLAT_HALF_HEIGHT, 0.0], mass=0.0, material="robot", **_VISUAL)
+
+
 def add_flat_top_view(model: mujoco.MjSpec, view_half: float, camera_height: float) -> None:
     """Flat colours (no headlight, no shadows) and the orthographic ``top`` camera over
     ``[-view_half, view_half]^2``, at ``camera_height`` (above everything in the scene)."""
@@ -153,3 +195,26 @@ def build_spec(spec: TaskSpec, layout: dict[str, np.ndarray]) -> mujoco.MjSpec:
 def build_model(spec: TaskSpec, layout: dict[str, np.ndarray]) -> mujoco.MjModel:
     """The compiled model of one task (:func:`build_spec`)."""
     return build_spec(spec, layout).compile()
+
+
+def build_render_spec(spec: TaskSpec, layout: dict[str, np.ndarray]) -> mujoco.MjSpec:
+    """The model MuJoCo's renderer draws one task with: :func:`build_spec`'s, plus a limbed task's
+    limbs (the layout's ``robot_appearance``); the same model for every other task.
+
+    Examples:
+        >>> from upn_trl.envs.layouts import layout_arrays, sample_layouts
+        >>> from upn_trl.envs.tasks import get_task
+        >>> layout = layout_arrays(sample_layouts("point_fovg_limbs", "test", 1, seed=0), 0)
+        >>> model = build_render_spec(get_task("point_fovg_limbs"), layout).compile()
+        >>> int(model.geom("limb_0").contype[0]), float(model.body("robot").mass[0])
+        (0, 1.0)
+    """
+    model = build_spec(spec, layout)
+    if spec.limbs:
+        _add_limbs(model, int(layout_appearance(layout, spec.name)))
+    return model
+
+
+def build_render_model(spec: TaskSpec, layout: dict[str, np.ndarray]) -> mujoco.MjModel:
+    """The compiled :func:`build_render_spec`."""
+    return build_render_spec(spec, layout).compile()

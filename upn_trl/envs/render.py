@@ -17,6 +17,7 @@ from tensordict import TensorDict
 from upn_trl.envs import scene
 from upn_trl.envs.geometry import arm_joint_positions
 from upn_trl.envs.layouts import layout_arrays
+from upn_trl.envs.limbs import layout_appearance, limb_tips
 from upn_trl.envs.tasks import TaskSpec, get_task
 
 BACKENDS = ("opencv", "mujoco")
@@ -29,6 +30,11 @@ _ONE = 1 << SHIFT
 #: contour on the exact one); shapes are drawn that much smaller to match MuJoCo's rasterisation
 POLYGON_GROWTH_PX = 0.68
 DISC_GROWTH_PX = 0.3
+#: the same for a limbed robot's limbs (:mod:`upn_trl.envs.limbs`), 1.3 to 4.4 px in radius at 160 to
+#: 320 px: on shapes this thin the ramps of both sides overlap and OpenCV grows them more (measured
+#: against MuJoCo on the limb bank: the constants above drew the limbs' area 10-20% too large)
+LIMB_GROWTH_PX = 0.8
+LIMB_CAP_GROWTH_PX = 0.7
 
 
 def check_image_size(image_size: int) -> int:
@@ -123,6 +129,32 @@ def draw_arena(layouts: dict[str, np.ndarray], image_size: int) -> np.ndarray:
     return images
 
 
+def draw_limbs(images: np.ndarray, appearance: np.ndarray, center: np.ndarray, image_size: int) -> None:
+    """Paint limbed point robots' limbs (:mod:`upn_trl.envs.limbs`) into ``images`` in place, each
+    a capsule from the robot's centre (where its disc will cover it) to its tip.
+
+    Args:
+        images: uint8 ``[N, H, W, 3]``.
+        appearance: int ``[N]``, each robot's index into the limb bank.
+        center: ``[N, 2]``, the robots' centres (metres).
+        image_size: pixels per side.
+    """
+    scale = image_size / (2 * scene.VIEW_HALF)
+    px = functools.partial(world_to_pixel, image_size=image_size)
+    tips, present, radius = limb_tips(appearance, center)
+    # a limb thinner than OpenCV's anti-aliasing grows it is drawn at zero size, the thinnest line
+    # OpenCV draws (as the ant's legs are, :mod:`upn_trl.envs.ant_render`): below 84 px
+    half_width = np.maximum(radius * scale - LIMB_GROWTH_PX, 0.0) / scale
+    cap_r = to_fixed_point(np.maximum(radius * scale - LIMB_CAP_GROWTH_PX, 0.0)).tolist()
+    tip_xy = to_fixed_point(px(tips)).tolist()
+    aa, shift = cv2.LINE_AA, SHIFT
+    for b, image in enumerate(images):
+        for k in np.flatnonzero(present[b]):
+            polygon = capsule_polygons(np.stack([center[b], tips[b, k]]), half_width[b])[0]
+            cv2.fillConvexPoly(image, to_fixed_point(px(polygon)).astype(np.int32), scene.LIMB_COLOR, aa, shift)
+            cv2.circle(image, tip_xy[b][k], cap_r[b], scene.LIMB_COLOR, -1, aa, shift)
+
+
 def render_opencv(spec: TaskSpec, layouts: dict[str, np.ndarray], qpos: np.ndarray, image_size: int) -> np.ndarray:
     """Render a batch with OpenCV.
 
@@ -140,6 +172,8 @@ def render_opencv(spec: TaskSpec, layouts: dict[str, np.ndarray], qpos: np.ndarr
     shrink = POLYGON_GROWTH_PX / scale  # metres
     px = functools.partial(world_to_pixel, image_size=image_size)
     images = draw_arena(layouts, image_size)
+    if spec.limbs:  # under the disc
+        draw_limbs(images, layout_appearance(layouts, spec.name), qpos[:, :2], image_size)
     if spec.robot == "point":
         robot_xy = to_fixed_point(px(qpos[:, :2].astype(np.float64))).tolist()
         robot_r = int(to_fixed_point(np.float64(scene.POINT_RADIUS * scale - DISC_GROWTH_PX)))

@@ -6,7 +6,9 @@ and the MJCF builder (:mod:`upn_trl.envs.mjcf`) read these, so the two images ag
 The camera looks straight down (orthographic) at the square ``[-VIEW_HALF, VIEW_HALF]^2``;
 image row 0 is the top edge (``y = +VIEW_HALF``), column 0 the left edge (``x = -VIEW_HALF``).
 Draw order from bottom to top, which is also the height order in MuJoCo: floor, distractors,
-goal marker, walls and obstacles, robot (links, then the end-effector tip).
+goal marker, walls and obstacles, robot (links, then the end-effector tip; a limbed point robot's
+limbs, then its centre disc, :mod:`upn_trl.envs.limbs`). The limbs are visual only and may lie over
+a wall or an obstacle, so they are drawn above both, as the rest of the robot is.
 """
 from __future__ import annotations
 
@@ -27,6 +29,11 @@ OBSTACLE_HEIGHT = 0.1  #: walls and obstacle boxes span z in [0, OBSTACLE_HEIGHT
 DISTRACTOR_Z = 0.001
 GOAL_MARKER_Z = 0.003
 FLAT_HALF_HEIGHT = 0.001  #: distractors and the goal marker are flat discs
+#: a limbed point robot's limb axes (MuJoCo's rendering model only): above the obstacles' tops,
+#: where the camera sees a limb that lies over one; the limbs' capsules are <= 0.015 m thick in radius
+LIMB_Z = OBSTACLE_HEIGHT + 0.02
+#: a limbed point robot's centre: a flat disc above its limbs (its sphere lies below them)
+ROBOT_DISC_Z = LIMB_Z + 0.02
 
 # Colours, RGB uint8.
 BACKGROUND_COLOR = (240, 240, 240)
@@ -37,6 +44,9 @@ TIP_COLOR = (250, 120, 0)
 #: the ant's legs keep Gymnasium's ant colour (rgba 0.8 0.6 0.4); its torso is ``ROBOT_COLOR``, the
 #: point robot's, the one shape the point robot's encoder has learnt to follow
 ANT_LEG_COLOR = (204, 153, 102)
+#: a limbed point robot's limbs (:mod:`upn_trl.envs.limbs`) are the ant's legs' colour: what its
+#: encoder learns to look past is what it will see on the ant
+LIMB_COLOR = ANT_LEG_COLOR
 #: goal marker and distractor colours: each task draws its goal colour from here and its
 #: distractors from the rest
 PALETTE = (

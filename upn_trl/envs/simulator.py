@@ -5,7 +5,10 @@ A task's physics depends on its obstacles alone: the goal marker and the distrac
 with nothing and belong to the world body, so they add no mass either (:mod:`upn_trl.envs.mjcf`).
 Tasks whose obstacles are the same therefore share one compiled model, and the models of recent
 layouts are kept (:func:`physics_model`): on the fixed-obstacle tasks a reset compiles nothing
-after the first. Compiling was 1.3 ms a task, a third of a reacher reset.
+after the first. Compiling was 1.3 ms a task, a third of a reacher reset. A limbed task's limbs
+(:mod:`upn_trl.envs.limbs`) are not in these models at all, only in the one MuJoCo renders
+(:func:`~upn_trl.envs.mjcf.build_render_model`), so tasks of different appearances share a model
+without one's limbs showing in another's.
 """
 from __future__ import annotations
 

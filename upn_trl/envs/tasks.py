@@ -12,6 +12,12 @@ discs, the goal marker's colour). Task distributions (Srinivas et al. 2018, Sec.
   one fixed goal and varying starts (``_fg``). Four boxes close around the base leave narrow
   passages, so the privileged expert often runs out of its 100 steps or finds no collision-free
   path at its grid resolution: it is the task where RL on a latent-distance reward can beat it.
+* ``point_fovg_limbs`` / ``point_vovg_limbs``: ``point_fovg`` / ``point_vovg`` with the point robot
+  drawn in one of 40 limbed appearances (:mod:`upn_trl.envs.limbs`), one per task, recorded in its
+  layout: the paper's training data for the point robot UPN whose reward transfers to the ant
+  ("Point Robot to Ant Transfer"). The limbs are visual only (no collision, no mass): the tasks,
+  their layouts' starts, goals and obstacles (the same draws as the plain tasks' for the same
+  seed), physics and experts are the plain tasks'.
 """
 from __future__ import annotations
 
@@ -46,6 +52,8 @@ class TaskSpec:
         fixed_layout: key of the fixed obstacle layout (in ``_FIXED_OBSTACLES``) the FOVG-style
             tasks use; the robot's name unless a task has its own.
         fixed_goal: every task of every split has the same goal (only the start varies).
+        limbs: the point robot is drawn with a limbed appearance (:mod:`upn_trl.envs.limbs`), the
+            layout's ``robot_appearance``; visual only.
     """
 
     name: str
@@ -63,6 +71,11 @@ class TaskSpec:
     clearance: float
     fixed_layout: str = ""
     fixed_goal: bool = False
+    limbs: bool = False
+
+    def __post_init__(self):
+        if self.limbs and self.robot != "point":
+            raise ValueError(f"{self.name}: only the point robot has limbed appearances, not the {self.robot}")
 
     @property
     def action_dim(self) -> int:
@@ -112,11 +125,12 @@ _FIXED_OBSTACLES = {
 }
 
 
-def _point_spec(name: str, varying: bool) -> TaskSpec:
+def _point_spec(name: str, varying: bool, *, limbs: bool = False) -> TaskSpec:
+    # the limbs are visual only: the clearance stays the disc's
     return TaskSpec(
         name=name, robot="point", num_links=0, varying_obstacles=varying, max_episode_steps=50,
         num_obstacles=3, num_distractors=3, timestep=0.01, frame_skip=5, gear=4.0, damping=4.0,
-        planner_cells=100, clearance=scene.POINT_RADIUS + 0.02,
+        planner_cells=100, clearance=scene.POINT_RADIUS + 0.02, limbs=limbs,
     )
 
 
@@ -140,6 +154,8 @@ for _fixed_goal, _suffix in ((False, "vg"), (True, "fg")):
     _REGISTRY[f"reacher3_hard_{_suffix}"] = _reacher_spec(
         f"reacher3_hard_{_suffix}", 3, False, fixed_layout="reacher_hard", fixed_goal=_fixed_goal)
 _REGISTRY["reacher3_free"] = _reacher_spec("reacher3_free", 3, False, fixed_layout="free")
+for _varying, _suffix in ((False, "fovg"), (True, "vovg")):
+    _REGISTRY[f"point_{_suffix}_limbs"] = _point_spec(f"point_{_suffix}_limbs", _varying, limbs=True)
 
 #: every registered task name
 TASK_NAMES = tuple(_REGISTRY)
