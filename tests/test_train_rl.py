@@ -12,6 +12,7 @@ from hydra.errors import HydraException
 
 sys.path.insert(0, str(Path(__file__).parent / "reliability"))
 from rl_support import TINY_RL, compose_rl  # noqa: E402
+from upn_trl.envs.ant_tasks import ARENA_SCALE  # noqa: E402
 from upn_trl.builders import build_planner  # noqa: E402
 from upn_trl.checkpoint import save_checkpoint  # noqa: E402
 from upn_trl.config_checks import ConfigError, validate_train_rl_config  # noqa: E402
@@ -41,6 +42,11 @@ def test_ant_configs_compose_with_the_papers_discount_and_horizon(name):
     assert (cfg.ppo.frames_per_batch, cfg.ppo.lr) == ((4096, 5e-5) if name.endswith("_paper") else (8000, 3e-4))
     latent = compose_rl("reward=upn_point", config_name=name)
     assert latent.reward.transform.form == "sigma2.5" and "sigma" not in latent.reward.transform
+    assert latent.reward.transform.checkpoint == "outputs/upn_point_limbs-s0/checkpoints/best"
+    pose = compose_rl("reward=upn_point_pose", config_name=name)
+    validate_train_rl_config(pose)
+    # the read-out is in point metres: spatial_ant's 0.5 per ant metre times the arena's scale
+    assert pose.reward.transform.readout == "pose" and list(pose.reward.transform.sigmas) == [0.5 * ARENA_SCALE]
 
 
 def _scalars(run: Path, name: str) -> list[tuple[int, float]]:
