@@ -19,10 +19,13 @@ import mujoco
 import numpy as np
 
 from upn_trl.envs import scene
-from upn_trl.envs.ant_tasks import ARENA_SCALE
+from upn_trl.envs.ant_tasks import ARENA_SCALE, TORSO_MARKER_RADIUS
 from upn_trl.envs.mjcf import add_arena, add_flat_material, add_flat_top_view
 
 TORSO_GEOM = "torso_geom"
+TORSO_MARKER_BODY = "torso_marker"
+#: the marker's height: above the obstacles' tops (1.5 m) and the highest healthy torso (1.25 m)
+TORSO_MARKER_Z = 2.0
 #: MuJoCo's default geom colour: a geom whose rgba differs from it shows its rgba, not its material's
 _MUJOCO_DEFAULT_RGBA = [0.5, 0.5, 0.5, 1.0]
 
@@ -43,13 +46,16 @@ def _scale_world_geoms(model: mujoco.MjSpec, factor: float) -> None:
         geom.size = np.asarray(geom.size) * factor
 
 
-def build_ant_spec(layout: dict[str, np.ndarray], name: str = "ant") -> mujoco.MjSpec:
+def build_ant_spec(layout: dict[str, np.ndarray], name: str = "ant", *, torso_marker: bool = False) -> mujoco.MjSpec:
     """The (uncompiled) model of one ant task.
 
     Args:
         layout: one task's layout as numpy arrays, in the point robot's units (a row of
             :func:`~upn_trl.envs.layouts.layout_arrays` of ant layouts).
         name: the model's name.
+        torso_marker: add the torso marker (``AntTaskSpec.torso_marker``) for rendering: a
+            visual-only flat disc on a mocap body (:data:`TORSO_MARKER_BODY`), which collides with
+            nothing and weighs nothing; the renderer moves it over the torso before each frame.
 
     Returns:
         the ``mujoco.MjSpec``; ``.compile()`` gives the ``MjModel`` (``nq`` 15, ``nu`` 8).
@@ -79,9 +85,14 @@ def build_ant_spec(layout: dict[str, np.ndarray], name: str = "ant") -> mujoco.M
         if geom.name not in arena:  # the ant's: its torso sphere and twelve leg capsules
             geom.material = "robot" if geom.name == TORSO_GEOM else "ant_leg"
             geom.rgba = _MUJOCO_DEFAULT_RGBA
+    if torso_marker:
+        marker = model.worldbody.add_body(name=TORSO_MARKER_BODY, mocap=True, pos=[0.0, 0.0, TORSO_MARKER_Z])
+        marker.add_geom(name="torso_marker", type=mujoco.mjtGeom.mjGEOM_CYLINDER, material="robot",
+                        size=[TORSO_MARKER_RADIUS, 0.01, 0.0], contype=0, conaffinity=0, mass=0.0,
+                        rgba=_MUJOCO_DEFAULT_RGBA)
     return model
 
 
-def build_ant_model(layout: dict[str, np.ndarray], name: str = "ant") -> mujoco.MjModel:
+def build_ant_model(layout: dict[str, np.ndarray], name: str = "ant", *, torso_marker: bool = False) -> mujoco.MjModel:
     """The compiled model of one ant task (:func:`build_ant_spec`)."""
-    return build_ant_spec(layout, name).compile()
+    return build_ant_spec(layout, name, torso_marker=torso_marker).compile()

@@ -27,7 +27,7 @@ from tensordict import TensorDict
 
 from upn_trl.envs import scene
 from upn_trl.envs.ant_mjcf import ant_xml, build_ant_model
-from upn_trl.envs.ant_tasks import ARENA_SCALE, ANT_NQ, AntTaskSpec, get_ant_task
+from upn_trl.envs.ant_tasks import ARENA_SCALE, ANT_NQ, TORSO_MARKER_RADIUS, AntTaskSpec, get_ant_task
 from upn_trl.envs.layouts import layout_arrays
 from upn_trl.envs.mjcf import CAMERA_NAME
 from upn_trl.envs.render import (
@@ -70,7 +70,8 @@ def ant_geoms(model: mujoco.MjModel, qpos: np.ndarray) -> dict[str, np.ndarray]:
             "capsule_ends": ends, "capsule_radius": model.geom_size[capsules, 0].copy()}
 
 
-def render_ant_opencv(layouts: dict[str, np.ndarray], geoms: dict[str, np.ndarray], image_size: int) -> np.ndarray:
+def render_ant_opencv(layouts: dict[str, np.ndarray], geoms: dict[str, np.ndarray], image_size: int,
+                      torso_xy: np.ndarray | None = None) -> np.ndarray:
     """Render a batch with OpenCV.
 
     Args:
@@ -78,6 +79,8 @@ def render_ant_opencv(layouts: dict[str, np.ndarray], geoms: dict[str, np.ndarra
         geoms: :func:`ant_geoms` of the ``N`` configurations. A configuration that is not finite
             (a blown-up simulation) draws the arena alone.
         image_size: pixels per side.
+        torso_xy: ``[N, 2]`` torso positions (the ant's metres) to draw the torso marker at, above
+            everything, as the point robot's disc is drawn; ``None``: no marker.
 
     Returns:
         uint8 ``[N, H, W, 3]`` (RGB).
@@ -110,6 +113,10 @@ def render_ant_opencv(layouts: dict[str, np.ndarray], geoms: dict[str, np.ndarra
             cv2.fillConvexPoly(image, to_fixed_point(px(polygon)).astype(np.int32), scene.ANT_LEG_COLOR, aa, shift)
             for end in ends_px[k]:
                 cv2.circle(image, end, capsule_r[k], scene.ANT_LEG_COLOR, -1, aa, shift)
+        if torso_xy is not None:
+            marker_r = to_fixed_point(np.float64(TORSO_MARKER_RADIUS * scale - DISC_GROWTH_PX))
+            marker_xy = to_fixed_point(px(torso_xy[n] / ARENA_SCALE)).tolist()
+            cv2.circle(image, marker_xy, int(marker_r), scene.ROBOT_COLOR, -1, aa, shift)
     return images
 
 
@@ -118,10 +125,10 @@ _RENDERERS: OrderedDict[tuple, tuple] = OrderedDict()
 _RENDERER_CACHE_SIZE = 8
 
 
-def _renderer(layout: dict[str, np.ndarray], image_size: int):
-    key = (image_size, *(np.ascontiguousarray(value).tobytes() for _, value in sorted(layout.items())))
+def _renderer(layout: dict[str, np.ndarray], image_size: int, torso_marker: bool):
+    key = (image_size, torso_marker, *(np.ascontiguousarray(value).tobytes() for _, value in sorted(layout.items())))
     if key not in _RENDERERS:
-        model = build_ant_model(layout)
+        model = build_ant_model(layout, torso_marker=torso_marker)
         _RENDERERS[key] = (model, mujoco.MjData(model), mujoco.Renderer(model, image_size, image_size))
         if len(_RENDERERS) > _RENDERER_CACHE_SIZE:
             _RENDERERS.popitem(last=False)[1][2].close()
@@ -129,13 +136,17 @@ def _renderer(layout: dict[str, np.ndarray], image_size: int):
     return _RENDERERS[key]
 
 
-def render_ant_mujoco(layouts: dict[str, np.ndarray], qpos: np.ndarray, image_size: int) -> np.ndarray:
+def render_ant_mujoco(layouts: dict[str, np.ndarray], qpos: np.ndarray, image_size: int,
+                      torso_marker: bool = False) -> np.ndarray:
     """Render a batch with MuJoCo, each scene on a model of its own layout; same arguments and output
-    as :func:`render_ant_opencv`, with ``qpos [N, 15]`` instead of the geoms."""
+    as :func:`render_ant_opencv`, with ``qpos [N, 15]`` instead of the geoms, and ``torso_marker``
+    (the marker drawn over the torso's ``qpos[:2]``) instead of ``torso_xy``."""
     images = np.empty((qpos.shape[0], image_size, image_size, 3), dtype=np.uint8)
     for n in range(qpos.shape[0]):
-        model, data, renderer = _renderer({k: v[n] for k, v in layouts.items()}, image_size)
+        model, data, renderer = _renderer({k: v[n] for k, v in layouts.items()}, image_size, torso_marker)
         data.qpos[:] = qpos[n]
+        if torso_marker:
+            data.mocap_pos[0, :2] = qpos[n, :2]
         mujoco.mj_forward(model, data)
         renderer.update_scene(data, camera=CAMERA_NAME)
         images[n] = renderer.render()
@@ -164,7 +175,7 @@ def render_ant_scenes(task: str | AntTaskSpec, layouts: TensorDict, qpos, image_
         >>> render_ant_scenes(spec, layouts, qpos, image_size=64).shape
         torch.Size([2, 3, 64, 64])
     """
-    get_ant_task(task)  # an unknown name fails here
+    spec = get_ant_task(task)  # an unknown name fails here
     image_size = check_image_size(image_size)
     check_backend(backend)
     qpos = qpos.detach().cpu().numpy().astype(np.float64) if torch.is_tensor(qpos) else np.asarray(qpos, np.float64)
@@ -173,9 +184,10 @@ def render_ant_scenes(task: str | AntTaskSpec, layouts: TensorDict, qpos, image_
     arrays = layout_arrays(layouts)
     if backend == "opencv":
         model = _geometry_model()
-        images = render_ant_opencv(arrays, ant_geoms(model, qpos), image_size)
+        images = render_ant_opencv(arrays, ant_geoms(model, qpos), image_size,
+                                   qpos[:, :2] if spec.torso_marker else None)
     else:
-        images = render_ant_mujoco(arrays, qpos, image_size)
+        images = render_ant_mujoco(arrays, qpos, image_size, spec.torso_marker)
     return torch.from_numpy(images).permute(0, 3, 1, 2).contiguous()
 
 

@@ -20,6 +20,14 @@ with its legs is about twice the point robot; the paper randomised the point rob
 with limbs for this. Heights scale too: obstacles are 1.5 m tall, above the highest healthy
 torso (1.0 m + its 0.25 m radius), so nothing the ant does is seen on top of one.
 
+That torso is too small for a point robot's encoder to find: measured on the limbed point UPN
+(``upn_trl.train --config-name upn_point_limbs``), its centre read-out misses a true-size ant by
+4.6 m (median over 64 tasks) and its latent distance to the goal hardly falls as the ant nears it.
+So the images draw the torso as the point robot's disc (:data:`TORSO_MARKER_RADIUS`, visual only,
+above the legs, in both renderers): the legs stay the ant's, and are what the limbed appearances
+taught the encoder to look past. ``ant_fovg_true_size`` / ``ant_vovg_true_size`` draw the torso at
+its own size.
+
 Starts and goals are the point sampler's (:func:`~upn_trl.envs.layouts.sample_layouts`) with the
 ant's footprint as the robot's clearance (:meth:`AntTaskSpec.layout_spec`): the ant starts with
 its legs clear of every box and wall, and its goal lies in the same free region.
@@ -46,6 +54,9 @@ HEALTHY_Z_RANGE = (0.2, 1.0)  #: Gymnasium Ant-v5's: the torso's height outside 
 FRAME_SKIP = 5  #: Gymnasium Ant-v5's physics steps per control step
 RESET_NOISE_SCALE = 0.1  #: Gymnasium Ant-v5's start-state noise
 MAX_EPISODE_STEPS = 1500  #: the paper's horizon for the ant (its PPO table, "Ant (simple)")
+#: metres of the ant's arena: the disc drawn over the torso (``AntTaskSpec.torso_marker``) is the point
+#: robot's (0.04 point-metres), the shape a point robot's encoder has learnt to follow
+TORSO_MARKER_RADIUS = 0.04 * ARENA_SCALE
 
 ANT_NQ = 15  #: free joint (x, y, z, quaternion w, x, y, z) and 8 hinges
 ANT_NV = 14  #: free joint (linear, angular velocity) and 8 hinges
@@ -60,6 +71,8 @@ class AntTaskSpec:
         name: registry name, e.g. ``"ant_fovg"``.
         point_task: the point task whose arena and obstacle layouts (fixed or varying) it uses.
         max_episode_steps: the paper's horizon, 1500 control steps.
+        torso_marker: draw the torso as the point robot's disc (:data:`TORSO_MARKER_RADIUS`), not at
+            its own 0.25 m (see the module docstring); images only, the physics is the same.
 
     Examples:
         >>> spec = get_ant_task("ant_fovg")
@@ -70,6 +83,7 @@ class AntTaskSpec:
     name: str
     point_task: str
     max_episode_steps: int = MAX_EPISODE_STEPS
+    torso_marker: bool = True
 
     action_dim = ANT_ACTION_DIM
     nq = ANT_NQ
@@ -93,7 +107,11 @@ class AntTaskSpec:
         return dataclasses.replace(self.point_spec, name=self.name, clearance=ANT_REACH / ARENA_SCALE)
 
 
-_REGISTRY = {name: AntTaskSpec(name, point) for name, point in (("ant_fovg", "point_fovg"), ("ant_vovg", "point_vovg"))}
+_REGISTRY = {}
+for _point in ("point_fovg", "point_vovg"):
+    _name = _point.replace("point", "ant")
+    _REGISTRY[_name] = AntTaskSpec(_name, _point)
+    _REGISTRY[f"{_name}_true_size"] = AntTaskSpec(f"{_name}_true_size", _point, torso_marker=False)
 
 #: every registered ant task name
 ANT_TASK_NAMES = tuple(_REGISTRY)
