@@ -171,12 +171,13 @@ def test_goal_image_is_the_point_robot_at_the_goal():
         assert np.abs(_centroid(td["pixels"][b], layout) - torso).max() <= 0.5
 
 
-def test_opencv_matches_mujoco():
+@pytest.mark.parametrize("task", ["ant_fovg", "ant_fovg_true_size"])  # torso marker / the torso itself
+def test_opencv_matches_mujoco(task):
     """The planar renderers' measure (tests/envs/test_render.py): per object colour, IoU of the
     pixels at least half covered and the shift of their centroids. The arena is checked at that
     test's 160 px; the ant at 480 px, since at 84 px its legs are under a pixel wide (at 480 px the
     torso is 7 px and a leg 2.3 px in radius; the planar obstacles themselves are 0.95 px apart there)."""
-    spec = get_ant_task("ant_fovg")
+    spec = get_ant_task(task)
     env = make_env(spec.name, seed=2, image_size=SIZE, batch_size=(4,), pixels=False)
     td = env.reset()
     rng = np.random.default_rng(0)
@@ -211,6 +212,24 @@ def test_opencv_matches_mujoco():
     print(results)
     for b, name, iou, shift in results:
         assert iou >= 0.8 and shift <= 1.0, (b, name, iou, shift)
+
+
+def test_torso_marker_is_the_point_robots_disc_and_only_an_image():
+    """ant_fovg draws the torso as the point robot's disc over the legs; ant_fovg_true_size at its own
+    0.25 m. Same tasks, same physics: the images differ only around the torso."""
+    marked, true_size = (make_env(task, seed=3, image_size=84, batch_size=(3,)) for task in ("ant_fovg", "ant_fovg_true_size"))
+    a, b = marked.reset(), true_size.reset()
+    assert np.array_equal(marked.sim.qpos, true_size.sim.qpos)
+    torch.testing.assert_close(a["goal_pixels"], b["goal_pixels"])
+    point_disc = np.pi * (scene.POINT_RADIUS * 84 / (2 * scene.VIEW_HALF)) ** 2  # pixels
+    for n in range(3):
+        layout = marked.layouts[n]
+        torso = _torso_pixel(marked.sim.qpos[n, :2], 84)
+        assert abs(_mask(a["pixels"][n], layout, "robot").sum() - point_disc) <= 0.35 * point_disc
+        assert _mask(b["pixels"][n], layout, "robot").sum() < 0.3 * point_disc
+        assert np.abs(_centroid(a["pixels"][n], layout) - torso).max() <= 0.5
+        rows, cols = np.nonzero((a["pixels"][n] != b["pixels"][n]).any(0).numpy())
+        assert len(rows) and np.hypot(cols + 0.5 - torso[0], rows + 0.5 - torso[1]).max() <= 5.0
 
 
 def test_physics_is_gymnasiums_ant():
