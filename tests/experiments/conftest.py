@@ -10,9 +10,10 @@ from experiment_support import tiny_experiment, tiny_rl_table
 @pytest.fixture(scope="session")
 def experiment_runs(tmp_path_factory):
     """Runs the tiny experiments once: data efficiency (UPN and RIL, 16 demos, 2 test tasks),
-    planning steps (point robot, 1 and 3 steps), the latent map of the planning-steps UPN and the RL
+    planning steps (point robot, 1 and 3 steps), the latent map and the ant transfer probe of the
+    planning-steps UPN and the RL
     table's RIL and UPN rows (both on that UPN's encoder: the plumbing, not the result)."""
-    from upn_trl.experiments import data_efficiency, latent_map, planning_steps, rl_table
+    from upn_trl.experiments import data_efficiency, latent_map, planning_steps, rl_table, transfer_probe
 
     root = tmp_path_factory.mktemp("experiments")
     runs = {}
@@ -25,6 +26,9 @@ def experiment_runs(tmp_path_factory):
     checkpoint = root / "planning_steps" / "runs" / "point_fovg" / "n16-s0" / "checkpoints" / "best"
     cfg = tiny_experiment("latent_map", root / "latent_map", f"checkpoints=[{checkpoint}]", "num_poses=8")
     runs["latent_map"] = (cfg, latent_map.run(cfg))
+    cfg = tiny_experiment("transfer_probe", root / "transfer_probe", f"checkpoints=[{checkpoint}]", "num_tasks=4",
+                          "fractions=[0.0,0.5,1.0]")
+    runs["transfer_probe"] = (cfg, transfer_probe.run(cfg))
     cfg = tiny_rl_table(root / "rl_table", checkpoint)
     runs["rl_table"] = (cfg, rl_table.run_table(cfg))
     return runs

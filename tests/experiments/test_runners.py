@@ -4,6 +4,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from upn_trl.config_checks import ConfigError
@@ -69,6 +70,31 @@ def test_latent_map_writes_distances_correlations_and_a_png(experiment_runs):
     assert all(p >= e - 0.02 for p, e in zip(result["path_length"], result["euclidean_distance"]))
     assert -1 <= result["spearman_latent_vs_path"] <= 1
     assert Path(results["plots"]["point_fovg"]).stat().st_size > 1000
+
+
+def test_transfer_probe_reads_each_robot_along_its_way_to_the_goal(experiment_runs):
+    cfg, results = experiment_runs["transfer_probe"]
+    robots = {record["result"]["robot"]: record["result"] for record in results["cells"]}
+    assert list(robots) == ["point_fovg", "ant_fovg", "ant_fovg_true_size"]
+    for robot, result in robots.items():
+        distance = np.asarray(result["goal_distance"])
+        assert distance.shape == (4, 3) and np.allclose(distance[:, -1], 0.0)  # the last stop is the goal
+        # the point robot at its goal is the goal image: latent distance 0 there, and nowhere below 0
+        assert np.asarray(result["latent_distance"]).min() >= 0
+        assert -1 <= result["spearman_latent_vs_distance"] <= 1
+    assert robots["point_fovg"]["latent_mean"][-1] == pytest.approx(0.0, abs=1e-6)
+    assert robots["ant_fovg"]["metres_per_point_metre"] == 15.0
+    assert Path(results["plots"]["transfer_probe"]).stat().st_size > 1000
+
+
+def test_transfer_probe_refuses_what_it_cannot_probe(experiment_runs, tmp_path):
+    from upn_trl.experiments import transfer_probe
+
+    checkpoint = experiment_runs["transfer_probe"][0].checkpoints[0]
+    with pytest.raises(ConfigError, match="^ant_tasks: unknown ant task 'ant_moon'"):
+        transfer_probe.run(tiny_experiment("transfer_probe", tmp_path, f"checkpoints=[{checkpoint}]", "ant_tasks=[ant_moon]"))
+    with pytest.raises(ConfigError, match=r"^fractions=\[1.0, 0.5\]: expected at least two increasing"):
+        transfer_probe.run(tiny_experiment("transfer_probe", tmp_path, f"checkpoints=[{checkpoint}]", "fractions=[1.0,0.5]"))
 
 
 def test_runner_values_are_refused_in_train(tmp_path):

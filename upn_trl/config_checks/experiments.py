@@ -4,7 +4,7 @@ from __future__ import annotations
 from omegaconf import DictConfig, OmegaConf
 
 from upn_trl.config_checks.fields import check_schema
-from upn_trl.config_checks.schemas import DataEfficiencyConfig, LatentMapConfig, PlanningStepsConfig, ReportConfig
+from upn_trl.config_checks.schemas import DataEfficiencyConfig, LatentMapConfig, PlanningStepsConfig, ReportConfig, TransferProbeConfig
 from upn_trl.config_checks.values import ConfigError, _ABSENT, _get, _int_list, _mapping, _per_task, _string, _string_list, _target, _tasks
 
 
@@ -110,6 +110,27 @@ def validate_latent_map_config(cfg: DictConfig) -> None:
     check_schema(cfg, LatentMapConfig)
     _shard(cfg)
     _string_list(cfg, "checkpoints", empty=False)
+
+
+def validate_transfer_probe_config(cfg: DictConfig) -> None:
+    """Checks the composed ``upn_trl.experiments.transfer_probe`` config
+    (``configs/experiments/transfer_probe.yaml``); the checkpoints are checked when they are read.
+
+    Raises:
+        ConfigError: naming the first unknown key, missing key, wrong type or impossible value.
+    """
+    from upn_trl.envs.ant_tasks import ANT_TASK_NAMES
+
+    check_schema(cfg, TransferProbeConfig)
+    _shard(cfg)
+    _string_list(cfg, "checkpoints", empty=False)
+    for task in _string_list(cfg, "ant_tasks"):
+        if task not in ANT_TASK_NAMES:
+            raise ConfigError(f"ant_tasks: unknown ant task {task!r}; known ant tasks: {', '.join(ANT_TASK_NAMES)}")
+    fractions = _get(cfg, "fractions")
+    if (not isinstance(fractions, list) or len(fractions) < 2 or fractions != sorted(set(fractions))
+            or not all(isinstance(f, (int, float)) and 0 <= f <= 1 for f in fractions)):
+        raise ConfigError(f"fractions={fractions!r}: expected at least two increasing numbers in [0, 1]")
 
 
 def validate_report_config(cfg: DictConfig) -> None:

@@ -305,6 +305,22 @@ class LatentMapConfig:
 
 
 @dataclass
+class TransferProbeConfig:
+    """``python -m upn_trl.experiments.transfer_probe`` (``configs/experiments/transfer_probe.yaml``)."""
+
+    name: str = text()
+    out_dir: str = text()
+    checkpoints: list[str] = section_list()
+    ant_tasks: list[str] = section_list()
+    num_tasks: int = integer(min=2)
+    seed: int = integer(min=0)
+    fractions: list[float] = section_list()
+    huber_delta: float = number(gt=0)
+    num_threads: int = integer(min=1)
+    shard: ShardConfig = field(default_factory=ShardConfig)
+
+
+@dataclass
 class ReportConfig:
     """``python -m upn_trl.report`` (``configs/report.yaml``)."""
 
@@ -324,6 +340,7 @@ SCHEMAS: dict[str, type] = {
     "data_efficiency_schema": DataEfficiencyConfig,
     "planning_steps_schema": PlanningStepsConfig,
     "latent_map_schema": LatentMapConfig,
+    "transfer_probe_schema": TransferProbeConfig,
     "report_schema": ReportConfig,
 }
 

@@ -26,6 +26,9 @@ sections:
   latent_map:
     _target_: upn_trl.experiments.latent_map.report_section
     results: outputs/experiments/latent_map/results.json
+  transfer_probe:
+    _target_: upn_trl.experiments.transfer_probe.report_section
+    results: outputs/experiments/transfer_probe/results.json
   rl_table:
     _target_: upn_trl.experiments.rl_table.report_section
     results: outputs/rl_table-s0/results.json      # python -m upn_trl.experiments.rl_table (seed 0)
