@@ -49,6 +49,19 @@ def test_ant_configs_compose_with_the_papers_discount_and_horizon(name):
     assert pose.reward.transform.readout == "pose" and list(pose.reward.transform.sigmas) == [0.5 * ARENA_SCALE]
 
 
+@pytest.mark.parametrize("name", ["ppo_ant_long", "ppo_ant_long_paper"])
+def test_long_horizon_ant_configs_take_the_papers_second_table(name):
+    cfg = compose_rl(config_name=name)
+    validate_train_rl_config(cfg)
+    assert cfg.env.task == "ant_long" and cfg.ppo.gamma == 0.999875 and cfg.reward.transform.form == "mixture"
+    assert cfg.env.max_episode_steps == (8000 if name.endswith("_paper") else 2000)
+    if name.endswith("_paper"):  # supplementary, "PPO hyperparameters used for long-horizon ant RL experiment"
+        assert (cfg.ppo.frames_per_batch, cfg.ppo.lr, cfg.ppo.total_frames, cfg.ppo.epochs, cfg.ppo.gae_lambda,
+                cfg.ppo.minibatch_size) == (65536, 5e-5, 10_000_000_000, 3, 0.95, 1024)
+    else:
+        assert cfg.ppo.frames_per_batch == 32000 and cfg.ppo.frames_per_batch % cfg.ppo.num_envs == 0
+
+
 def _scalars(run: Path, name: str) -> list[tuple[int, float]]:
     (path,) = (run / "logs").rglob(f"train/{name}.csv")
     return [(int(s), float(v)) for s, v in (line.split(",") for line in path.read_text().splitlines() if line)]

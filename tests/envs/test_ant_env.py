@@ -232,6 +232,24 @@ def test_torso_marker_is_the_point_robots_disc_and_only_an_image():
         assert len(rows) and np.hypot(cols + 0.5 - torso[0], rows + 0.5 - torso[1]).max() <= 5.0
 
 
+def test_long_horizon_ant_has_far_goals_behind_obstacles():
+    from upn_trl.envs.geometry import segments_hit_boxes
+
+    env = make_env("ant_long", seed=1, image_size=SIZE, batch_size=(8,), pixels=False)
+    env.reset()
+    assert env.max_episode_steps == 8000
+    layouts = env.layouts
+    start, goal = layouts["init_qpos"].numpy(), layouts["goal_qpos"].numpy()
+    distance = np.linalg.norm(goal - start, axis=-1) * ARENA_SCALE
+    assert (distance > 10.5).all() and (distance < 18.0).all()
+    assert layouts["blocked"].all()
+    assert segments_hit_boxes(start, goal, layouts["obstacle_center"][0].numpy(),
+                              layouts["obstacle_half_size"][0].numpy(), 0.0).any(-1).all()
+    # the plain ant's tasks from the same stream are nearer
+    plain = sample_layouts(get_ant_task("ant_fovg").layout_spec, "test", 8, seed=1)
+    assert np.median(np.linalg.norm((plain["goal_qpos"] - plain["init_qpos"]).numpy(), axis=-1)) * ARENA_SCALE < 10.5
+
+
 def test_physics_is_gymnasiums_ant():
     """Away from the walls, the ant in the arena moves as Gymnasium's ant.xml alone does."""
     spec = get_ant_task("ant_fovg")

@@ -54,6 +54,7 @@ HEALTHY_Z_RANGE = (0.2, 1.0)  #: Gymnasium Ant-v5's: the torso's height outside 
 FRAME_SKIP = 5  #: Gymnasium Ant-v5's physics steps per control step
 RESET_NOISE_SCALE = 0.1  #: Gymnasium Ant-v5's start-state noise
 MAX_EPISODE_STEPS = 1500  #: the paper's horizon for the ant (its PPO table, "Ant (simple)")
+LONG_HORIZON_STEPS = 8000  #: the paper's horizon for the long-horizon ant ("Ant (hard)")
 #: metres of the ant's arena: the disc drawn over the torso (``AntTaskSpec.torso_marker``) is the point
 #: robot's (0.04 point-metres), the shape a point robot's encoder has learnt to follow
 TORSO_MARKER_RADIUS = 0.04 * ARENA_SCALE
@@ -73,6 +74,9 @@ class AntTaskSpec:
         max_episode_steps: the paper's horizon, 1500 control steps.
         torso_marker: draw the torso as the point robot's disc (:data:`TORSO_MARKER_RADIUS`), not at
             its own 0.25 m (see the module docstring); images only, the physics is the same.
+        goal_distance_range, blocked_fraction: the point task's start-goal distances (point metres)
+            and share of blocked straight paths, where this task draws its own (the long-horizon ant's
+            far goals around the obstacles); ``None``: the point task's.
 
     Examples:
         >>> spec = get_ant_task("ant_fovg")
@@ -84,6 +88,8 @@ class AntTaskSpec:
     point_task: str
     max_episode_steps: int = MAX_EPISODE_STEPS
     torso_marker: bool = True
+    goal_distance_range: tuple[float, float] | None = None
+    blocked_fraction: float | None = None
 
     action_dim = ANT_ACTION_DIM
     nq = ANT_NQ
@@ -104,7 +110,9 @@ class AntTaskSpec:
     def layout_spec(self) -> TaskSpec:
         """The point task's spec with the ant's footprint as the robot's clearance (point metres):
         the task distribution :func:`~upn_trl.envs.layouts.sample_layouts` draws ant tasks from."""
-        return dataclasses.replace(self.point_spec, name=self.name, clearance=ANT_REACH / ARENA_SCALE)
+        own = {key: value for key in ("goal_distance_range", "blocked_fraction")
+               if (value := getattr(self, key)) is not None}
+        return dataclasses.replace(self.point_spec, name=self.name, clearance=ANT_REACH / ARENA_SCALE, **own)
 
 
 _REGISTRY = {}
@@ -112,6 +120,10 @@ for _point in ("point_fovg", "point_vovg"):
     _name = _point.replace("point", "ant")
     _REGISTRY[_name] = AntTaskSpec(_name, _point)
     _REGISTRY[f"{_name}_true_size"] = AntTaskSpec(f"{_name}_true_size", _point, torso_marker=False)
+#: the long-horizon ant (the paper's "Ant (hard)", Sec. 5.3 "Using UPN rewards for long horizon tasks"): a
+#: far goal, 10.5 to 15.5 m away (the point robot's 0.7 to 1.2), always behind an obstacle, 8000 steps
+_REGISTRY["ant_long"] = AntTaskSpec("ant_long", "point_fovg", max_episode_steps=LONG_HORIZON_STEPS,
+                                    goal_distance_range=(0.7, 1.2), blocked_fraction=1.0)
 
 #: every registered ant task name
 ANT_TASK_NAMES = tuple(_REGISTRY)

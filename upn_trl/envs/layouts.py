@@ -3,7 +3,7 @@
 
 Train / val / test tasks come from independent seed streams (``numpy.random.SeedSequence`` with
 the split in the spawn key), so they are disjoint and fixed by the seed; task ``i`` of a split
-does not depend on how many tasks are drawn. About ``BLOCKED_FRACTION`` of the tasks are sampled
+does not depend on how many tasks are drawn. About ``TaskSpec.blocked_fraction`` of the tasks are sampled
 so that the straight line from start to goal runs into an obstacle, which is what makes a greedy
 controller fail and planning necessary.
 
@@ -27,8 +27,6 @@ from upn_trl.envs.cspace import (
 from upn_trl.envs.geometry import arm_end_effector, point_box_distance, segments_hit_boxes
 from upn_trl.envs.limbs import NUM_APPEARANCES
 from upn_trl.envs.tasks import SPLITS, TaskSpec, fixed_obstacles, get_task
-
-BLOCKED_FRACTION = 0.8
 
 
 def _random_obstacles(spec: TaskSpec, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
@@ -119,7 +117,8 @@ def _draw_point(spec, space, rng, num_candidates, goal_qpos=None):
 def _pick_point(spec, points, same, centers, halves, want_blocked):
     start, goal = points[0], points[1]
     dist = np.linalg.norm(goal - start, axis=-1)
-    ok = same & (dist > 0.35) & (dist < 0.95)
+    low, high = spec.goal_distance_range
+    ok = same & (dist > low) & (dist < high)
     i = _first_wanted(start, goal, ok, centers, halves, want_blocked, 0.0, scene.POINT_RADIUS + 0.01)
     return None if i is None else (start[i], goal[i], start[i], goal[i])
 
@@ -172,7 +171,7 @@ def _fixed_goal_qpos(spec: TaskSpec) -> np.ndarray | None:
 def _sample_task(spec: TaskSpec, rng: np.random.Generator) -> dict:
     """One task from its own random stream."""
     # drawn even where no obstacle can block the way, so that every task stream reads the same draws
-    want_blocked = bool(rng.random() < BLOCKED_FRACTION) and spec.num_obstacles > 0
+    want_blocked = bool(rng.random() < spec.blocked_fraction) and spec.num_obstacles > 0
     draw, pick = _PAIRS[spec.robot]
     fixed_goal = _fixed_goal_qpos(spec)
     for _ in range(100):

@@ -33,6 +33,10 @@ SUCCESS_DISTANCE = 0.05  #: metres, the paper's success threshold (Appendix, "No
 _REACHER_LINKS = (3, 4, 5)
 
 
+#: share of the tasks sampled with the straight start-goal path blocked by an obstacle (the rest clear of all)
+BLOCKED_FRACTION = 0.8
+
+
 @dataclasses.dataclass(frozen=True)
 class TaskSpec:
     """Static description of a task distribution.
@@ -54,6 +58,9 @@ class TaskSpec:
         fixed_goal: every task of every split has the same goal (only the start varies).
         limbs: the point robot is drawn with a limbed appearance (:mod:`upn_trl.envs.limbs`), the
             layout's ``robot_appearance``; visual only.
+        goal_distance_range: the point robot's start-goal distances the sampler accepts (metres,
+            open interval; the reacher's are its own, in :mod:`upn_trl.envs.layouts`).
+        blocked_fraction: share of tasks drawn with the straight start-goal path blocked.
     """
 
     name: str
@@ -72,6 +79,8 @@ class TaskSpec:
     fixed_layout: str = ""
     fixed_goal: bool = False
     limbs: bool = False
+    goal_distance_range: tuple[float, float] = (0.35, 0.95)
+    blocked_fraction: float = BLOCKED_FRACTION
 
     def __post_init__(self):
         if self.limbs and self.robot != "point":
