@@ -7,8 +7,11 @@ Two backends, as for the planar tasks (:mod:`upn_trl.envs.render`):
   scaled by ``1 / ARENA_SCALE``: its torso sphere as a disc, each leg capsule as the disc-swept
   segment between its projected end points (the exact outline of a capsule seen orthographically).
   Geoms are painted from the lowest top to the highest, as the camera above sees them.
+  A task with ``torso_marker`` (``ant_fovg``, ``ant_vovg``, ``ant_long``) then paints the point
+  robot's disc over the torso (:data:`~upn_trl.envs.ant_tasks.TORSO_MARKER_RADIUS`).
 * ``"mujoco"`` (reference): MuJoCo's renderer on the task's own model
-  (:mod:`upn_trl.envs.ant_mjcf`) from its orthographic ``top`` camera. Headless, it needs
+  (:mod:`upn_trl.envs.ant_mjcf`) from its orthographic ``top`` camera; the torso marker is a
+  visual-only disc on a mocap body, moved over the torso before each frame. Headless, it needs
   ``MUJOCO_GL`` (``egl``) set before mujoco is imported, as importing :mod:`upn_trl.envs` does.
 
 Both take configurations ``qpos [N, 15]`` in the ant's metres and place the geoms by MuJoCo's
