@@ -149,6 +149,10 @@ def test_tiny_ppo_on_the_ant_ends_episodes_when_it_falls_and_has_no_expert(tmp_p
     result = train_rl(cfg)
     assert result["task"] == "ant_fovg" and result["expert_success_rate"] is None and result["env_steps"] == 60
     assert 0.0 <= result["success_rate"] <= 1.0 and result["final_distance"] > 0.0
+    # no expert: a random policy on the same tasks instead, from the same start distances
+    assert 0.0 <= result["random_success_rate"] <= 1.0 and result["random_final_distance"] > 0.0
+    assert 1 <= result["episode_steps"] <= 30 and 1 <= result["random_episode_steps"] <= 30
+    assert result["start_distance"] > 0.0
 
 
 def test_evaluation_reads_each_env_at_the_end_of_its_first_episode():
@@ -158,11 +162,12 @@ def test_evaluation_reads_each_env_at_the_end_of_its_first_episode():
 
     done = torch.tensor([[0, 1, 0, 1], [0, 0, 0, 0]], dtype=torch.bool)[..., None]  # env 0 falls at step 1
     value = torch.arange(8.0).reshape(2, 4, 1)
-    rollout = TensorDict({"next": {"done": done, "success": value > 4, "goal_distance": value,
+    rollout = TensorDict({"goal_distance": value + 10, "next": {"done": done, "success": value > 4, "goal_distance": value,
                                    "episode_reward": value, "env_reward": torch.ones(2, 4, 1)}}, batch_size=[2, 4])
     end = _first_episode_end(rollout)
     assert end["goal_distance"].tolist() == [1.0, 7.0] and end["success"].tolist() == [False, True]
-    assert end["env_reward_sum"].tolist() == [2.0, 4.0]
+    assert end["env_reward_sum"].tolist() == [2.0, 4.0] and end["steps"].tolist() == [2, 4]
+    assert end["start_distance"].tolist() == [10.0, 14.0]
 
 
 def test_bad_rl_config_values_are_named():

@@ -217,6 +217,8 @@ def _first_episode_end(rollout: TensorDictBase) -> dict[str, torch.Tensor]:
     rows = torch.arange(done.shape[0])
     env_reward = rollout["next", "env_reward"].squeeze(-1)
     return {
+        "steps": end + 1,
+        "start_distance": rollout["goal_distance"].squeeze(-1)[:, 0],
         "success": rollout["next", "success"].squeeze(-1)[rows, end],
         "goal_distance": rollout["next", "goal_distance"].squeeze(-1)[rows, end],
         "episode_reward": rollout["next", "episode_reward"].squeeze(-1)[rows, end],
@@ -227,7 +229,8 @@ def _first_episode_end(rollout: TensorDictBase) -> dict[str, torch.Tensor]:
 @torch.no_grad()
 def evaluate_policy(cfg: DictConfig, actor, *, episodes: int, seed: int, gif_path: Path | None = None) -> dict[str, Any]:
     """Success of the mean action on ``episodes`` held-out test tasks at the end of each one's first
-    episode, beside the expert's on the same ones (``None`` for a robot without one, the ant); with
+    episode, beside the expert's on the same ones (for a robot without one, the ant: ``None``, and
+    a uniform random policy's success, final distance and steps to its first done instead); with
     ``gif_path``, the first ``eval.gif_episodes`` of those rollouts run again with their
     pixels kept and are saved there as a GIF (``"gif"`` in the results)."""
     layouts = sample_task_layouts(cfg.env.task, split="test", num=episodes, seed=seed)
@@ -243,15 +246,26 @@ def evaluate_policy(cfg: DictConfig, actor, *, episodes: int, seed: int, gif_pat
             gif_rollout = gif_env.rollout(cfg.eval.max_episode_steps, actor, break_when_any_done=False)
         gif_env.close()
         gif["gif"] = str(save_rollout_gif(gif_rollout, gif_path, shown))
-    # a robot without an expert (the ant) is evaluated alone
-    expert = expert_rollout(cfg.env.task, layouts, seed=seed) if cfg.env.task in TASK_NAMES else None
     end = _first_episode_end(rollout)
+    if cfg.env.task in TASK_NAMES:
+        expert = expert_rollout(cfg.env.task, layouts, seed=seed)
+        baseline = {"expert_success_rate": float(expert["success"].float().mean())}
+    else:  # a robot without an expert (the ant): uniform random actions on the same tasks instead
+        env = make_rl_env(cfg, num_envs=episodes, split="test", seed=seed, layouts=layouts)
+        torch.manual_seed(seed)
+        random_end = _first_episode_end(env.rollout(cfg.eval.max_episode_steps, break_when_any_done=False))
+        env.close()
+        baseline = {"expert_success_rate": None, "random_success_rate": float(random_end["success"].float().mean()),
+                    "random_final_distance": float(random_end["goal_distance"].mean()),
+                    "random_episode_steps": float(random_end["steps"].float().mean())}
     return {
         "success_rate": float(end["success"].float().mean()),
+        "start_distance": float(end["start_distance"].mean()),
         "final_distance": float(end["goal_distance"].mean()),
+        "episode_steps": float(end["steps"].float().mean()),  # to the first done: a fall, or the horizon
         "episode_reward": float(end["episode_reward"].mean()),
         "episode_env_reward": float(end["env_reward_sum"].mean()),
-        "expert_success_rate": float(expert["success"].float().mean()) if expert is not None else None,
+        **baseline,
         "episodes": episodes,
         "split": "test",
         **gif,
