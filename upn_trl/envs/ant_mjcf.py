@@ -40,6 +40,12 @@ def ant_xml() -> str:
     return package.joinpath("envs", "mujoco", "assets", "ant.xml").read_text()
 
 
+@functools.lru_cache(maxsize=1)
+def gymnasium_ant_model() -> mujoco.MjModel:
+    """Gymnasium's ant alone, compiled once (read-only use: its kinematics, its start pose ``qpos0``)."""
+    return mujoco.MjModel.from_xml_string(ant_xml())
+
+
 def _scale_world_geoms(model: mujoco.MjSpec, factor: float) -> None:
     for geom in model.worldbody.geoms:
         geom.pos = np.asarray(geom.pos) * factor

@@ -29,8 +29,8 @@ import torch
 from tensordict import TensorDict
 
 from upn_trl.envs import scene
-from upn_trl.envs.ant_mjcf import ant_xml, build_ant_model
-from upn_trl.envs.ant_tasks import ARENA_SCALE, ANT_NQ, TORSO_MARKER_RADIUS, AntTaskSpec, get_ant_task
+from upn_trl.envs.ant_mjcf import build_ant_model, gymnasium_ant_model
+from upn_trl.envs.ant_tasks import ARENA_SCALE, ANT_NQ, AntTaskSpec, get_ant_task
 from upn_trl.envs.layouts import layout_arrays
 from upn_trl.envs.mjcf import CAMERA_NAME
 from upn_trl.envs.render import (
@@ -41,6 +41,7 @@ from upn_trl.envs.render import (
     check_backend,
     check_image_size,
     draw_arena,
+    point_robot_discs,
     to_fixed_point,
     world_to_pixel,
 )
@@ -100,6 +101,8 @@ def render_ant_opencv(layouts: dict[str, np.ndarray], geoms: dict[str, np.ndarra
     # what the camera above sees last is what is highest: order by each geom's top
     tops = np.concatenate([centers[..., 2] + geoms["sphere_radius"],
                            ends[..., 2].max(-1) + geoms["capsule_radius"]], -1)
+    if torso_xy is not None:  # the torso marker is the point robot's disc at the torso's place
+        marker_xy, marker_r = point_robot_discs(np.nan_to_num(torso_xy) / ARENA_SCALE, image_size)
     aa, shift = cv2.LINE_AA, SHIFT
     for n, image in enumerate(images):
         if not (np.isfinite(centers[n]).all() and np.isfinite(ends[n]).all()):
@@ -117,9 +120,7 @@ def render_ant_opencv(layouts: dict[str, np.ndarray], geoms: dict[str, np.ndarra
             for end in ends_px[k]:
                 cv2.circle(image, end, capsule_r[k], scene.ANT_LEG_COLOR, -1, aa, shift)
         if torso_xy is not None:
-            marker_r = to_fixed_point(np.float64(TORSO_MARKER_RADIUS * scale - DISC_GROWTH_PX))
-            marker_xy = to_fixed_point(px(torso_xy[n] / ARENA_SCALE)).tolist()
-            cv2.circle(image, marker_xy, int(marker_r), scene.ROBOT_COLOR, -1, aa, shift)
+            cv2.circle(image, marker_xy[n], marker_r, scene.ROBOT_COLOR, -1, aa, shift)
     return images
 
 
@@ -186,15 +187,9 @@ def render_ant_scenes(task: str | AntTaskSpec, layouts: TensorDict, qpos, image_
         raise ValueError(f"qpos must have shape [{layouts.shape[0]}, {ANT_NQ}], got {list(qpos.shape)}")
     arrays = layout_arrays(layouts)
     if backend == "opencv":
-        model = _geometry_model()
+        model = gymnasium_ant_model()  # the ant's geoms do not depend on the arena
         images = render_ant_opencv(arrays, ant_geoms(model, qpos), image_size,
                                    qpos[:, :2] if spec.torso_marker else None)
     else:
         images = render_ant_mujoco(arrays, qpos, image_size, spec.torso_marker)
     return torch.from_numpy(images).permute(0, 3, 1, 2).contiguous()
-
-
-@functools.lru_cache(maxsize=1)
-def _geometry_model() -> mujoco.MjModel:
-    """Gymnasium's ant alone, for kinematics: the ant's geoms do not depend on the arena."""
-    return mujoco.MjModel.from_xml_string(ant_xml())

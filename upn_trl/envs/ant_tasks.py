@@ -43,6 +43,7 @@ from __future__ import annotations
 
 import dataclasses
 
+from upn_trl.envs import scene
 from upn_trl.envs.tasks import TaskSpec, get_task
 
 ARENA_SCALE = 15.0  #: metres of the ant's arena per metre of the point robot's (see the module docstring)
@@ -56,8 +57,8 @@ RESET_NOISE_SCALE = 0.1  #: Gymnasium Ant-v5's start-state noise
 MAX_EPISODE_STEPS = 1500  #: the paper's horizon for the ant (its PPO table, "Ant (simple)")
 LONG_HORIZON_STEPS = 8000  #: the paper's horizon for the long-horizon ant ("Ant (hard)")
 #: metres of the ant's arena: the disc drawn over the torso (``AntTaskSpec.torso_marker``) is the point
-#: robot's (0.04 point-metres), the shape a point robot's encoder has learnt to follow
-TORSO_MARKER_RADIUS = 0.04 * ARENA_SCALE
+#: robot's, the shape a point robot's encoder has learnt to follow
+TORSO_MARKER_RADIUS = scene.POINT_RADIUS * ARENA_SCALE
 
 ANT_NQ = 15  #: free joint (x, y, z, quaternion w, x, y, z) and 8 hinges
 ANT_NV = 14  #: free joint (linear, angular velocity) and 8 hinges

@@ -155,6 +155,14 @@ def draw_limbs(images: np.ndarray, appearance: np.ndarray, center: np.ndarray, i
             cv2.circle(image, tip_xy[b][k], cap_r[b], scene.LIMB_COLOR, -1, aa, shift)
 
 
+def point_robot_discs(center: np.ndarray, image_size: int) -> tuple[list, int]:
+    """Where and how large OpenCV draws point robots at ``center [N, 2]`` (point metres): their
+    fixed-point pixel centres and radius, for ``cv2.circle(..., shift=SHIFT)``."""
+    scale = image_size / (2 * scene.VIEW_HALF)
+    xy = to_fixed_point(world_to_pixel(np.asarray(center, np.float64), image_size)).tolist()
+    return xy, int(to_fixed_point(np.float64(scene.POINT_RADIUS * scale - DISC_GROWTH_PX)))
+
+
 def render_opencv(spec: TaskSpec, layouts: dict[str, np.ndarray], qpos: np.ndarray, image_size: int) -> np.ndarray:
     """Render a batch with OpenCV.
 
@@ -175,8 +183,7 @@ def render_opencv(spec: TaskSpec, layouts: dict[str, np.ndarray], qpos: np.ndarr
     if spec.limbs:  # under the disc
         draw_limbs(images, layout_appearance(layouts, spec.name), qpos[:, :2], image_size)
     if spec.robot == "point":
-        robot_xy = to_fixed_point(px(qpos[:, :2].astype(np.float64))).tolist()
-        robot_r = int(to_fixed_point(np.float64(scene.POINT_RADIUS * scale - DISC_GROWTH_PX)))
+        robot_xy, robot_r = point_robot_discs(qpos[:, :2], image_size)
     else:
         joints = arm_joint_positions(qpos, spec.link_lengths)
         joints_px = px(joints)

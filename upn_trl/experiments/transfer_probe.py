@@ -34,10 +34,9 @@ from upn_trl.checkpoint import CheckpointMismatchError, load_config, load_encode
 from upn_trl.cli import entry_point
 from upn_trl.config_checks import ConfigError, validate_transfer_probe_config
 from upn_trl.envs import get_task, render_scenes, sample_layouts
-from upn_trl.envs.ant_mjcf import build_ant_model
+from upn_trl.envs.ant_mjcf import gymnasium_ant_model
 from upn_trl.envs.ant_render import render_ant_scenes
 from upn_trl.envs.ant_tasks import ARENA_SCALE, get_ant_task
-from upn_trl.envs.layouts import layout_arrays
 from upn_trl.experiments.grid import Cell, print_outcome, run_experiment
 from upn_trl.experiments.latent_map import checkpoint_digest
 from upn_trl.experiments.verdicts import Claim, Section, load_results, md_table, not_run, verdict_of
@@ -65,7 +64,7 @@ def _images(robot: str, layouts, positions: np.ndarray, image_size: int, own_tas
     flat = positions.reshape(-1, 2)
     if robot == own_task:
         return render_scenes(own_task, repeated, flat.astype(np.float32), image_size=image_size)
-    qpos = np.tile(build_ant_model(layout_arrays(layouts, 0)).qpos0, (len(flat), 1))
+    qpos = np.tile(gymnasium_ant_model().qpos0, (len(flat), 1))
     qpos[:, :2] = flat
     return render_ant_scenes(robot, repeated, qpos, image_size)
 
