@@ -215,7 +215,7 @@ def main():
     parser.add_argument("section", choices=["train", "profile", "plan", "compile", "equivalence"])
     parser.add_argument("--impl", required=True, choices=["naive", "reference", "fast", "fused"],
                         help="naive (the paper's pseudo-code) | reference | fast (torch ops) | fused (C kernels)")
-    parser.add_argument("--size", default="cpu")
+    parser.add_argument("--size", default="cpu", choices=sorted(SIZES))
     parser.add_argument("--updates", type=int, default=3)
     parser.add_argument("--warmup", type=int, default=1)
     parser.add_argument("--num-steps", type=int, default=2)
