@@ -14,7 +14,7 @@ sys.path.insert(0, str(Path(__file__).parent / "reliability"))
 from rl_support import TINY_RL, compose_rl  # noqa: E402
 from upn_trl.envs.ant_tasks import ARENA_SCALE  # noqa: E402
 from upn_trl.builders import build_planner  # noqa: E402
-from upn_trl.checkpoint import save_checkpoint  # noqa: E402
+from upn_trl.checkpoint import CheckpointMismatchError, save_checkpoint  # noqa: E402
 from upn_trl.config_checks import ConfigError, validate_train_rl_config  # noqa: E402
 from upn_trl.train_rl import train_rl  # noqa: E402
 
@@ -115,6 +115,25 @@ def test_ppo_on_a_latent_reward_keeps_the_encoder_frozen(tmp_path):
                          f"out_dir={tmp_path / 'missing'}")
     with pytest.raises(HydraException, match="checkpoint not found"):  # the CLI's one-line input error
         train_rl(missing)
+
+
+def test_resume_accepts_the_reward_checkpoint_given_relative_then_absolute(tmp_path, monkeypatch, capsys):
+    """The same encoder named as outputs/x and as $PWD/outputs/x is one run; another encoder is not."""
+    torch.set_num_threads(1)
+    monkeypatch.chdir(tmp_path)
+    _untrained_upn_checkpoint(tmp_path / "upn")
+    relative = compose_rl(*TINY_RL, "reward=upn", "reward.transform.checkpoint=upn", "ppo.total_frames=40",
+                          "ppo.checkpoint_every=1", "out_dir=run")
+    assert train_rl(relative)["iterations"] == 1
+    absolute = compose_rl(*TINY_RL, "reward=upn", f"reward.transform.checkpoint={tmp_path / 'upn'}",
+                          "ppo.total_frames=80", "ppo.checkpoint_every=1", "out_dir=run")
+    assert train_rl(absolute)["iterations"] == 2
+    assert f"resuming from {tmp_path / 'run' / 'checkpoints' / 'latest'} at iteration 1" in capsys.readouterr().out
+    _untrained_upn_checkpoint(tmp_path / "other")
+    other = compose_rl(*TINY_RL, "reward=upn", "reward.transform.checkpoint=other", "ppo.total_frames=120",
+                       "out_dir=run")
+    with pytest.raises(CheckpointMismatchError, match="cannot resume"):
+        train_rl(other)
 
 
 def test_policy_goal_key_conditions_the_policy_on_the_goal_coordinates(tmp_path):

@@ -154,6 +154,16 @@ def _run_config(cfg: DictConfig) -> dict[str, Any]:
     }))
 
 
+def _comparable(run_config: dict[str, Any]) -> dict[str, Any]:
+    """``run_config`` with the reward's checkpoint path resolved, so that a run started with
+    ``outputs/x`` resumes when given ``$PWD/outputs/x`` (and a checkpoint saved with either form)."""
+    transform = run_config.get("reward", {}).get("transform", {})
+    if not isinstance(transform, dict) or not isinstance(transform.get("checkpoint"), str):
+        return run_config
+    path = str(Path(transform["checkpoint"]).expanduser().resolve())
+    return {**run_config, "reward": {**run_config["reward"], "transform": {**transform, "checkpoint": path}}}
+
+
 def _iteration_seed(seed: int, iteration: int) -> int:
     """The env seed of an iteration: the collector's position is a function of (seed, iteration)."""
     return seed * 1_000_003 + iteration
@@ -300,7 +310,7 @@ def _train_rl(cfg: DictConfig) -> dict[str, Any]:
     latest = recover_checkpoint(ckpt)  # finishes a save a kill interrupted
     if latest is not None:
         saved = load_components(latest, {"config": {}, "progress": {}}, names=["config", "progress"])
-        check_resumable(latest, saved["config"], run_config)
+        check_resumable(latest, _comparable(saved["config"]), _comparable(run_config))
         progress.update(saved["progress"])
     logger = open_run_logger(cfg, progress["frames"])
     if latest is not None:
