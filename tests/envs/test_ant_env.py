@@ -55,7 +55,7 @@ def test_check_env_specs(task, batch_size):
     td = env.rollout(3, break_when_any_done=False)
     b = tuple(batch_size)
     assert td["next", "pixels"].shape == (*b, 3, 3, SIZE, SIZE) and td["next", "pixels"].dtype == torch.uint8
-    assert td["next", "joint_state"].shape == (*b, 3, 27) and td["action"].shape == (*b, 3, 8)
+    assert td["next", "joint_state"].shape == (*b, 3, 29) and td["action"].shape == (*b, 3, 8)
     assert torch.allclose(td["next", "reward"], -td["next", "goal_distance"])
     assert env.max_episode_steps == 1500
 
@@ -65,7 +65,18 @@ def test_no_pixels_renders_nothing():
     check_env_specs(env)
     td = env.rollout(2)
     assert "pixels" not in td.keys() and "goal_pixels" not in td.keys() and env._goal_pixels is None
-    assert td["next", "joint_state"].shape == (2, 2, 27)
+    assert td["next", "joint_state"].shape == (2, 2, 29)
+
+
+def test_joint_state_shows_where_the_ant_is():
+    """The starts vary, so the policy's joint state carries the torso's x, y: its distance to the goal
+    is the env's goal_distance."""
+    env = make_env("ant_fovg", seed=0, image_size=SIZE, batch_size=(4,), pixels=False)
+    td = env.rollout(3, break_when_any_done=False)
+    position = td["next", "joint_state"][..., :2]
+    assert position[:, 0].std(0).min() > 1.0  # four starts spread over the 15 m arena
+    distance = torch.linalg.norm(td["next", "goal_position"] - position, dim=-1, keepdim=True)
+    assert torch.allclose(distance, td["next", "goal_distance"], atol=1e-4)
 
 
 def test_seed_gives_same_tasks_and_trajectories():
@@ -123,7 +134,7 @@ def test_falls_terminate(tmp_path, monkeypatch):
     assert out["terminated"].squeeze(-1).tolist() == [False, True, True]
     assert torch.equal(out["done"], out["terminated"]) and not out["truncated"].any()
     assert all(torch.isfinite(value).all() for value in out.values() if value.is_floating_point())
-    assert out["joint_state"][1, 0] > HEALTHY_Z_RANGE[1]
+    assert out["joint_state"][1, 2] > HEALTHY_Z_RANGE[1]  # x, y, then the torso's height
     # the torso's sphere (0.25 m) keeps it above 0.2 m on the floor, so the low end is checked on states
     standing = qpos[0]
     heights = [0.19, 0.2, 1.0, 1.01]
@@ -135,7 +146,7 @@ def test_falls_terminate(tmp_path, monkeypatch):
     rollout = env.rollout(25, motors_off, break_when_any_done=True)
     assert rollout.shape == (2, 20) and not rollout["next", "terminated"].any()
     assert rollout["next", "truncated"][:, -1].all() and not rollout["next", "done"][:, :-1].any()
-    z = rollout["next", "joint_state"][..., 0]
+    z = rollout["next", "joint_state"][..., 2]
     assert (z > HEALTHY_Z_RANGE[0]).all() and (z < HEALTHY_Z_RANGE[1]).all()
 
 

@@ -21,11 +21,17 @@ from upn_trl.envs.render import render_scenes
 
 
 def ant_joint_state(qpos: np.ndarray, qvel: np.ndarray) -> np.ndarray:
-    """The proprioceptive observation ``s_t``, ``[..., 27]``: ``qpos`` without the torso's x, y
-    (height, orientation quaternion ``w, x, y, z``, 8 hinge angles), then ``qvel`` (the torso's
-    linear velocity in the world frame and angular velocity in its own, 8 hinge velocities), as
-    Gymnasium's Ant-v5 observes them (it appends contact forces, left out here)."""
-    return np.concatenate([qpos[..., 2:], qvel], -1)
+    """The proprioceptive observation ``s_t``, ``[..., 29]``: the whole ``qpos`` (the torso's x, y
+    in metres, its height, orientation quaternion ``w, x, y, z``, 8 hinge angles), then ``qvel``
+    (the torso's linear velocity in the world frame and angular velocity in its own, 8 hinge
+    velocities): Gymnasium's Ant-v5 observation with ``exclude_current_positions_from_observation=
+    False``, without the contact forces it appends.
+
+    Why the x, y: the tasks' starts vary over the arena, and a policy that does not see where the
+    ant is cannot tell which way its goal lies (PPO on the ant without them, README: every reward
+    taught it to stand still). The reacher's joint angles fix where its arm is; the ant's hinges do
+    not."""
+    return np.concatenate([qpos, qvel], -1)
 
 
 class AntPointArenaEnv(GoalTaskEnv):
@@ -35,7 +41,7 @@ class AntPointArenaEnv(GoalTaskEnv):
     at ``1 / ARENA_SCALE``) and ``goal_pixels`` (the same arena with the *point robot* at the goal,
     rendered exactly as the point tasks' goal images: the image the point robot's encoder was
     trained on, and what the paper's reward compares the ant's image with), both left out with
-    ``pixels=False``; ``joint_state`` (float32 ``[*B, 27]``, :func:`ant_joint_state`);
+    ``pixels=False``; ``joint_state`` (float32 ``[*B, 29]``, :func:`ant_joint_state`);
     ``goal_distance`` (float32 ``[*B, 1]``, metres from the torso's x, y to the goal);
     ``goal_position`` (float32 ``[*B, 2]``, metres in the ant's arena: privileged, for the spatial
     reward) and ``success`` (bool ``[*B, 1]``, ``goal_distance < 0.5``, the paper's). Reward:
@@ -62,7 +68,7 @@ class AntPointArenaEnv(GoalTaskEnv):
         >>> env = AntPointArenaEnv("ant_fovg", seed=0, image_size=64, batch_size=(2,))
         >>> td = env.rollout(3)
         >>> td["next", "pixels"].shape, td["next", "joint_state"].shape
-        (torch.Size([2, 3, 3, 64, 64]), torch.Size([2, 3, 27]))
+        (torch.Size([2, 3, 3, 64, 64]), torch.Size([2, 3, 29]))
     """
 
     def __init__(self, task: str = "ant_fovg", seed: int = 0, image_size: int = 84, batch_size=(1,), device="cpu",

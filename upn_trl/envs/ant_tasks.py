@@ -37,7 +37,9 @@ damping, density, friction, RK4 at 0.01 s), ``frame_skip`` 5 (0.05 s a control s
 pose ``qpos0`` plus uniform noise of 0.1 on every coordinate but the torso's x, y (those are the
 task's start) and Gaussian noise of 0.1 on the velocities, and the healthy range of the torso's
 height, ``[0.2, 1.0]`` m with a finite state. Left out: its rewards (this env's reward is
-``-goal_distance``) and the contact forces in its observation.
+``-goal_distance``) and the contact forces in its observation, which keeps the torso's x, y
+(``exclude_current_positions_from_observation=False``: the starts vary, and the policy must see
+where the ant is to head for its goal).
 """
 from __future__ import annotations
 
@@ -82,7 +84,7 @@ class AntTaskSpec:
     Examples:
         >>> spec = get_ant_task("ant_fovg")
         >>> spec.point_task, spec.joint_state_dim, spec.action_dim
-        ('point_fovg', 27, 8)
+        ('point_fovg', 29, 8)
     """
 
     name: str
@@ -98,9 +100,10 @@ class AntTaskSpec:
 
     @property
     def joint_state_dim(self) -> int:
-        """``qpos`` without the torso's x, y (13: height, orientation quaternion, 8 hinge angles),
-        then ``qvel`` (14), as Gymnasium's Ant-v5 observes them before its contact forces."""
-        return self.nq - 2 + self.nv
+        """``qpos`` (15: the torso's x, y, height and orientation quaternion, 8 hinge angles), then
+        ``qvel`` (14): Gymnasium's Ant-v5 observation with the torso's position kept, before its
+        contact forces (:func:`upn_trl.envs.ant_env.ant_joint_state`)."""
+        return self.nq + self.nv
 
     @property
     def point_spec(self) -> TaskSpec:
