@@ -4,16 +4,17 @@ from __future__ import annotations
 
 import pytest
 
-from experiment_support import tiny_experiment, tiny_rl_table
+from experiment_support import tiny_experiment, tiny_rl_table, tiny_transfer_rl
 
 
 @pytest.fixture(scope="session")
 def experiment_runs(tmp_path_factory):
     """Runs the tiny experiments once: data efficiency (UPN and RIL, 16 demos, 2 test tasks),
     planning steps (point robot, 1 and 3 steps), the latent map and the ant transfer probe of the
-    planning-steps UPN and the RL
-    table's RIL and UPN rows (both on that UPN's encoder: the plumbing, not the result)."""
-    from upn_trl.experiments import data_efficiency, latent_map, planning_steps, rl_table, transfer_probe
+    planning-steps UPN, the RL
+    table's RIL and UPN rows and the ant PPO grid's latent row (all on that UPN's encoder: the
+    plumbing, not the result)."""
+    from upn_trl.experiments import data_efficiency, latent_map, planning_steps, rl_table, transfer_probe, transfer_rl
 
     root = tmp_path_factory.mktemp("experiments")
     runs = {}
@@ -31,4 +32,6 @@ def experiment_runs(tmp_path_factory):
     runs["transfer_probe"] = (cfg, transfer_probe.run(cfg))
     cfg = tiny_rl_table(root / "rl_table", checkpoint)
     runs["rl_table"] = (cfg, rl_table.run_table(cfg))
+    cfg = tiny_transfer_rl(root / "transfer_rl", checkpoint)
+    runs["transfer_rl"] = (cfg, transfer_rl.run(cfg))
     return runs

@@ -53,3 +53,23 @@ def extra_section(results: str, figures_dir: Path):
     verdict = "supported" if value > 0.5 else "not supported"
     return Section("Extra results", f"success {value:.2f}", [Claim("extra claim", verdict, f"success {value:.2f}")],
                    {"success_rate": value})
+
+
+#: Tiny ant PPO (2 envs, 30-step episodes, one 60-step iteration, 2 test tasks) for transfer_rl.
+TINY_ANT = ["env.image_size=48", "env.max_episode_steps=30", "ppo.num_envs=2", "ppo.workers=1", "ppo.frames_per_batch=60",
+            "ppo.total_frames=60", "ppo.minibatch_size=30", "ppo.epochs=1", "ppo.checkpoint_every=1",
+            "eval.episodes=2", "eval.max_episode_steps=30", "eval.gif_episodes=0"]
+
+
+def tiny_transfer_rl(out_dir: Path, encoder_checkpoint: Path):
+    """The ``experiments/transfer_ant`` grid at tiny PPO sizes: the spatial row and a latent row on
+    ``encoder_checkpoint`` (a point UPN: the plumbing, not the result), 2 seeds; and a row whose
+    encoder is missing."""
+    cfg = compose_config("experiments/transfer_ant", [f"out_dir={out_dir}", "seeds=[0,1]", "claim_row=upn",
+                                                      "compare_rows=[spatial_ant]"])
+    cfg.rows = {"upn": ["reward=upn_point", f"reward.transform.checkpoint={encoder_checkpoint}"],
+                "spatial_ant": ["reward=spatial_ant"],
+                "gone": ["reward=upn_point", f"reward.transform.checkpoint={out_dir / 'no_encoder'}"]}
+    cfg.encoders = {"gone": "python -m upn_trl.train --config-name upn_point_limbs"}
+    cfg.overrides = TINY_ANT
+    return cfg

@@ -97,6 +97,44 @@ def test_transfer_probe_refuses_what_it_cannot_probe(experiment_runs, tmp_path):
         transfer_probe.run(tiny_experiment("transfer_probe", tmp_path, f"checkpoints=[{checkpoint}]", "fractions=[1.0,0.5]"))
 
 
+def test_transfer_rl_runs_each_row_and_seed_once_and_names_missing_encoders(experiment_runs, capsys):
+    from upn_trl.experiments import transfer_rl
+
+    cfg, results = experiment_runs["transfer_rl"]
+    assert [record["cell"]["row"] + str(record["cell"]["seed"]) for record in results["cells"]] == \
+        ["upn0", "upn1", "spatial_ant0", "spatial_ant1"]
+    rows = results["summary"]["rows"]
+    for row in ("upn", "spatial_ant"):
+        assert rows[row]["seeds"] == 2 and rows[row]["episodes"] == 4 and rows[row]["success_rate"]["n"] == 2
+        assert rows[row]["final_distance"]["min"] <= rows[row]["final_distance"]["mean"] <= rows[row]["final_distance"]["max"]
+        assert 0 <= rows[row]["random"]["success_rate"]["mean"] <= 1  # the ant has no expert: a random policy instead
+    assert rows["upn"]["reward"] == "upn_point" and rows["spatial_ant"]["reward"] == "spatial"
+    record = results["cells"][0]
+    assert record["result"]["curves"]["final_distance"] and record["cell"]["encoder_digest"]
+    assert results["summary"]["missing"] == {"gone": "python -m upn_trl.train --config-name upn_point_limbs"}
+    assert Path(results["plots"]["transfer_rl"]).stat().st_size > 1000
+    again = transfer_rl.run(cfg)  # every cell done: nothing reruns
+    assert again["ran"] == [] and len(again["skipped"]) == 4
+    assert "gone: encoder" in capsys.readouterr().out
+
+
+def test_transfer_rl_refuses_rows_it_cannot_run(experiment_runs, tmp_path):
+    from upn_trl.experiments import transfer_rl
+    from upn_trl.experiments.grid import compose_config
+
+    def config(*overrides):
+        return compose_config("experiments/transfer_ant", [f"out_dir={tmp_path}", *overrides])
+
+    with pytest.raises(ConfigError, match="^claim_row='upn': not one of rows"):
+        transfer_rl.run(config("claim_row=upn"))
+    with pytest.raises(ConfigError, match="^compare_rows: 'vae' is not one of rows"):
+        transfer_rl.run(config("compare_rows=[vae]"))
+    with pytest.raises(ConfigError, match="^overrides: 'seed=3' is set by the runner"):
+        transfer_rl.run(config("overrides=['seed=3']"))
+    with pytest.raises(ConfigError, match="^train_config='ppo_moon': no such training config"):
+        transfer_rl.run(config("train_config=ppo_moon"))
+
+
 def test_runner_values_are_refused_in_train(tmp_path):
     cfg = tiny_experiment("data_efficiency", tmp_path, "+train.data.num_demos=5")
     with pytest.raises(ConfigError, match=r"^train.data.num_demos: set by the experiment runner"):

@@ -4,7 +4,7 @@ from __future__ import annotations
 from omegaconf import DictConfig, OmegaConf
 
 from upn_trl.config_checks.fields import check_schema
-from upn_trl.config_checks.schemas import DataEfficiencyConfig, LatentMapConfig, PlanningStepsConfig, ReportConfig, TransferProbeConfig
+from upn_trl.config_checks.schemas import DataEfficiencyConfig, LatentMapConfig, PlanningStepsConfig, ReportConfig, TransferProbeConfig, TransferRLConfig
 from upn_trl.config_checks.values import ConfigError, _ABSENT, _get, _int_list, _mapping, _per_task, _string, _string_list, _target, _tasks
 
 
@@ -131,6 +131,37 @@ def validate_transfer_probe_config(cfg: DictConfig) -> None:
     if (not isinstance(fractions, list) or len(fractions) < 2 or fractions != sorted(set(fractions))
             or not all(isinstance(f, (int, float)) and 0 <= f <= 1 for f in fractions)):
         raise ConfigError(f"fractions={fractions!r}: expected at least two increasing numbers in [0, 1]")
+
+
+def validate_transfer_rl_config(cfg: DictConfig) -> None:
+    """Checks the composed ``upn_trl.experiments.transfer_rl`` config
+    (``configs/experiments/transfer_ant.yaml``); each cell's ``train_rl`` config is then checked by
+    :func:`~upn_trl.config_checks.validate_train_rl_config` before any cell runs.
+
+    Raises:
+        ConfigError: naming the first unknown key, missing key, wrong type or impossible value.
+    """
+    check_schema(cfg, TransferRLConfig)
+    _shard(cfg)
+    _train_config_name(cfg, "train_config")
+    rows = _mapping(cfg, "rows")
+    if not rows:
+        raise ConfigError("rows: empty (at least one reward row, e.g. upn_point: [reward=upn_point])")
+    for row in rows:
+        if not str(row).replace("_", "").isalnum():
+            raise ConfigError(f"rows.{row}: a row name must be letters, digits and underscores (it names files)")
+        _string_list(cfg, f"rows.{row}")
+    for key in ("overrides", *(f"rows.{row}" for row in rows)):
+        for override in _get(cfg, key):
+            if override.split("=", 1)[0].lstrip("+~") in ("seed", "out_dir"):
+                raise ConfigError(f"{key}: {override!r} is set by the runner for each cell (use seeds)")
+    _int_list(cfg, "seeds", min=0)
+    _mapping(cfg, "encoders")
+    if _get(cfg, "claim_row") not in rows:
+        raise ConfigError(f"claim_row={_get(cfg, 'claim_row')!r}: not one of rows ({', '.join(rows)})")
+    for row in _string_list(cfg, "compare_rows"):
+        if row not in rows:
+            raise ConfigError(f"compare_rows: {row!r} is not one of rows ({', '.join(rows)})")
 
 
 def validate_report_config(cfg: DictConfig) -> None:

@@ -321,6 +321,23 @@ class TransferProbeConfig:
 
 
 @dataclass
+class TransferRLConfig:
+    """``python -m upn_trl.experiments.transfer_rl`` (``configs/experiments/transfer_ant.yaml``)."""
+
+    name: str = text()
+    out_dir: str = text()
+    train_config: str = text()
+    rows: Any = section()
+    overrides: list[str] = section_list()
+    seeds: list[int] = section_list()
+    encoders: Any = section()
+    claim_row: str = text()
+    compare_rows: list[str] = section_list()
+    num_threads: int = integer(min=1)
+    shard: ShardConfig = field(default_factory=ShardConfig)
+
+
+@dataclass
 class ReportConfig:
     """``python -m upn_trl.report`` (``configs/report.yaml``)."""
 
@@ -341,6 +358,7 @@ SCHEMAS: dict[str, type] = {
     "planning_steps_schema": PlanningStepsConfig,
     "latent_map_schema": LatentMapConfig,
     "transfer_probe_schema": TransferProbeConfig,
+    "transfer_rl_schema": TransferRLConfig,
     "report_schema": ReportConfig,
 }
 

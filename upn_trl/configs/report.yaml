@@ -29,6 +29,9 @@ sections:
   transfer_probe:
     _target_: upn_trl.experiments.transfer_probe.report_section
     results: outputs/experiments/transfer_probe/results.json
+  transfer_rl:          # PPO on the ant over training seeds (experiments/transfer_ant.yaml)
+    _target_: upn_trl.experiments.transfer_rl.report_section
+    results: outputs/experiments/transfer_ant/results.json
   rl_table:
     _target_: upn_trl.experiments.rl_table.report_section
     results: outputs/rl_table-s0/results.json      # python -m upn_trl.experiments.rl_table (seed 0)

@@ -89,10 +89,11 @@ def run_cell(cfg: DictConfig, column: str, row: str) -> dict[str, Any]:
     return {"status": "done", **result, "curve": training_curve(rl_cfg)}
 
 
-def training_curve(rl_cfg: DictConfig) -> list[list[float]]:
-    """``[[env_steps, success_rate], ...]`` of a PPO run, from its CSV log (the episodes that ended in
-    each collected batch); empty for another logger."""
-    path = Path(rl_cfg.out_dir) / "logs" / str(rl_cfg.name) / "scalars" / "train" / "success_rate.csv"
+def training_curve(rl_cfg: DictConfig, scalar: str = "success_rate") -> list[list[float]]:
+    """``[[env_steps, value], ...]`` of a PPO run's ``train/<scalar>`` (``success_rate``,
+    ``final_distance``, ``episode_reward``: over the episodes that ended in each collected batch),
+    from its CSV log; empty for another logger."""
+    path = Path(rl_cfg.out_dir) / "logs" / str(rl_cfg.name) / "scalars" / "train" / f"{scalar}.csv"
     if OmegaConf.select(rl_cfg, "logger._target_", default="") != "torchrl.record.loggers.CSVLogger" or not path.is_file():
         return []
     return [[float(step), value] for step, value in read_csv_scalar(path)]
