@@ -12,6 +12,10 @@ a short burst (an ``ls``, a compile) does not flip it.
 Determinism: on an idle machine the count never changes, and the same seed gives the same numbers.
 When it changes, GEMM reductions split differently and float rounding can move a run's results as
 a different ``num_threads`` would. ``trainer.adapt_threads=false`` keeps ``num_threads`` fixed.
+On a virtual machine the hypervisor's steal time (``/proc/stat``'s ``steal``) counts as busy: a
+vCPU the host takes away stalls an OpenMP team as a busy neighbour does. So an otherwise idle VM
+can change the count too (measured here: 0.04-0.45 of a core stolen, sampled every 5 s; 7 changes
+in a 47-minute training run): for bit-for-bit reruns there, set ``trainer.adapt_threads=false``.
 
 Where ``/proc/stat`` cannot be read (not Linux), the governor does nothing.
 
