@@ -219,7 +219,9 @@ def _claims(rows: dict[str, Any], config: dict[str, Any]) -> list[Claim]:
     notes = "; ".join(f"{config['claim_row']} {pct(upn['success_rate']['mean'])} vs {row} {pct(rows[row]['success_rate']['mean'])}"
                       for row in others)
     second = Claim(CLAIMS[1], verdict if outcomes else "not run",
-                   f"{counts} ({notes})" if outcomes else f"none of {list(config['compare_rows'])} has run")
+                   f"{counts} ({notes})" if outcomes else
+                   f"none of {', '.join(config['compare_rows'])} has run" if config["compare_rows"] else
+                   "no other learned reward to compare with yet (compare_rows is empty)")
     return [first, second]
 
 
