@@ -32,6 +32,7 @@ from omegaconf import DictConfig, OmegaConf
 from upn_trl.checkpoint import verify_checkpoint
 from upn_trl.cli import entry_point
 from upn_trl.config_checks import validate_train_rl_config, validate_transfer_rl_config
+from upn_trl.experiments.data_efficiency import spread
 from upn_trl.experiments.grid import Cell, compose_config, print_outcome, run_experiment
 from upn_trl.experiments.latent_map import checkpoint_digest
 from upn_trl.experiments.rl_table import training_curve
@@ -84,30 +85,29 @@ def build_cells(cfg: DictConfig) -> tuple[list[Cell], dict[str, str]]:
     return cells, missing
 
 
-def _spread(values: list[float]) -> dict[str, float]:
-    array = np.asarray(values, np.float64)
-    return {"mean": float(array.mean()), "std": float(array.std()), "min": float(array.min()),
-            "max": float(array.max()), "n": len(values)}
+def _by_row(records: list[dict[str, Any]]) -> dict[str, list[dict[str, Any]]]:
+    """The cells' results per row, in the order the rows first appear."""
+    by_row: dict[str, list[dict[str, Any]]] = {}
+    for record in records:
+        by_row.setdefault(record["cell"]["row"], []).append(record["result"])
+    return by_row
 
 
 def summarize(records: list[dict[str, Any]], missing: dict[str, str] | None = None) -> dict[str, Any]:
     """Per row (in order): success, distances and steps over seeds, and the random policy on the same
     tasks; the episodes behind each row (for the two-proportion comparisons)."""
-    by_row: dict[str, list[dict[str, Any]]] = {}
-    for record in records:
-        by_row.setdefault(record["cell"]["row"], []).append(record["result"])
     rows = {}
-    for row, results in by_row.items():
-        entry = {key: _spread([r[key] for r in results])
+    for row, results in _by_row(records).items():
+        entry = {key: spread([r[key] for r in results])
                  for key in ("success_rate", "start_distance", "final_distance", "episode_steps", "train_wall_s")}
         entry["seeds"] = len(results)
         entry["episodes"] = int(sum(r["episodes"] for r in results))
         entry["reward"] = results[0]["reward"]
         if results[0].get("random_success_rate") is not None:
-            entry["random"] = {key: _spread([r[f"random_{key}"] for r in results])
+            entry["random"] = {key: spread([r[f"random_{key}"] for r in results])
                                for key in ("success_rate", "final_distance", "episode_steps")}
         if results[0].get("expert_success_rate") is not None:
-            entry["expert"] = _spread([r["expert_success_rate"] for r in results])
+            entry["expert"] = spread([r["expert_success_rate"] for r in results])
         entry["env_steps"] = int(results[0]["env_steps"])
         rows[row] = entry
     return {"rows": rows, "missing": dict(missing or {})}
@@ -129,9 +129,7 @@ def plot(results: dict[str, Any], path: str | Path) -> Path:
     its range."""
     import matplotlib.pyplot as plt
 
-    by_row: dict[str, list[dict[str, Any]]] = {}
-    for record in results["cells"]:
-        by_row.setdefault(record["cell"]["row"], []).append(record["result"])
+    by_row = _by_row(results["cells"])
     fig, axes = plt.subplots(1, len(CURVES), figsize=(5.2 * len(CURVES), 3.6), squeeze=False)
     for ax, (name, label, scale) in zip(axes[0], CURVES):
         for row, row_results in by_row.items():
@@ -177,9 +175,8 @@ def report_section(results: str, figures_dir: Path, title: str = "Transfer acros
     for row, entry in rows.items():
         table.append([f"`{row}`", str(entry["seeds"]), _fmt(entry["success_rate"], "%", 100, 1),
                       _fmt(entry["start_distance"]), _fmt(entry["final_distance"]), _fmt(entry["episode_steps"], digits=0)])
-    randoms = [entry["random"] for entry in rows.values() if "random" in entry]
-    if randoms:
-        first = next(entry for entry in rows.values() if "random" in entry)
+    first = next((entry for entry in rows.values() if "random" in entry), None)
+    if first is not None:
         table.append(["random policy (the same tasks)", str(first["seeds"]), _fmt(first["random"]["success_rate"], "%", 100, 1),
                       _fmt(first["start_distance"]), _fmt(first["random"]["final_distance"]),
                       _fmt(first["random"]["episode_steps"], digits=0)])
