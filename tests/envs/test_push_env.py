@@ -1,0 +1,143 @@
+"""The pushing scene and env (issue "3D control from a non-orthographic view"): specs, seeding, the
+camera seeing the object move, Gymnasium's shaped reward on the same states, the task
+distribution, and the scripted poker whose recorded actions replay to its recorded states."""
+import os
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+import gymnasium  # noqa: E402
+import numpy as np  # noqa: E402
+import pytest  # noqa: E402
+import torch  # noqa: E402
+from torchrl.envs import TransformedEnv  # noqa: E402
+from torchrl.envs.utils import check_env_specs  # noqa: E402
+
+from upn_trl.envs import make_env, sample_task_layouts  # noqa: E402
+from upn_trl.envs.pusher import PushEnv, sample_push_layouts  # noqa: E402
+from upn_trl.envs.pusher.poke import PokePhases, poke_rollout  # noqa: E402
+from upn_trl.envs.pusher.render import render_push_scenes  # noqa: E402
+from upn_trl.envs.pusher.scene import push_model  # noqa: E402
+from upn_trl.envs.pusher.simulator import OBJECT_SLIDES, PushSimulator  # noqa: E402
+from upn_trl.envs.pusher.tasks import (  # noqa: E402
+    GOAL_POSITION,
+    MIN_DISTRACTOR_GAP,
+    MIN_DISTRACTOR_GOAL_GAP,
+    MIN_GOAL_GAP,
+)
+from upn_trl.rewards import ShapedPushReward  # noqa: E402
+
+SIZE = 48
+
+
+def _layout(layouts, i: int = 0) -> dict[str, np.ndarray]:
+    return {key: value[i].numpy() for key, value in layouts.items()}
+
+
+def test_env_specs_pass_with_and_without_pixels_and_with_the_shaped_reward():
+    check_env_specs(PushEnv(seed=0, image_size=SIZE, batch_size=(2,)))
+    check_env_specs(PushEnv(seed=0, image_size=SIZE, batch_size=(2,), pixels=False))
+    check_env_specs(TransformedEnv(PushEnv(seed=0, image_size=SIZE, batch_size=(2,), pixels=False), ShapedPushReward()))
+
+
+def test_make_env_builds_the_push_env_with_its_own_renderer():
+    env = make_env("push", image_size=SIZE, batch_size=(2,))
+    assert isinstance(env, PushEnv) and env.renderer == "mujoco"
+    assert sample_task_layouts("push", "test", 3, seed=0)["object_start"].shape == (3, 2)
+    with pytest.raises(ValueError, match="renderer='opencv'.*MuJoCo's renderer only"):
+        make_env("push", image_size=SIZE, renderer="opencv")
+
+
+def test_same_seed_same_tasks_and_trajectories_another_seed_other_tasks():
+    actions = torch.rand(6, 2, 7, generator=torch.Generator().manual_seed(0)) * 2 - 1
+
+    def run(seed):
+        env = PushEnv(seed=seed, image_size=SIZE, batch_size=(2,))
+        td = env.reset()
+        frames, states = [td["pixels"]], [torch.cat([td["joint_state"], td["object_position"]], -1)]
+        for action in actions:
+            td = env.step(td.set("action", action))["next"]
+            frames.append(td["pixels"])
+            states.append(torch.cat([td["joint_state"], td["object_position"]], -1))
+        return torch.stack(frames), torch.stack(states)
+
+    first, again, other = run(3), run(3), run(4)
+    assert torch.equal(first[0], again[0]) and torch.equal(first[1], again[1])
+    assert not torch.equal(first[1][1:], other[1][1:])
+
+
+def test_the_camera_sees_the_object_move_and_the_goal_image_shows_it_at_the_goal():
+    env = PushEnv(seed=0, image_size=SIZE, batch_size=(1,))
+    td = env.reset()
+    qpos = env.sim.qpos
+    moved = qpos.copy()
+    moved[:, OBJECT_SLIDES] += (0.0, 0.1)  # 10 cm along x
+    before, after = render_push_scenes(qpos, SIZE), render_push_scenes(moved, SIZE)
+    assert torch.equal(before, td["pixels"])
+    changed = (before.int() - after.int()).abs().sum(1) > 30
+    assert 4 <= int(changed.sum()) < SIZE * SIZE // 4  # the object's pixels changed, not the whole view
+    assert not torch.equal(td["pixels"], td["goal_pixels"])
+    at_goal = qpos.copy()
+    at_goal[:, OBJECT_SLIDES] = 0.0
+    assert torch.equal(render_push_scenes(at_goal, SIZE), td["goal_pixels"])
+
+
+def test_goal_distance_and_success_are_the_objects():
+    env = PushEnv(seed=0, image_size=SIZE, batch_size=(2,), pixels=False)
+    td = env.reset()
+    expected = torch.linalg.vector_norm(td["object_position"][:, :2] - torch.tensor(GOAL_POSITION), dim=-1)
+    torch.testing.assert_close(td["goal_distance"][:, 0], expected)
+    qpos, qvel = env.sim.qpos, env.sim.qvel
+    qpos[0, OBJECT_SLIDES] = (0.03, 0.0)  # 3 cm from the goal
+    env.sim.set_state(0, qpos[0], qvel[0])
+    td = env.step(td.set("action", torch.zeros(2, 7)))["next"]
+    assert td["success"][:, 0].tolist() == [True, False]
+
+
+def test_the_shaped_reward_is_gymnasiums_on_the_same_states():
+    gym_env = gymnasium.make("Pusher-v5").unwrapped
+    gym_env.reset(seed=0)
+    env = TransformedEnv(PushEnv(seed=1, image_size=SIZE, batch_size=(4,), pixels=False), ShapedPushReward())
+    td = env.reset()
+    generator = torch.Generator().manual_seed(0)
+    for _ in range(5):
+        action = torch.rand(4, 7, generator=generator) * 2 - 1
+        td = env.step(td.set("action", action))
+        sim = env.base_env.sim
+        for i in range(4):
+            gym_env.set_state(sim.qpos[i, :11], sim.qvel[i, :11])  # Gymnasium's model has no distractor
+            expected, _ = gym_env._get_rew(2.0 * action[i].numpy())
+            assert td["next", "reward"][i, 0].item() == pytest.approx(expected, rel=1e-5, abs=1e-5)
+        td = td["next"]
+
+
+def test_task_distribution_keeps_pusher_v5s_start_range_and_the_gaps():
+    layouts = sample_push_layouts("train", 300, seed=0)
+    goal = torch.tensor(GOAL_POSITION)
+    obj, distractor = layouts["object_start"], layouts["distractor_start"]
+    assert (torch.linalg.vector_norm(obj - goal, dim=-1) > MIN_GOAL_GAP).all()
+    assert (torch.linalg.vector_norm(distractor - obj, dim=-1) > MIN_DISTRACTOR_GAP).all()
+    assert (torch.linalg.vector_norm(distractor - goal, dim=-1) > MIN_DISTRACTOR_GOAL_GAP).all()
+    offset = obj - goal  # Pusher-v5: x offset in [-0.2, 0.2], y offset in [-0.3, 0]
+    assert offset[:, 0].abs().max() <= 0.2 and offset[:, 1].min() >= -0.3 and offset[:, 1].max() <= 0.0
+    assert torch.equal(sample_push_layouts("train", 5, seed=0)["object_start"], obj[:5])
+    assert not torch.equal(sample_push_layouts("test", 5, seed=0)["object_start"], obj[:5])
+    with pytest.raises(ValueError, match="unknown split"):
+        sample_push_layouts("dev", 1, seed=0)
+
+
+def test_a_poke_moves_the_object_and_its_actions_replay_to_its_states():
+    layouts = sample_push_layouts("train", 1, seed=0)
+    phases = PokePhases()
+    poke = poke_rollout(_layout(layouts), direction=-np.pi / 2, length=0.06, phases=phases)
+    assert poke["qpos"].shape == (phases.total + 1, push_model().nq) and poke["action"].shape == (phases.total, 7)
+    assert np.abs(poke["action"]).max() <= 1.0
+    assert poke["displacement"] >= 0.03
+    # the object went the way it was pushed (-y), the distractor was not what moved
+    travel = poke["qpos"][-1, OBJECT_SLIDES] - poke["qpos"][0, OBJECT_SLIDES]  # slides are (y, x)
+    assert travel[0] < -0.03 and abs(travel[1]) < abs(travel[0])
+    sim = PushSimulator(layouts, np.random.default_rng(0))
+    sim.set_state(0, poke["qpos"][0], poke["qvel"][0])
+    for t, action in enumerate(poke["action"]):
+        sim.step(action[None])
+        # float32 actions: the contacts amplify their rounding
+        np.testing.assert_allclose(sim.qpos[0], poke["qpos"][t + 1], atol=1e-3)
