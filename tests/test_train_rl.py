@@ -284,3 +284,38 @@ def test_ppo_learns_to_reach_on_the_obstacle_free_reacher(tmp_path):
     random = env.rollout(cfg.eval.max_episode_steps, break_when_any_done=False)
     random_distance = float(random["next", "goal_distance"][:, -1].mean())
     assert result["final_distance"] < 0.6 * random_distance, (result["final_distance"], random_distance)
+
+
+def test_push_configs_compose_and_a_tiny_shaped_run_sees_the_positions(tmp_path):
+    """ppo_push: the pusher's fixed goal, the paper's discount, and the policy keys each reward names."""
+    torch.set_num_threads(1)
+    cfg = compose_rl(config_name="ppo_push")
+    validate_train_rl_config(cfg)
+    assert cfg.env.task == "push" and cfg.env.renderer == "mujoco" and not cfg.goal_conditioned
+    assert cfg.ppo.gamma == 0.99 and cfg.env.max_episode_steps == 200
+    for reward in ("upn_poke", "vae_poke"):
+        latent = compose_rl(f"reward={reward}", config_name="ppo_push")
+        validate_train_rl_config(latent)
+        assert latent.reward.transform.form == "mixture"
+        assert list(latent.reward.policy_observation_keys) == ["joint_state", "observation_feature"]
+    cfg = compose_rl(*TINY_RL[1:], "env=push", "reward=shaped", "goal_conditioned=false", f"out_dir={tmp_path / 'push'}")
+    validate_train_rl_config(cfg)
+    result = train_rl(cfg)
+    assert result["task"] == "push" and result["expert_success_rate"] is None and result["env_steps"] == 160
+    assert result["start_distance"] > 0.17  # Pusher-v5's starts: farther than 0.17 m from the goal
+    agent = json.loads((tmp_path / "push" / "eval.json").read_text())
+    assert agent["random_episode_steps"] == 5
+
+
+def test_policy_observation_keys_name_a_missing_observation():
+    from upn_trl.train_rl import make_rl_env, policy_input_dims
+
+    cfg = compose_rl(*TINY_RL[1:], "env=push", "reward=shaped", "goal_conditioned=false")
+    env = make_rl_env(cfg, num_envs=1, split="train", seed=0)
+    keys = ["joint_state", "fingertip_position", "object_position"]
+    assert policy_input_dims(env, False, observation_keys=keys) == {"joint_state": 14, "fingertip_position": 3,
+                                                                  "object_position": 3}
+    with pytest.raises(ConfigError, match="reward.policy_observation_keys: the env has no observation object_pose"):
+        policy_input_dims(env, False, observation_keys=["joint_state", "object_pose"])
+    with pytest.raises(ConfigError, match=r"reward.policy_observation_keys=\[\]"):
+        validate_train_rl_config(compose_rl("reward.policy_observation_keys=[]", config_name="ppo_push"))

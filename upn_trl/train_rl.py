@@ -45,6 +45,7 @@ from __future__ import annotations
 import json
 import math
 import time
+from collections.abc import Sequence
 from functools import partial
 from pathlib import Path
 from typing import Any
@@ -130,11 +131,18 @@ def build_collector(cfg: DictConfig, env: TransformedEnv, actor):
                               reset_at_each_iter=True, num_sub_threads=1, cat_results="stack")
 
 
-def policy_input_dims(env: TransformedEnv, goal_conditioned: bool, goal_key: str = "goal_feature") -> dict[str, int]:
-    """Observation key -> size of the policy's (and value's) input: ``joint_state``, then the goal."""
+def policy_input_dims(env: TransformedEnv, goal_conditioned: bool, goal_key: str = "goal_feature",
+                      observation_keys: Sequence[str] | None = None) -> dict[str, int]:
+    """Observation key -> size of the policy's (and value's) input: ``observation_keys`` (``None``:
+    ``joint_state``; a reward config's ``policy_observation_keys``), then the goal."""
     if goal_key not in POLICY_GOAL_KEYS:
         raise ValueError(f"policy_goal_key={goal_key!r}: one of {', '.join(POLICY_GOAL_KEYS)}")
-    keys = ("joint_state", goal_key) if goal_conditioned else ("joint_state",)
+    keys = tuple(observation_keys or ("joint_state",))
+    missing = [key for key in keys if key not in env.observation_spec.keys()]
+    if missing:
+        raise ConfigError(f"reward.policy_observation_keys: the env has no observation {', '.join(missing)} "
+                          f"(it has {', '.join(sorted(map(str, env.observation_spec.keys())))})")
+    keys = (*keys, goal_key) if goal_conditioned else keys
     return {key: int(env.observation_spec[key].shape[-1]) for key in keys}
 
 
@@ -156,7 +164,13 @@ def _run_config(cfg: DictConfig) -> dict[str, Any]:
 
 def _comparable(run_config: dict[str, Any]) -> dict[str, Any]:
     """``run_config`` with the reward's checkpoint path resolved, so that a run started with
-    ``outputs/x`` resumes when given ``$PWD/outputs/x`` (and a checkpoint saved with either form)."""
+    ``outputs/x`` resumes when given ``$PWD/outputs/x`` (and a checkpoint saved with either form),
+    and without a ``policy_observation_keys: null`` (the default; runs saved before the key existed
+    resume)."""
+    reward = run_config.get("reward", {})
+    if isinstance(reward, dict) and reward.get("policy_observation_keys", ...) is None:
+        reward = {key: value for key, value in reward.items() if key != "policy_observation_keys"}
+        run_config = {**run_config, "reward": reward}
     transform = run_config.get("reward", {}).get("transform", {})
     if not isinstance(transform, dict) or not isinstance(transform.get("checkpoint"), str):
         return run_config
@@ -298,8 +312,9 @@ def _train_rl(cfg: DictConfig) -> dict[str, Any]:
     env = make_rl_env(cfg, num_envs=cfg.ppo.num_envs, split="train", seed=_iteration_seed(cfg.seed, 0))
     # _partial_: the specs and modules passed in are objects, not config values
     actor, critic = instantiate(cfg.agent, _partial_=True)(action_spec=env.action_spec_unbatched,
-                                                           input_dims=policy_input_dims(env, cfg.goal_conditioned,
-                                                                                        cfg.policy_goal_key))
+                                                           input_dims=policy_input_dims(
+                                                               env, cfg.goal_conditioned, cfg.policy_goal_key,
+                                                               cfg.reward.get("policy_observation_keys")))
     agent = nn.ModuleDict({"actor": actor, "critic": critic})
     loss_module = instantiate(cfg.loss, _partial_=True)(actor_network=actor, critic_network=critic)
     advantage = GAE(gamma=cfg.ppo.gamma, lmbda=cfg.ppo.gae_lambda, value_network=critic, average_gae=False)

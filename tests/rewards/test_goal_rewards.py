@@ -143,3 +143,15 @@ def test_under_parallel_env():
         assert td["goal_feature"].shape == (2, 1, 3, 6)
     finally:
         env.close()
+
+
+def test_observation_feature_is_the_encoding_of_the_current_image_at_reset_and_after_each_step():
+    """observation_feature_key: the policy can see o_t through the frozen encoder (the pusher's)."""
+    encoder = ChannelMeanEncoder()
+    env = _env(LatentDistanceReward(encoder, form="sigma1", observation_feature_key="observation_feature"))
+    check_env_specs(env)
+    rollout = env.rollout(3)
+    torch.testing.assert_close(rollout["observation_feature"], encoder(rollout["pixels"].flatten(0, 1)).reshape(2, 3, -1))
+    torch.testing.assert_close(rollout["next", "observation_feature"],
+                               encoder(rollout["next", "pixels"].flatten(0, 1)).reshape(2, 3, -1))
+    assert "observation_feature" not in _env(LatentDistanceReward(encoder, form="sigma1")).rollout(1).keys()

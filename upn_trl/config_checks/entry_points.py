@@ -132,6 +132,10 @@ def validate_train_rl_config(cfg: DictConfig) -> None:
         ConfigError: naming the first unknown key, missing key, wrong type or impossible value.
     """
     check_schema(cfg, TrainRLConfig)
+    keys = _get(cfg, "reward.policy_observation_keys", required=False)
+    if keys not in (_ABSENT, None) and (not isinstance(keys, list) or not keys or not all(isinstance(key, str) and key for key in keys)):
+        raise ConfigError(f"reward.policy_observation_keys={list(keys)}: must be a non-empty list of observation keys "
+                          "(null: joint_state)")
     _number(cfg, "reward.transform.huber_delta", gt=0, required=False)
     _number(cfg, "reward.transform.sigma", gt=0, required=False)
     if _get(cfg, "ppo.frames_per_batch") % _get(cfg, "ppo.num_envs"):

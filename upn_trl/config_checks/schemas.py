@@ -129,10 +129,13 @@ class TrainConfig:
 
 @dataclass
 class RewardConfig:
-    """``configs/reward/*.yaml``: a reward transform and the name its runs are filed under."""
+    """``configs/reward/*.yaml``: a reward transform, the name its runs are filed under, and (for a
+    reward whose policy sees more than the joint state) the observation keys the policy reads."""
 
     name: str = text()
     transform: Any = section()
+    # null: joint_state; e.g. [joint_state, object_position] (the pusher's privileged baseline)
+    policy_observation_keys: Optional[list[str]] = field(default=None, metadata={"checked_by": "validator"})
 
 
 @dataclass

@@ -64,6 +64,10 @@ class LatentDistanceReward(GoalReward):
         pixels_key, goal_pixels_key: observation keys of the current and goal images.
         goal_feature_key, env_reward_key, reward_key: see :class:`~upn_trl.rewards.GoalReward`.
         feature_dim: D; found by encoding one blank image when not given.
+        observation_feature_key: also write ``f(o_t)`` into the observation under this key (at
+            reset and after every step), for a policy that sees the current image through the
+            frozen encoder (the paper's pushing policy sees the image, not ``f(o_g)``); ``None``
+            writes nothing.
 
     Examples:
         >>> import torch
@@ -80,8 +84,12 @@ class LatentDistanceReward(GoalReward):
     def __init__(self, encoder: nn.Module, form: str | None = "sigma1", *, sigmas: Sequence[float] | None = None,
                  weights: Sequence[float] | None = None, huber_delta: float = 0.85, pixels_key: str = "pixels",
                  goal_pixels_key: str = "goal_pixels", goal_feature_key: str = "goal_feature",
-                 env_reward_key: str = "env_reward", reward_key: str = "reward", feature_dim: int | None = None):
+                 env_reward_key: str = "env_reward", reward_key: str = "reward", feature_dim: int | None = None,
+                 observation_feature_key: str | None = None):
         super().__init__(goal_feature_key=goal_feature_key, env_reward_key=env_reward_key, reward_key=reward_key)
+        self.observation_feature_key = observation_feature_key
+        if observation_feature_key is not None:
+            self.out_keys = [*self.out_keys, observation_feature_key]
         if sigmas is not None:
             form = None
         sigmas, weights = reward_form(form, sigmas, weights)
@@ -112,7 +120,22 @@ class LatentDistanceReward(GoalReward):
         return self.encode(tensordict.get(self.goal_pixels_key))
 
     def step_reward(self, next_tensordict: TensorDictBase, goal_feature: torch.Tensor) -> torch.Tensor:
-        return self.reward(self.encode(next_tensordict.get(self.pixels_key)), goal_feature)
+        feature = self.encode(next_tensordict.get(self.pixels_key))
+        if self.observation_feature_key is not None:
+            next_tensordict.set(self.observation_feature_key, feature)
+        return self.reward(feature, goal_feature)
+
+    def _reset(self, tensordict: TensorDictBase, tensordict_reset: TensorDictBase) -> TensorDictBase:
+        tensordict_reset = super()._reset(tensordict, tensordict_reset)
+        if self.observation_feature_key is not None:
+            tensordict_reset.set(self.observation_feature_key, self.encode(tensordict_reset.get(self.pixels_key)))
+        return tensordict_reset
+
+    def transform_observation_spec(self, observation_spec: Composite) -> Composite:
+        observation_spec = super().transform_observation_spec(observation_spec)
+        if self.observation_feature_key is not None:
+            observation_spec[self.observation_feature_key] = observation_spec[self.goal_feature_key].clone()
+        return observation_spec
 
     def reward(self, feature: torch.Tensor, goal_feature: torch.Tensor) -> torch.Tensor:
         """``sum_k w_k exp(-sigma_k H)`` ``[*b, 1]`` for features ``[*b, D]``."""
