@@ -145,3 +145,16 @@ def test_weight_average_is_an_ema_with_a_short_start():
     average.update(1000)  # d = 0.9
     assert torch.allclose(kept, 0.9 * before + 0.1 * weight)
     assert not kept.requires_grad and weight.requires_grad
+
+
+def test_the_poke_upn_trains_and_is_evaluated_against_its_pokes(tmp_path):
+    """upn_poke end to end: pokes collected and pre-rendered, MPC on held-out pokes beside the
+    poke itself (the task's expert) and a random policy; the poking task has no greedy baseline."""
+    args = [arg for arg in TINY if not arg.startswith(("env.", "eval.max_episode_steps"))]
+    result = _run("upn_trl.train", "--config-name", "upn_poke", *args, "data.num_demos=6", "data.num_val_demos=2",
+                  "eval.max_episode_steps=8", f"out_dir={tmp_path}/run", f"data.dir={tmp_path}/data", cwd=tmp_path)
+    assert result.returncode == 0, result.stderr[-3000:]
+    summary = json.loads(result.stdout.strip().splitlines()[-1])
+    assert summary["task"] == "poke" and "greedy" not in summary
+    assert summary["expert"] == {"success_rate": 1.0, "final_distance": 0.0}
+    assert 0.0 <= summary["upn"]["success_rate"] <= 1.0 and summary["random"]["final_distance"] > 0.05

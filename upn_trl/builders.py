@@ -22,7 +22,7 @@ from omegaconf import DictConfig, OmegaConf
 from tensordict.nn import TensorDictModuleBase
 from torch import nn
 
-from upn_trl.envs import get_task
+from upn_trl.envs import task_spec
 from upn_trl.modules import min_image_size
 from upn_trl.modules.planners import Planner
 
@@ -34,7 +34,7 @@ def task_dims(task: str, image_size: int) -> dict[str, int]:
     Raises:
         ValueError: for an unknown task or an image too small for the encoder.
     """
-    spec = get_task(task)
+    spec = task_spec(task)
     if image_size < min_image_size():
         raise ValueError(f"env.image_size={image_size} is too small for the encoder (needs at least {min_image_size()})")
     return {"image_size": int(image_size), "joint_state_dim": spec.joint_state_dim, "pose_dim": spec.pose_dim,

@@ -31,7 +31,7 @@ from upn_trl.checkpoint import CheckpointMismatchError, load_policy
 from upn_trl.cli import entry_point
 from upn_trl.config_checks import ConfigError, validate_evaluate_config
 from upn_trl.modules.planners import Planner
-from upn_trl.envs import expert_rollout, greedy_rollout, make_env, sample_layouts
+from upn_trl.envs import make_env, reference_rollouts, sample_task_layouts
 from upn_trl.io import atomic_path, write_json  # noqa: F401  (write_json: results written here, importable from here)
 
 SUCCESS_RADIUS = 0.05
@@ -75,13 +75,12 @@ def save_rollout_gif(rollout: TensorDictBase, path: str | Path, num_episodes: in
 def reference_results(task: str, layouts: TensorDictBase, *, seed: int, image_size: int, max_episode_steps: int,
                       renderer: str = "opencv", split: str = "test") -> dict[str, dict[str, float]]:
     """The reference controllers on the tasks ``layouts``: ``expert`` (privileged shortest-path
-    planner), ``greedy`` (straight to the goal) and ``random`` (uniform actions from the global
-    torch RNG), each as ``{"success_rate", "final_distance"}``."""
+    planner; the poking task's: its poke), ``greedy`` (straight to the goal, where the task has
+    one) and ``random`` (uniform actions from the global torch RNG), each as
+    ``{"success_rate", "final_distance"}``."""
     episodes = layouts.shape[0]
-    results = {
-        "expert": _summary(expert_rollout(task, layouts, seed=seed)["final_distance"]),
-        "greedy": _summary(greedy_rollout(task, layouts, seed=seed)["final_distance"]),
-    }
+    results = {name: _summary(rollout["final_distance"])
+               for name, rollout in reference_rollouts(task, layouts, seed=seed).items()}
     random_env = make_env(task, seed=seed, image_size=image_size, batch_size=(episodes,), renderer=renderer,
                           split=split, max_episode_steps=max_episode_steps, layouts=layouts)
     random_env.set_seed(seed)
@@ -107,7 +106,7 @@ def evaluate(
     """MPC success rate of ``planner`` (any policy writing ``action``) on ``episodes`` held-out tasks,
     beside expert / greedy / random; the policy's summary is under ``policy_name``."""
     start = time.time()
-    layouts = sample_layouts(task, split=split, num=episodes, seed=seed)
+    layouts = sample_task_layouts(task, split=split, num=episodes, seed=seed)
     env = make_env(task, seed=seed, image_size=image_size, batch_size=(episodes,), renderer=renderer,
                    split=split, max_episode_steps=max_episode_steps, layouts=layouts)
     rollout = rollout_policy(env, planner, max_episode_steps, progress=f"evaluate {policy_name} ({episodes} tasks)")

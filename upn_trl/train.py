@@ -78,7 +78,7 @@ from upn_trl.checkpoint import (
 from upn_trl.cli import entry_point
 from upn_trl.config_checks import ConfigError, validate_train_config
 from upn_trl.data import DemoSampler, ensure_dataset
-from upn_trl.envs import get_task
+from upn_trl.envs import task_spec
 from upn_trl.evaluate import evaluate
 from upn_trl.io import write_json
 from upn_trl.loggers import log_rollout_gif, open_run_logger
@@ -148,7 +148,7 @@ def _train(cfg: DictConfig, run: ProcessGroupRun) -> tuple[dict[str, Any], Logge
     """:func:`train`, returning the run's logger too (open, for the evaluation to log to; None on
     ranks other than 0)."""
     start = time.time()
-    spec = get_task(cfg.env.task)
+    spec = task_spec(cfg.env.task)
     out_dir = Path(cfg.out_dir)
     ckpt_dir = out_dir / "checkpoints"
     torch.manual_seed(cfg.seed)

@@ -125,3 +125,20 @@ def test_data_parallel_ranks_split_one_processs_batch(point_dataset, update_inde
         _sampler(split, world_size=3)
     with pytest.raises(ValueError, match="rank 2 of 2"):
         _sampler(split, rank=2, world_size=2)
+
+
+def test_prerendered_frames_are_the_images_rendered_on_the_fly(tmp_path):
+    """The poking task's sampler renders every stored state once (MuJoCo is slow); its batches
+    are the ones rendering each sample would give."""
+    from upn_trl.data import DemoDataset, DemoSampler, collect_demos
+
+    path = collect_demos("poke", num_demos=3, num_val_demos=1, seed=0, out_dir=tmp_path / "poke", progress=False)
+    split = DemoDataset.load(path).split("train")
+    kwargs = dict(batch_size=4, max_horizon=6, image_size=48, curriculum_updates=1, poisson_rate=2.0, seed=0,
+                  final_goal_fraction=0.5, hold_fraction=0.5)
+    cached, direct = DemoSampler(split, **kwargs), DemoSampler(split, prerender=False, **kwargs)
+    assert cached._frames is not None and direct._frames is None
+    for update in (0, 5):
+        a, b = cached.sample(update), direct.sample(update)
+        assert torch.equal(a["pixels"], b["pixels"]) and torch.equal(a["goal_pixels"], b["goal_pixels"])
+        assert torch.equal(a["expert_action"], b["expert_action"])

@@ -35,14 +35,14 @@ def _copy(src, dst):
 
 
 def test_round_trip_stores_the_expert_rollouts(tmp_path, monkeypatch):
-    real_expert = collect_module.expert_rollout
+    real_demonstrations = collect_module.demonstrations  # the expert's rollouts, on the chunk's layouts
     rollouts = []
 
-    def recording_expert(*args, **kwargs):
-        rollouts.append(real_expert(*args, **kwargs))
+    def recording_demonstrations(*args, **kwargs):
+        rollouts.append(real_demonstrations(*args, **kwargs))
         return rollouts[-1]
 
-    monkeypatch.setattr(collect_module, "expert_rollout", recording_expert)
+    monkeypatch.setattr(collect_module, "demonstrations", recording_demonstrations)
     path = collect_demos(TASK, 7, 3, SEED, tmp_path / "ds", chunk_size=4, progress=False)
     assert len(rollouts) == 2 + 1  # train: 4 + 3, val: 3
 
@@ -169,16 +169,16 @@ def test_wrong_format_version_and_bad_json(point_dataset_path, tmp_path):
 
 
 def test_interrupted_collection_leaves_nothing(tmp_path, monkeypatch):
-    real_expert = collect_module.expert_rollout
+    real_demonstrations = collect_module.demonstrations
     calls = []
 
-    def failing_expert(*args, **kwargs):
+    def failing_demonstrations(*args, **kwargs):
         calls.append(1)
         if len(calls) == 2:
             raise KeyboardInterrupt  # like Ctrl-C in the middle of a collection
-        return real_expert(*args, **kwargs)
+        return real_demonstrations(*args, **kwargs)
 
-    monkeypatch.setattr(collect_module, "expert_rollout", failing_expert)
+    monkeypatch.setattr(collect_module, "demonstrations", failing_demonstrations)
     out_dir = tmp_path / "parent" / "ds"
     with pytest.raises(KeyboardInterrupt):
         collect_demos(TASK, 6, 2, SEED, out_dir, chunk_size=3, progress=False)
@@ -203,7 +203,7 @@ def test_ensure_dataset(tmp_path, monkeypatch):
     def no_expert(*args, **kwargs):
         raise AssertionError("ensure_dataset re-collected an existing dataset")
 
-    monkeypatch.setattr(collect_module, "expert_rollout", no_expert)
+    monkeypatch.setattr(collect_module, "demonstrations", no_expert)
     assert ensure_dataset(TASK, 4, 2, SEED, out_dir, progress=False).path == dataset.path
     with pytest.raises(DatasetMismatchError, match="asked for"):
         ensure_dataset(TASK, 5, 2, SEED, out_dir, progress=False)

@@ -141,3 +141,31 @@ def test_a_poke_moves_the_object_and_its_actions_replay_to_its_states():
         sim.step(action[None])
         # float32 actions: the contacts amplify their rounding
         np.testing.assert_allclose(sim.qpos[0], poke["qpos"][t + 1], atol=1e-3)
+
+
+def test_poke_tasks_are_seeded_kept_when_they_move_the_object_and_replay_exactly():
+    from upn_trl.envs.pusher import draw_pokes, replay_pokes
+    from upn_trl.envs.pusher.poke_tasks import MIN_POKE_DISPLACEMENT
+
+    pokes = draw_pokes("train", 3, seed=0, first=2)
+    assert torch.equal(pokes["qpos"], draw_pokes("train", 3, seed=0, first=2)["qpos"])
+    assert torch.equal(pokes["qpos"][1], draw_pokes("train", 2, seed=0, first=3)["qpos"][0])  # task i: (seed, split, i)
+    layouts = pokes["layouts"]
+    moved = torch.linalg.vector_norm(layouts["goal_position"] - layouts["object_start"], dim=-1)
+    assert bool(pokes["success"].all()) and bool((moved >= MIN_POKE_DISPLACEMENT).all())
+    torch.testing.assert_close(layouts["goal_qpos"], pokes["qpos"][:, -1].float())
+    replay = replay_pokes(layouts)  # the poking task's expert: its poke, run again
+    assert torch.equal(replay["qpos"], pokes["qpos"]) and float(replay["final_distance"].max()) == 0.0
+
+
+def test_poke_env_goal_is_where_the_poke_left_the_scene():
+    from upn_trl.envs.pusher import PokeEnv, sample_poke_layouts
+
+    layouts = sample_poke_layouts("test", 2, seed=0)
+    env = make_env("poke", image_size=SIZE, batch_size=(2,), layouts=layouts)
+    assert isinstance(env, PokeEnv)
+    check_env_specs(env)
+    td = env.reset()
+    assert torch.equal(td["goal_pixels"], render_push_scenes(layouts["goal_qpos"].numpy(), SIZE))
+    torch.testing.assert_close(td["goal_position"], layouts["goal_position"])
+    assert not bool(td["success"].any())  # a kept poke moved the object farther than the success distance

@@ -12,7 +12,7 @@ from omegaconf import DictConfig
 from upn_trl.config_checks.fields import check_schema
 from upn_trl.config_checks.schemas import CollectConfig, EvaluateConfig, ExpertsConfig, ShowConfig, TrainConfig, TrainRLConfig
 from upn_trl.config_checks.values import ConfigError, _ABSENT, _bool, _choice, _get, _int, _number, _step_sizes, _target
-from upn_trl.envs import get_task
+from upn_trl.envs import task_spec
 from upn_trl.modules.planners.gdp_planner import PLAN_IMPLS
 
 
@@ -62,7 +62,7 @@ def validate_train_config(cfg: DictConfig) -> None:
     # episodes: a longer horizon would only ever be padding. (At test time MPC replans every step, so
     # a plan may outrun a shorter eval.max_episode_steps.)
     horizon, task = _get(cfg, "planner.planning_horizon"), _get(cfg, "env.task")
-    episode = get_task(task).max_episode_steps
+    episode = task_spec(task).max_episode_steps
     if horizon > episode:
         raise ConfigError(f"planner.planning_horizon={horizon}: longer than an episode of {task} ({episode} steps, "
                           f"the demonstrations' length); the plan's tail would only ever be padding")

@@ -78,7 +78,8 @@ def flag(*, default: Any = MISSING) -> Any:
 
 
 def task_name(*, default: Any = MISSING) -> Any:
-    """A registered task (:data:`upn_trl.envs.TASK_NAMES`)."""
+    """A task with demonstrations (:data:`upn_trl.envs.IMITATION_TASK_NAMES`: the planar tasks and
+    the poking task)."""
     return _field(_task, default)
 
 

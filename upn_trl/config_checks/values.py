@@ -9,7 +9,7 @@ from typing import Any
 from hydra.utils import get_object
 from omegaconf import DictConfig, ListConfig, MissingMandatoryValue, OmegaConf
 
-from upn_trl.envs import TASK_NAMES
+from upn_trl.envs import IMITATION_TASK_NAMES, TASK_NAMES
 
 
 _ABSENT = object()
@@ -136,7 +136,7 @@ def _target(cfg, section: str) -> None:
         raise ConfigError(f"{key}={value!r}: cannot be imported ({reason})") from None
 
 
-def _task(cfg, key, names: Sequence[str] = TASK_NAMES) -> None:
+def _task(cfg, key, names: Sequence[str] = IMITATION_TASK_NAMES) -> None:
     value = _get(cfg, key)
     if value not in names:
         raise ConfigError(f"{key}={value!r}: unknown task; known tasks: {', '.join(names)}")

@@ -3,8 +3,8 @@
 The paper (supplementary, "Demo collection") rolls out a parametric expert per task and, where it
 fails, *hindsight-renders* the rollout: the goal is moved to where the robot ended, so every stored
 trajectory is a correct demonstration of reaching its (possibly relabelled) goal. Here the expert
-and the relabelling are ``upn_trl.envs.expert_rollout``; this module draws the task layouts, runs
-the expert in chunks and writes the states, actions and layouts (no images) atomically to disk.
+and the relabelling are ``upn_trl.envs.expert_rollout`` (the poking task's demonstrations are its
+pokes: ``upn_trl.envs.demonstrations``); this module draws the task layouts, runs the expert in chunks and writes the states, actions and layouts (no images) atomically to disk.
 """
 from __future__ import annotations
 
@@ -24,8 +24,7 @@ from tqdm.auto import tqdm
 
 import upn_trl
 from upn_trl.data.storage import DemoDataset, DemoWriter
-from upn_trl.envs import TaskSpec, expert_rollout, get_task, sample_layouts
-from upn_trl.envs.simulator import joint_state
+from upn_trl.envs import demonstrations, task_joint_state, task_spec
 
 DEFAULT_CHUNK_SIZE = 256
 """Demos per ``expert_rollout`` call (bounds memory; part of what the seed determines)."""
@@ -44,7 +43,7 @@ def _expert_seed(seed: int, split: str, chunk_index: int) -> int:
     return int(np.random.SeedSequence([seed, _SPLIT_STREAM[split], chunk_index]).generate_state(1)[0])
 
 
-def _as_stored(spec: TaskSpec, rollout: TensorDict) -> TensorDict:
+def _as_stored(task: str, rollout: TensorDict) -> TensorDict:
     """Convert an ``expert_rollout`` output (batch [n]) to the stored fields and dtypes."""
     qpos = rollout["qpos"].to(torch.float32)
     qvel = rollout["qvel"].to(torch.float32)
@@ -52,7 +51,7 @@ def _as_stored(spec: TaskSpec, rollout: TensorDict) -> TensorDict:
         {
             "qpos": qpos,
             "qvel": qvel,
-            "joint_state": joint_state(spec, qpos, qvel),
+            "joint_state": task_joint_state(task, qpos, qvel),
             "action": rollout["action"].to(torch.float32),
             "length": rollout["length"].to(torch.int64),
             "success": rollout["success"].to(torch.bool),
@@ -76,8 +75,7 @@ def _collect_chunk(task: str, split: str, seed: int, chunk_index: int, start: in
     pure function of its arguments, so chunks may run anywhere; numpy, because torch would hand
     tensors between processes through shared-memory files, which a file-size limit or a small
     ``/dev/shm`` breaks."""
-    layouts = sample_layouts(task, split=split, num=size, seed=seed, first=start)
-    demos = _as_stored(get_task(task), expert_rollout(task, layouts, seed=_expert_seed(seed, split, chunk_index)))
+    demos = _as_stored(task, demonstrations(task, split, size, seed, start, _expert_seed(seed, split, chunk_index)))
     return {key: value.numpy() for key, value in demos.flatten_keys("/").items()}
 
 
@@ -171,7 +169,7 @@ def collect_demos(
         >>> DemoDataset.load(path).manifest["counts"]                            # doctest: +SKIP
         {'train': 16, 'val': 4}
     """
-    spec = get_task(task)
+    spec = task_spec(task)
     if num_demos < 1 or num_val_demos < 0:
         raise ValueError(f"need num_demos >= 1 and num_val_demos >= 0, got {num_demos} and {num_val_demos}")
     if chunk_size < 1 or workers < 1:

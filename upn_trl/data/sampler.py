@@ -18,9 +18,10 @@ from __future__ import annotations
 import numpy as np
 import torch
 from tensordict import TensorDict
+from tqdm.auto import tqdm
 
 from upn_trl.data.storage import DemoSplit
-from upn_trl.envs import render_scenes
+from upn_trl.envs import POKE_TASK_NAMES, render_task_scenes
 
 __all__ = ["DemoSampler"]
 
@@ -51,7 +52,10 @@ class DemoSampler:
     need no such samples).
 
     All index arithmetic is vectorised numpy; the two images per sample come from one batched
-    ``upn_trl.envs.render_scenes`` call on the demo's stored layout and states.
+    ``upn_trl.envs.render_task_scenes`` call on the demo's stored layout and states, or, with
+    ``prerender``, from every stored state rendered once when the sampler is made (the poking
+    task's: MuJoCo draws its perspective camera at a few hundred frames/s, the planar tasks' OpenCV
+    renderer at tens of thousands, and a batch needs 2B images while a demo has L+1 states).
 
     Args:
         dataset_split: :class:`~upn_trl.data.storage.DemoSplit`, e.g. ``dataset.split("train")``.
@@ -62,11 +66,14 @@ class DemoSampler:
         poisson_rate: rate of the Poisson distribution (mean horizon ``1 + rate`` before clipping).
         seed: base seed; batch ``k`` is a pure function of ``(seed, k)`` and the data.
         min_horizon: shortest horizon sampled (>= 1).
-        render_backend: ``backend`` argument of ``render_scenes``.
+        render_backend: ``backend`` argument of ``render_task_scenes``.
         final_goal_fraction: share of samples whose goal is the demo's final state (see above).
         hold_fraction: share of those final-goal samples that start after the demo's end, with
             the robot settled at the goal and the expert holding still (action 0) for the whole
             plan: what MPC meets for the rest of an episode once it has arrived.
+        prerender: render every stored state of the split once, here, and index the images (uint8
+            in memory: ``N (L+1) 3 H W`` bytes, 420 MB for 1,000 pokes at 48 px); ``None``: for the
+            tasks without a fast renderer (the poking task).
         rank, world_size: data-parallel training (:mod:`upn_trl.training.distributed`): the
             ``batch_size`` samples are the global batch, and this sampler returns its ``rank``-th
             of ``world_size`` equal slices, so the ranks' batches together are exactly one
@@ -111,6 +118,7 @@ class DemoSampler:
         hold_fraction: float = 0.0,
         rank: int = 0,
         world_size: int = 1,
+        prerender: bool | None = None,
     ) -> None:
         if batch_size < 1:
             raise ValueError(f"batch_size must be >= 1, got {batch_size}")
@@ -156,6 +164,22 @@ class DemoSampler:
         self._action = _plain(demos["action"])
         self._layouts = demos["layouts"].apply(_plain)
         self._steps = np.arange(max_horizon)
+        if prerender is None:
+            prerender = self.task in POKE_TASK_NAMES
+        self._frames = self._render_all() if prerender else None
+
+    def _render_all(self, chunk: int = 512) -> torch.Tensor:
+        """uint8 ``[N, L+1, 3, H, W]``: every stored state rendered (a progress bar on stderr)."""
+        num, steps = self._qpos.shape[:2]
+        flat = self._qpos.reshape(num * steps, -1)
+        owner = torch.arange(num).repeat_interleave(steps)
+        frames = torch.empty((num * steps, 3, self.image_size, self.image_size), dtype=torch.uint8)
+        for start in tqdm(range(0, num * steps, chunk), desc=f"render {self.task} frames", unit="chunk",
+                          leave=False, dynamic_ncols=True, mininterval=2.0):
+            stop = min(start + chunk, num * steps)
+            frames[start:stop] = render_task_scenes(self.task, self._layouts[owner[start:stop]], flat[start:stop],
+                                                    image_size=self.image_size, backend=self.render_backend)
+        return frames.reshape(num, steps, *frames.shape[1:])
 
     def sample_indices(self, update_index: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Draw the batch's ``(demo_index, start_step, horizon, goal_step)``, each int64 [B],
@@ -200,11 +224,12 @@ class DemoSampler:
         steps = steps.clamp_max_(self._action.shape[1] - 1)
         expert_action = self._action[demo_index[:, None], steps].masked_fill_((~mask | holding)[..., None], 0.0)
 
-        both = torch.cat([demo_index, demo_index])
-        qpos = self._qpos[both, torch.cat([start_step, goal_step])]
-        images = render_scenes(
-            self.task, self._layouts[both], qpos, image_size=self.image_size, backend=self.render_backend
-        )
+        both, both_steps = torch.cat([demo_index, demo_index]), torch.cat([start_step, goal_step])
+        if self._frames is not None:
+            images = self._frames[both, both_steps]
+        else:
+            images = render_task_scenes(self.task, self._layouts[both], self._qpos[both, both_steps],
+                                        image_size=self.image_size, backend=self.render_backend)
         pixels, goal_pixels = images.split(self.batch_size)
         return TensorDict(
             {

@@ -12,16 +12,26 @@ from upn_trl.envs.render import render_scenes
 from upn_trl.envs.ant_tasks import ANT_TASK_NAMES, get_ant_task
 from upn_trl.envs.ant_env import AntPointArenaEnv
 from upn_trl.envs.planar_env import PlanarTaskEnv
-from upn_trl.envs.pusher import PUSH_TASK_NAMES, PushEnv
-from upn_trl.envs.factory import make_env, sample_task_layouts
+from upn_trl.envs.pusher import POKE_TASK_NAMES, PUSH_TASK_NAMES, PokeEnv, PushEnv
+from upn_trl.envs.factory import (
+    IMITATION_TASK_NAMES,
+    demonstrations,
+    make_env,
+    reference_rollouts,
+    render_task_scenes,
+    sample_task_layouts,
+    task_joint_state,
+    task_spec,
+)
 from upn_trl.envs.experts import expert_rollout, greedy_rollout
 
-#: every name :func:`make_env` builds an env for: the planar tasks, then the ant's and the pusher's
-ENV_NAMES = TASK_NAMES + ANT_TASK_NAMES + PUSH_TASK_NAMES
+#: every name :func:`make_env` builds an env for: the planar tasks, then the ant's, the pusher's and the poking one
+ENV_NAMES = TASK_NAMES + ANT_TASK_NAMES + PUSH_TASK_NAMES + POKE_TASK_NAMES
 
 __all__ = [
     "SPLITS", "SUCCESS_DISTANCE", "TASK_NAMES", "TaskSpec", "get_task", "sample_layouts", "render_scenes",
     "PlanarTaskEnv", "make_env", "expert_rollout", "greedy_rollout",
     "ANT_TASK_NAMES", "get_ant_task", "AntPointArenaEnv", "PUSH_TASK_NAMES", "PushEnv", "ENV_NAMES",
-    "sample_task_layouts",
+    "sample_task_layouts", "POKE_TASK_NAMES", "PokeEnv", "IMITATION_TASK_NAMES", "demonstrations",
+    "reference_rollouts", "render_task_scenes", "task_joint_state", "task_spec",
 ]

@@ -3,8 +3,18 @@ Gymnasium's Pusher arm, a target object and a distractor, a perspective camera
 (:mod:`~upn_trl.envs.pusher.scene`); the pushing task (:mod:`~upn_trl.envs.pusher.tasks`), its
 physics (:mod:`~upn_trl.envs.pusher.simulator`), MuJoCo rendering
 (:mod:`~upn_trl.envs.pusher.render`), the TorchRL env (:mod:`~upn_trl.envs.pusher.env`) and the
-scripted poker that collects the UPN's data (:mod:`~upn_trl.envs.pusher.poke`)."""
-from upn_trl.envs.pusher.env import PushEnv, goal_qpos
+scripted poker (:mod:`~upn_trl.envs.pusher.poke`) and the poking tasks it makes, the UPN's
+imitation data (:mod:`~upn_trl.envs.pusher.poke_tasks`)."""
+from upn_trl.envs.pusher.env import PokeEnv, PushEnv, goal_qpos
+from upn_trl.envs.pusher.poke_tasks import (
+    POKE_TASK,
+    POKE_TASK_NAMES,
+    draw_pokes,
+    poke_joint_state,
+    replay_pokes,
+    sample_poke_layouts,
+)
 from upn_trl.envs.pusher.tasks import PUSH_TASK_NAMES, sample_push_layouts
 
-__all__ = ["PushEnv", "goal_qpos", "PUSH_TASK_NAMES", "sample_push_layouts"]
+__all__ = ["PokeEnv", "PushEnv", "goal_qpos", "POKE_TASK", "POKE_TASK_NAMES", "draw_pokes", "poke_joint_state",
+           "replay_pokes", "sample_poke_layouts", "PUSH_TASK_NAMES", "sample_push_layouts"]

@@ -16,6 +16,7 @@ from tensordict import TensorDict
 from torchrl.data import Unbounded
 
 from upn_trl.envs.goal_env import GoalTaskEnv
+from upn_trl.envs.pusher.poke_tasks import POKE_SUCCESS_DISTANCE, POKE_TASK, POKE_TASK_NAMES, sample_poke_layouts
 from upn_trl.envs.pusher.render import render_push_scenes
 from upn_trl.envs.pusher.simulator import OBJECT_SLIDES, PushSimulator, start_qpos
 from upn_trl.envs.pusher.tasks import (
@@ -64,15 +65,19 @@ class PushEnv(GoalTaskEnv):
         (torch.Size([2, 3, 3, 48, 48]), torch.Size([2, 3, 14]))
     """
 
+    task_names = PUSH_TASK_NAMES
+    spec = PUSH_TASK
+    success = SUCCESS_DISTANCE
+
     def __init__(self, task: str = "push", seed: int = 0, image_size: int = 64, batch_size=(1,), device="cpu",
                  split: str = "test", renderer: str = "mujoco", max_episode_steps: int | None = None,
                  layouts: TensorDict | None = None, pixels: bool = True):
-        if task not in PUSH_TASK_NAMES:
-            raise ValueError(f"unknown push task {task!r}; known push tasks: {', '.join(PUSH_TASK_NAMES)}")
+        if task not in self.task_names:
+            raise ValueError(f"unknown {type(self).__name__} task {task!r}; known: {', '.join(self.task_names)}")
         if renderer != "mujoco":
-            raise ValueError(f"renderer={renderer!r}: the push task's perspective camera is drawn by MuJoCo's "
+            raise ValueError(f"renderer={renderer!r}: the {task} task's perspective camera is drawn by MuJoCo's "
                              "renderer only; use renderer='mujoco'")
-        super().__init__(PUSH_TASK, success_distance=SUCCESS_DISTANCE, seed=seed, image_size=image_size,
+        super().__init__(self.spec, success_distance=self.success, seed=seed, image_size=image_size,
                          batch_size=batch_size, device=device, split=split, renderer=renderer,
                          max_episode_steps=max_episode_steps, layouts=layouts, pixels=pixels)
 
@@ -107,6 +112,31 @@ class PushEnv(GoalTaskEnv):
         joints = np.concatenate([qpos[:, :ARM_JOINTS], qvel[:, :ARM_JOINTS]], -1)
         goal = np.tile(np.asarray(GOAL_POSITION), (len(self.sim), 1))
         return joints, self.sim.body_position("object")[:, :2], goal
+
+
+class PokeEnv(PushEnv):
+    """The poking tasks (:mod:`upn_trl.envs.pusher.poke_tasks`) as an env: the same scene, arm and
+    observations as :class:`PushEnv`, but each task's goal is where its poke left the scene
+    (``goal_pixels`` renders ``layouts["goal_qpos"]``, ``goal_position`` is the object's x, y
+    there) and success is the object within 0.05 m of it. How a poke UPN is evaluated by MPC
+    (``python -m upn_trl.train --config-name upn_poke``). Drawing new tasks runs their pokes."""
+
+    task_names = POKE_TASK_NAMES
+    spec = POKE_TASK
+    success = POKE_SUCCESS_DISTANCE
+
+    def __init__(self, task: str = "poke", **kwargs):
+        super().__init__(task, **kwargs)
+
+    def _sample_layouts(self, num_tasks: int, seed: int) -> TensorDict:
+        return sample_poke_layouts(self.split, num_tasks, seed=seed)
+
+    def _render_goal(self) -> torch.Tensor:
+        return render_push_scenes(self.layouts["goal_qpos"].numpy(), self.image_size)
+
+    def _robot_state(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        joints, position, _ = super()._robot_state()
+        return joints, position, self.layouts["goal_position"].numpy().astype(np.float64)
 
 
 def goal_qpos(layouts: TensorDict) -> np.ndarray:

@@ -113,7 +113,8 @@ def poke_rollout(layout: dict[str, np.ndarray], direction: float, length: float,
 
     Returns:
         ``qpos [T + 1, 13]``, ``qvel [T + 1, 13]`` (the states, the start first), ``action
-        [T, 7]`` (in ``[-1, 1]``), and ``displacement`` (metres the object moved).
+        [T, 7]`` (in ``[-1, 1]``), ``object_end`` (the object's x, y at the end) and
+        ``displacement`` (metres the object moved).
     """
     controller = controller or ArmController()
     m = controller.model
@@ -146,6 +147,6 @@ def poke_rollout(layout: dict[str, np.ndarray], direction: float, length: float,
             qpos.append(d.qpos.copy())
             qvel.append(d.qvel.copy())
             actions.append(torque / 2.0)
-    displacement = float(np.linalg.norm(d.xpos[m.body("object").id][:2] - obj[:2]))
+    object_end = d.xpos[m.body("object").id][:2].copy()
     return {"qpos": np.stack(qpos), "qvel": np.stack(qvel), "action": np.stack(actions).astype(np.float32),
-            "displacement": displacement}
+            "object_end": object_end, "displacement": float(np.linalg.norm(object_end - obj[:2]))}

@@ -15,6 +15,8 @@ What is changed, and why:
   (contact force 0.016 N); at the default density the same push moves it 18 cm.
 * **A perspective camera** (:data:`CAMERA_NAME`) looking down at the table from the front right,
   not along an axis: the paper's "non-orthographic view".
+* **No shadows, no multisampling**: software OpenGL drew the scene at 15 frames/s with Gymnasium's
+  shadow-casting light and MuJoCo's 4x multisampling, at 360 with neither (48 px, one busy core).
 
 Nothing else of Gymnasium's model changes: gravity 0, Euler at 0.01 s, joint ranges, damping,
 armature, actuator ranges +-2, the goal marker.
@@ -77,6 +79,9 @@ def build_push_spec() -> mujoco.MjSpec:
     for axis, name in (([0, 1, 0], "distractor_slidey"), ([1, 0, 0], "distractor_slidex")):
         distractor.add_joint(name=name, type=mujoco.mjtJoint.mjJNT_SLIDE, axis=axis, damping=0.5,
                              limited=True, range=[-10.3213, 10.3])
+    for light in model.worldbody.lights:
+        light.castshadow = False
+    model.visual.quality.offsamples = 0
     model.worldbody.add_camera(name=CAMERA_NAME, pos=list(CAMERA_POSITION),
                                xyaxes=list(look_at(CAMERA_POSITION, CAMERA_TARGET)), fovy=CAMERA_FOVY)
     return model

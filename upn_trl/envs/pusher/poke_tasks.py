@@ -1,0 +1,127 @@
+"""The poking task: the UPN's imitation data for the paper's pushing experiment.
+
+A poke task is a pushing scene (:func:`~upn_trl.envs.pusher.tasks.sample_push_layouts`: where the
+object and the distractor start) with one random poke of the object
+(:func:`~upn_trl.envs.pusher.poke.poke_rollout`): its direction is uniform, its length uniform in
+:data:`POKE_LENGTH_RANGE`. A poke that moved the object less than :data:`MIN_POKE_DISPLACEMENT` is
+drawn again, up to :data:`MAX_POKE_TRIES` times (the paper keeps "successful" pokes); its goal is
+where the poke ended (hindsight): ``goal_qpos``, the whole scene's state, and ``goal_position``,
+the object's x, y. A task's demonstration is its poke, so the expert succeeds by construction.
+
+Success at test time: the object within :data:`POKE_SUCCESS_DISTANCE` (0.05 m, the paper's general
+threshold) of where the poke left it. Every kept poke moved the object more than that, so standing
+still never succeeds.
+"""
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import torch
+from tensordict import TensorDict
+
+from upn_trl.envs.pusher.poke import ArmController, PokePhases, poke_rollout
+from upn_trl.envs.pusher.simulator import start_qpos
+from upn_trl.envs.pusher.tasks import ACTION_DIM, ARM_JOINTS, JOINT_STATE_DIM, sample_push_layouts
+from upn_trl.envs.tasks import SPLITS
+
+POKE_LENGTH_RANGE = (0.03, 0.12)  #: metres the hand's crossbar travels in contact with the object
+MIN_POKE_DISPLACEMENT = 0.08  #: metres a kept poke moved the object (more than the success distance)
+MAX_POKE_TRIES = 8  #: directions tried per task before the last poke is kept as it is
+POKE_SUCCESS_DISTANCE = 0.05  #: metres from the poke's end position that count as reached
+NQ = NV = 13  #: the arm's 7 hinges, then the object's, the goal marker's and the distractor's slides
+
+
+@dataclasses.dataclass(frozen=True)
+class PokeTaskSpec:
+    """What the imitation pipeline needs to know of the poking task (the planar tasks' ``TaskSpec``
+    says the same of theirs)."""
+
+    name: str = "poke"
+    robot: str = "pusher"
+    nq: int = NQ
+    nv: int = NV
+    action_dim: int = ACTION_DIM
+    joint_state_dim: int = JOINT_STATE_DIM  #: the arm's angles, then its velocities
+    pose_dim: int = ARM_JOINTS
+    max_episode_steps: int = PokePhases().total  #: a poke's length; MPC gets as long
+    success_distance: float = POKE_SUCCESS_DISTANCE
+
+
+POKE_TASK = PokeTaskSpec()
+POKE_TASK_NAMES = (POKE_TASK.name,)
+
+
+def poke_joint_state(qpos, qvel):
+    """``[..., 14]``: the arm's angles and velocities (numpy arrays or torch tensors)."""
+    cat = torch.cat if isinstance(qpos, torch.Tensor) else np.concatenate
+    return cat([qpos[..., :ARM_JOINTS], qvel[..., :ARM_JOINTS]], -1)
+
+
+def draw_pokes(split: str, num: int, seed: int, first: int = 0) -> TensorDict:
+    """Tasks ``first, ..., first + num - 1`` of ``split`` with their pokes, in the format of
+    :func:`~upn_trl.envs.expert_rollout`: ``qpos``/``qvel`` ``[N, L+1, 13]``, ``action``
+    ``[N, L, 7]``, ``length``, ``success`` (the poke moved the object at least
+    :data:`MIN_POKE_DISPLACEMENT`), ``final_distance`` (0: the goal is the poke's end) and
+    ``layouts`` (``object_start``, ``distractor_start``, ``init_qpos``, ``goal_qpos``,
+    ``goal_position``, ``direction``, ``length``). Task ``i`` is a pure function of
+    ``(seed, split, i)``."""
+    if split not in SPLITS:
+        raise ValueError(f"unknown split {split!r}; expected one of {SPLITS}")
+    scenes = sample_push_layouts(split, first + num, seed)[first:]
+    controller = ArmController()
+    rows = []
+    for j in range(num):
+        layout = {key: value[j].numpy() for key, value in scenes.items()}
+        rng = np.random.default_rng(np.random.SeedSequence(entropy=int(seed), spawn_key=(SPLITS.index(split), first + j, 1)))
+        for _ in range(MAX_POKE_TRIES):
+            direction, length = rng.uniform(-np.pi, np.pi), rng.uniform(*POKE_LENGTH_RANGE)
+            poke = poke_rollout(layout, direction, length, controller=controller)
+            if poke["displacement"] >= MIN_POKE_DISPLACEMENT:
+                break
+        rows.append((layout, direction, length, poke))
+    qpos = np.stack([poke["qpos"] for *_, poke in rows])
+    final = qpos[:, -1]
+    layouts = {
+        "object_start": scenes["object_start"], "distractor_start": scenes["distractor_start"],
+        "init_qpos": torch.from_numpy(np.stack([start_qpos(layout) for layout, *_ in rows])).float(),
+        "goal_qpos": torch.from_numpy(final).float(),
+        "goal_position": torch.from_numpy(np.stack([poke["object_end"] for *_, poke in rows])).float(),
+        "direction": torch.tensor([direction for _, direction, _, _ in rows], dtype=torch.float64),  # replays exactly
+        "length": torch.tensor([length for _, _, length, _ in rows], dtype=torch.float64),
+    }
+    steps = qpos.shape[1] - 1
+    return TensorDict({
+        "qpos": torch.from_numpy(qpos),
+        "qvel": torch.from_numpy(np.stack([poke["qvel"] for *_, poke in rows])),
+        "action": torch.from_numpy(np.stack([poke["action"] for *_, poke in rows])),
+        "length": torch.full((num,), steps, dtype=torch.int64),
+        "success": torch.tensor([poke["displacement"] >= MIN_POKE_DISPLACEMENT for *_, poke in rows]),
+        "final_distance": torch.zeros(num),
+        "layouts": TensorDict(layouts, batch_size=[num]),
+    }, batch_size=[num])
+
+
+def replay_pokes(layouts: TensorDict) -> TensorDict:
+    """The pokes of poke tasks ``layouts`` run again (each layout keeps its ``direction`` and
+    ``length``), in :func:`draw_pokes`' format; ``final_distance`` is the object's distance from
+    each task's goal at the end (0 up to MuJoCo's determinism): the expert of the poking task."""
+    controller = ArmController()
+    pokes = [poke_rollout({key: value[i].numpy() for key, value in layouts.items()}, float(layouts["direction"][i]),
+                          float(layouts["length"][i]), controller=controller) for i in range(layouts.shape[0])]
+    end = torch.from_numpy(np.stack([poke["object_end"] for poke in pokes])).float()
+    num, steps = layouts.shape[0], pokes[0]["action"].shape[0]
+    return TensorDict({
+        "qpos": torch.from_numpy(np.stack([poke["qpos"] for poke in pokes])),
+        "qvel": torch.from_numpy(np.stack([poke["qvel"] for poke in pokes])),
+        "action": torch.from_numpy(np.stack([poke["action"] for poke in pokes])),
+        "length": torch.full((num,), steps, dtype=torch.int64),
+        "success": torch.linalg.vector_norm(end - layouts["goal_position"], dim=-1) < POKE_SUCCESS_DISTANCE,
+        "final_distance": torch.linalg.vector_norm(end - layouts["goal_position"], dim=-1),
+        "layouts": layouts,
+    }, batch_size=[num])
+
+
+def sample_poke_layouts(split: str, num: int, seed: int, first: int = 0) -> TensorDict:
+    """The layouts of :func:`draw_pokes` (the goals need the pokes: they run)."""
+    return draw_pokes(split, num, seed, first)["layouts"]
