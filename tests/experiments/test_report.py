@@ -20,6 +20,7 @@ def _report_config(out_dir, results, *extra):
 def _results_paths(experiment_runs):
     paths = {name: Path(cfg.out_dir) / "results.json" for name, (cfg, _) in experiment_runs.items()}
     paths["data_efficiency_equal_updates"] = paths["data_efficiency"]  # the same experiment, another budget
+    paths["transfer_push"] = paths["transfer_rl"]  # the same runner on another robot
     return paths
 
 
@@ -32,10 +33,11 @@ def test_report_from_the_tiny_runs(experiment_runs, tmp_path):
     path = report.build_report(_report_config(tmp_path / "report", _results_paths(experiment_runs)))
     readme = path.read_text()
     for figure in ("data_efficiency.png", "data_efficiency_equal_updates.png", "planning_steps.png",
-                   "latent_map_point_fovg.png", "rl_table.png", "transfer_probe.png", "transfer_rl.png"):
+                   "latent_map_point_fovg.png", "rl_table.png", "transfer_probe.png", "transfer_rl.png",
+                   "transfer_push.png"):
         assert (tmp_path / "report" / figure).stat().st_size > 1000 and f"({figure})" in readme
     for name in ("data_efficiency", "data_efficiency_equal_updates", "planning_steps", "latent_map", "rl_table",
-                 "transfer_probe", "transfer_rl"):
+                 "transfer_probe", "transfer_rl", "transfer_push"):
         assert json.loads((tmp_path / "report" / f"{name}.json").read_text())
     claims = _claims(readme)
     assert f"{data_efficiency.DATA_EFFICIENCY_CLAIMS[0]} (at 6,300 updates each)" in claims
@@ -154,7 +156,7 @@ def test_kept_sections_come_from_the_last_build_while_the_others_are_rebuilt(exp
     first = report.build_report(_report_config(out, paths)).read_text()
     stored = json.loads((out / report.SECTIONS_FILE).read_text())
     assert set(stored) == {"data_efficiency", "data_efficiency_equal_updates", "planning_steps", "latent_map", "rl_table",
-                           "transfer_probe", "transfer_rl"}
+                           "transfer_probe", "transfer_rl", "transfer_push"}
     rl_summary = (out / "rl_table.json").read_text()
     # rl_table's results are gone from this machine; planning_steps reran with other numbers
     results = json.loads(paths["planning_steps"].read_text())
@@ -178,3 +180,22 @@ def test_kept_sections_come_from_the_last_build_while_the_others_are_rebuilt(exp
     (out / report.SECTIONS_FILE).write_text("[1, 2")
     with pytest.raises(ConfigError, match="^keep: .*sections.json: not a sections file"):
         report.build_report(_report_config(out, paths, "keep=[rl_table]"))
+
+
+def test_a_reference_row_adds_the_claim_that_the_upn_reward_approaches_it():
+    """The pusher's claim (transfer_push.yaml): UPN-RL approaches the privileged shaped reward, judged
+    only where the shaped reward itself beats a random policy."""
+    from upn_trl.experiments import transfer_rl
+
+    def row(success, random=0.0, episodes=300):
+        spread = lambda v: {"mean": v, "std": 0.0, "min": v, "max": v, "n": 3}  # noqa: E731
+        return {"success_rate": spread(success), "start_distance": spread(0.3), "final_distance": spread(0.1),
+                "episodes": episodes, "random": {"success_rate": spread(random), "final_distance": spread(0.3)}}
+
+    config = {"claim_row": "upn_poke", "compare_rows": [], "reference_row": "shaped"}
+    verdict = lambda rows: transfer_rl._claims(rows, config)[2].verdict  # noqa: E731
+    assert verdict({"upn_poke": row(0.55), "shaped": row(0.6)}) == "supported"
+    assert verdict({"upn_poke": row(0.1), "shaped": row(0.6)}) == "not supported"
+    assert verdict({"upn_poke": row(0.0), "shaped": row(0.0)}) == "inconclusive"  # the reference learnt nothing
+    assert transfer_rl._claims({"upn_poke": row(0.1)}, config)[2].verdict == "not run"
+    assert len(transfer_rl._claims({"upn_poke": row(0.1)}, {**config, "reference_row": None})) == 2

@@ -162,6 +162,9 @@ def validate_transfer_rl_config(cfg: DictConfig) -> None:
     for row in _string_list(cfg, "compare_rows"):
         if row not in rows:
             raise ConfigError(f"compare_rows: {row!r} is not one of rows ({', '.join(rows)})")
+    reference = _get(cfg, "reference_row", required=False)
+    if reference not in (_ABSENT, None) and reference not in rows:
+        raise ConfigError(f"reference_row={reference!r}: not one of rows ({', '.join(rows)})")
 
 
 def validate_report_config(cfg: DictConfig) -> None:

@@ -336,6 +336,7 @@ class TransferRLConfig:
     encoders: Any = section()
     claim_row: str = text()
     compare_rows: list[str] = section_list()
+    reference_row: Optional[str] = text(nullable=True, default=None)  # a privileged reward the claim row should approach
     num_threads: int = integer(min=1)
     shard: ShardConfig = field(default_factory=ShardConfig)
 

@@ -32,6 +32,13 @@ sections:
   transfer_rl:          # PPO on the ant over training seeds (experiments/transfer_ant.yaml)
     _target_: upn_trl.experiments.transfer_rl.report_section
     results: outputs/experiments/transfer_ant/results.json
+  transfer_push:        # PPO pushing on the poke UPN's reward, the VAE's and the shaped one (experiments/transfer_push.yaml)
+    _target_: upn_trl.experiments.transfer_rl.report_section
+    results: outputs/experiments/transfer_push/results.json
+    title: "3D control from a non-orthographic view: poking -> pushing"
+    command: python -m upn_trl.experiments.transfer_rl --config-name experiments/transfer_push
+    figure: transfer_push.png
+    reference_row: shaped
   rl_table:
     _target_: upn_trl.experiments.rl_table.report_section
     results: outputs/rl_table-s0/results.json      # python -m upn_trl.experiments.rl_table (seed 0)

@@ -44,6 +44,8 @@ CLAIMS = (
     "PPO on the transferred UPN reward reaches goals more often than a random policy",
     "PPO on the transferred UPN reward beats PPO on the other learned rewards",
 )
+#: the claim a ``reference_row`` (a privileged reward) adds: the paper's pushing result
+REFERENCE_CLAIM = "PPO on the transferred UPN reward approaches PPO on the privileged reward"
 CURVES = (("success_rate", "training success (%)", 100.0), ("final_distance", "final distance to the goal", 1.0))
 
 
@@ -163,13 +165,16 @@ def _fmt(entry: dict[str, float], unit: str = "", scale: float = 1.0, digits: in
 
 
 def report_section(results: str, figures_dir: Path, title: str = "Transfer across robots: PPO on the ant",
-                   command: str = "python -m upn_trl.experiments.transfer_rl") -> Section:
-    """The rows' evaluation over seeds, beside a random policy, the curves and the computed verdicts."""
+                   command: str = "python -m upn_trl.experiments.transfer_rl", figure: str = "transfer_rl.png",
+                   reference_row: str | None = None) -> Section:
+    """The rows' evaluation over seeds, beside a random policy, the curves and the computed verdicts
+    (``figure``: the curves' file name in ``figures_dir``; ``reference_row``: the claim a privileged
+    row adds, listed as not run before the results exist)."""
     loaded = load_results(results)
     if loaded is None:
-        return not_run(title, command, results, list(CLAIMS))
+        return not_run(title, command, results, [*CLAIMS, *([REFERENCE_CLAIM] if reference_row else [])])
     summary, config = loaded["summary"], loaded["config"]
-    figure = plot(loaded, Path(figures_dir) / "transfer_rl.png")
+    figure = plot(loaded, Path(figures_dir) / figure)
     rows = summary["rows"]
     table = []
     for row, entry in rows.items():
@@ -219,7 +224,21 @@ def _claims(rows: dict[str, Any], config: dict[str, Any]) -> list[Claim]:
                    f"{counts} ({notes})" if outcomes else
                    f"none of {', '.join(config['compare_rows'])} has run" if config["compare_rows"] else
                    "no other learned reward to compare with yet (compare_rows is empty)")
-    return [first, second]
+    reference = config.get("reference_row")
+    if not reference:
+        return [first, second]
+    if reference not in rows:
+        return [first, second, Claim(REFERENCE_CLAIM, "not run", f"row {reference!r} has not run")]
+    ref = rows[reference]
+    outcome = compare(upn["success_rate"]["mean"], ref["success_rate"]["mean"], upn["episodes"], ref["episodes"])
+    beats_random = "random" in ref and compare(ref["success_rate"]["mean"], ref["random"]["success_rate"]["mean"],
+                                               ref["episodes"], ref["episodes"]) > 0
+    # approaching a reference that itself learnt nothing says nothing
+    verdict = "not supported" if outcome < 0 else "supported" if beats_random else "inconclusive"
+    note = (f"{config['claim_row']} {pct(upn['success_rate']['mean'])} vs {reference} {pct(ref['success_rate']['mean'])}"
+            f" over {upn['episodes']} / {ref['episodes']} episodes"
+            + ("" if beats_random else f"; {reference} itself is not above a random policy"))
+    return [first, second, Claim(REFERENCE_CLAIM, verdict, note)]
 
 
 @entry_point("experiments/transfer_ant")
