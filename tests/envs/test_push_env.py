@@ -169,3 +169,22 @@ def test_poke_env_goal_is_where_the_poke_left_the_scene():
     assert torch.equal(td["goal_pixels"], render_push_scenes(layouts["goal_qpos"].numpy(), SIZE))
     torch.testing.assert_close(td["goal_position"], layouts["goal_position"])
     assert not bool(td["success"].any())  # a kept poke moved the object farther than the success distance
+
+
+def test_the_camera_sees_every_start_and_the_view_check_agrees_with_the_image():
+    from upn_trl.envs.pusher.scene import in_camera_view
+
+    layouts = sample_push_layouts("train", 200, seed=0)
+    for key in ("object_start", "distractor_start"):
+        starts = torch.cat([layouts[key], torch.full((200, 1), -0.275)], -1).numpy()
+        assert in_camera_view(starts).all()
+    env = PushEnv(seed=0, image_size=SIZE, batch_size=(1,))
+    env.reset()
+    qpos = env.sim.qpos
+    far = qpos.copy()
+    far[:, OBJECT_SLIDES] = (0.0, -1.0)  # x = -0.55: behind the camera's left edge
+    assert not in_camera_view(np.array([[GOAL_POSITION[0] - 1.0, GOAL_POSITION[1], -0.275]]))[0]
+    hidden = render_push_scenes(far, SIZE)
+    moved = qpos.copy()
+    moved[:, OBJECT_SLIDES] = (0.0, -0.9)
+    assert torch.equal(hidden, render_push_scenes(moved, SIZE))  # out of view: moving it changes no pixel

@@ -4,7 +4,7 @@ defaults:
   - show_schema               # the typed config (upn_trl/config_checks/schemas.py): keys, types, ranges
   - override hydra/job_logging: stdout   # no job log file (see hydra: below)
   - _self_
-task: ???                     # a task name (upn_trl.envs.ENV_NAMES: the planar tasks and the ant's)
+task: ???                     # a task name (upn_trl.envs.ENV_NAMES: the planar tasks, the ant's, push and poke)
 num: 8                        # tasks
 seed: 0
 split: train                  # train | val | test

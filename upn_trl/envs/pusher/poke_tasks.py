@@ -3,8 +3,9 @@
 A poke task is a pushing scene (:func:`~upn_trl.envs.pusher.tasks.sample_push_layouts`: where the
 object and the distractor start) with one random poke of the object
 (:func:`~upn_trl.envs.pusher.poke.poke_rollout`): its direction is uniform, its length uniform in
-:data:`POKE_LENGTH_RANGE`. A poke that moved the object less than :data:`MIN_POKE_DISPLACEMENT` is
-drawn again, up to :data:`MAX_POKE_TRIES` times (the paper keeps "successful" pokes); its goal is
+:data:`POKE_LENGTH_RANGE`. A poke that moved the object less than :data:`MIN_POKE_DISPLACEMENT`, or
+out of the camera's view (a goal image without the object), is drawn again, up to
+:data:`MAX_POKE_TRIES` times (the paper keeps "successful" pokes); its goal is
 where the poke ended (hindsight): ``goal_qpos``, the whole scene's state, and ``goal_position``,
 the object's x, y. A task's demonstration is its poke, so the expert succeeds by construction.
 
@@ -20,7 +21,8 @@ import numpy as np
 import torch
 from tensordict import TensorDict
 
-from upn_trl.envs.pusher.poke import ArmController, PokePhases, poke_rollout
+from upn_trl.envs.pusher.poke import OBJECT_HEIGHT, ArmController, PokePhases, poke_rollout
+from upn_trl.envs.pusher.scene import in_camera_view
 from upn_trl.envs.pusher.simulator import start_qpos
 from upn_trl.envs.pusher.tasks import ACTION_DIM, ARM_JOINTS, JOINT_STATE_DIM, sample_push_layouts
 from upn_trl.envs.tasks import SPLITS
@@ -58,11 +60,17 @@ def poke_joint_state(qpos, qvel):
     return cat([qpos[..., :ARM_JOINTS], qvel[..., :ARM_JOINTS]], -1)
 
 
+def _kept(poke: dict) -> bool:
+    """A poke that moved the object far enough and left it where the camera sees it."""
+    end = np.array([*poke["object_end"], OBJECT_HEIGHT])
+    return poke["displacement"] >= MIN_POKE_DISPLACEMENT and bool(in_camera_view(end))
+
+
 def draw_pokes(split: str, num: int, seed: int, first: int = 0) -> TensorDict:
     """Tasks ``first, ..., first + num - 1`` of ``split`` with their pokes, in the format of
     :func:`~upn_trl.envs.expert_rollout`: ``qpos``/``qvel`` ``[N, L+1, 13]``, ``action``
     ``[N, L, 7]``, ``length``, ``success`` (the poke moved the object at least
-    :data:`MIN_POKE_DISPLACEMENT`), ``final_distance`` (0: the goal is the poke's end) and
+    :data:`MIN_POKE_DISPLACEMENT` and left it in view), ``final_distance`` (0: the goal is the poke's end) and
     ``layouts`` (``object_start``, ``distractor_start``, ``init_qpos``, ``goal_qpos``,
     ``goal_position``, ``direction``, ``length``). Task ``i`` is a pure function of
     ``(seed, split, i)``."""
@@ -77,7 +85,7 @@ def draw_pokes(split: str, num: int, seed: int, first: int = 0) -> TensorDict:
         for _ in range(MAX_POKE_TRIES):
             direction, length = rng.uniform(-np.pi, np.pi), rng.uniform(*POKE_LENGTH_RANGE)
             poke = poke_rollout(layout, direction, length, controller=controller)
-            if poke["displacement"] >= MIN_POKE_DISPLACEMENT:
+            if _kept(poke):
                 break
         rows.append((layout, direction, length, poke))
     qpos = np.stack([poke["qpos"] for *_, poke in rows])
@@ -96,7 +104,7 @@ def draw_pokes(split: str, num: int, seed: int, first: int = 0) -> TensorDict:
         "qvel": torch.from_numpy(np.stack([poke["qvel"] for *_, poke in rows])),
         "action": torch.from_numpy(np.stack([poke["action"] for *_, poke in rows])),
         "length": torch.full((num,), steps, dtype=torch.int64),
-        "success": torch.tensor([poke["displacement"] >= MIN_POKE_DISPLACEMENT for *_, poke in rows]),
+        "success": torch.tensor([_kept(poke) for *_, poke in rows]),
         "final_distance": torch.zeros(num),
         "layouts": TensorDict(layouts, batch_size=[num]),
     }, batch_size=[num])

@@ -60,6 +60,18 @@ def look_at(position, target) -> np.ndarray:
     return np.concatenate([right, np.cross(right, forward)])
 
 
+def in_camera_view(points, margin: float = 0.85) -> np.ndarray:
+    """bool ``[...]``: whether world points ``[..., 3]`` project inside the perspective camera's
+    image, within ``margin`` of its half-width from the centre (a pinhole at
+    :data:`CAMERA_POSITION` with :data:`CAMERA_FOVY`, square images)."""
+    axes = look_at(CAMERA_POSITION, CAMERA_TARGET)
+    right, up = axes[:3], axes[3:]
+    offset = np.asarray(points, np.float64) - np.asarray(CAMERA_POSITION)
+    depth = offset @ np.cross(up, right)
+    half = margin * np.tan(np.radians(CAMERA_FOVY) / 2) * depth
+    return (depth > 0) & (np.abs(offset @ right) < half) & (np.abs(offset @ up) < half)
+
+
 def build_push_spec() -> mujoco.MjSpec:
     """The (uncompiled) scene: Gymnasium's pusher, the distractor, the camera (module docstring).
 
