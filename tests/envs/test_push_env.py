@@ -13,7 +13,7 @@ from torchrl.envs import TransformedEnv  # noqa: E402
 from torchrl.envs.utils import check_env_specs  # noqa: E402
 
 from upn_trl.envs import make_env, sample_task_layouts  # noqa: E402
-from upn_trl.envs.pusher import PushEnv, sample_push_layouts  # noqa: E402
+from upn_trl.envs.pusher import PushEnv, goal_qpos, sample_push_layouts  # noqa: E402
 from upn_trl.envs.pusher.poke import PokePhases, poke_rollout  # noqa: E402
 from upn_trl.envs.pusher.render import render_push_scenes  # noqa: E402
 from upn_trl.envs.pusher.scene import push_model  # noqa: E402
@@ -76,9 +76,17 @@ def test_the_camera_sees_the_object_move_and_the_goal_image_shows_it_at_the_goal
     changed = (before.int() - after.int()).abs().sum(1) > 30
     assert 4 <= int(changed.sum()) < SIZE * SIZE // 4  # the object's pixels changed, not the whole view
     assert not torch.equal(td["pixels"], td["goal_pixels"])
-    at_goal = qpos.copy()
-    at_goal[:, OBJECT_SLIDES] = 0.0
-    assert torch.equal(render_push_scenes(at_goal, SIZE), td["goal_pixels"])
+    goal = goal_qpos(env.layouts)
+    assert torch.equal(render_push_scenes(goal, SIZE), td["goal_pixels"])
+    # the goal state: the object at the goal, the distractor where it is, the hand against the object
+    # on the side it was pushed from (as a poke ends)
+    assert np.allclose(goal[:, OBJECT_SLIDES], 0.0) and np.allclose(goal[:, 11:], qpos[:, 11:])
+    sim = PushSimulator(env.layouts, np.random.default_rng(0))
+    sim.set_state(0, goal[0], np.zeros(13))
+    hand = sim.body_position("tips_arm")[0, :2]  # the wrist's origin: the crossbar's centre
+    back = np.asarray(GOAL_POSITION) - np.asarray(env.layouts["object_start"][0])
+    back /= np.linalg.norm(back)
+    assert np.linalg.norm(hand - (np.asarray(GOAL_POSITION) - 0.07 * back)) < 0.03
 
 
 def test_goal_distance_and_success_are_the_objects():

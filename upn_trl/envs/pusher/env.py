@@ -4,8 +4,8 @@ target object to the fixed goal, beside a distractor, seen by a perspective came
 
 The paper's "3D 7-DoF control from a non-orthographic view": a UPN trained on pokes of this scene
 rewards the arm for pushing. The env gives what every reward needs: the images for a latent reward
-(``pixels``, and ``goal_pixels``: the object at the goal, the distractor where it starts, the arm
-at its start pose), and the privileged positions for Gymnasium's shaped reward
+(``pixels``, and ``goal_pixels``: the object at the goal, the distractor where it starts, the arm's
+hand against it as at the end of a poke: :func:`goal_qpos`), and the privileged positions for Gymnasium's shaped reward
 (:class:`~upn_trl.rewards.ShapedPushReward`).
 """
 from __future__ import annotations
@@ -16,6 +16,7 @@ from tensordict import TensorDict
 from torchrl.data import Unbounded
 
 from upn_trl.envs.goal_env import GoalTaskEnv
+from upn_trl.envs.pusher.poke import ArmController, finished_push_pose
 from upn_trl.envs.pusher.poke_tasks import POKE_SUCCESS_DISTANCE, POKE_TASK, POKE_TASK_NAMES, sample_poke_layouts
 from upn_trl.envs.pusher.render import render_push_scenes
 from upn_trl.envs.pusher.simulator import OBJECT_SLIDES, PushSimulator, start_qpos
@@ -140,9 +141,19 @@ class PokeEnv(PushEnv):
 
 
 def goal_qpos(layouts: TensorDict) -> np.ndarray:
-    """``[B, 13]``: the goal images' states, the object at the goal, the distractor where it
-    starts and the arm at its start pose (``qpos`` 0)."""
-    qpos = np.stack([start_qpos({key: value[i].numpy() for key, value in layouts.items()})
-                     for i in range(layouts.shape[0])])
-    qpos[:, OBJECT_SLIDES] = 0.0  # the object's slides are offsets from the goal
-    return qpos
+    """``[B, 13]``: the goal images' states: the object at the goal, the distractor where it
+    starts, and the arm as a poke that brought the object there would have left it, its hand's
+    crossbar against the object's far side from the start, the prongs along the push
+    (:func:`~upn_trl.envs.pusher.poke.finished_push_pose`). A poke UPN learnt what the end of a
+    poke looks like: a goal image with the arm at rest would also reward pulling the arm away
+    from the object it has to push."""
+    goal = np.asarray(GOAL_POSITION)
+    controller = ArmController()
+    qpos = []
+    for i in range(layouts.shape[0]):
+        layout = {key: value[i].numpy() for key, value in layouts.items()}
+        state = start_qpos(layout)
+        state[OBJECT_SLIDES] = 0.0  # the object's slides are offsets from the goal
+        state[:ARM_JOINTS] = finished_push_pose(goal, goal - np.asarray(layout["object_start"], np.float64), controller)
+        qpos.append(state)
+    return np.stack(qpos)

@@ -100,6 +100,18 @@ def hand_axes(direction: np.ndarray) -> np.ndarray:
     return np.stack([x, y, np.cross(x, y)], 1)
 
 
+def finished_push_pose(object_xy: np.ndarray, direction_xy: np.ndarray,
+                       controller: ArmController | None = None) -> np.ndarray:
+    """Arm angles ``[7]`` at the end of a push along ``direction_xy`` that left the object at
+    ``object_xy``: the crossbar touching the object's back, as :func:`poke_rollout` ends."""
+    controller = controller or ArmController()
+    u = np.array([*np.asarray(direction_xy, np.float64), 0.0])
+    u /= np.linalg.norm(u)
+    tip = np.array([*np.asarray(object_xy, np.float64), OBJECT_HEIGHT])
+    tip += (CROSSBAR_OFFSET - OBJECT_RADIUS - CROSSBAR_RADIUS) * u
+    return controller.inverse_kinematics(tip, hand_axes(u), IK_SEED_POSE, iterations=300)
+
+
 def poke_rollout(layout: dict[str, np.ndarray], direction: float, length: float,
                  phases: PokePhases = PokePhases(), controller: ArmController | None = None) -> dict[str, np.ndarray]:
     """One scripted poke of a task's target object.
