@@ -20,7 +20,7 @@ from upn_trl.envs.ant_tasks import (
     get_ant_task,
 )
 from upn_trl.envs.layouts import layout_arrays
-from upn_trl.envs.simulator import physics_model
+from upn_trl.envs.simulator import BatchedStates, physics_model
 
 #: MuJoCo's warnings of a state gone non-finite or huge: it then resets the data to ``qpos0`` (the
 #: arena's centre) by itself, so the NaN never shows in the state this simulator reads
@@ -38,7 +38,7 @@ def healthy(qpos: np.ndarray, qvel: np.ndarray) -> np.ndarray:
         return finite & (qpos[..., 2] >= low) & (qpos[..., 2] <= high)
 
 
-class AntSimulator:
+class AntSimulator(BatchedStates):
     """Simulates a batch of ant tasks.
 
     Args:
@@ -107,14 +107,6 @@ class AntSimulator:
             self.blown_up[i] |= sum(d.warning[w].number for w in _BLOW_UP_WARNINGS) > warnings
             # mj_step leaves the geoms where the last substep began; the images show the new state
             mujoco.mj_kinematics(m, d)
-
-    @property
-    def qpos(self) -> np.ndarray:
-        return np.stack([d.qpos.copy() for d in self.datas])
-
-    @property
-    def qvel(self) -> np.ndarray:
-        return np.stack([d.qvel.copy() for d in self.datas])
 
     @property
     def healthy(self) -> np.ndarray:

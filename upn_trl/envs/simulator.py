@@ -83,7 +83,24 @@ def physics_model(spec: TaskSpec, layout: dict[str, np.ndarray], build=None) -> 
     return model
 
 
-class TaskSimulator:
+class BatchedStates:
+    """The state of every task of a simulator that keeps one ``MjData`` per task (``self.datas``):
+    the planar, ant and pusher simulators alike."""
+
+    datas: list[mujoco.MjData]
+
+    @property
+    def qpos(self) -> np.ndarray:
+        """``[B, nq]``, a copy."""
+        return np.stack([d.qpos.copy() for d in self.datas])
+
+    @property
+    def qvel(self) -> np.ndarray:
+        """``[B, nv]``, a copy."""
+        return np.stack([d.qvel.copy() for d in self.datas])
+
+
+class TaskSimulator(BatchedStates):
     """Simulates a batch of tasks: one ``MjData`` each, on the shared model of its obstacles
     (:func:`physics_model`).
 
@@ -135,14 +152,6 @@ class TaskSimulator:
         for i, (m, d) in enumerate(zip(self.models, self.datas)):
             d.ctrl[:] = action[i]
             mujoco.mj_step(m, d, nstep=self.spec.frame_skip)
-
-    @property
-    def qpos(self) -> np.ndarray:
-        return np.stack([d.qpos.copy() for d in self.datas])
-
-    @property
-    def qvel(self) -> np.ndarray:
-        return np.stack([d.qvel.copy() for d in self.datas])
 
     @property
     def position(self) -> np.ndarray:

@@ -13,6 +13,7 @@ from tensordict import TensorDict
 
 from upn_trl.envs.pusher.scene import DISTRACTOR_BODY, push_model
 from upn_trl.envs.pusher.tasks import ARM_JOINTS, FRAME_SKIP, GOAL_POSITION
+from upn_trl.envs.simulator import BatchedStates
 
 #: ``qpos`` indices of the slides, each ``(y, x)`` as in Pusher-v5's model
 OBJECT_SLIDES, GOAL_SLIDES, DISTRACTOR_SLIDES = slice(7, 9), slice(9, 11), slice(11, 13)
@@ -29,7 +30,7 @@ def start_qpos(layout: dict[str, np.ndarray]) -> np.ndarray:
     return qpos
 
 
-class PushSimulator:
+class PushSimulator(BatchedStates):
     """Simulates a batch of pushing tasks.
 
     Args:
@@ -75,14 +76,6 @@ class PushSimulator:
             mujoco.mj_step(self.model, d, nstep=FRAME_SKIP)
             # mj_step leaves the bodies where the last substep began; positions read the new state
             mujoco.mj_kinematics(self.model, d)
-
-    @property
-    def qpos(self) -> np.ndarray:
-        return np.stack([d.qpos.copy() for d in self.datas])
-
-    @property
-    def qvel(self) -> np.ndarray:
-        return np.stack([d.qvel.copy() for d in self.datas])
 
     def body_position(self, name: str) -> np.ndarray:
         """``[B, 3]``: where a body's frame is in the world, what Gymnasium's ``get_body_com`` reads
