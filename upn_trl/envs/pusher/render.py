@@ -3,9 +3,9 @@
 The planar tasks' OpenCV shortcut draws top-down discs and boxes; a perspective view of a 3D arm
 needs a real renderer. One ``mujoco.Renderer`` (and a scratch ``MjData``) per image size is kept
 in this process; each frame sets the state, places the bodies, camera and light, and renders. Headless, this is
-MuJoCo's EGL backend (``MUJOCO_GL=egl``, set by importing :mod:`upn_trl.envs`): software OpenGL
-here, a few hundred frames/s on an idle core at 64 px (``python -m upn_trl.bench.render``
-measures it), far more on a GPU.
+MuJoCo's EGL backend (``MUJOCO_GL=egl``, set by importing :mod:`upn_trl`): software OpenGL here,
+a few hundred frames/s at 48 px (measured in the README's "3D control" section), far more on a GPU.
+The demo sampler therefore renders a poke dataset once, not per batch (:mod:`upn_trl.data.sampler`).
 """
 from __future__ import annotations
 
