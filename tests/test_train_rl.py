@@ -319,3 +319,20 @@ def test_policy_observation_keys_name_a_missing_observation():
         policy_input_dims(env, False, observation_keys=["joint_state", "object_pose"])
     with pytest.raises(ConfigError, match=r"reward.policy_observation_keys=\[\]"):
         validate_train_rl_config(compose_rl("reward.policy_observation_keys=[]", config_name="ppo_push"))
+
+
+def test_a_tiny_push_run_on_a_latent_reward_sees_the_image_through_the_encoder(tmp_path):
+    """reward=upn_poke: the policy reads the arm's joints and f(o_t), written by the reward transform."""
+    from upn_trl.train_rl import make_rl_env, policy_input_dims
+
+    torch.set_num_threads(1)
+    ckpt = _untrained_upn_checkpoint(tmp_path / "upn")  # any 48 px encoder: the reward reads images only
+    cfg = compose_rl(*TINY_RL[1:], "env=push", "reward=upn_poke", f"reward.transform.checkpoint={ckpt}",
+                     "goal_conditioned=false", "ppo.total_frames=40", f"out_dir={tmp_path / 'run'}")
+    env = make_rl_env(cfg, num_envs=1, split="train", seed=0)
+    assert policy_input_dims(env, False, observation_keys=cfg.reward.policy_observation_keys) == {
+        "joint_state": 14, "observation_feature": 128}
+    env.close()
+    result = train_rl(cfg)
+    assert result["reward"] == "upn_poke" and result["iterations"] == 1
+    assert 0.0 < _scalars(tmp_path / "run", "episode_reward")[0][1] <= 20.0  # 20 steps of a reward in (0, 1]
