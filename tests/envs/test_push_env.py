@@ -196,3 +196,23 @@ def test_the_camera_sees_every_start_and_the_view_check_agrees_with_the_image():
     moved = qpos.copy()
     moved[:, OBJECT_SLIDES] = (0.0, -0.9)
     assert torch.equal(hidden, render_push_scenes(moved, SIZE))  # out of view: moving it changes no pixel
+
+
+def test_the_paper_sized_poking_task_has_pokes_as_long_as_its_planning_horizon():
+    from hydra import compose, initialize_config_dir
+
+    from upn_trl.config_checks import validate_train_config
+    from upn_trl.config_path import config_dir
+    from upn_trl.envs import task_spec
+    from upn_trl.envs.pusher import draw_pokes
+
+    assert task_spec("poke").max_episode_steps == 60 and task_spec("poke_paper").max_episode_steps == 100
+    assert draw_pokes("train", 1, seed=0, task="poke_paper")["action"].shape == (1, 100, 7)
+    with initialize_config_dir(config_dir(), version_base=None):
+        for name, horizon in (("upn_poke", 20), ("upn_poke_paper", 100)):
+            cfg = compose(name)
+            validate_train_config(cfg)
+            assert cfg.planner.planning_horizon == horizon
+        validate_train_config(compose("upn_poke_paper"))
+        rl = compose("ppo_push_paper")
+        assert (rl.ppo.frames_per_batch, rl.ppo.total_frames, rl.ppo.gamma, rl.env.image_size) == (4096, 100_000_000, 0.99, 84)

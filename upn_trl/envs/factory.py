@@ -18,12 +18,12 @@ from upn_trl.envs.experts import expert_rollout, greedy_rollout
 from upn_trl.envs.layouts import sample_layouts
 from upn_trl.envs.planar_env import PlanarTaskEnv
 from upn_trl.envs.pusher import (
-    POKE_TASK,
     POKE_TASK_NAMES,
     PUSH_TASK_NAMES,
     PokeEnv,
     PushEnv,
     draw_pokes,
+    get_poke_task,
     poke_joint_state,
     replay_pokes,
     sample_poke_layouts,
@@ -68,7 +68,7 @@ def sample_task_layouts(task: str, split: str, num: int, seed: int) -> TensorDic
     if task in PUSH_TASK_NAMES:
         return sample_push_layouts(split, num, seed)
     if task in POKE_TASK_NAMES:
-        return sample_poke_layouts(split, num, seed)
+        return sample_poke_layouts(split, num, seed, task=task)
     spec = get_ant_task(task).layout_spec if task in ANT_TASK_NAMES else task
     return sample_layouts(spec, split, num, seed)
 
@@ -77,7 +77,7 @@ def task_spec(task: str | TaskSpec):
     """The spec of an imitation task: a planar ``TaskSpec``, or the poking task's ``PokeTaskSpec``
     (both say ``nq``, ``nv``, ``action_dim``, ``joint_state_dim``, ``pose_dim``,
     ``max_episode_steps``, ``robot``)."""
-    return POKE_TASK if task in POKE_TASK_NAMES else get_task(task)
+    return get_poke_task(task) if task in POKE_TASK_NAMES else get_task(task)
 
 
 def task_joint_state(task: str | TaskSpec, qpos, qvel):
@@ -99,7 +99,7 @@ def demonstrations(task: str, split: str, num: int, seed: int, first: int, exper
     (:func:`~upn_trl.envs.expert_rollout`'s format): the planar expert's (``expert_seed``), or the
     poking task's pokes (drawn with the tasks)."""
     if task in POKE_TASK_NAMES:
-        return draw_pokes(split, num, seed, first)
+        return draw_pokes(split, num, seed, first, task)
     return expert_rollout(task, sample_layouts(task, split=split, num=num, seed=seed, first=first), seed=expert_seed)
 
 
@@ -107,5 +107,5 @@ def reference_rollouts(task: str, layouts: TensorDict, seed: int) -> dict[str, T
     """The reference controllers a task has on ``layouts``: ``expert`` and ``greedy`` for a planar
     task; the poke itself (``expert``) for the poking task, which has no straight-line baseline."""
     if task in POKE_TASK_NAMES:
-        return {"expert": replay_pokes(layouts)}
+        return {"expert": replay_pokes(layouts, task)}
     return {"expert": expert_rollout(task, layouts, seed=seed), "greedy": greedy_rollout(task, layouts, seed=seed)}

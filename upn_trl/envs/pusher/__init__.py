@@ -7,8 +7,8 @@ scripted poker (:mod:`~upn_trl.envs.pusher.poke`) and the poking tasks it makes,
 imitation data (:mod:`~upn_trl.envs.pusher.poke_tasks`)."""
 from upn_trl.envs.pusher.env import PokeEnv, PushEnv, goal_qpos
 from upn_trl.envs.pusher.poke_tasks import (
-    POKE_TASK,
     POKE_TASK_NAMES,
+    get_poke_task,
     draw_pokes,
     poke_joint_state,
     replay_pokes,
@@ -16,5 +16,5 @@ from upn_trl.envs.pusher.poke_tasks import (
 )
 from upn_trl.envs.pusher.tasks import PUSH_TASK_NAMES, sample_push_layouts
 
-__all__ = ["PokeEnv", "PushEnv", "goal_qpos", "POKE_TASK", "POKE_TASK_NAMES", "draw_pokes", "poke_joint_state",
+__all__ = ["PokeEnv", "PushEnv", "goal_qpos", "POKE_TASK_NAMES", "get_poke_task", "draw_pokes", "poke_joint_state",
            "replay_pokes", "sample_poke_layouts", "PUSH_TASK_NAMES", "sample_push_layouts"]

@@ -17,7 +17,7 @@ from torchrl.data import Unbounded
 
 from upn_trl.envs.goal_env import GoalTaskEnv
 from upn_trl.envs.pusher.poke import ArmController, finished_push_pose
-from upn_trl.envs.pusher.poke_tasks import POKE_SUCCESS_DISTANCE, POKE_TASK, POKE_TASK_NAMES, sample_poke_layouts
+from upn_trl.envs.pusher.poke_tasks import POKE_SUCCESS_DISTANCE, POKE_TASK_NAMES, get_poke_task, sample_poke_layouts
 from upn_trl.envs.pusher.render import render_push_scenes
 from upn_trl.envs.pusher.simulator import OBJECT_SLIDES, PushSimulator, start_qpos
 from upn_trl.envs.pusher.tasks import (
@@ -67,7 +67,6 @@ class PushEnv(GoalTaskEnv):
     """
 
     task_names = PUSH_TASK_NAMES
-    spec = PUSH_TASK
     success = SUCCESS_DISTANCE
 
     def __init__(self, task: str = "push", seed: int = 0, image_size: int = 64, batch_size=(1,), device="cpu",
@@ -78,9 +77,13 @@ class PushEnv(GoalTaskEnv):
         if renderer != "mujoco":
             raise ValueError(f"renderer={renderer!r}: the {task} task's perspective camera is drawn by MuJoCo's "
                              "renderer only; use renderer='mujoco'")
-        super().__init__(self.spec, success_distance=self.success, seed=seed, image_size=image_size,
+        super().__init__(self._task_spec(task), success_distance=self.success, seed=seed, image_size=image_size,
                          batch_size=batch_size, device=device, split=split, renderer=renderer,
                          max_episode_steps=max_episode_steps, layouts=layouts, pixels=pixels)
+
+    @staticmethod
+    def _task_spec(task: str):
+        return PUSH_TASK
 
     def _make_specs(self) -> None:
         super()._make_specs()
@@ -123,14 +126,17 @@ class PokeEnv(PushEnv):
     (``python -m upn_trl.train --config-name upn_poke``). Drawing new tasks runs their pokes."""
 
     task_names = POKE_TASK_NAMES
-    spec = POKE_TASK
     success = POKE_SUCCESS_DISTANCE
 
     def __init__(self, task: str = "poke", **kwargs):
         super().__init__(task, **kwargs)
 
+    @staticmethod
+    def _task_spec(task: str):
+        return get_poke_task(task)
+
     def _sample_layouts(self, num_tasks: int, seed: int) -> TensorDict:
-        return sample_poke_layouts(self.split, num_tasks, seed=seed)
+        return sample_poke_layouts(self.split, num_tasks, seed=seed, task=self.spec_task)
 
     def _render_goal(self) -> torch.Tensor:
         return render_push_scenes(self.layouts["goal_qpos"].numpy(), self.image_size)

@@ -12,6 +12,9 @@ the object's x, y. A task's demonstration is its poke, so the expert succeeds by
 Success at test time: the object within :data:`POKE_SUCCESS_DISTANCE` (0.05 m, the paper's general
 threshold) of where the poke left it. Every kept poke moved the object more than that, so standing
 still never succeeds.
+
+Two tasks: ``poke`` (60-step pokes, CPU-sized) and ``poke_paper`` (the same pokes made slower,
+100 steps, so that a plan can span the paper's horizon of 100 for 3D poking).
 """
 from __future__ import annotations
 
@@ -36,22 +39,39 @@ NQ = NV = 13  #: the arm's 7 hinges, then the object's, the goal marker's and th
 
 @dataclasses.dataclass(frozen=True)
 class PokeTaskSpec:
-    """What the imitation pipeline needs to know of the poking task (the planar tasks' ``TaskSpec``
+    """What the imitation pipeline needs to know of a poking task (the planar tasks' ``TaskSpec``
     says the same of theirs)."""
 
     name: str = "poke"
+    phases: PokePhases = PokePhases()  #: control steps of each phase of its pokes
     robot: str = "pusher"
     nq: int = NQ
     nv: int = NV
     action_dim: int = ACTION_DIM
     joint_state_dim: int = JOINT_STATE_DIM  #: the arm's angles, then its velocities
     pose_dim: int = ARM_JOINTS
-    max_episode_steps: int = PokePhases().total  #: a poke's length; MPC gets as long
     success_distance: float = POKE_SUCCESS_DISTANCE
 
+    @property
+    def max_episode_steps(self) -> int:
+        """A poke's length; MPC gets as long."""
+        return self.phases.total
 
-POKE_TASK = PokeTaskSpec()
-POKE_TASK_NAMES = (POKE_TASK.name,)
+
+_POKE_TASKS = {spec.name: spec for spec in (
+    PokeTaskSpec(),
+    PokeTaskSpec("poke_paper", PokePhases(approach=32, descend=12, push=40, hold=16)),  # 100 steps
+)}
+POKE_TASK_NAMES = tuple(_POKE_TASKS)
+
+
+def get_poke_task(name: str | PokeTaskSpec) -> PokeTaskSpec:
+    """A poking task by name (a spec is returned as is)."""
+    if isinstance(name, PokeTaskSpec):
+        return name
+    if name not in _POKE_TASKS:
+        raise ValueError(f"unknown poke task {name!r}; known poke tasks: {', '.join(POKE_TASK_NAMES)}")
+    return _POKE_TASKS[name]
 
 
 def poke_joint_state(qpos, qvel):
@@ -66,7 +86,7 @@ def _kept(poke: dict) -> bool:
     return poke["displacement"] >= MIN_POKE_DISPLACEMENT and bool(in_camera_view(end))
 
 
-def draw_pokes(split: str, num: int, seed: int, first: int = 0) -> TensorDict:
+def draw_pokes(split: str, num: int, seed: int, first: int = 0, task: str | PokeTaskSpec = "poke") -> TensorDict:
     """Tasks ``first, ..., first + num - 1`` of ``split`` with their pokes, in the format of
     :func:`~upn_trl.envs.expert_rollout`: ``qpos``/``qvel`` ``[N, L+1, 13]``, ``action``
     ``[N, L, 7]``, ``length``, ``success`` (the poke moved the object at least
@@ -74,6 +94,7 @@ def draw_pokes(split: str, num: int, seed: int, first: int = 0) -> TensorDict:
     ``layouts`` (``object_start``, ``distractor_start``, ``init_qpos``, ``goal_qpos``,
     ``goal_position``, ``direction``, ``length``). Task ``i`` is a pure function of
     ``(seed, split, i)``."""
+    phases = get_poke_task(task).phases
     if split not in SPLITS:
         raise ValueError(f"unknown split {split!r}; expected one of {SPLITS}")
     scenes = sample_push_layouts(split, first + num, seed)[first:]
@@ -84,7 +105,7 @@ def draw_pokes(split: str, num: int, seed: int, first: int = 0) -> TensorDict:
         rng = np.random.default_rng(np.random.SeedSequence(entropy=int(seed), spawn_key=(SPLITS.index(split), first + j, 1)))
         for _ in range(MAX_POKE_TRIES):
             direction, length = rng.uniform(-np.pi, np.pi), rng.uniform(*POKE_LENGTH_RANGE)
-            poke = poke_rollout(layout, direction, length, controller=controller)
+            poke = poke_rollout(layout, direction, length, phases, controller=controller)
             if _kept(poke):
                 break
         rows.append((layout, direction, length, poke))
@@ -110,13 +131,13 @@ def draw_pokes(split: str, num: int, seed: int, first: int = 0) -> TensorDict:
     }, batch_size=[num])
 
 
-def replay_pokes(layouts: TensorDict) -> TensorDict:
+def replay_pokes(layouts: TensorDict, task: str | PokeTaskSpec = "poke") -> TensorDict:
     """The pokes of poke tasks ``layouts`` run again (each layout keeps its ``direction`` and
     ``length``), in :func:`draw_pokes`' format; ``final_distance`` is the object's distance from
     each task's goal at the end (0 up to MuJoCo's determinism): the expert of the poking task."""
-    controller = ArmController()
+    controller, phases = ArmController(), get_poke_task(task).phases
     pokes = [poke_rollout({key: value[i].numpy() for key, value in layouts.items()}, float(layouts["direction"][i]),
-                          float(layouts["length"][i]), controller=controller) for i in range(layouts.shape[0])]
+                          float(layouts["length"][i]), phases, controller=controller) for i in range(layouts.shape[0])]
     end = torch.from_numpy(np.stack([poke["object_end"] for poke in pokes])).float()
     num, steps = layouts.shape[0], pokes[0]["action"].shape[0]
     return TensorDict({
@@ -130,6 +151,6 @@ def replay_pokes(layouts: TensorDict) -> TensorDict:
     }, batch_size=[num])
 
 
-def sample_poke_layouts(split: str, num: int, seed: int, first: int = 0) -> TensorDict:
+def sample_poke_layouts(split: str, num: int, seed: int, first: int = 0, task: str | PokeTaskSpec = "poke") -> TensorDict:
     """The layouts of :func:`draw_pokes` (the goals need the pokes: they run)."""
-    return draw_pokes(split, num, seed, first)["layouts"]
+    return draw_pokes(split, num, seed, first, task)["layouts"]
