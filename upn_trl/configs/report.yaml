@@ -39,6 +39,10 @@ sections:
     command: python -m upn_trl.experiments.transfer_rl --config-name experiments/transfer_push
     figure: transfer_push.png
     reference_row: shaped
+    paper: >-
+      UPN-RL, rewarded by the poke UPN's latent distance and seeing only the current image, "approaches
+      the performance of the shaped reward function in terms of task success" (Sec. 5.5, its pushing
+      figure; 1e8 PPO steps, success within 0.08 m); no number is given in the text.
   rl_table:
     _target_: upn_trl.experiments.rl_table.report_section
     results: outputs/rl_table-s0/results.json      # python -m upn_trl.experiments.rl_table (seed 0)

@@ -22,6 +22,7 @@ section.
 """
 from __future__ import annotations
 
+import dataclasses
 import functools
 from pathlib import Path
 from typing import Any
@@ -166,10 +167,11 @@ def _fmt(entry: dict[str, float], unit: str = "", scale: float = 1.0, digits: in
 
 def report_section(results: str, figures_dir: Path, title: str = "Transfer across robots: PPO on the ant",
                    command: str = "python -m upn_trl.experiments.transfer_rl", figure: str = "transfer_rl.png",
-                   reference_row: str | None = None) -> Section:
+                   reference_row: str | None = None, paper: str | None = None) -> Section:
     """The rows' evaluation over seeds, beside a random policy, the curves and the computed verdicts
     (``figure``: the curves' file name in ``figures_dir``; ``reference_row``: the claim a privileged
-    row adds, listed as not run before the results exist)."""
+    row adds, listed as not run before the results exist; ``paper``: the paper's result, quoted
+    beside ours). Each claim names the ``train_config`` it was measured on."""
     loaded = load_results(results)
     if loaded is None:
         return not_run(title, command, results, [*CLAIMS, *([REFERENCE_CLAIM] if reference_row else [])])
@@ -193,10 +195,13 @@ def report_section(results: str, figures_dir: Path, title: str = "Transfer acros
              "robot's metres; steps: to the first done (a fall ends an ant's episode) or the horizon.", "",
              f"![PPO curves]({figure.name})", "",
              md_table(["reward (row)", "seeds", "success", "start distance", "final distance", "steps"], table)]
+    if paper:
+        parts += ["", f"The paper: {paper}"]
     if summary.get("missing"):
         parts += ["", "Rows not run, their encoder missing (make it, then rerun):", ""]
         parts += [f"- `{row}`: `{make}`" for row, make in summary["missing"].items()]
-    claims = _claims(rows, config)
+    claims = [dataclasses.replace(claim, text=f"{claim.text} ({config['train_config']})")
+              for claim in _claims(rows, config)]
     return Section(title, "\n".join(parts), claims, summary)
 
 
