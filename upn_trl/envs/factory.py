@@ -22,9 +22,9 @@ from upn_trl.envs.pusher import (
     PUSH_TASK_NAMES,
     PokeEnv,
     PushEnv,
+    arm_joint_state,
     draw_pokes,
     get_poke_task,
-    poke_joint_state,
     replay_pokes,
     sample_poke_layouts,
     sample_push_layouts,
@@ -82,7 +82,7 @@ def task_spec(task: str | TaskSpec):
 
 def task_joint_state(task: str | TaskSpec, qpos, qvel):
     """The proprioceptive observation the policies read of states ``qpos``, ``qvel`` (numpy or torch)."""
-    return poke_joint_state(qpos, qvel) if task in POKE_TASK_NAMES else joint_state(get_task(task), qpos, qvel)
+    return arm_joint_state(qpos, qvel) if task in POKE_TASK_NAMES else joint_state(get_task(task), qpos, qvel)
 
 
 def render_task_scenes(task: str | TaskSpec, layouts: TensorDict, qpos: torch.Tensor, image_size: int = 84,

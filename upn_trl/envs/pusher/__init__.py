@@ -10,11 +10,9 @@ from upn_trl.envs.pusher.poke_tasks import (
     POKE_TASK_NAMES,
     get_poke_task,
     draw_pokes,
-    poke_joint_state,
     replay_pokes,
     sample_poke_layouts,
 )
-from upn_trl.envs.pusher.tasks import PUSH_TASK_NAMES, sample_push_layouts
+from upn_trl.envs.pusher.tasks import PUSH_TASK_NAMES, arm_joint_state, sample_push_layouts
 
-__all__ = ["PokeEnv", "PushEnv", "goal_qpos", "POKE_TASK_NAMES", "get_poke_task", "draw_pokes", "poke_joint_state",
-           "replay_pokes", "sample_poke_layouts", "PUSH_TASK_NAMES", "sample_push_layouts"]
+__all__ = ["PokeEnv", "PushEnv", "goal_qpos", "POKE_TASK_NAMES", "get_poke_task", "draw_pokes", "replay_pokes", "sample_poke_layouts", "PUSH_TASK_NAMES", "arm_joint_state", "sample_push_layouts"]

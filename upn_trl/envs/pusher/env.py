@@ -26,6 +26,7 @@ from upn_trl.envs.pusher.tasks import (
     PUSH_TASK,
     PUSH_TASK_NAMES,
     SUCCESS_DISTANCE,
+    arm_joint_state,
     sample_push_layouts,
 )
 
@@ -112,8 +113,7 @@ class PushEnv(GoalTaskEnv):
         return render_push_scenes(goal_qpos(self.layouts), self.image_size)
 
     def _robot_state(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        qpos, qvel = self.sim.qpos, self.sim.qvel
-        joints = np.concatenate([qpos[:, :ARM_JOINTS], qvel[:, :ARM_JOINTS]], -1)
+        joints = arm_joint_state(self.sim.qpos, self.sim.qvel)
         goal = np.tile(np.asarray(GOAL_POSITION), (len(self.sim), 1))
         return joints, self.sim.body_position("object")[:, :2], goal
 

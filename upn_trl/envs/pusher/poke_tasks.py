@@ -74,12 +74,6 @@ def get_poke_task(name: str | PokeTaskSpec) -> PokeTaskSpec:
     return _POKE_TASKS[name]
 
 
-def poke_joint_state(qpos, qvel):
-    """``[..., 14]``: the arm's angles and velocities (numpy arrays or torch tensors)."""
-    cat = torch.cat if isinstance(qpos, torch.Tensor) else np.concatenate
-    return cat([qpos[..., :ARM_JOINTS], qvel[..., :ARM_JOINTS]], -1)
-
-
 def _kept(poke: dict) -> bool:
     """A poke that moved the object far enough and left it where the camera sees it."""
     end = np.array([*poke["object_end"], OBJECT_HEIGHT])
@@ -95,9 +89,7 @@ def draw_pokes(split: str, num: int, seed: int, first: int = 0, task: str | Poke
     ``goal_position``, ``direction``, ``length``). Task ``i`` is a pure function of
     ``(seed, split, i)``."""
     phases = get_poke_task(task).phases
-    if split not in SPLITS:
-        raise ValueError(f"unknown split {split!r}; expected one of {SPLITS}")
-    scenes = sample_push_layouts(split, first + num, seed)[first:]
+    scenes = sample_push_layouts(split, num, seed, first)  # checks split, num and first
     controller = ArmController()
     rows = []
     for j in range(num):
@@ -109,25 +101,33 @@ def draw_pokes(split: str, num: int, seed: int, first: int = 0, task: str | Poke
             if _kept(poke):
                 break
         rows.append((layout, direction, length, poke))
-    qpos = np.stack([poke["qpos"] for *_, poke in rows])
-    final = qpos[:, -1]
-    layouts = {
+    pokes = [poke for *_, poke in rows]
+    layouts = TensorDict({
         "object_start": scenes["object_start"], "distractor_start": scenes["distractor_start"],
         "init_qpos": torch.from_numpy(np.stack([start_qpos(layout) for layout, *_ in rows])).float(),
-        "goal_qpos": torch.from_numpy(final).float(),
-        "goal_position": torch.from_numpy(np.stack([poke["object_end"] for *_, poke in rows])).float(),
+        "goal_qpos": torch.from_numpy(np.stack([poke["qpos"][-1] for poke in pokes])).float(),
+        "goal_position": torch.from_numpy(np.stack([poke["object_end"] for poke in pokes])).float(),
         "direction": torch.tensor([direction for _, direction, _, _ in rows], dtype=torch.float64),  # replays exactly
         "length": torch.tensor([length for _, _, length, _ in rows], dtype=torch.float64),
-    }
-    steps = qpos.shape[1] - 1
+    }, batch_size=[num])
+    return _stack(pokes, layouts, success=torch.tensor([_kept(poke) for poke in pokes]))
+
+
+def _stack(pokes: list[dict], layouts: TensorDict, success: torch.Tensor | None = None) -> TensorDict:
+    """Pokes in :func:`~upn_trl.envs.expert_rollout`'s format, ``final_distance`` measured from
+    each task's goal (``layouts["goal_position"]``) to where the object ended; ``success``, unless
+    given, is ending within :data:`POKE_SUCCESS_DISTANCE` of it."""
+    end = torch.from_numpy(np.stack([poke["object_end"] for poke in pokes])).float()
+    final_distance = torch.linalg.vector_norm(end - layouts["goal_position"], dim=-1)
+    num, steps = len(pokes), pokes[0]["action"].shape[0]
     return TensorDict({
-        "qpos": torch.from_numpy(qpos),
-        "qvel": torch.from_numpy(np.stack([poke["qvel"] for *_, poke in rows])),
-        "action": torch.from_numpy(np.stack([poke["action"] for *_, poke in rows])),
+        "qpos": torch.from_numpy(np.stack([poke["qpos"] for poke in pokes])),
+        "qvel": torch.from_numpy(np.stack([poke["qvel"] for poke in pokes])),
+        "action": torch.from_numpy(np.stack([poke["action"] for poke in pokes])),
         "length": torch.full((num,), steps, dtype=torch.int64),
-        "success": torch.tensor([_kept(poke) for *_, poke in rows]),
-        "final_distance": torch.zeros(num),
-        "layouts": TensorDict(layouts, batch_size=[num]),
+        "success": final_distance < POKE_SUCCESS_DISTANCE if success is None else success,
+        "final_distance": final_distance,
+        "layouts": layouts,
     }, batch_size=[num])
 
 
@@ -138,17 +138,7 @@ def replay_pokes(layouts: TensorDict, task: str | PokeTaskSpec = "poke") -> Tens
     controller, phases = ArmController(), get_poke_task(task).phases
     pokes = [poke_rollout({key: value[i].numpy() for key, value in layouts.items()}, float(layouts["direction"][i]),
                           float(layouts["length"][i]), phases, controller=controller) for i in range(layouts.shape[0])]
-    end = torch.from_numpy(np.stack([poke["object_end"] for poke in pokes])).float()
-    num, steps = layouts.shape[0], pokes[0]["action"].shape[0]
-    return TensorDict({
-        "qpos": torch.from_numpy(np.stack([poke["qpos"] for poke in pokes])),
-        "qvel": torch.from_numpy(np.stack([poke["qvel"] for poke in pokes])),
-        "action": torch.from_numpy(np.stack([poke["action"] for poke in pokes])),
-        "length": torch.full((num,), steps, dtype=torch.int64),
-        "success": torch.linalg.vector_norm(end - layouts["goal_position"], dim=-1) < POKE_SUCCESS_DISTANCE,
-        "final_distance": torch.linalg.vector_norm(end - layouts["goal_position"], dim=-1),
-        "layouts": layouts,
-    }, batch_size=[num])
+    return _stack(pokes, layouts)
 
 
 def sample_poke_layouts(split: str, num: int, seed: int, first: int = 0, task: str | PokeTaskSpec = "poke") -> TensorDict:

@@ -54,18 +54,25 @@ def _slide_position(rng: np.random.Generator) -> np.ndarray:
     return np.asarray(GOAL_POSITION) + (slide_x, slide_y)
 
 
-def sample_push_layouts(split: str, num: int, seed: int) -> TensorDict:
-    """``num`` pushing tasks of ``split``: TensorDict ``[num]`` with ``object_start`` and
-    ``distractor_start`` (float32 ``[2]``, world x, y in metres). Task ``i`` of a split is a pure
-    function of ``(seed, split, i)``; the splits draw from disjoint streams."""
+def arm_joint_state(qpos, qvel):
+    """The pusher's proprioceptive observation ``[..., 14]``: the arm's angles, then its velocities
+    (Pusher-v5's first 14 observations; numpy arrays or torch tensors)."""
+    cat = torch.cat if isinstance(qpos, torch.Tensor) else np.concatenate
+    return cat([qpos[..., :ARM_JOINTS], qvel[..., :ARM_JOINTS]], -1)
+
+
+def sample_push_layouts(split: str, num: int, seed: int, first: int = 0) -> TensorDict:
+    """Pushing tasks ``first, ..., first + num - 1`` of ``split``: TensorDict ``[num]`` with
+    ``object_start`` and ``distractor_start`` (float32 ``[2]``, world x, y in metres). Task ``i`` of
+    a split is a pure function of ``(seed, split, i)``; the splits draw from disjoint streams."""
     if split not in SPLITS:
         raise ValueError(f"unknown split {split!r}; expected one of {SPLITS}")
-    if num < 1:
-        raise ValueError(f"need num >= 1, got num={num}")
+    if num < 1 or first < 0:
+        raise ValueError(f"need num >= 1 and first >= 0, got num={num}, first={first}")
     goal = np.asarray(GOAL_POSITION)
     objects, distractors = np.empty((num, 2)), np.empty((num, 2))
     for i in range(num):
-        rng = np.random.default_rng(np.random.SeedSequence(entropy=int(seed), spawn_key=(SPLITS.index(split), i)))
+        rng = np.random.default_rng(np.random.SeedSequence(entropy=int(seed), spawn_key=(SPLITS.index(split), first + i)))
         while True:
             obj = _slide_position(rng)
             if np.linalg.norm(obj - goal) > MIN_GOAL_GAP:
