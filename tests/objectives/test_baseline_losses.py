@@ -76,6 +76,21 @@ def test_ail_padded_steps_do_not_change_the_loss():
         loss(batch.exclude("mask").set("mask", batch["mask"][:, :3]))
 
 
+def test_ail_first_action_weight_reweights_the_first_step_only():
+    base, batch = _losses()["ail"], _batch()
+    weighted = AutoregressiveImitationLoss(base.policy, first_action_weight=3.0)
+    plan = base.policy.plan(batch["pixels"], batch["goal_pixels"], batch["joint_state"], plan_length=5)
+    error = (plan - batch["expert_action"]).pow(2).sum(-1) * batch["mask"]
+    weight = batch["mask"].float()
+    weight[:, 0] *= 3.0
+    expected = (error[:, 0].sum() * 3.0 + error[:, 1:].sum()) / (weight.sum() * 2)
+    out = weighted(batch)
+    torch.testing.assert_close(out["loss_imitation"], expected)
+    torch.testing.assert_close(out["action_mse"], base(batch)["loss_imitation"])  # the diagnostic stays the uniform mean
+    with pytest.raises(ValueError, match="first_action_weight"):
+        AutoregressiveImitationLoss(base.policy, first_action_weight=0.0)
+
+
 def test_vae_loss_is_the_negative_elbo():
     loss = _losses()["vae"]
     with torch.no_grad():  # posterior N(0, I) whatever the image: KL 0

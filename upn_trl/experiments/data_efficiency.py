@@ -68,6 +68,10 @@ def method_cell(cfg: DictConfig, task: str, method: str, num_demos: int, seed: i
         f"data.dir={out_dir / 'data' / f'{task}-n{num_demos}-s{seed}'}",
         f"eval.episodes={int(cfg.episodes)}",
         f"eval.seed={int(cfg.seed)}",
+        # the experiment's thread count, fixed: cells side by side (shards) would otherwise change
+        # their counts with each other's load, and with them the float rounding of a seed's run
+        f"trainer.num_threads={int(cfg.num_threads)}",
+        "trainer.adapt_threads=false",
         f"name={cfg.name}-{cell_id.replace('/', '-')}",
         f"out_dir={out_dir / 'runs' / cell_id}",
     ]

@@ -23,10 +23,13 @@ class AutoregressiveImitationLoss(DemoLoss):
     ::
 
         â_1..T = AIL(o_t, o_g, s_t)                  # the RNN unrolled over the padded length T
-        L_imitate = Σ_valid ||â_j - a*_j||² / (#valid · A)
+        L_imitate = Σ_valid w_j ||â_j - a*_j||² / (Σ_valid w_j · A)     # w_1 = first_action_weight, else 1
 
     Args:
         policy (AutoregressiveImitationPolicy): the network trained.
+        first_action_weight (float): weight of the sequence's first step in the mean (1: the
+            paper's uniform mean), as :class:`~upn_trl.objectives.ImitationLoss` has it: the first
+            action is the one MPC executes.
         pose_weight (float): weight of :func:`~upn_trl.objectives.auxiliary.pose_loss` on the current
             and the goal image (0: off, the paper's); needs ``model.pose_decoder=true``.
 
@@ -59,8 +62,12 @@ class AutoregressiveImitationLoss(DemoLoss):
     default_keys = _AcceptedKeys
     out_keys = ["loss_imitation", "action_mse"]
 
-    def __init__(self, policy: AutoregressiveImitationPolicy, *, pose_weight: float = 0.0):
+    def __init__(self, policy: AutoregressiveImitationPolicy, *, first_action_weight: float = 1.0,
+                 pose_weight: float = 0.0):
         super().__init__()
+        if first_action_weight <= 0:
+            raise ValueError(f"first_action_weight must be > 0, got {first_action_weight}")
+        self.first_action_weight = float(first_action_weight)
         self.pose_weight = check_pose_weight(pose_weight, policy.features.pose_decoder)
         self.policy = policy
 
@@ -77,8 +84,10 @@ class AutoregressiveImitationLoss(DemoLoss):
         joint_state = tensordict.get(keys.joint_state)
         plan, image_features = self.policy.plan_with_features(
             tensordict.get(keys.pixels), tensordict.get(keys.goal_pixels), joint_state, plan_length=expert_action.shape[1])
-        loss = masked_action_mse(plan, expert_action, mask)
-        out = {"loss_imitation": loss, "action_mse": loss.detach()}
+        action_mse = masked_action_mse(plan, expert_action, mask)
+        loss = action_mse if self.first_action_weight == 1.0 else masked_action_mse(
+            plan, expert_action, mask, first_step_weight=self.first_action_weight)
+        out = {"loss_imitation": loss, "action_mse": action_mse.detach()}
         if self.pose_weight:
             states = torch.stack([joint_state, tensordict.get(keys.goal_joint_state)])
             out["loss_pose"] = self.pose_weight * pose_loss(self.policy.features.pose_decoder, image_features, states)
