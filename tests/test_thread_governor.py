@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 from omegaconf import OmegaConf
 
-from upn_trl.training.threads import ThreadGovernor, machine_sample
+from upn_trl.training.threads import ThreadGovernor, busy_ticks, machine_sample
 
 
 class _Machine:
@@ -98,6 +98,14 @@ def test_the_machine_reading_counts_this_process_cpu_time():
         total += i * i
     second = machine_sample()
     assert second[0] > first[0] and second[1] >= first[1] and second[2] > first[2]
+
+
+def test_a_vms_steal_time_is_not_busy_time():
+    line = "cpu 100 10 50 9000 70 20 30 0 0 0".split()
+    stolen = line[:8] + ["5000"] + line[9:]            # the 8th counter: steal
+    assert busy_ticks(line) == 100 + 10 + 50 + 20 + 30
+    assert busy_ticks(stolen) == busy_ticks(line)
+    assert busy_ticks(line[:4] + ["99999"] + line[5:]) == busy_ticks(line)   # idle is not busy either
 
 
 def test_the_cpu_trainer_adapts_and_the_option_is_typed():

@@ -10,12 +10,19 @@ seconds, how much CPU time the rest of the machine used (``/proc/stat`` minus th
 a short burst (an ``ls``, a compile) does not flip it.
 
 Determinism: on an idle machine the count never changes, and the same seed gives the same numbers.
-When it changes, GEMM reductions split differently and float rounding can move a run's results as
-a different ``num_threads`` would. ``trainer.adapt_threads=false`` keeps ``num_threads`` fixed.
-On a virtual machine the hypervisor's steal time (``/proc/stat``'s ``steal``) counts as busy: a
-vCPU the host takes away stalls an OpenMP team as a busy neighbour does. So an otherwise idle VM
-can change the count too (measured here: 0.04-0.45 of a core stolen, sampled every 5 s; 7 changes
-in a 47-minute training run): for bit-for-bit reruns there, set ``trainer.adapt_threads=false``.
+When it changes, the run's rounding changes from there on, as a different ``num_threads`` would
+(measured below). ``trainer.adapt_threads=false`` keeps ``num_threads`` fixed.
+A virtual machine's steal time (``/proc/stat``'s ``steal``: the hypervisor running someone else
+on this vCPU) does not count as busy. It used to: on this VM, otherwise idle, 0.04-0.45 of a core
+was stolen (sampled every 5 s), and the governor dropped a 47-minute training run to one thread 7
+times, so one seed no longer gave one set of weights on an idle machine. Steal comes in bursts
+shorter than the two agreeing 5-second readings a change needs, and no other process here is
+using the core, so a change would follow noise. Measured at the main job's update (one
+forward and backward, batch 64, 84 px): the loss is bit-identical at 1 and 2 threads, the gradients
+are not (44% of elements differ, by up to 1.5e-6: oneDNN's convolution weight gradient, the
+LayerNorm scale and shift gradients and the latent dynamics' gradients through the planner reduce
+in a thread-dependent order; with oneDNN off and the LayerNorm affine written out, only the
+dynamics' still differ).
 
 Where ``/proc/stat`` cannot be read (not Linux), the governor does nothing.
 
@@ -51,10 +58,20 @@ def machine_sample() -> tuple[float, float, float] | None:
         return None
     if not fields or fields[0] != "cpu":
         return None
-    ticks = [int(value) for value in fields[1:9]]  # user nice system idle iowait irq softirq steal
-    busy = sum(ticks) - ticks[3] - ticks[4]
     own = os.times()
-    return time.monotonic(), busy / _TICKS_PER_S, own.user + own.system
+    return time.monotonic(), busy_ticks(fields) / _TICKS_PER_S, own.user + own.system
+
+
+def busy_ticks(fields: list[str]) -> int:
+    """The busy ticks of ``/proc/stat``'s ``cpu`` line split into fields: user, nice, system, irq and
+    softirq; not idle, iowait, or a VM's steal time (see the module docstring).
+
+    Examples:
+        >>> busy_ticks("cpu 10 1 5 900 7 2 3 40 0 0".split())      # user nice system idle iowait irq softirq steal
+        21
+    """
+    user, nice, system, _idle, _iowait, irq, softirq = (int(value) for value in fields[1:8])
+    return user + nice + system + irq + softirq
 
 
 def available_cores() -> int:

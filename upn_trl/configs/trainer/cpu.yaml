@@ -19,4 +19,4 @@ log_every: 25
 checkpoint_every_s: 300        # 'latest' also written this often between validations (seconds)
 max_skipped_updates: 20       # consecutive non-finite updates (skipped, no optimiser step) before the run stops
 num_threads: 2                # torch intra-op threads: one per core of an idle 2-core machine
-adapt_threads: true           # fewer threads while other processes (or a VM's host: steal time) keep cores busy (upn_trl/training/threads.py); false: num_threads throughout, bit-for-bit reruns
+adapt_threads: true           # fewer threads while other processes keep cores busy (not a VM's steal time: upn_trl/training/threads.py); false: num_threads throughout, bit-for-bit reruns on a shared machine too
