@@ -148,7 +148,7 @@ def test_policy_goal_key_conditions_the_policy_on_the_goal_coordinates(tmp_path)
 
     saved = load_components(tmp_path / "run" / "checkpoints" / "latest", {"config": {}}, names=["config"])["config"]
     assert saved["policy_goal_key"] == "goal_position"  # a resume under the other key is refused
-    from upn_trl.train_rl import make_rl_env, policy_input_dims
+    from upn_trl.rl import make_rl_env, policy_input_dims
 
     env = make_rl_env(cfg, num_envs=2, split="train", seed=0)
     joints = int(env.observation_spec["joint_state"].shape[-1])  # the 3-link reacher's angles and velocities
@@ -177,13 +177,13 @@ def test_tiny_ppo_on_the_ant_ends_episodes_when_it_falls_and_has_no_expert(tmp_p
 def test_evaluation_reads_each_env_at_the_end_of_its_first_episode():
     from tensordict import TensorDict
 
-    from upn_trl.train_rl import _first_episode_end
+    from upn_trl.rl import first_episode_end
 
     done = torch.tensor([[0, 1, 0, 1], [0, 0, 0, 0]], dtype=torch.bool)[..., None]  # env 0 falls at step 1
     value = torch.arange(8.0).reshape(2, 4, 1)
     rollout = TensorDict({"goal_distance": value + 10, "next": {"done": done, "success": value > 4, "goal_distance": value,
                                    "episode_reward": value, "env_reward": torch.ones(2, 4, 1)}}, batch_size=[2, 4])
-    end = _first_episode_end(rollout)
+    end = first_episode_end(rollout)
     assert end["goal_distance"].tolist() == [1.0, 7.0] and end["success"].tolist() == [False, True]
     assert end["env_reward_sum"].tolist() == [2.0, 4.0] and end["steps"].tolist() == [2, 4]
     assert end["start_distance"].tolist() == [10.0, 14.0]
@@ -268,7 +268,7 @@ def test_ppo_learns_to_reach_on_the_obstacle_free_reacher(tmp_path):
     """The sanity task at a tiny budget (320k env steps, about half a minute): the mean action ends
     far nearer its goals than a random policy does on the same held-out tasks."""
     from upn_trl.envs import sample_layouts
-    from upn_trl.train_rl import make_rl_env
+    from upn_trl.rl import make_rl_env
 
     torch.set_num_threads(1)
     cfg = compose_rl("ppo.num_envs=32", "ppo.workers=1", "ppo.frames_per_batch=3200", "ppo.total_frames=320000",
@@ -308,7 +308,7 @@ def test_push_configs_compose_and_a_tiny_shaped_run_sees_the_positions(tmp_path)
 
 
 def test_policy_observation_keys_name_a_missing_observation():
-    from upn_trl.train_rl import make_rl_env, policy_input_dims
+    from upn_trl.rl import make_rl_env, policy_input_dims
 
     cfg = compose_rl(*TINY_RL[1:], "env=push", "reward=shaped", "goal_conditioned=false")
     env = make_rl_env(cfg, num_envs=1, split="train", seed=0)
@@ -323,7 +323,7 @@ def test_policy_observation_keys_name_a_missing_observation():
 
 def test_a_tiny_push_run_on_a_latent_reward_sees_the_image_through_the_encoder(tmp_path):
     """reward=upn_poke: the policy reads the arm's joints and f(o_t), written by the reward transform."""
-    from upn_trl.train_rl import make_rl_env, policy_input_dims
+    from upn_trl.rl import make_rl_env, policy_input_dims
 
     torch.set_num_threads(1)
     ckpt = _untrained_upn_checkpoint(tmp_path / "upn")  # any 48 px encoder: the reward reads images only

@@ -43,32 +43,33 @@ Reliability (issue 7):
 from __future__ import annotations
 
 import json
-import math
 import time
-from collections.abc import Sequence
-from functools import partial
 from pathlib import Path
 from typing import Any
 
 import torch
 from hydra.utils import instantiate
 from omegaconf import DictConfig, OmegaConf
-from tensordict import TensorDictBase
 from torch import nn
 from torchrl.checkpoint import GlobalRNGState
-from torchrl.collectors import Collector, MultiSyncCollector
-from torchrl.envs import Compose, ExcludeTransform, RewardSum, TransformedEnv
-from torchrl.envs.utils import ExplorationType, set_exploration_type
 from torchrl.objectives.value import GAE
 from tqdm.auto import tqdm
 
 from upn_trl.checkpoint import load_components, recover_checkpoint, save_components
 from upn_trl.cli import entry_point
-from upn_trl.config_checks import ConfigError, validate_train_rl_config
-from upn_trl.envs import TASK_NAMES, expert_rollout, make_env, sample_task_layouts
-from upn_trl.evaluate import save_rollout_gif, write_json
+from upn_trl.config_checks import validate_train_rl_config
+from upn_trl.evaluate import write_json
 from upn_trl.loggers import log_rollout_gif, open_run_logger
 from upn_trl.modules.observation_norm import update_observation_norms
+from upn_trl.rl import (
+    anneal,
+    build_collector,
+    episode_metrics,
+    evaluate_policy,
+    make_rl_env,
+    policy_input_dims,
+    ppo_update,
+)
 from upn_trl.run_lock import hold_folder
 from upn_trl.runtime import configure_cpu
 from upn_trl.training import (
@@ -79,71 +80,6 @@ from upn_trl.training import (
     first_nonfinite_state,
 )
 from upn_trl.training.curves import save_curves
-
-#: what the policy can be conditioned on: the reward's goal feature (``f(o_g)`` for a latent reward,
-#: the paper's) or the env's goal coordinates (a diagnostic for a latent reward: it separates reading
-#: the goal from the reward's shape)
-POLICY_GOAL_KEYS = ("goal_feature", "goal_position")
-
-
-def build_reward(cfg: DictConfig):
-    """The reward transform of ``cfg.reward`` (a new, stateless instance per env), after checking
-    that a latent reward's encoder was trained on the env's image size."""
-    transform = instantiate(cfg.reward.transform)
-    encoder_config = getattr(transform, "encoder_config", None)
-    if encoder_config is not None and int(encoder_config["image_size"]) != int(cfg.env.image_size):
-        raise ConfigError(
-            f"env.image_size={cfg.env.image_size}: the reward encoder ({cfg.reward.transform.checkpoint}) was "
-            f"trained on {encoder_config['image_size']} px images; set env.image_size={encoder_config['image_size']}"
-        )
-    return transform
-
-
-def make_rl_env(cfg: DictConfig, *, num_envs: int, split: str, seed: int, layouts=None,
-                keep_pixels: bool = False) -> TransformedEnv:
-    """The task env with the configured reward, the episode return (``episode_reward``) and no
-    pixels in the output (the reward has used them; they would fill the batch), unless
-    ``keep_pixels`` (for a GIF of a few rollouts). A reward that reads no image (the spatial one)
-    gets an env that renders none."""
-    reward = build_reward(cfg)
-    pixels = keep_pixels or bool({"pixels", "goal_pixels"} & set(map(str, reward.in_keys)))
-    env = make_env(cfg.env.task, seed=seed, image_size=cfg.env.image_size, batch_size=(num_envs,), split=split,
-                   renderer=cfg.env.renderer, max_episode_steps=cfg.env.max_episode_steps, layouts=layouts,
-                   pixels=pixels)
-    transforms = [reward, RewardSum(in_keys=["reward"], out_keys=["episode_reward"])]
-    if pixels and not keep_pixels:
-        transforms.append(ExcludeTransform("pixels", "goal_pixels"))
-    return TransformedEnv(env, Compose(*transforms))
-
-
-def build_collector(cfg: DictConfig, env: TransformedEnv, actor):
-    """TorchRL's collector of ``cfg.ppo``: with ``workers: 1`` a ``Collector`` stepping ``env`` in
-    this process; with more, a ``MultiSyncCollector`` of that many processes, one thread each, each
-    stepping ``num_envs / workers`` envs (``env`` only gave the specs). Every env resets at each
-    iteration, so a batch is a function of the seed set before it."""
-    workers = int(cfg.ppo.workers)
-    if workers == 1:
-        return Collector(env, actor, frames_per_batch=cfg.ppo.frames_per_batch, total_frames=-1,
-                         reset_at_each_iter=True, auto_register_policy_transforms=False)  # the MLP keeps no state
-    env.close()
-    make = partial(make_rl_env, cfg, num_envs=cfg.ppo.num_envs // workers, split="train", seed=0)
-    return MultiSyncCollector([make] * workers, actor, frames_per_batch=cfg.ppo.frames_per_batch, total_frames=-1,
-                              reset_at_each_iter=True, num_sub_threads=1, cat_results="stack")
-
-
-def policy_input_dims(env: TransformedEnv, goal_conditioned: bool, goal_key: str = "goal_feature",
-                      observation_keys: Sequence[str] | None = None) -> dict[str, int]:
-    """Observation key -> size of the policy's (and value's) input: ``observation_keys`` (``None``:
-    ``joint_state``; a reward config's ``policy_observation_keys``), then the goal."""
-    if goal_key not in POLICY_GOAL_KEYS:
-        raise ValueError(f"policy_goal_key={goal_key!r}: one of {', '.join(POLICY_GOAL_KEYS)}")
-    keys = tuple(observation_keys or ("joint_state",))
-    missing = [key for key in keys if key not in env.observation_spec.keys()]
-    if missing:
-        raise ConfigError(f"reward.policy_observation_keys: the env has no observation {', '.join(missing)} "
-                          f"(it has {', '.join(sorted(map(str, env.observation_spec.keys())))})")
-    keys = (*keys, goal_key) if goal_conditioned else keys
-    return {key: int(env.observation_spec[key].shape[-1]) for key in keys}
 
 
 def _run_config(cfg: DictConfig) -> dict[str, Any]:
@@ -181,119 +117,6 @@ def _comparable(run_config: dict[str, Any]) -> dict[str, Any]:
 def _iteration_seed(seed: int, iteration: int) -> int:
     """The env seed of an iteration: the collector's position is a function of (seed, iteration)."""
     return seed * 1_000_003 + iteration
-
-
-def _episode_metrics(batch: TensorDictBase) -> dict[str, float]:
-    done = batch["next", "done"].squeeze(-1)
-    if not bool(done.any()):
-        return {}
-    return {
-        "train/success_rate": float(batch["next", "success"].squeeze(-1)[done].float().mean()),
-        "train/episode_reward": float(batch["next", "episode_reward"].squeeze(-1)[done].mean()),
-        "train/final_distance": float(batch["next", "goal_distance"].squeeze(-1)[done].mean()),
-        "train/episodes": float(done.sum()),
-    }
-
-
-def anneal(cfg: DictConfig, optimizer, loss_module, iteration: int, iterations: int) -> dict[str, float]:
-    """Set this iteration's learning rate and clip range: constant, or (``ppo.schedule: linear``,
-    PPO1's) both scaled by ``1 - iteration / iterations``. A function of the iteration alone, so a
-    resumed run continues the schedule."""
-    fraction = 1.0 - iteration / iterations if cfg.ppo.schedule == "linear" else 1.0
-    for group in optimizer.param_groups:
-        group["lr"] = cfg.ppo.lr * fraction
-    loss_module.clip_epsilon.fill_(cfg.loss.clip_epsilon * fraction)
-    return {"train/lr": cfg.ppo.lr * fraction, "train/clip_epsilon": cfg.loss.clip_epsilon * fraction}
-
-
-def ppo_update(batch: TensorDictBase, loss_module, advantage: GAE, optimizer, *, epochs: int,
-               minibatch_size: int, max_grad_norm: float | None) -> dict[str, float]:
-    """GAE on the batch, then ``epochs`` passes of shuffled minibatches (global torch RNG)."""
-    with torch.no_grad():
-        advantage(batch)
-    flat = batch.reshape(-1)
-    sums: dict[str, float] = {}
-    count = 0
-    for _ in range(epochs):
-        order = torch.randperm(flat.shape[0])
-        for start in range(0, flat.shape[0], minibatch_size):
-            losses = loss_module(flat[order[start:start + minibatch_size]])
-            total = sum(value for key, value in losses.items() if key.startswith("loss_"))
-            optimizer.zero_grad(set_to_none=True)
-            total.backward()
-            grad_norm = torch.nn.utils.clip_grad_norm_(loss_module.parameters(), max_grad_norm or math.inf)
-            optimizer.step()
-            for key, value in losses.items():
-                if value.numel() == 1:
-                    sums[key] = sums.get(key, 0.0) + float(value.detach())
-            sums["grad_norm"] = sums.get("grad_norm", 0.0) + float(grad_norm)
-            count += 1
-    return {f"train/{key}": value / count for key, value in sums.items()}
-
-
-def _first_episode_end(rollout: TensorDictBase) -> dict[str, torch.Tensor]:
-    """Per env ``[N, T]``, the ``("next", ...)`` values at the end of its first episode: the step
-    where it is first done (the ant fell, or truncation), the last step if it never is. The rollout
-    goes on past a done (``break_when_any_done=False``) with a new task in that env."""
-    done = rollout["next", "done"].squeeze(-1)
-    steps = torch.arange(done.shape[-1]).expand_as(done)
-    end = torch.where(done, steps, done.shape[-1] - 1).min(-1).values  # [N]
-    rows = torch.arange(done.shape[0])
-    env_reward = rollout["next", "env_reward"].squeeze(-1)
-    return {
-        "steps": end + 1,
-        "start_distance": rollout["goal_distance"].squeeze(-1)[:, 0],
-        "success": rollout["next", "success"].squeeze(-1)[rows, end],
-        "goal_distance": rollout["next", "goal_distance"].squeeze(-1)[rows, end],
-        "episode_reward": rollout["next", "episode_reward"].squeeze(-1)[rows, end],
-        "env_reward_sum": torch.where(steps <= end[:, None], env_reward, 0.0).sum(-1),
-    }
-
-
-@torch.no_grad()
-def evaluate_policy(cfg: DictConfig, actor, *, episodes: int, seed: int, gif_path: Path | None = None) -> dict[str, Any]:
-    """Success of the mean action on ``episodes`` held-out test tasks at the end of each one's first
-    episode, beside the expert's on the same ones (for a robot without one, the ant: ``None``, and
-    a uniform random policy's success, final distance and steps to its first done instead); with
-    ``gif_path``, the first ``eval.gif_episodes`` of those rollouts run again with their
-    pixels kept and are saved there as a GIF (``"gif"`` in the results)."""
-    layouts = sample_task_layouts(cfg.env.task, split="test", num=episodes, seed=seed)
-    env = make_rl_env(cfg, num_envs=episodes, split="test", seed=seed, layouts=layouts)
-    with set_exploration_type(ExplorationType.DETERMINISTIC):
-        rollout = env.rollout(cfg.eval.max_episode_steps, actor, break_when_any_done=False)
-    env.close()
-    gif = {}
-    shown = min(int(cfg.eval.gif_episodes), episodes)
-    if gif_path is not None and shown:
-        gif_env = make_rl_env(cfg, num_envs=shown, split="test", seed=seed, layouts=layouts[:shown], keep_pixels=True)
-        with set_exploration_type(ExplorationType.DETERMINISTIC):
-            gif_rollout = gif_env.rollout(cfg.eval.max_episode_steps, actor, break_when_any_done=False)
-        gif_env.close()
-        gif["gif"] = str(save_rollout_gif(gif_rollout, gif_path, shown))
-    end = _first_episode_end(rollout)
-    if cfg.env.task in TASK_NAMES:
-        expert = expert_rollout(cfg.env.task, layouts, seed=seed)
-        baseline = {"expert_success_rate": float(expert["success"].float().mean())}
-    else:  # a robot without an expert (the ant): uniform random actions on the same tasks instead
-        env = make_rl_env(cfg, num_envs=episodes, split="test", seed=seed, layouts=layouts)
-        torch.manual_seed(seed)
-        random_end = _first_episode_end(env.rollout(cfg.eval.max_episode_steps, break_when_any_done=False))
-        env.close()
-        baseline = {"expert_success_rate": None, "random_success_rate": float(random_end["success"].float().mean()),
-                    "random_final_distance": float(random_end["goal_distance"].mean()),
-                    "random_episode_steps": float(random_end["steps"].float().mean())}
-    return {
-        "success_rate": float(end["success"].float().mean()),
-        "start_distance": float(end["start_distance"].mean()),
-        "final_distance": float(end["goal_distance"].mean()),
-        "episode_steps": float(end["steps"].float().mean()),  # to the first done: a fall, or the horizon
-        "episode_reward": float(end["episode_reward"].mean()),
-        "episode_env_reward": float(end["env_reward_sum"].mean()),
-        **baseline,
-        "episodes": episodes,
-        "split": "test",
-        **gif,
-    }
 
 
 def train_rl(cfg: DictConfig) -> dict[str, Any]:
@@ -357,7 +180,7 @@ def _train_rl(cfg: DictConfig) -> dict[str, Any]:
             collect_s += time.perf_counter() - tick
             collect_cpu_s += time.process_time() - cpu_tick
             cpu_tick = time.process_time()
-            scalars = _episode_metrics(batch)
+            scalars = episode_metrics(batch)
             scalars.update(anneal(cfg, optimizer, loss_module, iteration, iterations))
             scalars.update(ppo_update(batch, loss_module, advantage, optimizer, epochs=cfg.ppo.epochs,
                                       minibatch_size=cfg.ppo.minibatch_size, max_grad_norm=cfg.ppo.max_grad_norm))

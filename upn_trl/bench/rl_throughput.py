@@ -48,7 +48,7 @@ def rl_config(task: str, mode: str, image_size: int = 84):
 
 
 def _make_env(cfg, num_envs: int, seed: int, keep_pixels: bool):
-    from upn_trl.train_rl import make_rl_env  # the function PPO collects with
+    from upn_trl.rl import make_rl_env  # the function PPO collects with
 
     return make_rl_env(cfg, num_envs=num_envs, split="train", seed=seed, keep_pixels=keep_pixels)
 
@@ -60,7 +60,7 @@ def collection_steps_per_s(task: str, mode: str, policy_kind: str, batch: int, w
     from hydra.utils import instantiate
     from torchrl.collectors import Collector, MultiSyncCollector
 
-    from upn_trl.train_rl import policy_input_dims
+    from upn_trl.rl import policy_input_dims
 
     cfg = rl_config(task, mode)
     episode = get_task(task).max_episode_steps
