@@ -21,7 +21,7 @@ from tensordict import TensorDict
 from tqdm.auto import tqdm
 
 from upn_trl.data.storage import DemoSplit
-from upn_trl.envs import POKE_TASK_NAMES, render_task_scenes
+from upn_trl.envs import render_task_scenes, task_spec
 
 __all__ = ["DemoSampler"]
 
@@ -72,8 +72,8 @@ class DemoSampler:
             the robot settled at the goal and the expert holding still (action 0) for the whole
             plan: what MPC meets for the rest of an episode once it has arrived.
         prerender: render every stored state of the split once, here, and index the images (uint8
-            in memory: ``N (L+1) 3 H W`` bytes, 420 MB for 1,000 pokes at 48 px); ``None``: for the
-            tasks without a fast renderer (the poking task).
+            in memory: ``N (L+1) 3 H W`` bytes, 420 MB for 1,000 pokes at 48 px); ``None``: as the
+            task's spec says (``prerender_images``: the poking task's).
         rank, world_size: data-parallel training (:mod:`upn_trl.training.distributed`): the
             ``batch_size`` samples are the global batch, and this sampler returns its ``rank``-th
             of ``world_size`` equal slices, so the ranks' batches together are exactly one
@@ -165,7 +165,7 @@ class DemoSampler:
         self._layouts = demos["layouts"].apply(_plain)
         self._steps = np.arange(max_horizon)
         if prerender is None:
-            prerender = self.task in POKE_TASK_NAMES
+            prerender = task_spec(self.task).prerender_images
         self._frames = self._render_all() if prerender else None
 
     def _render_all(self, chunk: int = 512) -> torch.Tensor:

@@ -61,6 +61,9 @@ class TaskSpec:
         goal_distance_range: the point robot's start-goal distances the sampler accepts (metres,
             open interval; the reacher's are its own, in :mod:`upn_trl.envs.layouts`).
         blocked_fraction: share of tasks drawn with the straight start-goal path blocked.
+        prerender_images: a demo sampler renders every stored state once, up front, instead of
+            each batch's images (False: the OpenCV renderer draws a batch faster than a stored
+            set of frames would fill memory).
     """
 
     name: str
@@ -81,6 +84,7 @@ class TaskSpec:
     limbs: bool = False
     goal_distance_range: tuple[float, float] = (0.35, 0.95)
     blocked_fraction: float = BLOCKED_FRACTION
+    prerender_images: bool = False
 
     def __post_init__(self):
         if self.limbs and self.robot != "point":

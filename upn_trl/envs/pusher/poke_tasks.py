@@ -51,6 +51,7 @@ class PokeTaskSpec:
     joint_state_dim: int = JOINT_STATE_DIM  #: the arm's angles, then its velocities
     pose_dim: int = ARM_JOINTS
     success_distance: float = POKE_SUCCESS_DISTANCE
+    prerender_images: bool = True  #: MuJoCo draws the perspective camera at a few hundred frames/s: a demo sampler renders every stored state once
 
     @property
     def max_episode_steps(self) -> int:
