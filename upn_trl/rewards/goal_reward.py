@@ -3,8 +3,8 @@
 :class:`GoalReward` is the base of :class:`~upn_trl.rewards.LatentDistanceReward` and
 :class:`~upn_trl.rewards.SpatialDistanceReward`. A subclass says how to compute the goal feature
 of each env in the batch (:meth:`GoalReward.goal_features`, called once per episode, at reset) and
-the reward of a step from the next observation and that cached feature
-(:meth:`GoalReward.step_reward`). The base class
+the reward of a step from the next observation, that cached feature and, where it needs them, the
+step's input (the action: :meth:`GoalReward.step_reward`). The base class
 
 * keeps the goal feature of every env in the batch and refreshes only the reset ones on a
   partial reset (``"_reset"`` mask), so a goal is computed once per episode;
@@ -43,8 +43,10 @@ class GoalReward(Transform):
         """Goal features ``[*b, D]`` of the observations in ``tensordict`` (batch ``[*b]``)."""
         raise NotImplementedError
 
-    def step_reward(self, next_tensordict: TensorDictBase, goal_feature: torch.Tensor) -> torch.Tensor:
-        """Reward ``[*b, 1]`` of the next observations given their goal features ``[*b, D]``."""
+    def step_reward(self, next_tensordict: TensorDictBase, goal_feature: torch.Tensor,
+                    step_input: TensorDictBase) -> torch.Tensor:
+        """Reward ``[*b, 1]`` of the next observations given their goal features ``[*b, D]``;
+        ``step_input`` is what the step was called with (the observations before it, the action)."""
         raise NotImplementedError
 
     def feature_dim(self, observation_spec: Composite) -> int:
@@ -73,7 +75,7 @@ class GoalReward(Transform):
             raise RuntimeError(f"{type(self).__name__}: step before reset (the goal feature is computed at reset)")
         goal_feature = self._goal_feature.to(next_tensordict.device)
         next_tensordict.set(self.env_reward_key, next_tensordict.get(self.reward_key))
-        reward = self.step_reward(next_tensordict, goal_feature)
+        reward = self.step_reward(next_tensordict, goal_feature, tensordict)
         next_tensordict.set(self.reward_key, reward.to(next_tensordict.device, torch.float32))
         next_tensordict.set(self.goal_feature_key, goal_feature)
         return next_tensordict

@@ -119,7 +119,8 @@ class LatentDistanceReward(GoalReward):
     def goal_features(self, tensordict: TensorDictBase) -> torch.Tensor:
         return self.encode(tensordict.get(self.goal_pixels_key))
 
-    def step_reward(self, next_tensordict: TensorDictBase, goal_feature: torch.Tensor) -> torch.Tensor:
+    def step_reward(self, next_tensordict: TensorDictBase, goal_feature: torch.Tensor,
+                    step_input: TensorDictBase) -> torch.Tensor:
         feature = self.encode(next_tensordict.get(self.pixels_key))
         if self.observation_feature_key is not None:
             next_tensordict.set(self.observation_feature_key, feature)

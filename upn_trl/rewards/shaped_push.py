@@ -46,20 +46,16 @@ class ShapedPushReward(GoalReward):
         self.fingertip_key, self.object_key, self.goal_key = fingertip_key, object_key, goal_key
         self.action_key = action_key
         self.in_keys = [reward_key, fingertip_key, object_key, goal_key]
-        self._action: torch.Tensor | None = None
 
     def goal_features(self, tensordict: TensorDictBase) -> torch.Tensor:
         return tensordict.get(self.goal_key).float()
 
-    def _step(self, tensordict: TensorDictBase, next_tensordict: TensorDictBase) -> TensorDictBase:
-        self._action = tensordict.get(self.action_key).float()
-        return super()._step(tensordict, next_tensordict)
-
-    def step_reward(self, next_tensordict: TensorDictBase, goal_feature: torch.Tensor) -> torch.Tensor:
+    def step_reward(self, next_tensordict: TensorDictBase, goal_feature: torch.Tensor,
+                    step_input: TensorDictBase) -> torch.Tensor:
         obj = next_tensordict.get(self.object_key).float()
         dist = torch.linalg.vector_norm(obj - next_tensordict.get(self.goal_key).float(), dim=-1, keepdim=True)
         near = torch.linalg.vector_norm(obj - next_tensordict.get(self.fingertip_key).float(), dim=-1, keepdim=True)
-        torque = self.action_scale * self._action.to(obj.device)
+        torque = self.action_scale * step_input.get(self.action_key).float().to(obj.device)
         control = torque.square().sum(-1, keepdim=True)
         return -self.dist_weight * dist - self.near_weight * near - self.control_weight * control
 

@@ -47,7 +47,8 @@ class SpatialDistanceReward(GoalReward):
     def goal_features(self, tensordict: TensorDictBase) -> torch.Tensor:
         return tensordict.get(self.goal_position_key).float()
 
-    def step_reward(self, next_tensordict: TensorDictBase, goal_feature: torch.Tensor) -> torch.Tensor:
+    def step_reward(self, next_tensordict: TensorDictBase, goal_feature: torch.Tensor,
+                    step_input: TensorDictBase) -> torch.Tensor:
         distance = next_tensordict.get(self.distance_key).float()
         return torch.exp(-self.sigma * distance) if self.form == "exp" else -distance
 
