@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from experiment_support import tiny_experiment, tiny_rl_table, tiny_transfer_rl
+from experiment_support import tiny_experiment, tiny_poke_checkpoint, tiny_rl_table, tiny_transfer_rl
 
 
 @pytest.fixture(scope="session")
@@ -13,8 +13,8 @@ def experiment_runs(tmp_path_factory):
     planning steps (point robot, 1 and 3 steps), the latent map and the ant transfer probe of the
     planning-steps UPN, the RL
     table's RIL and UPN rows and the ant PPO grid's latent row (all on that UPN's encoder: the
-    plumbing, not the result)."""
-    from upn_trl.experiments import data_efficiency, latent_map, planning_steps, rl_table, transfer_probe, transfer_rl
+    plumbing, not the result), and the push probe of an untrained poke UPN (6 scripted pushes)."""
+    from upn_trl.experiments import data_efficiency, latent_map, planning_steps, push_probe, rl_table, transfer_probe, transfer_rl
 
     root = tmp_path_factory.mktemp("experiments")
     runs = {}
@@ -34,4 +34,7 @@ def experiment_runs(tmp_path_factory):
     runs["rl_table"] = (cfg, rl_table.run_table(cfg))
     cfg = tiny_transfer_rl(root / "transfer_rl", checkpoint)
     runs["transfer_rl"] = (cfg, transfer_rl.run(cfg))
+    poke_checkpoint = tiny_poke_checkpoint(root / "upn_poke")
+    cfg = tiny_experiment("push_probe", root / "push_probe", f"checkpoints=[{poke_checkpoint}]", "num_tasks=6")
+    runs["push_probe"] = (cfg, push_probe.run(cfg))
     return runs

@@ -3,6 +3,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import torch
 from omegaconf import OmegaConf, open_dict
 
 from upn_trl.experiments.grid import compose_config
@@ -73,3 +74,15 @@ def tiny_transfer_rl(out_dir: Path, encoder_checkpoint: Path):
     cfg.encoders = {"gone": "python -m upn_trl.train --config-name upn_point_limbs"}
     cfg.overrides = TINY_ANT
     return cfg
+
+
+def tiny_poke_checkpoint(root: Path, model: str = "upn") -> Path:
+    """An untrained poke encoder's checkpoint, saved as training saves one (the probe's plumbing)."""
+    from upn_trl.builders import build_policy
+    from upn_trl.checkpoint import save_checkpoint
+    from upn_trl.train import _model_config
+
+    cfg = compose_config("upn_poke", [f"model={model}", "env.image_size=48", f"out_dir={root}"])
+    torch.manual_seed(0)
+    policy = build_policy(cfg.model, cfg.planner, task=cfg.env.task, image_size=cfg.env.image_size)
+    return save_checkpoint(root / "checkpoints" / "best", policy, _model_config(cfg))

@@ -4,7 +4,8 @@ from __future__ import annotations
 from omegaconf import DictConfig, OmegaConf
 
 from upn_trl.config_checks.fields import check_schema
-from upn_trl.config_checks.schemas import DataEfficiencyConfig, LatentMapConfig, PlanningStepsConfig, ReportConfig, TransferProbeConfig, TransferRLConfig
+from upn_trl.config_checks.schemas import (DataEfficiencyConfig, LatentMapConfig, PlanningStepsConfig, PushProbeConfig, ReportConfig,
+                                           TransferProbeConfig, TransferRLConfig)
 from upn_trl.config_checks.values import ConfigError, _ABSENT, _get, _int_list, _mapping, _per_task, _string, _string_list, _target, _tasks
 
 
@@ -183,3 +184,22 @@ def validate_report_config(cfg: DictConfig) -> None:
     for name in cfg.keep:
         if name not in sections:
             raise ConfigError(f"keep: {name!r} is not a section (sections: {', '.join(map(str, sections))})")
+
+
+def validate_push_probe_config(cfg: DictConfig) -> None:
+    """Checks the composed ``upn_trl.experiments.push_probe`` config
+    (``configs/experiments/push_probe.yaml``); the checkpoints are checked when they are read.
+
+    Raises:
+        ConfigError: naming the first unknown key, missing key, wrong type or impossible value.
+    """
+    from upn_trl.rewards.latent_distance import REWARD_FORMS
+
+    check_schema(cfg, PushProbeConfig)
+    _shard(cfg)
+    _string_list(cfg, "checkpoints")
+    phases = _int_list(cfg, "phases", min=1, unique=False)
+    if len(phases) != 4:
+        raise ConfigError(f"phases={phases!r}: expected the poke's four phase lengths (approach, descend, push, hold), each >= 1")
+    if cfg.form not in REWARD_FORMS:
+        raise ConfigError(f"form={cfg.form!r}: one of {', '.join(REWARD_FORMS)}")

@@ -324,6 +324,23 @@ class TransferProbeConfig:
 
 
 @dataclass
+class PushProbeConfig:
+    """``python -m upn_trl.experiments.push_probe`` (``configs/experiments/push_probe.yaml``)."""
+
+    name: str = text()
+    out_dir: str = text()
+    checkpoints: list[str] = section_list()
+    num_tasks: int = integer(min=2)
+    seed: int = integer(min=0)
+    shorten: float = number(ge=0)
+    phases: list[int] = section_list()
+    form: str = text()
+    huber_delta: float = number(gt=0)
+    num_threads: int = integer(min=1)
+    shard: ShardConfig = field(default_factory=ShardConfig)
+
+
+@dataclass
 class TransferRLConfig:
     """``python -m upn_trl.experiments.transfer_rl`` (``configs/experiments/transfer_ant.yaml``)."""
 
@@ -362,6 +379,7 @@ SCHEMAS: dict[str, type] = {
     "planning_steps_schema": PlanningStepsConfig,
     "latent_map_schema": LatentMapConfig,
     "transfer_probe_schema": TransferProbeConfig,
+    "push_probe_schema": PushProbeConfig,
     "transfer_rl_schema": TransferRLConfig,
     "report_schema": ReportConfig,
 }

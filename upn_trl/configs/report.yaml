@@ -43,6 +43,9 @@ sections:
       UPN-RL, rewarded by the poke UPN's latent distance and seeing only the current image, "approaches
       the performance of the shaped reward function in terms of task success" (Sec. 5.5, its pushing
       figure; 1e8 PPO steps, success within 0.08 m); no number is given in the text.
+  push_probe:           # the poke encoders' rewards along scripted pushes, beside the shaped one
+    _target_: upn_trl.experiments.push_probe.report_section
+    results: outputs/experiments/push_probe/results.json
   rl_table:
     _target_: upn_trl.experiments.rl_table.report_section
     results: outputs/rl_table-s0/results.json      # python -m upn_trl.experiments.rl_table (seed 0)
