@@ -24,6 +24,7 @@ from torch import nn
 
 from upn_trl.envs import task_spec
 from upn_trl.modules import min_image_size
+from upn_trl.modules.multi_robot import MultiRobotPlanner, MultiRobotUPN
 from upn_trl.modules.planners import Planner
 
 
@@ -66,8 +67,21 @@ def planner_name(planner_cfg) -> str:
     return str(getattr(target, "short_name", getattr(target, "__name__", "planner").lower()))
 
 
+def robot_names(model_cfg) -> list[str] | None:
+    """The robots (task names) of a multi-robot model config (``model.robots``), else None."""
+    robots = _as_config(model_cfg).get("robots")
+    return None if robots is None else [str(name) for name in robots]
+
+
 def build_model(model_cfg, *, task: str, image_size: int) -> nn.Module:
-    """Instantiates ``model_cfg`` with the task's sizes: the module a checkpoint stores the weights of."""
+    """Instantiates ``model_cfg`` with the task's sizes: the module a checkpoint stores the weights
+    of. A multi-robot model (``model.robots``: a list of task names, e.g.
+    :class:`~upn_trl.modules.MultiRobotUPN`) gets each robot's sizes instead, keyed by its name."""
+    robots = robot_names(model_cfg)
+    if robots is not None:
+        dims = {name: task_dims(name, image_size) for name in robots}
+        heads = OmegaConf.create({key: value for key, value in _as_config(model_cfg).items() if key != "robots"})
+        return instantiate(heads, robots=dims, image_size=int(image_size))
     return instantiate(_as_config(model_cfg), **task_dims(task, image_size))
 
 
@@ -96,6 +110,8 @@ def build_policy(model_cfg, planner_cfg, *, task: str, image_size: int, **planne
     if planner_cfg is None:
         raise ValueError(f"a {model_name(model_cfg)} model needs a planner config")
     model = build_model(model_cfg, task=task, image_size=image_size)
+    if isinstance(model, MultiRobotUPN):  # one planner per robot's head
+        return MultiRobotPlanner(model, lambda head: instantiate(_as_config(planner_cfg), model=head, **planner_overrides))
     return instantiate(_as_config(planner_cfg), model=model, **planner_overrides)
 
 
@@ -110,5 +126,15 @@ def build_planner(model_cfg, planner_cfg, *, task: str, image_size: int, **plann
 def trained_module(policy: nn.Module) -> nn.Module:
     """The module whose weights training changes and a checkpoint stores: a
     :class:`~upn_trl.modules.planners.Planner`'s ``model`` (the planner holds no weights of its
-    own), else the policy itself."""
-    return policy.model if isinstance(policy, Planner) else policy
+    own; a :class:`~upn_trl.modules.MultiRobotPlanner`'s, its multi-robot UPN), else the policy itself."""
+    return policy.model if isinstance(policy, (Planner, MultiRobotPlanner)) else policy
+
+
+def build_loss(loss_cfg, policy: nn.Module) -> nn.Module:
+    """The loss module ``loss_cfg`` names, on ``policy``; for a multi-robot policy, one per robot's
+    planner in a :class:`~upn_trl.objectives.MultiRobotLoss`."""
+    if isinstance(policy, MultiRobotPlanner):
+        from upn_trl.objectives.multi_robot import MultiRobotLoss
+
+        return MultiRobotLoss({name: instantiate(loss_cfg, planner) for name, planner in policy.planners.items()})
+    return instantiate(loss_cfg, policy)

@@ -61,13 +61,12 @@ from pathlib import Path
 from typing import Any
 
 import torch
-from hydra.utils import instantiate
 from omegaconf import DictConfig, OmegaConf
 from tensordict.nn import TensorDictModuleBase
 from torchrl.record.loggers import Logger
 from tqdm.auto import tqdm
 
-from upn_trl.builders import build_policy, model_name, uses_planner
+from upn_trl.builders import build_loss, build_policy, model_name, robot_names, uses_planner
 from upn_trl.checkpoint import (
     load_metadata,
     load_policy,
@@ -77,11 +76,13 @@ from upn_trl.checkpoint import (
 )
 from upn_trl.cli import entry_point
 from upn_trl.config_checks import ConfigError, validate_train_config
-from upn_trl.data import DemoSampler, ensure_dataset
+from upn_trl.data import ensure_dataset
+from upn_trl.data.multi_robot import demo_sampler, ensure_robot_datasets
 from upn_trl.envs import task_spec
 from upn_trl.evaluate import evaluate
 from upn_trl.io import write_json
 from upn_trl.loggers import log_rollout_gif, open_run_logger
+from upn_trl.modules.multi_robot import MultiRobotPlanner
 from upn_trl.run_lock import hold_folder
 from upn_trl.runtime import configure_cpu
 from upn_trl.training.distributed import ProcessGroupRun
@@ -113,6 +114,14 @@ def _model_config(cfg: DictConfig) -> dict[str, Any]:
         "model": OmegaConf.to_container(cfg.model, resolve=True),
         "planner": OmegaConf.to_container(cfg.planner, resolve=True) if uses_planner(cfg.model) else None,
     }
+
+
+def mean_horizon(batch) -> float:
+    """The mean plan horizon of a batch (a multi-robot batch's: over every robot's samples)."""
+    if "horizon" in batch.keys():
+        return float(batch["horizon"].float().mean())
+    horizons = torch.cat([batch[robot]["horizon"].reshape(-1) for robot in batch.keys()])
+    return float(horizons.float().mean())
 
 
 def _kept(ckpt_dir: Path, progress: dict[str, Any]) -> str:
@@ -153,19 +162,24 @@ def _train(cfg: DictConfig, run: ProcessGroupRun) -> tuple[dict[str, Any], Logge
     ckpt_dir = out_dir / "checkpoints"
     torch.manual_seed(cfg.seed)
 
-    dataset = run.main_first(lambda: ensure_dataset(cfg.env.task, cfg.data.num_demos, cfg.data.num_val_demos,
-                                                    cfg.data.seed, cfg.data.dir, workers=cfg.data.workers))
+    robots = robot_names(cfg.model)  # a multi-robot UPN: one dataset per robot, in data.dir/<robot>
+    if robots is None:
+        dataset = run.main_first(lambda: ensure_dataset(cfg.env.task, cfg.data.num_demos, cfg.data.num_val_demos,
+                                                        cfg.data.seed, cfg.data.dir, workers=cfg.data.workers))
+    else:
+        dataset = run.main_first(lambda: ensure_robot_datasets(robots, cfg.data.num_demos, cfg.data.num_val_demos,
+                                                               cfg.data.seed, cfg.data.dir, workers=cfg.data.workers))
     policy = build_policy(cfg.model, cfg.planner, task=spec.name, image_size=cfg.env.image_size)
-    loss_module = instantiate(cfg.loss, policy)
+    loss_module = build_loss(cfg.loss, policy)
     # The validated, kept and evaluated weights: an exponential moving average of the trained ones
     # when trainer.ema_decay is set (it averages out the update-to-update noise without slowing
     # training as a decaying learning rate does), else the trained weights themselves.
     averaged = WeightAverage(policy, cfg.trainer.ema_decay) if cfg.trainer.ema_decay else None
     kept_policy = averaged.policy if averaged else policy
-    kept_loss = instantiate(cfg.loss, kept_policy) if averaged else loss_module
+    kept_loss = build_loss(cfg.loss, kept_policy) if averaged else loss_module
     optimizer = torch.optim.Adam(loss_module.parameters(), lr=cfg.trainer.lr)
     trained_loss = run.wrap(loss_module)  # DistributedDataParallel under torchrun: averages the gradients
-    sampler = DemoSampler(
+    sampler = demo_sampler(
         dataset.split("train"),
         batch_size=cfg.trainer.batch_size,
         max_horizon=cfg.planner.planning_horizon,
@@ -243,7 +257,7 @@ def _train(cfg: DictConfig, run: ProcessGroupRun) -> tuple[dict[str, Any], Logge
                 scalars = {f"train/{key}": float(value.detach()) for key, value in out.items()}
                 scalars["train/grad_norm"] = float(grad_norm)
                 scalars["train/lr"] = optimizer.param_groups[0]["lr"]
-                scalars["train/mean_horizon"] = float(batch["horizon"].float().mean())
+                scalars["train/mean_horizon"] = mean_horizon(batch)
                 scalars["train/skipped_updates"] = float(progress["skipped_updates"])
                 scalars["train/threads"] = float(torch.get_num_threads())
                 for key, value in scalars.items():
@@ -321,6 +335,30 @@ def train_and_evaluate(cfg: DictConfig, *, baselines: bool = True,
         return _train_and_evaluate(cfg, baselines=baselines, run=run)
 
 
+def _evaluate(cfg: DictConfig, policy, task: str, config: dict[str, Any], baselines: bool, name: str, logger,
+              summary: dict[str, Any], gif_name: str = "eval_rollouts.gif") -> dict[str, Any]:
+    """The MPC evaluation of ``policy`` on ``cfg.eval.episodes`` test tasks of ``task``; the rollout
+    GIF goes to ``<out_dir>/<gif_name>`` and to the logger."""
+    results = evaluate(
+        policy,
+        task,
+        episodes=cfg.eval.episodes,
+        seed=cfg.eval.seed,
+        image_size=config["image_size"],
+        max_episode_steps=cfg.eval.max_episode_steps,
+        renderer=cfg.env.renderer,
+        baselines=baselines,
+        gif_path=Path(cfg.out_dir) / gif_name,
+        gif_episodes=cfg.eval.gif_episodes,
+        policy_name=name,
+    )
+    if getattr(policy, "optim_steps", None) is not None:  # a gradient-descent planner's test-time steps
+        results["plan_steps"] = int(policy.optim_steps)
+    if "gif" in results:  # the GIF stays on disk too
+        log_rollout_gif(logger, results["gif"], step=summary["updates"])
+    return results
+
+
 def _train_and_evaluate(cfg: DictConfig, *, baselines: bool, run: ProcessGroupRun) -> dict[str, Any]:
     start = time.time()
     summary, logger = _train(cfg, run)
@@ -331,28 +369,17 @@ def _train_and_evaluate(cfg: DictConfig, *, baselines: bool, run: ProcessGroupRu
         policy, config = load_policy(summary["best_checkpoint"], optim_steps=int(cfg.eval.plan_steps))
     else:
         policy, config = load_policy(summary["best_checkpoint"])
-    if not isinstance(policy, TensorDictModuleBase) or "action" not in policy.out_keys:
-        results: dict[str, Any] = {"task": config["task"], "model": name,
-                                   "evaluation": f"skipped: a {name} model has no policy to run by MPC"}
+    if isinstance(policy, MultiRobotPlanner):  # each robot's head by MPC on that robot's test tasks
+        results = {"task": config["task"], "model": name,
+                   "robots": {robot: _evaluate(cfg, policy.planner(robot), robot, config, baselines, name, logger, summary,
+                                               gif_name=f"eval_rollouts_{robot}.gif")
+                              for robot in policy.planners}}
+    elif not isinstance(policy, TensorDictModuleBase) or "action" not in policy.out_keys:
+        results = {"task": config["task"], "model": name,
+                   "evaluation": f"skipped: a {name} model has no policy to run by MPC"}
         print(f"{name}: no policy, MPC evaluation skipped")
     else:
-        results = evaluate(
-            policy,
-            config["task"],
-            episodes=cfg.eval.episodes,
-            seed=cfg.eval.seed,
-            image_size=config["image_size"],
-            max_episode_steps=cfg.eval.max_episode_steps,
-            renderer=cfg.env.renderer,
-            baselines=baselines,
-            gif_path=Path(cfg.out_dir) / "eval_rollouts.gif",
-            gif_episodes=cfg.eval.gif_episodes,
-            policy_name=name,
-        )
-        if getattr(policy, "optim_steps", None) is not None:  # a gradient-descent planner's test-time steps
-            results["plan_steps"] = int(policy.optim_steps)
-        if "gif" in results:  # the GIF stays on disk too
-            log_rollout_gif(logger, results["gif"], step=summary["updates"])
+        results = _evaluate(cfg, policy, config["task"], config, baselines, name, logger, summary)
     logger.close()
     results["train"] = summary
     results["wall_s"] = round(time.time() - start, 1)

@@ -47,6 +47,18 @@ def _model(cfg) -> None:
     _bool(cfg, "model.coord_channels", required=False)
     _number(cfg, "loss.kl_weight", ge=0, required=False)
     _number(cfg, "loss.first_action_weight", gt=0, required=False)
+    robots = _get(cfg, "model.robots", required=False)
+    if robots is not _ABSENT:  # a multi-robot model: a head per listed task, the images of env.task's kind
+        from upn_trl.envs import IMITATION_TASK_NAMES
+
+        if not isinstance(robots, list) or not robots or len(set(map(str, robots))) != len(robots):
+            raise ConfigError(f"model.robots={robots!r}: expected a list of distinct task names, one per robot")
+        unknown = [robot for robot in robots if robot not in IMITATION_TASK_NAMES]
+        if unknown:
+            raise ConfigError(f"model.robots: unknown task {unknown[0]!r}; known tasks: {', '.join(IMITATION_TASK_NAMES)}")
+        if _get(cfg, "env.task") not in robots:
+            raise ConfigError(f"env.task={_get(cfg, 'env.task')}: must be one of model.robots ({', '.join(robots)}): "
+                              f"its images' size and renderer are every robot's")
 
 
 def validate_train_config(cfg: DictConfig) -> None:

@@ -7,7 +7,7 @@ import torch
 from omegaconf import DictConfig
 from tensordict import TensorDictBase
 
-from upn_trl.data import DemoSampler
+from upn_trl.data.multi_robot import demo_sampler
 
 
 def total_loss(losses: TensorDictBase) -> torch.Tensor:
@@ -33,8 +33,9 @@ def validation_name(loss_module) -> str:
 
 
 def validation_batches(dataset, cfg: DictConfig) -> list:
-    """A fixed set of held-out batches (uniform horizons), the same at every validation."""
-    sampler = DemoSampler(
+    """A fixed set of held-out batches (uniform horizons), the same at every validation (a
+    multi-robot dataset's: one sub-batch per robot)."""
+    sampler = demo_sampler(
         dataset.split("val"),
         batch_size=cfg.trainer.batch_size,
         max_horizon=cfg.planner.planning_horizon,

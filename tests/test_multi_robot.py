@@ -1,0 +1,117 @@
+"""The multi-robot UPN: one shared encoder, a head per robot, trained jointly (issue: transfer across robots)."""
+
+import json
+
+import pytest
+import torch
+
+from upn_trl.builders import build_loss, build_policy, trained_module
+from upn_trl.experiments.grid import compose_config
+
+ROBOTS = ("reacher3_fovg", "reacher4_fovg")
+TINY = ["env.image_size=48", "data.num_demos=8", "data.num_val_demos=4", "trainer.batch_size=6",
+        "trainer.num_threads=1", "trainer.total_updates=3", "trainer.val_every=3", "trainer.val_batches=1",
+        "trainer.log_every=1", "trainer.curriculum_updates=1", "planner.planning_horizon=5", "planner.optim_steps=2",
+        "eval.episodes=2", "eval.max_episode_steps=4", "eval.gif_episodes=1", "data.workers=1"]
+
+
+def _policy_and_loss(*overrides):
+    cfg = compose_config("upn_reacher_multi", [*TINY, *overrides])
+    torch.manual_seed(0)
+    policy = build_policy(cfg.model, cfg.planner, task=cfg.env.task, image_size=cfg.env.image_size)
+    return cfg, policy, build_loss(cfg.loss, policy)
+
+
+def _batch(robot: str, batch=3, plan=5, seed=0):
+    from upn_trl.envs import task_spec
+
+    spec, g = task_spec(robot), torch.Generator().manual_seed(seed)
+    horizon = torch.full((batch,), plan)
+    return {
+        "pixels": torch.randint(0, 256, (batch, 3, 48, 48), dtype=torch.uint8, generator=g),
+        "goal_pixels": torch.randint(0, 256, (batch, 3, 48, 48), dtype=torch.uint8, generator=g),
+        "joint_state": torch.randn(batch, spec.joint_state_dim, generator=g),
+        "goal_joint_state": torch.randn(batch, spec.joint_state_dim, generator=g),
+        "next_joint_state": torch.randn(batch, plan, spec.joint_state_dim, generator=g),
+        "expert_action": torch.rand(batch, plan, spec.action_dim, generator=g) * 2 - 1,
+        "mask": torch.ones(batch, plan, dtype=torch.bool), "horizon": horizon,
+    }
+
+
+def _nested(robots=ROBOTS):
+    from tensordict import TensorDict
+
+    return TensorDict({robot: TensorDict(_batch(robot, seed=i), [3]) for i, robot in enumerate(robots)}, [])
+
+
+def test_each_robot_has_its_own_head_sized_for_it_and_all_share_one_encoder():
+    _, policy, _ = _policy_and_loss()
+    model = trained_module(policy)
+    assert model.robot_names == list(ROBOTS)
+    for robot, actions in zip(ROBOTS, (3, 4)):
+        head = model.robot(robot)
+        assert head.encoder is model.encoder and head.action_dim == actions
+        assert policy.planner(robot).model is head
+    assert model.robot("reacher3_fovg").dynamics is not model.robot("reacher4_fovg").dynamics
+    with pytest.raises(KeyError, match="no head for robot 'reacher5_fovg'"):
+        model.robot("reacher5_fovg")
+
+
+def test_each_robots_samples_go_through_its_own_dynamics_and_every_robot_trains_the_encoder():
+    _, policy, loss = _policy_and_loss()
+    model = trained_module(policy)
+    for robot in ROBOTS:  # one robot's loss alone: its head and the encoder get gradients, the other head none
+        loss.zero_grad()
+        loss.losses[robot](_nested()[robot])["loss_imitation"].backward()
+        other = next(r for r in ROBOTS if r != robot)
+        assert any(p.grad is not None and p.grad.abs().sum() > 0 for p in model.encoder.parameters())
+        assert any(p.grad is not None and p.grad.abs().sum() > 0 for p in model.robot(robot).dynamics.parameters())
+        assert all(p.grad is None for p in model.robot(other).dynamics.parameters())
+    out = loss(_nested())
+    separate = [float(loss.losses[r](_nested()[r])["loss_imitation"].detach()) for r in ROBOTS]
+    assert float(out["loss_imitation"]) == pytest.approx(sum(separate) / 2)  # the robots weigh equally
+    assert float(out["imitation/reacher4_fovg"]) == pytest.approx(separate[1])
+    with pytest.raises(KeyError, match="no sub-batch for robot"):
+        loss(_nested(robots=ROBOTS[:1]))
+
+
+def test_its_config_names_known_distinct_robots_and_the_images_of_one_of_them():
+    from upn_trl.config_checks import ConfigError, validate_train_config
+
+    validate_train_config(compose_config("upn_reacher_multi"))
+    for overrides, message in ((["model.robots=[reacher3_fovg,reacher9]"], "^model.robots: unknown task 'reacher9'"),
+                               (["model.robots=[reacher3_fovg,reacher3_fovg]"], "^model.robots=.*distinct task names"),
+                               (["env=point_fovg"], "^env.task=point_fovg: must be one of model.robots")):
+        with pytest.raises(ConfigError, match=message):
+            validate_train_config(compose_config("upn_reacher_multi", overrides))
+
+
+def test_a_multi_robot_sampler_gives_each_robot_its_share_of_the_batch(tmp_path):
+    from upn_trl.data.multi_robot import demo_sampler, ensure_robot_datasets
+
+    dataset = ensure_robot_datasets(ROBOTS, 4, 2, seed=0, root=tmp_path)
+    assert {robot: dataset.datasets[robot].task for robot in ROBOTS} == dict(zip(ROBOTS, ROBOTS))
+    sampler = demo_sampler(dataset.split("train"), batch_size=5, max_horizon=5, image_size=48, curriculum_updates=0,
+                           poisson_rate=3.0, seed=0)
+    batch = sampler.sample(0)
+    assert {robot: batch[robot].batch_size[0] for robot in ROBOTS} == {"reacher3_fovg": 3, "reacher4_fovg": 2}
+    assert batch["reacher4_fovg"]["expert_action"].shape[-1] == 4 and batch["reacher3_fovg"]["joint_state"].shape[-1] == 9
+    again = demo_sampler(dataset.split("train"), batch_size=5, max_horizon=5, image_size=48, curriculum_updates=0,
+                         poisson_rate=3.0, seed=0).sample(0)
+    assert all(torch.equal(batch[r]["pixels"], again[r]["pixels"]) for r in ROBOTS)  # a function of (seed, update)
+
+
+def test_upn_reacher_multi_trains_and_plans_each_robot_and_its_encoder_is_a_reward(tmp_path):
+    from upn_trl.checkpoint import load_encoder
+    from upn_trl.train import train_and_evaluate
+
+    cfg = compose_config("upn_reacher_multi", [*TINY, f"out_dir={tmp_path}/run", f"data.dir={tmp_path}/data"])
+    results = train_and_evaluate(cfg)
+    assert set(results["robots"]) == set(ROBOTS)
+    for robot in ROBOTS:
+        assert 0 <= results["robots"][robot]["upn"]["success_rate"] <= 1 and results["robots"][robot]["task"] == robot
+        assert (tmp_path / "run" / f"eval_rollouts_{robot}.gif").stat().st_size > 0
+    assert json.loads((tmp_path / "run" / "eval.json").read_text())["robots"].keys() == results["robots"].keys()
+    # the shared encoder reads any robot's image: what rewards the 5-link reacher
+    encoder = load_encoder(tmp_path / "run" / "checkpoints" / "best")
+    assert encoder(torch.zeros(2, 3, 48, 48, dtype=torch.uint8)).shape == (2, 128)
