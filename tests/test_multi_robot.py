@@ -1,12 +1,17 @@
 """The multi-robot UPN: one shared encoder, a head per robot, trained jointly (issue: transfer across robots)."""
 
 import json
+import sys
+from pathlib import Path
 
 import pytest
 import torch
 
-from upn_trl.builders import build_loss, build_policy, trained_module
-from upn_trl.experiments.grid import compose_config
+sys.path.insert(0, str(Path(__file__).parent / "reliability"))
+from rl_support import TINY_RL, compose_rl  # noqa: E402
+
+from upn_trl.builders import build_loss, build_policy, trained_module  # noqa: E402
+from upn_trl.experiments.grid import compose_config  # noqa: E402
 
 ROBOTS = ("reacher3_fovg", "reacher4_fovg")
 TINY = ["env.image_size=48", "data.num_demos=8", "data.num_val_demos=4", "trainer.batch_size=6",
@@ -115,3 +120,18 @@ def test_upn_reacher_multi_trains_and_plans_each_robot_and_its_encoder_is_a_rewa
     # the shared encoder reads any robot's image: what rewards the 5-link reacher
     encoder = load_encoder(tmp_path / "run" / "checkpoints" / "best")
     assert encoder(torch.zeros(2, 3, 48, 48, dtype=torch.uint8)).shape == (2, 128)
+
+
+def test_ppo_on_the_five_link_reacher_is_rewarded_by_the_shared_encoder(tmp_path):
+    from upn_trl.checkpoint import save_checkpoint
+    from upn_trl.train import _model_config
+    from upn_trl.train_rl import train_rl
+
+    train_cfg, policy, _ = _policy_and_loss()
+    checkpoint = save_checkpoint(tmp_path / "upn_multi", policy, _model_config(train_cfg))
+    cfg = compose_rl(*TINY_RL, "reward=upn_multi", f"reward.transform.checkpoint={checkpoint}", "ppo.total_frames=40",
+                     f"out_dir={tmp_path / 'run'}", config_name="ppo_reacher5")
+    assert cfg.env.task == "reacher5_fovg" and cfg.ppo.gamma == 0.995
+    result = train_rl(cfg)
+    assert result["task"] == "reacher5_fovg" and result["reward"] == "upn_multi" and 0 <= result["success_rate"] <= 1
+    assert 0 < result["episode_reward"] <= cfg.eval.max_episode_steps  # e^{-Huber} in (0, 1] per step
