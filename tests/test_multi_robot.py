@@ -54,12 +54,12 @@ def test_each_robot_has_its_own_head_sized_for_it_and_all_share_one_encoder():
     model = trained_module(policy)
     assert model.robot_names == list(ROBOTS)
     for robot, actions in zip(ROBOTS, (3, 4)):
-        head = model.robot(robot)
+        head = model.head(robot)
         assert head.encoder is model.encoder and head.action_dim == actions
-        assert policy.planner(robot).model is head
-    assert model.robot("reacher3_fovg").dynamics is not model.robot("reacher4_fovg").dynamics
+        assert policy.head(robot).model is head
+    assert model.head("reacher3_fovg").dynamics is not model.head("reacher4_fovg").dynamics
     with pytest.raises(KeyError, match="no head for robot 'reacher5_fovg'"):
-        model.robot("reacher5_fovg")
+        model.head("reacher5_fovg")
 
 
 def test_each_robots_samples_go_through_its_own_dynamics_and_every_robot_trains_the_encoder():
@@ -70,12 +70,12 @@ def test_each_robots_samples_go_through_its_own_dynamics_and_every_robot_trains_
         loss.losses[robot](_nested()[robot])["loss_imitation"].backward()
         other = next(r for r in ROBOTS if r != robot)
         assert any(p.grad is not None and p.grad.abs().sum() > 0 for p in model.encoder.parameters())
-        assert any(p.grad is not None and p.grad.abs().sum() > 0 for p in model.robot(robot).dynamics.parameters())
-        assert all(p.grad is None for p in model.robot(other).dynamics.parameters())
+        assert any(p.grad is not None and p.grad.abs().sum() > 0 for p in model.head(robot).dynamics.parameters())
+        assert all(p.grad is None for p in model.head(other).dynamics.parameters())
     out = loss(_nested())
     separate = [float(loss.losses[r](_nested()[r])["loss_imitation"].detach()) for r in ROBOTS]
     assert float(out["loss_imitation"]) == pytest.approx(sum(separate) / 2)  # the robots weigh equally
-    assert float(out["imitation/reacher4_fovg"]) == pytest.approx(separate[1])
+    assert float(out["reacher4_fovg/loss"]) == pytest.approx(separate[1])
     with pytest.raises(KeyError, match="no sub-batch for robot"):
         loss(_nested(robots=ROBOTS[:1]))
 
@@ -135,3 +135,25 @@ def test_ppo_on_the_five_link_reacher_is_rewarded_by_the_shared_encoder(tmp_path
     result = train_rl(cfg)
     assert result["task"] == "reacher5_fovg" and result["reward"] == "upn_multi" and 0 <= result["success_rate"] <= 1
     assert 0 < result["episode_reward"] <= cfg.eval.max_episode_steps  # e^{-Huber} in (0, 1] per step
+
+
+@pytest.mark.parametrize("model", ["ril", "ail", "vae"])
+def test_the_baselines_take_the_multi_robot_form_too(model, tmp_path):
+    """RIL and AIL: the paper's multi-head form (one encoder, a policy per robot); the VAE: one model
+    trained on both robots' images."""
+    from upn_trl.train import train_and_evaluate
+
+    cfg, policy, loss = _policy_and_loss(f"model={model}")
+    heads = [policy.head(robot) for robot in ROBOTS]
+    if model == "vae":
+        assert heads[0] is heads[1] and len(policy.robot_names) == 2  # one VAE, both robots' images
+    else:
+        assert heads[0] is not heads[1] and heads[0].image_encoder() is heads[1].image_encoder()
+        assert [head.action_dim for head in heads] == [3, 4]
+    cfg = compose_config("upn_reacher_multi", [*TINY, f"model={model}", f"out_dir={tmp_path}/run",
+                                               f"data.dir={tmp_path}/data"])
+    results = train_and_evaluate(cfg)
+    if model == "vae":
+        assert results["evaluation"].startswith("skipped")
+    else:
+        assert set(results["robots"]) == set(ROBOTS) and 0 <= results["robots"]["reacher4_fovg"][model]["success_rate"] <= 1

@@ -24,7 +24,7 @@ from torch import nn
 
 from upn_trl.envs import task_spec
 from upn_trl.modules import min_image_size
-from upn_trl.modules.multi_robot import MultiRobotPlanner, MultiRobotUPN
+from upn_trl.modules.multi_robot import MultiRobotModel, MultiRobotPlanner, takes_encoder
 from upn_trl.modules.planners import Planner
 
 
@@ -75,14 +75,21 @@ def robot_names(model_cfg) -> list[str] | None:
 
 def build_model(model_cfg, *, task: str, image_size: int) -> nn.Module:
     """Instantiates ``model_cfg`` with the task's sizes: the module a checkpoint stores the weights
-    of. A multi-robot model (``model.robots``: a list of task names, e.g.
-    :class:`~upn_trl.modules.MultiRobotUPN`) gets each robot's sizes instead, keyed by its name."""
+    of. A config that lists robots (``model.robots``: task names) builds a
+    :class:`~upn_trl.modules.MultiRobotModel` instead: the config's model once per robot, with
+    that robot's sizes, all reading one shared encoder (or, for a model that takes no encoder, the
+    VAE, one model for all of them)."""
     robots = robot_names(model_cfg)
-    if robots is not None:
-        dims = {name: task_dims(name, image_size) for name in robots}
-        heads = OmegaConf.create({key: value for key, value in _as_config(model_cfg).items() if key != "robots"})
-        return instantiate(heads, robots=dims, image_size=int(image_size))
-    return instantiate(_as_config(model_cfg), **task_dims(task, image_size))
+    if robots is None:
+        return instantiate(_as_config(model_cfg), **task_dims(task, image_size))
+    one = OmegaConf.create({key: value for key, value in _as_config(model_cfg).items() if key != "robots"})
+    sizes = {name: task_dims(name, image_size) for name in robots}
+    if not takes_encoder(get_object(str(one["_target_"]))):
+        return MultiRobotModel(sizes, lambda _, __: instantiate(one, **sizes[robots[0]]), image_size=int(image_size),
+                               shared=True)
+    return MultiRobotModel(sizes, lambda dims, encoder: instantiate(one, encoder=encoder, **dims),
+                           image_size=int(image_size), latent_dim=int(one.get("latent_dim", 128)),
+                           coord_channels=bool(one.get("coord_channels", False)))
 
 
 def build_policy(model_cfg, planner_cfg, *, task: str, image_size: int, **planner_overrides) -> nn.Module:
@@ -110,7 +117,7 @@ def build_policy(model_cfg, planner_cfg, *, task: str, image_size: int, **planne
     if planner_cfg is None:
         raise ValueError(f"a {model_name(model_cfg)} model needs a planner config")
     model = build_model(model_cfg, task=task, image_size=image_size)
-    if isinstance(model, MultiRobotUPN):  # one planner per robot's head
+    if isinstance(model, MultiRobotModel):  # one planner per robot's head
         return MultiRobotPlanner(model, lambda head: instantiate(_as_config(planner_cfg), model=head, **planner_overrides))
     return instantiate(_as_config(planner_cfg), model=model, **planner_overrides)
 
@@ -126,15 +133,16 @@ def build_planner(model_cfg, planner_cfg, *, task: str, image_size: int, **plann
 def trained_module(policy: nn.Module) -> nn.Module:
     """The module whose weights training changes and a checkpoint stores: a
     :class:`~upn_trl.modules.planners.Planner`'s ``model`` (the planner holds no weights of its
-    own; a :class:`~upn_trl.modules.MultiRobotPlanner`'s, its multi-robot UPN), else the policy itself."""
+    own; a :class:`~upn_trl.modules.MultiRobotPlanner`'s, its multi-robot model), else the policy itself."""
     return policy.model if isinstance(policy, (Planner, MultiRobotPlanner)) else policy
 
 
 def build_loss(loss_cfg, policy: nn.Module) -> nn.Module:
     """The loss module ``loss_cfg`` names, on ``policy``; for a multi-robot policy, one per robot's
-    planner in a :class:`~upn_trl.objectives.MultiRobotLoss`."""
-    if isinstance(policy, MultiRobotPlanner):
+    head (its planner, its RIL or AIL policy, the shared VAE) in a
+    :class:`~upn_trl.objectives.MultiRobotLoss`."""
+    if isinstance(policy, (MultiRobotModel, MultiRobotPlanner)):
         from upn_trl.objectives.multi_robot import MultiRobotLoss
 
-        return MultiRobotLoss({name: instantiate(loss_cfg, planner) for name, planner in policy.planners.items()})
+        return MultiRobotLoss({name: instantiate(loss_cfg, head) for name, head in policy.heads.items()})
     return instantiate(loss_cfg, policy)

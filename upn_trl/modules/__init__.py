@@ -1,6 +1,6 @@
 """TensorDict modules of UPN (encoder, embodiment projection, latent dynamics), its planners
 (:mod:`upn_trl.modules.planners`: GDP, and TorchRL's CEM / MPPI on the latent model), the
-multi-robot UPN (one encoder, a head per robot: :mod:`upn_trl.modules.multi_robot`) and the
+multi-robot models (one encoder, a head per robot: :mod:`upn_trl.modules.multi_robot`) and the
 paper's comparisons (:mod:`upn_trl.modules.baselines`: the RIL and AIL imitation policies, the VAE)."""
 
 from upn_trl.modules.baselines import (
@@ -14,7 +14,7 @@ from upn_trl.modules.blocks import FCLayerNormSwish
 from upn_trl.modules.dynamics import LatentDynamics, LatentDynamicsModule
 from upn_trl.modules.embodiment import EmbodimentProjection
 from upn_trl.modules.encoder import ConvEncoder, FrozenImageEncoder, conv_output_size, min_image_size
-from upn_trl.modules.multi_robot import MultiRobotPlanner, MultiRobotUPN
+from upn_trl.modules.multi_robot import MultiRobotModel, MultiRobotPlanner
 from upn_trl.modules.planners import GDPPlannerModule, LatentPlanningEnv, Planner, gdp_plan, planning_loss
 from upn_trl.modules.upn import UPN
 
@@ -30,8 +30,8 @@ __all__ = [
     "LatentDynamics",
     "LatentDynamicsModule",
     "LatentPlanningEnv",
+    "MultiRobotModel",
     "MultiRobotPlanner",
-    "MultiRobotUPN",
     "Planner",
     "ReactiveImitationPolicy",
     "UPN",

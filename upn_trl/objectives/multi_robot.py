@@ -24,8 +24,8 @@ class MultiRobotLoss(LossModule):
 
     Returns, from ``forward(batch)`` (``batch[name]``: robot ``name``'s demonstration batch): the
     robots' mean of every entry their losses return (``loss_imitation`` ...), and each robot's own
-    ``loss_imitation`` as the diagnostic ``imitation/<name>`` (not a ``loss_*`` entry: it is in the
-    mean already).
+    imitation loss (for a loss without one, the VAE's, the sum of its ``loss_*`` entries) as the
+    diagnostic ``<name>/loss`` (not a ``loss_*`` entry: it is in the mean already).
     """
 
     def __init__(self, losses: Mapping[str, nn.Module]):
@@ -37,7 +37,7 @@ class MultiRobotLoss(LossModule):
     @property
     def out_keys(self) -> list[str]:
         first = next(iter(self.losses.values()))
-        return [*first.out_keys, *(f"imitation/{name}" for name in self.losses)]
+        return [*first.out_keys, *(f"{name}/loss" for name in self.losses)]
 
     @property
     def in_keys(self) -> list:
@@ -56,7 +56,10 @@ class MultiRobotLoss(LossModule):
         keys = list(next(iter(outs.values())).keys())
         out = {key: torch.stack([o.get(key) for o in outs.values()]).mean() for key in keys}
         for name, o in outs.items():
-            out[f"imitation/{name}"] = o.get("loss_imitation").detach()
+            own = o.get("loss_imitation", None)
+            if own is None:
+                own = sum(value for key, value in o.items() if str(key).startswith("loss_"))
+            out[f"{name}/loss"] = own.detach()
         return TensorDict(out, [])
 
     def _forward_value_estimator_keys(self, **kwargs) -> None:

@@ -32,6 +32,8 @@ class ReactiveImitationPolicy(TensorDictModuleBase):
             :class:`~upn_trl.modules.baselines.goal_features.GoalConditionedFeatures`).
         pose_dim, pose_decoder: the robot's pose size and whether to add a pose head (see
             :class:`~upn_trl.modules.GoalConditionedFeatures`), for the loss's ``pose_weight``.
+        encoder (nn.Module, optional): the image encoder to read, e.g. one that several robots'
+            policies share (:class:`~upn_trl.modules.MultiRobotModel`: the paper's multi-head form).
         pixels_key, goal_pixels_key, joint_state_key, action_key: tensordict keys.
 
     Examples:
@@ -58,6 +60,7 @@ class ReactiveImitationPolicy(TensorDictModuleBase):
         pose_dim: int | None = None,
         pose_decoder: bool = False,
         joint_velocities: bool = True,
+        encoder: nn.Module | None = None,
         pixels_key: str = "pixels",
         goal_pixels_key: str = "goal_pixels",
         joint_state_key: str = "joint_state",
@@ -69,7 +72,7 @@ class ReactiveImitationPolicy(TensorDictModuleBase):
         self.action_dim = action_dim
         self.features = GoalConditionedFeatures(
             image_size, joint_state_dim, latent_dim, hidden_dims=(hidden_dim, hidden_dim), coord_channels=coord_channels,
-            pose_dim=pose_dim, pose_decoder=pose_decoder, joint_velocities=joint_velocities,
+            pose_dim=pose_dim, pose_decoder=pose_decoder, joint_velocities=joint_velocities, encoder=encoder,
         )
         self.head = nn.Linear(hidden_dim, action_dim)
         self.in_keys = [pixels_key, goal_pixels_key, joint_state_key]
