@@ -33,7 +33,23 @@ def takes_encoder(model_class: Callable) -> bool:
         return False
 
 
-class MultiRobotModel(nn.Module):
+class _Heads:
+    """``heads`` (an ``nn.ModuleDict``: robot name -> its module), looked up by robot name."""
+
+    heads: nn.ModuleDict
+
+    @property
+    def robot_names(self) -> list[str]:
+        return list(self.heads.keys())
+
+    def head(self, name: str) -> nn.Module:
+        """Robot ``name``'s module."""
+        if name not in self.heads:
+            raise KeyError(f"this model has no head for robot {name!r}; it has {', '.join(self.robot_names)}")
+        return self.heads[name]
+
+
+class MultiRobotModel(_Heads, nn.Module):
     """One one-robot model (a head) per robot, all reading one image encoder.
 
     Args:
@@ -78,23 +94,13 @@ class MultiRobotModel(nn.Module):
         first = next(iter(self.heads.values()))
         self.short_name = getattr(first, "short_name", type(first).__name__.lower())
 
-    @property
-    def robot_names(self) -> list[str]:
-        return list(self.heads.keys())
-
-    def head(self, name: str) -> nn.Module:
-        """Robot ``name``'s model."""
-        if name not in self.heads:
-            raise KeyError(f"this model has no head for robot {name!r}; it has {', '.join(self.robot_names)}")
-        return self.heads[name]
-
     def image_encoder(self) -> nn.Module:
         """The shared encoder ``f``: pixels ``[*B, 3, H, W]`` -> ``[*B, latent_dim]`` (the shared
         model's own, for a VAE)."""
         return next(iter(self.heads.values())).image_encoder()
 
 
-class MultiRobotPlanner(nn.Module):
+class MultiRobotPlanner(_Heads, nn.Module):
     """One planner per robot of a :class:`MultiRobotModel` of UPN heads, each built by
     ``make_planner(head)`` (the training config's ``planner``): the policy that training,
     checkpoints and evaluation handle for a multi-robot UPN.
@@ -108,13 +114,3 @@ class MultiRobotPlanner(nn.Module):
         super().__init__()
         self.model = model
         self.heads = nn.ModuleDict({name: make_planner(model.head(name)) for name in model.robot_names})
-
-    @property
-    def robot_names(self) -> list[str]:
-        return list(self.heads.keys())
-
-    def head(self, name: str) -> nn.Module:
-        """Robot ``name``'s planner."""
-        if name not in self.heads:
-            raise KeyError(f"this model has no head for robot {name!r}; it has {', '.join(self.robot_names)}")
-        return self.heads[name]
