@@ -111,4 +111,4 @@ def test_report_config_composes_and_passes_its_checks():
         cfg = compose(config_name="report")
     validate_report_config(cfg)
     assert list(cfg.sections) == ["data_efficiency", "data_efficiency_equal_updates", "planning_steps", "latent_map",
-                                  "transfer_probe", "transfer_rl", "transfer_push", "push_probe", "rl_table"]
+                                  "transfer_probe", "transfer_rl", "transfer_push", "transfer_reacher5", "push_probe", "rl_table"]

@@ -43,6 +43,17 @@ sections:
       UPN-RL, rewarded by the poke UPN's latent distance and seeing only the current image, "approaches
       the performance of the shaped reward function in terms of task success" (Sec. 5.5, its pushing
       figure; 1e8 PPO steps, success within 0.08 m); no number is given in the text.
+  transfer_reacher5:    # PPO on the 5-link reacher rewarded by multi-robot encoders (experiments/transfer_reacher5.yaml)
+    _target_: upn_trl.experiments.transfer_rl.report_section
+    results: outputs/experiments/transfer_reacher5/results.json
+    title: "Transfer across robots: 3- and 4-link reachers -> 5-link reacher"
+    command: python -m upn_trl.experiments.transfer_rl --config-name experiments/transfer_reacher5
+    figure: transfer_reacher5.png
+    paper: >-
+      "RL with rewards from the UPN representation is significantly more successful compared to other
+      feature spaces (VAE, AIL, and RIL)", and the spatial reward "also performs poorly" (Sec. 5.2, its
+      transfer figure; UPN on 20,000 demonstrations of each of the 3- and 4-link reachers; success within
+      0.05 m); no number is given in the text.
   push_probe:           # the poke encoders' rewards along scripted pushes, beside the shaped one
     _target_: upn_trl.experiments.push_probe.report_section
     results: outputs/experiments/push_probe/results.json
