@@ -46,7 +46,8 @@ def gymnasium_ant_model() -> mujoco.MjModel:
     return mujoco.MjModel.from_xml_string(ant_xml())
 
 
-def _scale_world_geoms(model: mujoco.MjSpec, factor: float) -> None:
+def scale_world_geoms(model: mujoco.MjSpec, factor: float) -> None:
+    """Scale the positions and sizes of every world geom (the arena) by ``factor``, heights included."""
     for geom in model.worldbody.geoms:
         geom.pos = np.asarray(geom.pos) * factor
         geom.size = np.asarray(geom.size) * factor
@@ -79,7 +80,7 @@ def build_ant_spec(layout: dict[str, np.ndarray], name: str = "ant", *, torso_ma
         model.delete(element)
     add_flat_top_view(model, scene.VIEW_HALF * ARENA_SCALE, camera_height=ARENA_SCALE)
     add_arena(model, layout)
-    _scale_world_geoms(model, ARENA_SCALE)
+    scale_world_geoms(model, ARENA_SCALE)
     for geom in model.worldbody.geoms:  # the ant's default class gave them its colour
         geom.rgba = _MUJOCO_DEFAULT_RGBA
     floor = model.geom("floor")

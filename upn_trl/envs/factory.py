@@ -14,6 +14,7 @@ from tensordict import TensorDict
 
 from upn_trl.envs.ant_env import AntPointArenaEnv
 from upn_trl.envs.ant_tasks import ANT_TASK_NAMES, get_ant_task
+from upn_trl.envs.humanoid import HUMANOID_TASK_NAMES, HumanoidPointArenaEnv, get_humanoid_task
 from upn_trl.envs.experts import expert_rollout, greedy_rollout
 from upn_trl.envs.layouts import sample_layouts
 from upn_trl.envs.planar_env import PlanarTaskEnv
@@ -40,10 +41,12 @@ IMITATION_TASK_NAMES = TASK_NAMES + POKE_TASK_NAMES
 
 def make_env(task: str, seed: int = 0, image_size: int = 84, batch_size=(1,), device="cpu", split: str = "test",
              renderer: str | None = None, max_episode_steps: int | None = None, layouts: TensorDict | None = None,
-             backend: str | None = None, pixels: bool = True) -> PlanarTaskEnv | AntPointArenaEnv | PushEnv:
+             backend: str | None = None, pixels: bool = True
+             ) -> PlanarTaskEnv | AntPointArenaEnv | HumanoidPointArenaEnv | PushEnv:
     """Build the env of a task: a :class:`~upn_trl.envs.planar_env.PlanarTaskEnv`, an
     :class:`~upn_trl.envs.ant_env.AntPointArenaEnv` for an ant task
-    (:data:`~upn_trl.envs.ant_tasks.ANT_TASK_NAMES`) or a :class:`~upn_trl.envs.pusher.PushEnv`
+    (:data:`~upn_trl.envs.ant_tasks.ANT_TASK_NAMES`), a
+    :class:`~upn_trl.envs.humanoid.HumanoidPointArenaEnv` for a humanoid task, or a :class:`~upn_trl.envs.pusher.PushEnv`
     (``"push"``); ``backend`` is an alias of ``renderer``, and ``None`` takes the env's own default
     (OpenCV for the top-down tasks, MuJoCo for the pusher's perspective camera).
 
@@ -53,7 +56,8 @@ def make_env(task: str, seed: int = 0, image_size: int = 84, batch_size=(1,), de
     """
     if backend is not None:
         renderer = backend
-    env_class = (AntPointArenaEnv if task in ANT_TASK_NAMES else PushEnv if task in PUSH_TASK_NAMES
+    env_class = (AntPointArenaEnv if task in ANT_TASK_NAMES else HumanoidPointArenaEnv if task in HUMANOID_TASK_NAMES
+                 else PushEnv if task in PUSH_TASK_NAMES
                  else PokeEnv if task in POKE_TASK_NAMES else PlanarTaskEnv)
     own_default = {} if renderer is None else {"renderer": renderer}
     return env_class(task, seed=seed, image_size=image_size, batch_size=batch_size, device=device,
@@ -69,7 +73,8 @@ def sample_task_layouts(task: str, split: str, num: int, seed: int) -> TensorDic
         return sample_push_layouts(split, num, seed)
     if task in POKE_TASK_NAMES:
         return sample_poke_layouts(split, num, seed, task=task)
-    spec = get_ant_task(task).layout_spec if task in ANT_TASK_NAMES else task
+    spec = (get_ant_task(task).layout_spec if task in ANT_TASK_NAMES
+            else get_humanoid_task(task).layout_spec if task in HUMANOID_TASK_NAMES else task)
     return sample_layouts(spec, split, num, seed)
 
 

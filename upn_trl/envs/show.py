@@ -9,6 +9,7 @@ import cv2
 import numpy as np
 
 from upn_trl.envs.ant_tasks import ANT_TASK_NAMES
+from upn_trl.envs.humanoid import HUMANOID_TASK_NAMES
 from upn_trl.envs.layouts import sample_layouts
 from upn_trl.envs.factory import make_env, sample_task_layouts
 from upn_trl.envs.pusher import POKE_TASK_NAMES, PUSH_TASK_NAMES
@@ -19,11 +20,12 @@ from upn_trl.envs.tasks import TASK_NAMES, get_task
 def task_grid(task: str, num: int = 8, seed: int = 0, split: str = "train", image_size: int = 84,
               backend: str = "opencv", columns: int = 4) -> np.ndarray:
     """RGB uint8 image: ``num`` tasks as (observation | goal) pairs, ``columns`` pairs per row. The
-    observation is the task's env at its start (``make_env``), so an ant task shows the ant. The
+    observation is the task's env at its start (``make_env``), so an ant task shows the ant (a
+    humanoid task, the point robot at its centre of mass). The
     pusher's tasks (``push``, ``poke``) are drawn by MuJoCo's perspective camera whatever ``backend``."""
     if task not in TASK_NAMES:  # the ant's and the pusher's: their env draws them
         layouts = sample_task_layouts(task, split, num, seed)
-        renderer = backend if task in ANT_TASK_NAMES else None
+        renderer = backend if task in (*ANT_TASK_NAMES, *HUMANOID_TASK_NAMES) else None
         start = make_env(task, seed=seed, image_size=image_size, batch_size=(num,), split=split, renderer=renderer,
                          layouts=layouts).reset()
         observations, goals = start["pixels"], start["goal_pixels"]
@@ -46,7 +48,7 @@ def save_task_grid(task: str, out: str | None = None, *, num: int = 8, seed: int
                    image_size: int = 84, backend: str = "opencv", scale: int = 2) -> str:
     """Writes :func:`task_grid` as a PNG, upscaled ``scale`` times (nearest neighbour), to ``out``
     (default ``show_<task>.png``); returns the path."""
-    if task not in (*TASK_NAMES, *ANT_TASK_NAMES, *PUSH_TASK_NAMES, *POKE_TASK_NAMES):
+    if task not in (*TASK_NAMES, *ANT_TASK_NAMES, *HUMANOID_TASK_NAMES, *PUSH_TASK_NAMES, *POKE_TASK_NAMES):
         get_task(task)  # an unknown name fails here, listing the known ones
     grid = task_grid(task, num, seed, split, image_size, backend)
     grid = cv2.resize(grid, None, fx=scale, fy=scale, interpolation=cv2.INTER_NEAREST)
