@@ -101,11 +101,11 @@ def _run_config(cfg: DictConfig) -> dict[str, Any]:
 def _comparable(run_config: dict[str, Any]) -> dict[str, Any]:
     """``run_config`` with the reward's checkpoint path resolved, so that a run started with
     ``outputs/x`` resumes when given ``$PWD/outputs/x`` (and a checkpoint saved with either form),
-    and without a ``policy_observation_keys: null`` (the default; runs saved before the key existed
-    resume)."""
+    and without the reward's keys left null (``policy_observation_keys``, ``curriculum``: the
+    defaults; runs saved before those keys existed resume)."""
     reward = run_config.get("reward", {})
-    if isinstance(reward, dict) and reward.get("policy_observation_keys", ...) is None:
-        reward = {key: value for key, value in reward.items() if key != "policy_observation_keys"}
+    if isinstance(reward, dict):
+        reward = {key: value for key, value in reward.items() if value is not None}
         run_config = {**run_config, "reward": reward}
     transform = run_config.get("reward", {}).get("transform", {})
     if not isinstance(transform, dict) or not isinstance(transform.get("checkpoint"), str):
@@ -159,6 +159,8 @@ def _train_rl(cfg: DictConfig) -> dict[str, Any]:
 
     fpb = cfg.ppo.frames_per_batch
     iterations = max(1, cfg.ppo.total_frames // fpb)
+    # a reward term that follows training's progress (the humanoid's decaying bonus for staying up)
+    curriculum = instantiate(cfg.reward.curriculum) if cfg.reward.get("curriculum") else None
     collector = build_collector(cfg, env, actor)
     batches = iter(collector)
     first_iteration = progress["iteration"]
@@ -181,6 +183,10 @@ def _train_rl(cfg: DictConfig) -> dict[str, Any]:
             collect_cpu_s += time.process_time() - cpu_tick
             cpu_tick = time.process_time()
             scalars = episode_metrics(batch)
+            if curriculum is not None:
+                curriculum.set_frames(progress["frames"])
+                batch = curriculum(batch)
+                scalars["train/curriculum_weight"] = curriculum.weight
             scalars.update(anneal(cfg, optimizer, loss_module, iteration, iterations))
             scalars.update(ppo_update(batch, loss_module, advantage, optimizer, epochs=cfg.ppo.epochs,
                                       minibatch_size=cfg.ppo.minibatch_size, max_grad_norm=cfg.ppo.max_grad_norm))

@@ -158,3 +158,7 @@ def validate_train_rl_config(cfg: DictConfig) -> None:
                           f"({_get(cfg, 'ppo.num_envs')}), each worker steps as many envs")
     for section in ("reward.transform", "agent", "loss", "logger"):
         _target(cfg, section)
+    if _get(cfg, "reward.curriculum", required=False) not in (_ABSENT, None):
+        _target(cfg, "reward.curriculum")
+        _number(cfg, "reward.curriculum.bonus", ge=0, required=False)
+        _int(cfg, "reward.curriculum.decay_frames", min=1, required=False)

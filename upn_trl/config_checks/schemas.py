@@ -136,6 +136,8 @@ class RewardConfig:
     transform: Any = section()
     # null: joint_state; e.g. [joint_state, object_position] (the pusher's privileged baseline)
     policy_observation_keys: Optional[list[str]] = field(default=None, metadata={"checked_by": "validator"})
+    # null: none; a transform applied by the learner to each collected batch (the humanoid's StayUprightCurriculum)
+    curriculum: Any = field(default=None, metadata={"checked_by": "validator"})
 
 
 @dataclass
