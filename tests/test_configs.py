@@ -110,5 +110,6 @@ def test_report_config_composes_and_passes_its_checks():
     with initialize_config_dir(config_dir=config_dir(), version_base="1.3"):
         cfg = compose(config_name="report")
     validate_report_config(cfg)
-    assert list(cfg.sections) == ["data_efficiency", "data_efficiency_equal_updates", "planning_steps", "latent_map",
+    assert list(cfg.sections) == ["data_efficiency", "data_efficiency_equal_updates", "data_efficiency_full",
+                                  "planning_steps", "latent_map",
                                   "transfer_probe", "transfer_rl", "transfer_push", "transfer_reacher5", "push_probe", "rl_table"]

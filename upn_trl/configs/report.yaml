@@ -20,6 +20,13 @@ sections:
     condition: at 6,300 updates each
     command: python -m upn_trl.experiments.data_efficiency --config-name experiments/data_efficiency_equal_updates
     growth_claim: false
+  data_efficiency_full:   # the grid at each task's full training budget, two training seeds
+    _target_: upn_trl.experiments.data_efficiency.report_section
+    results: outputs/experiments/data_efficiency_full/results.json
+    title: "Imitation at the full training budget: the main job's 9,000 updates for every method, two training seeds"
+    figure: data_efficiency_full.png
+    condition: at the main job's budget
+    command: python -m upn_trl.experiments.data_efficiency --config-name experiments/data_efficiency_full
   planning_steps:
     _target_: upn_trl.experiments.planning_steps.report_section
     results: outputs/experiments/planning_steps/results.json
