@@ -46,7 +46,7 @@ from __future__ import annotations
 import dataclasses
 
 from upn_trl.envs import scene
-from upn_trl.envs.tasks import TaskSpec, get_task
+from upn_trl.envs.tasks import TaskSpec, get_task, look_up
 
 ARENA_SCALE = 15.0  #: metres of the ant's arena per metre of the point robot's (see the module docstring)
 #: farthest an ant geom reaches from the torso's centre at Gymnasium's start pose (1.211 m, legs
@@ -139,8 +139,4 @@ def get_ant_task(name: str | AntTaskSpec) -> AntTaskSpec:
     Raises:
         ValueError: for an unknown name, listing the known ones.
     """
-    if isinstance(name, AntTaskSpec):
-        return name
-    if name not in _REGISTRY:
-        raise ValueError(f"unknown ant task {name!r}; known ant tasks: {', '.join(ANT_TASK_NAMES)}")
-    return _REGISTRY[name]
+    return look_up(_REGISTRY, name, AntTaskSpec, "ant task")

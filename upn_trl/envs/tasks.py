@@ -174,17 +174,27 @@ for _varying, _suffix in ((False, "fovg"), (True, "vovg")):
 TASK_NAMES = tuple(_REGISTRY)
 
 
+def look_up(registry: dict, name, spec_type: type, kind: str = "task"):
+    """``registry[name]`` (a ``spec_type`` given as ``name`` is returned as is): the lookup every
+    task registry here shares (planar, ant, humanoid, poking).
+
+    Raises:
+        ValueError: for an unknown name, listing the known ones.
+    """
+    if isinstance(name, spec_type):
+        return name
+    if name not in registry:
+        raise ValueError(f"unknown {kind} {name!r}; known {kind}s: {', '.join(registry)}")
+    return registry[name]
+
+
 def get_task(name: str | TaskSpec) -> TaskSpec:
     """Look a task up by name (a :class:`TaskSpec` is returned as is).
 
     Raises:
         ValueError: for an unknown name, listing the known ones.
     """
-    if isinstance(name, TaskSpec):
-        return name
-    if name not in _REGISTRY:
-        raise ValueError(f"unknown task {name!r}; known tasks: {', '.join(TASK_NAMES)}")
-    return _REGISTRY[name]
+    return look_up(_REGISTRY, name, TaskSpec)
 
 
 def fixed_obstacles(spec: TaskSpec) -> tuple[np.ndarray, np.ndarray]:

@@ -24,7 +24,7 @@ from __future__ import annotations
 import dataclasses
 
 from upn_trl.envs.ant_tasks import ARENA_SCALE
-from upn_trl.envs.tasks import TaskSpec, get_task
+from upn_trl.envs.tasks import TaskSpec, get_task, look_up
 
 #: metres from the humanoid's centre of mass to the farthest bounding sphere of its geoms at
 #: Gymnasium's start pose (0.534 m), rounded up: its clearance from walls and boxes when tasks are drawn
@@ -96,8 +96,4 @@ def get_humanoid_task(name: str | HumanoidTaskSpec) -> HumanoidTaskSpec:
     Raises:
         ValueError: for an unknown name, listing the known ones.
     """
-    if isinstance(name, HumanoidTaskSpec):
-        return name
-    if name not in _REGISTRY:
-        raise ValueError(f"unknown humanoid task {name!r}; known humanoid tasks: {', '.join(HUMANOID_TASK_NAMES)}")
-    return _REGISTRY[name]
+    return look_up(_REGISTRY, name, HumanoidTaskSpec, "humanoid task")

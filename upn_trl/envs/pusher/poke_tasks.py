@@ -28,7 +28,7 @@ from upn_trl.envs.pusher.poke import OBJECT_HEIGHT, ArmController, PokePhases, p
 from upn_trl.envs.pusher.scene import in_camera_view
 from upn_trl.envs.pusher.simulator import start_qpos
 from upn_trl.envs.pusher.tasks import ACTION_DIM, ARM_JOINTS, JOINT_STATE_DIM, sample_push_layouts
-from upn_trl.envs.tasks import SPLITS
+from upn_trl.envs.tasks import SPLITS, look_up
 
 POKE_LENGTH_RANGE = (0.03, 0.12)  #: metres the hand's crossbar travels in contact with the object
 MIN_POKE_DISPLACEMENT = 0.08  #: metres a kept poke moved the object (more than the success distance)
@@ -68,11 +68,7 @@ POKE_TASK_NAMES = tuple(_POKE_TASKS)
 
 def get_poke_task(name: str | PokeTaskSpec) -> PokeTaskSpec:
     """A poking task by name (a spec is returned as is)."""
-    if isinstance(name, PokeTaskSpec):
-        return name
-    if name not in _POKE_TASKS:
-        raise ValueError(f"unknown poke task {name!r}; known poke tasks: {', '.join(POKE_TASK_NAMES)}")
-    return _POKE_TASKS[name]
+    return look_up(_POKE_TASKS, name, PokeTaskSpec, "poke task")
 
 
 def _kept(poke: dict) -> bool:
