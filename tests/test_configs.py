@@ -72,14 +72,15 @@ def test_the_reacher_recipe_reads_the_pose_without_velocities_and_trains_both_po
     assert loss.pose_weight == 1.0 and loss.rollout_pose_weight == 1.0 and loss.first_action_weight == 50.0
 
 
-@pytest.mark.parametrize("name", ["data_efficiency", "data_efficiency_full", "data_efficiency_paper", "planning_steps",
-                                  "planning_steps_paper", "latent_map"])
+@pytest.mark.parametrize("name", ["data_efficiency", "data_efficiency_full", "data_efficiency_full_equal_time",
+                                  "data_efficiency_paper", "planning_steps", "planning_steps_paper", "latent_map"])
 def test_experiment_configs_compose_and_pass_their_checks(name):
     from upn_trl import config_checks
 
     with initialize_config_dir(config_dir=config_dir(), version_base="1.3"):
         cfg = compose(config_name=f"experiments/{name}")
-    getattr(config_checks, f"validate_{name.removesuffix('_paper').removesuffix('_full')}_config")(cfg)
+    runner = "data_efficiency" if name.startswith("data_efficiency") else name.removesuffix("_paper")
+    getattr(config_checks, f"validate_{runner}_config")(cfg)
     if name == "data_efficiency_full":  # each task's main-job budget, equal for every method, on fixed threads
         from upn_trl.experiments import data_efficiency
 
@@ -88,6 +89,11 @@ def test_experiment_configs_compose_and_pass_their_checks(name):
             assert {m: c.trainer.total_updates for m, c in cells.items()} == dict.fromkeys(cells, updates)
             assert all(c.trainer.num_threads == cfg.num_threads and not c.trainer.adapt_threads for c in cells.values())
             assert cells["ail"].loss.first_action_weight == cells["upn"].loss.first_action_weight == 4.0
+    if name == "data_efficiency_full_equal_time":  # the baselines get UPN's training time in updates
+        from upn_trl.experiments import data_efficiency
+
+        cells = {m: data_efficiency.method_cell(cfg, "point_fovg", m, 300, 1)[1] for m in ("upn", "ril", "ail")}
+        assert [cells[m].trainer.total_updates for m in ("upn", "ril", "ail")] == [9000, 18700, 18700]
     if name.endswith("_paper"):  # the paper's sizes (supplementary, "Hyperparameters for Imitation Learning Tasks")
         from upn_trl.experiments import data_efficiency, planning_steps
 
