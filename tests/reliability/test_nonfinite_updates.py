@@ -55,7 +55,8 @@ class _PoisonedSampler(DemoSampler):
 
 def _run(tmp_path, data, monkeypatch, poisoned, *extra):
     monkeypatch.setattr(_PoisonedSampler, "poisoned", poisoned)
-    monkeypatch.setattr(train_module, "DemoSampler", _PoisonedSampler)
+    # the training loop's sampler only (validation builds its own, from upn_trl.training.validation)
+    monkeypatch.setattr(train_module, "demo_sampler", lambda split, **kwargs: _PoisonedSampler(split, **kwargs))
     cfg = compose_train(*TINY, f"out_dir={tmp_path / 'run'}", f"data.dir={data}", *extra)
     return cfg, tmp_path / "run" / "checkpoints"
 
