@@ -1,10 +1,8 @@
 """The MuJoCo model of one ant task: Gymnasium's ``ant.xml`` in the point robot's arena, scaled by
 :data:`~upn_trl.envs.ant_tasks.ARENA_SCALE`, composed with ``mujoco.MjSpec``.
 
-The ant is Gymnasium's as shipped (read from the installed ``gymnasium`` package, not copied): its
-bodies, joints, actuators, defaults and options stay; its floor and its light go. The arena is
-:func:`~upn_trl.envs.mjcf.add_arena`'s, added at the point robot's size and then scaled (positions
-and sizes of every world geom, heights included). The floor collides with the ant as Gymnasium's
+The ant is Gymnasium's as shipped, in the scaled arena
+(:func:`~upn_trl.envs.mjcf.gymnasium_robot_in_arena`, as the humanoid's). The floor collides with the ant as Gymnasium's
 floor did (the ant's geoms have ``conaffinity`` 0, so they touch what has ``conaffinity`` 1: the
 floor, walls and obstacle boxes, and not each other); distractors and the goal marker collide with
 nothing. Colours are flat (emissive materials, no light), as in the planar scenes: the torso in the
@@ -13,14 +11,13 @@ point robot's colour, the legs in :data:`~upn_trl.envs.scene.ANT_LEG_COLOR`.
 from __future__ import annotations
 
 import functools
-import importlib.resources
 
 import mujoco
 import numpy as np
 
 from upn_trl.envs import scene
 from upn_trl.envs.ant_tasks import ARENA_SCALE, TORSO_MARKER_RADIUS
-from upn_trl.envs.mjcf import add_arena, add_flat_material, add_flat_top_view
+from upn_trl.envs.mjcf import add_flat_material, gymnasium_asset, gymnasium_robot_in_arena
 
 TORSO_GEOM = "torso_geom"
 TORSO_MARKER_BODY = "torso_marker"
@@ -30,27 +27,15 @@ TORSO_MARKER_Z = 2.0
 _MUJOCO_DEFAULT_RGBA = [0.5, 0.5, 0.5, 1.0]
 
 
-@functools.lru_cache(maxsize=1)
 def ant_xml() -> str:
     """The text of Gymnasium's ``envs/mujoco/assets/ant.xml`` (MJCF: XML, nothing executes)."""
-    try:
-        package = importlib.resources.files("gymnasium")
-    except ModuleNotFoundError:
-        raise ModuleNotFoundError("the ant tasks read Gymnasium's ant.xml: pip install gymnasium==1.4.0") from None
-    return package.joinpath("envs", "mujoco", "assets", "ant.xml").read_text()
+    return gymnasium_asset("ant.xml")
 
 
 @functools.lru_cache(maxsize=1)
 def gymnasium_ant_model() -> mujoco.MjModel:
     """Gymnasium's ant alone, compiled once (read-only use: its kinematics, its start pose ``qpos0``)."""
     return mujoco.MjModel.from_xml_string(ant_xml())
-
-
-def scale_world_geoms(model: mujoco.MjSpec, factor: float) -> None:
-    """Scale the positions and sizes of every world geom (the arena) by ``factor``, heights included."""
-    for geom in model.worldbody.geoms:
-        geom.pos = np.asarray(geom.pos) * factor
-        geom.size = np.asarray(geom.size) * factor
 
 
 def build_ant_spec(layout: dict[str, np.ndarray], name: str = "ant", *, torso_marker: bool = False) -> mujoco.MjSpec:
@@ -74,17 +59,9 @@ def build_ant_spec(layout: dict[str, np.ndarray], name: str = "ant", *, torso_ma
         >>> build_ant_spec(layout).compile().nu
         8
     """
-    model = mujoco.MjSpec.from_string(ant_xml())
-    model.modelname = name
-    for element in [*model.worldbody.geoms, *model.worldbody.lights]:  # Gymnasium's floor and light
-        model.delete(element)
-    add_flat_top_view(model, scene.VIEW_HALF * ARENA_SCALE, camera_height=ARENA_SCALE)
-    add_arena(model, layout)
-    scale_world_geoms(model, ARENA_SCALE)
+    model = gymnasium_robot_in_arena("ant.xml", layout, name, ARENA_SCALE)
     for geom in model.worldbody.geoms:  # the ant's default class gave them its colour
         geom.rgba = _MUJOCO_DEFAULT_RGBA
-    floor = model.geom("floor")
-    floor.contype, floor.conaffinity = 1, 1  # Gymnasium's floor collides with the ant
 
     add_flat_material(model, "ant_leg", scene.ANT_LEG_COLOR)
     arena = {geom.name for geom in model.worldbody.geoms}

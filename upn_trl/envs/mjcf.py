@@ -19,6 +19,9 @@ not have in geom group :data:`HIDDEN_GROUP`) under a flat centre disc.
 """
 from __future__ import annotations
 
+import functools
+import importlib.resources
+
 import mujoco
 import numpy as np
 
@@ -34,6 +37,8 @@ _SOLID = {"contype": 1, "conaffinity": 1}
 _VISUAL = {"contype": 0, "conaffinity": 0}
 #: geoms in this group are not drawn: MuJoCo's default visual options show groups 0 to 2 only
 HIDDEN_GROUP = 3
+#: the contact parameters of a Gymnasium floor that the arena's floor takes over (its friction is 1, 0.1, 0.1)
+_FLOOR_CONTACT = ("friction", "solref", "solimp", "margin", "gap")
 
 
 def add_flat_material(model: mujoco.MjSpec, name: str, color) -> None:
@@ -165,6 +170,48 @@ def add_flat_top_view(model: mujoco.MjSpec, view_half: float, camera_height: flo
     # looking straight down (the identity orientation: image x along world x, image y along world y)
     model.worldbody.add_camera(name=CAMERA_NAME, pos=[0.0, 0.0, camera_height], fovy=2 * view_half,
                                proj=mujoco.mjtProjection.mjPROJ_ORTHOGRAPHIC)
+
+
+@functools.lru_cache(maxsize=None)
+def gymnasium_asset(filename: str) -> str:
+    """The text of Gymnasium's ``envs/mujoco/assets/<filename>`` (MJCF: XML, nothing executes),
+    read from the installed package: the robots Gymnasium ships are used as they are, not copied."""
+    try:
+        package = importlib.resources.files("gymnasium")
+    except ModuleNotFoundError:
+        raise ModuleNotFoundError(f"this task reads Gymnasium's {filename}: pip install gymnasium==1.4.0") from None
+    return package.joinpath("envs", "mujoco", "assets", filename).read_text()
+
+
+def scale_world_geoms(model: mujoco.MjSpec, factor: float) -> None:
+    """Scale the positions and sizes of every world geom (the arena) by ``factor``, heights included."""
+    for geom in model.worldbody.geoms:
+        geom.pos = np.asarray(geom.pos) * factor
+        geom.size = np.asarray(geom.size) * factor
+
+
+def gymnasium_robot_in_arena(filename: str, layout: dict[str, np.ndarray], name: str, scale: float) -> mujoco.MjSpec:
+    """Gymnasium's robot ``filename`` (``ant.xml``, ``humanoid.xml``) in the point robot's arena,
+    scaled by ``scale``: its bodies, joints, actuators, defaults and options stay; its floor and
+    light go. The arena is :func:`add_arena`'s at the point robot's size, then scaled (positions and
+    sizes of every world geom, heights included), under the flat ``top`` view. The arena's floor
+    collides with the robot, as Gymnasium's did, and takes its contact parameters (friction,
+    solver settings, margin, condim), which are not MuJoCo's defaults."""
+    model = mujoco.MjSpec.from_string(gymnasium_asset(filename))
+    model.modelname = name
+    gym_floor = model.geom("floor")
+    contact = {key: np.array(getattr(gym_floor, key)) for key in _FLOOR_CONTACT}
+    contact["condim"] = gym_floor.condim
+    for element in [*model.worldbody.geoms, *model.worldbody.lights]:  # Gymnasium's floor and light
+        model.delete(element)
+    add_flat_top_view(model, scene.VIEW_HALF * scale, camera_height=scale)
+    add_arena(model, layout)
+    scale_world_geoms(model, scale)
+    floor = model.geom("floor")
+    floor.contype, floor.conaffinity = 1, 1
+    for key, value in contact.items():
+        setattr(floor, key, value)
+    return model
 
 
 _ROBOTS = {"point": _add_point_robot, "reacher": _add_reacher}

@@ -1,6 +1,6 @@
 """The MuJoCo model of one humanoid task: Gymnasium's ``humanoid.xml`` in the point robot's arena,
-scaled by :data:`~upn_trl.envs.ant_tasks.ARENA_SCALE`, composed with ``mujoco.MjSpec`` as the
-ant's is (:mod:`upn_trl.envs.ant_mjcf`).
+scaled by :data:`~upn_trl.envs.ant_tasks.ARENA_SCALE`, composed as the ant's is
+(:func:`~upn_trl.envs.mjcf.gymnasium_robot_in_arena`).
 
 The humanoid is Gymnasium's as shipped (read from the installed ``gymnasium`` package): its
 bodies, joints, motors, defaults and options stay; its floor and light go, and the arena takes
@@ -10,30 +10,16 @@ images draw the point robot at the humanoid's centre of mass (:mod:`upn_trl.envs
 """
 from __future__ import annotations
 
-import functools
-import importlib.resources
-
 import mujoco
 import numpy as np
 
-from upn_trl.envs import scene
-from upn_trl.envs.ant_mjcf import scale_world_geoms
 from upn_trl.envs.ant_tasks import ARENA_SCALE
-from upn_trl.envs.mjcf import add_arena, add_flat_top_view
+from upn_trl.envs.mjcf import gymnasium_asset, gymnasium_robot_in_arena
 
 
-#: the contact parameters of Gymnasium's floor that the arena's floor takes over (its friction is 1, 0.1, 0.1)
-_FLOOR_CONTACT = ("friction", "solref", "solimp", "margin", "gap")
-
-
-@functools.lru_cache(maxsize=1)
 def humanoid_xml() -> str:
     """The text of Gymnasium's ``envs/mujoco/assets/humanoid.xml`` (MJCF: XML, nothing executes)."""
-    try:
-        package = importlib.resources.files("gymnasium")
-    except ModuleNotFoundError:
-        raise ModuleNotFoundError("the humanoid tasks read Gymnasium's humanoid.xml: pip install gymnasium==1.4.0") from None
-    return package.joinpath("envs", "mujoco", "assets", "humanoid.xml").read_text()
+    return gymnasium_asset("humanoid.xml")
 
 
 def build_humanoid_spec(layout: dict[str, np.ndarray], name: str = "humanoid") -> mujoco.MjSpec:
@@ -47,21 +33,7 @@ def build_humanoid_spec(layout: dict[str, np.ndarray], name: str = "humanoid") -
         >>> build_humanoid_spec(layout).compile().nu
         17
     """
-    model = mujoco.MjSpec.from_string(humanoid_xml())
-    model.modelname = name
-    gym_floor = model.geom("floor")
-    contact = {key: np.array(getattr(gym_floor, key)) for key in _FLOOR_CONTACT}  # its friction is not MuJoCo's default
-    contact["condim"] = gym_floor.condim
-    for element in [*model.worldbody.geoms, *model.worldbody.lights]:  # Gymnasium's floor and light
-        model.delete(element)
-    add_flat_top_view(model, scene.VIEW_HALF * ARENA_SCALE, camera_height=ARENA_SCALE)
-    add_arena(model, layout)
-    scale_world_geoms(model, ARENA_SCALE)
-    floor = model.geom("floor")
-    floor.contype, floor.conaffinity = 1, 1  # Gymnasium's floor collides with the humanoid, as it touches it
-    for key, value in contact.items():
-        setattr(floor, key, value)
-    return model
+    return gymnasium_robot_in_arena("humanoid.xml", layout, name, ARENA_SCALE)
 
 
 def build_humanoid_model(layout: dict[str, np.ndarray], name: str = "humanoid") -> mujoco.MjModel:

@@ -24,10 +24,11 @@ armature, actuator ranges +-2, the goal marker.
 from __future__ import annotations
 
 import functools
-import importlib.resources
 
 import mujoco
 import numpy as np
+
+from upn_trl.envs.mjcf import gymnasium_asset
 
 CAMERA_NAME = "perspective"
 #: the camera: where it is, the point it looks at (metres, world frame) and its vertical field of view
@@ -40,15 +41,9 @@ DISTRACTOR_RGBA = (0.15, 0.35, 0.9, 1.0)
 DISTRACTOR_BODY = "distractor"
 
 
-@functools.lru_cache(maxsize=1)
 def pusher_xml() -> str:
     """The text of Gymnasium's ``envs/mujoco/assets/pusher_v5.xml`` (MJCF: XML, nothing executes)."""
-    try:
-        package = importlib.resources.files("gymnasium")
-    except ModuleNotFoundError:
-        raise ModuleNotFoundError(
-            "the push tasks read Gymnasium's pusher_v5.xml: pip install gymnasium==1.4.0") from None
-    return package.joinpath("envs", "mujoco", "assets", "pusher_v5.xml").read_text()
+    return gymnasium_asset("pusher_v5.xml")
 
 
 def look_at(position, target) -> np.ndarray:
