@@ -93,7 +93,7 @@ def test_experiment_configs_compose_and_pass_their_checks(name):
         from upn_trl.experiments import data_efficiency
 
         cells = {m: data_efficiency.method_cell(cfg, "point_fovg", m, 300, 1)[1] for m in ("upn", "ril", "ail")}
-        assert [cells[m].trainer.total_updates for m in ("upn", "ril", "ail")] == [9000, 18700, 18700]
+        assert [cells[m].trainer.total_updates for m in ("upn", "ril", "ail")] == [9000, 18700, 16250]
     if name.endswith("_paper"):  # the paper's sizes (supplementary, "Hyperparameters for Imitation Learning Tasks")
         from upn_trl.experiments import data_efficiency, planning_steps
 

@@ -7,7 +7,7 @@
 # updates that time buys them. Measured in data_efficiency_full's 3,000-demo cells (two cells side
 # by side, one thread each, nothing else running): UPN 1,665 s for 9,000 updates, RIL 795-804 s, so
 # an RIL update costs 0.48 of a UPN update and 9,000 UPN updates' time is 18,700 RIL updates. AIL's
-# update was measured as costly as RIL's (data_efficiency.yaml's header) and takes the same count.
+# took 922 s for its 9,000 there (1.16x RIL's), so 9,000 UPN updates' time is 16,250 AIL updates.
 # A fixed count, not a time limit, so that a seed still gives the same numbers on another machine.
 # Its UPN cells are data_efficiency_full's (the same settings): copy that run's cells/<task>/upn/
 # here and they are skipped.
@@ -22,4 +22,4 @@ method_train:
       total_updates: 18700   # 9,000 x 1,665 / 800 s
   ail:
     trainer:
-      total_updates: 18700
+      total_updates: 16250   # 9,000 x 1,665 / 922 s
