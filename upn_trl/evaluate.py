@@ -122,18 +122,18 @@ def evaluate(
 
 
 def evaluation_planner(planner_cfg, trained_cfg: dict, model, *, plan_steps: int | None = None,
-                       impl: str | None = None):
+                       impl: str | None = None, restarts: int | None = None):
     """The planner ``planner_cfg`` names (a ``configs/planner/`` entry), built around a checkpoint's
     trained ``model``: each of its keys left null takes the value of the checkpoint's own planner
     config ``trained_cfg`` (the horizon and Huber delta it was trained with, its number of
-    updates); then ``plan_steps`` sets ``optim_steps`` and ``impl`` sets ``impl``.
+    updates); then ``plan_steps`` sets ``optim_steps``, and ``impl`` and ``restarts`` set their keys.
 
     Returns:
         ``(policy, optim_steps)``: the policy (eval mode), writing ``action``.
 
     Raises:
-        ConfigError: a null key the checkpoint's planner does not have, or ``impl`` for a planner
-            that takes none.
+        ConfigError: a null key the checkpoint's planner does not have, or ``impl`` / ``restarts``
+            for a planner that takes none.
     """
     name = planner_name(planner_cfg)
     cfg = OmegaConf.to_container(OmegaConf.create(planner_cfg), resolve=True)
@@ -145,17 +145,18 @@ def evaluation_planner(planner_cfg, trained_cfg: dict, model, *, plan_steps: int
             cfg[key] = trained_cfg[key]
     if plan_steps is not None:
         cfg["optim_steps"] = int(plan_steps)
-    if impl is not None:
-        if "impl" not in cfg:
-            raise ConfigError(f"impl={impl}: planner={name} takes no impl (it overrides a GDP planner's)")
-        cfg["impl"] = impl
+    for key, value in (("impl", impl), ("restarts", restarts)):
+        if value is not None:
+            if key not in cfg:
+                raise ConfigError(f"{key}={value}: planner={name} takes no {key} (it overrides a GDP planner's)")
+            cfg[key] = value
     return instantiate(cfg, model=model).eval(), cfg.get("optim_steps")
 
 
 def policy_from_checkpoint(cfg: DictConfig):
     """The policy to evaluate: the checkpoint's own planner (``planner`` unset), or the planner
     ``cfg.planner`` configures (:func:`evaluation_planner`) on the checkpoint's latent model, with
-    ``plan_steps`` optimisation steps and ``impl``; for a baseline checkpoint (RIL, AIL) its own
+    ``plan_steps`` optimisation steps, ``impl`` and ``restarts``; for a baseline checkpoint (RIL, AIL) its own
     policy (no planning updates).
 
     Returns:
@@ -165,7 +166,7 @@ def policy_from_checkpoint(cfg: DictConfig):
 
     Raises:
         CheckpointMismatchError: a VAE checkpoint (no policy), or ``plan_steps`` / ``impl`` /
-            ``planner`` for a checkpoint without a planner.
+            ``restarts`` / ``planner`` for a checkpoint without a planner.
         ConfigError: see :func:`evaluation_planner`.
     """
     chosen = cfg.get("planner")
@@ -174,6 +175,8 @@ def policy_from_checkpoint(cfg: DictConfig):
         overrides = {"impl": cfg.impl} if cfg.impl else {}
         if cfg.plan_steps is not None:
             overrides["optim_steps"] = int(cfg.plan_steps)
+        if cfg.get("restarts") is not None:
+            overrides["restarts"] = int(cfg.restarts)
     policy, config = load_policy(cfg.checkpoint, **overrides)
     if not isinstance(policy, Planner):
         name = model_name(config["model"])
@@ -186,7 +189,8 @@ def policy_from_checkpoint(cfg: DictConfig):
     if chosen is None:
         return policy, config, planner_name(config["planner"]), getattr(policy, "optim_steps", None)
     chosen_policy, steps = evaluation_planner(chosen, config["planner"], trained_module(policy),
-                                              plan_steps=cfg.plan_steps, impl=cfg.impl or None)
+                                              plan_steps=cfg.plan_steps, impl=cfg.impl or None,
+                                              restarts=cfg.get("restarts"))
     return chosen_policy, config, planner_name(chosen), steps
 
 

@@ -2,10 +2,11 @@
 
 import pytest
 import torch
+from tensordict import TensorDict
 from torch import nn
 
 from upn_trl.modules import UPN, GDPPlannerModule, gdp_plan, planning_loss
-from upn_trl.modules.planners.gdp import horizon_mask, step_size_at
+from upn_trl.modules.planners.gdp import horizon_mask, rollout_latent, step_size_at
 
 
 class LinearDynamics(nn.Module):
@@ -101,7 +102,32 @@ def test_planning_loss_is_summed_huber():
     torch.testing.assert_close(planning_loss(a, b, 0.85), torch.tensor([expected]))
 
 
-@pytest.mark.parametrize("bad", [dict(planning_horizon=0), dict(optim_steps=-1), dict(step_sizes=[0.5, -0.1]), dict(impl="magic")])
+@pytest.mark.parametrize("bad", [dict(planning_horizon=0), dict(optim_steps=-1), dict(step_sizes=[0.5, -0.1]), dict(impl="magic"),
+                                 dict(restarts=0), dict(restart_scale=-1.0)])
 def test_planner_rejects_impossible_settings(bad):
     with pytest.raises(ValueError, match=next(iter(bad)).split("_")[0]):
         GDPPlannerModule(UPN(image_size=44, joint_state_dim=4, action_dim=2), **bad)
+
+
+def test_restarts_execute_the_plan_that_ends_nearest_the_goal():
+    """With plans starting at zero, the first restart is the single plan itself, so the plan
+    chosen among the restarts can only end nearer the goal; on a random model some other restart
+    does end nearer."""
+    torch.manual_seed(0)
+    model = UPN(image_size=44, joint_state_dim=4, action_dim=2).eval()
+    td = TensorDict({"pixels": torch.randint(0, 255, (8, 3, 44, 44), dtype=torch.uint8),
+                     "goal_pixels": torch.randint(0, 255, (8, 3, 44, 44), dtype=torch.uint8),
+                     "joint_state": torch.randn(8, 4)}, [8])
+    kwargs = dict(planning_horizon=4, optim_steps=2, init_scale=0.0, impl="reference")
+    single = GDPPlannerModule(model, **kwargs).full_plan(td)
+    chosen = GDPPlannerModule(model, restarts=6, **kwargs).full_plan(td)
+    assert chosen.shape == single.shape
+    with torch.no_grad():
+        x0, x_goal = model.encode(td["pixels"], td["goal_pixels"], td["joint_state"])
+        mask = horizon_mask(4, 4, 8)
+
+        def final_loss(plan):
+            return planning_loss(rollout_latent(model.dynamics, x0, plan, mask), x_goal, 0.85)
+
+        assert (final_loss(chosen) <= final_loss(single) + 1e-6).all()
+        assert (final_loss(chosen) < final_loss(single) - 1e-6).any()

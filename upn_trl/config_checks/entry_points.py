@@ -25,6 +25,8 @@ def _planner(cfg, prefix: str = "planner") -> None:
     _number(cfg, f"{prefix}.grad_clip", gt=0, nullable=True, required=False)
     _bool(cfg, f"{prefix}.warm_start", required=False)
     _number(cfg, f"{prefix}.init_scale", ge=0, required=False)
+    _int(cfg, f"{prefix}.restarts", min=1, required=False)
+    _number(cfg, f"{prefix}.restart_scale", ge=0, required=False)
     _choice(cfg, f"{prefix}.impl", sorted(PLAN_IMPLS), required=False)
 
 
@@ -101,9 +103,10 @@ def validate_evaluate_config(cfg: DictConfig) -> None:
         if isinstance(candidates, int) and isinstance(top_k, int) and top_k > candidates:
             raise ConfigError(f"planner.top_k={top_k}: must be <= planner.num_candidates ({candidates})")
         _choice(cfg, "planner.impl", sorted(PLAN_IMPLS), required=False)
-        if _get(cfg, "impl") is not None and _get(cfg, "planner.impl", required=False) is _ABSENT:
-            raise ConfigError(f"impl={_get(cfg, 'impl')}: the chosen planner ({_get(cfg, 'planner._target_')}) "
-                              f"takes no impl")
+        for key in ("impl", "restarts"):  # overrides of a GDP planner's keys
+            if _get(cfg, key) is not None and _get(cfg, f"planner.{key}", required=False) is _ABSENT:
+                raise ConfigError(f"{key}={_get(cfg, key)}: the chosen planner ({_get(cfg, 'planner._target_')}) "
+                                  f"takes no {key}")
 
 
 def validate_collect_config(cfg: DictConfig) -> None:

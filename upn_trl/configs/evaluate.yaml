@@ -7,6 +7,7 @@ defaults:
   - _self_
 checkpoint: ???               # a checkpoint directory written by upn_trl.train
 plan_steps: null              # test-time planning updates (null: the planner's; sets optim_steps)
+restarts: null                # GDP plans from different initial plans at each MPC step, the nearest to the goal executed (null: the planner's)
 impl: null                    # implementation override of a GDP planner: reference | fast | fused
 episodes: 200
 split: test

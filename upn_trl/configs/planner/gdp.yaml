@@ -7,4 +7,6 @@ huber_delta: 0.85
 grad_clip: 25.0
 warm_start: false
 init_scale: 1.0               # initial plan U(-init_scale, init_scale), the paper's U(-1, 1)
+restarts: 1                   # when acting (MPC), plans from this many initial plans side by side, the one ending nearest the goal executed; training plans once
+restart_scale: 1.0            # the other restarts' initial plans: U(-restart_scale, restart_scale)
 impl: fused                   # fused (hand-written inner gradient as C kernels: CPU, the fastest there) | fast (the same as torch ops: any device, the GPU path) | reference (autograd, Algorithm 1 as written); all tested equal

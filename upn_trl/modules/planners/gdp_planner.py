@@ -10,7 +10,7 @@ from torchrl.modules.planners import MPCPlannerBase
 
 from upn_trl.modules.planners.fast import gdp_plan_fast, gdp_plan_fused
 from upn_trl.modules.planners.fast.gdp_fast import fused_kernels_or_none
-from upn_trl.modules.planners.gdp import gdp_plan
+from upn_trl.modules.planners.gdp import gdp_plan, horizon_mask, planning_loss, rollout_latent
 from upn_trl.modules.planners.latent_env import LatentPlanningEnv
 from upn_trl.modules.upn import UPN
 
@@ -52,6 +52,11 @@ class GDPPlannerModule(MPCPlannerBase):
             here with the system C compiler, once per machine; without one, ``fused`` warns once
             and runs ``fast``'s torch ops).
         init_scale (float): initial plans are ``U(-init_scale, init_scale)``; the paper's is 1.
+        restarts (int): plans optimised side by side from different initial plans when acting
+            (:meth:`full_plan`; training plans once); the one whose rollout ends nearest the goal
+            latent is executed. The first starts as above, the others from
+            ``U(-restart_scale, restart_scale)``. 1: the paper's single plan.
+        restart_scale (float): the spread of the other restarts' initial plans.
         action_key, plan_key, pixels_key, goal_pixels_key, joint_state_key: tensordict keys.
 
     Examples:
@@ -79,6 +84,8 @@ class GDPPlannerModule(MPCPlannerBase):
         warm_start: bool = False,
         impl: str = "reference",
         init_scale: float = 1.0,
+        restarts: int = 1,
+        restart_scale: float = 1.0,
         action_key: str = "action",
         plan_key: str = "plan",
         pixels_key: str = "pixels",
@@ -93,6 +100,10 @@ class GDPPlannerModule(MPCPlannerBase):
             raise ValueError(f"step_sizes must be a non-empty list of positive numbers, got {list(step_sizes)}")
         if init_scale < 0:
             raise ValueError(f"init_scale must be >= 0, got {init_scale}")
+        if restarts < 1:
+            raise ValueError(f"restarts must be >= 1, got {restarts}")
+        if restart_scale < 0:
+            raise ValueError(f"restart_scale must be >= 0, got {restart_scale}")
         if impl not in PLAN_IMPLS:
             raise ValueError(f"planner impl must be one of {sorted(PLAN_IMPLS)}, got {impl!r}")
         if impl == "fused":
@@ -110,6 +121,8 @@ class GDPPlannerModule(MPCPlannerBase):
         self.warm_start = warm_start
         self.impl = impl
         self.init_scale = float(init_scale)
+        self.restarts = int(restarts)
+        self.restart_scale = float(restart_scale)
         self.plan_key = plan_key
         self.pixels_key, self.goal_pixels_key, self.joint_state_key = pixels_key, goal_pixels_key, joint_state_key
         # MPCPlannerBase reads the latent env's observation keys; GDP reads images.
@@ -189,8 +202,29 @@ class GDPPlannerModule(MPCPlannerBase):
             x0, x_goal = self.model.encode(*(tensordict.get(key) for key in self.in_keys))
         x0, x_goal = x0.reshape(-1, x0.shape[-1]), x_goal.reshape(-1, x_goal.shape[-1])
         init_plan = self._warm_start_plan(tensordict, x0.shape[0], x0)
-        plan = self.plan(x0, x_goal, horizon=self.planning_horizon, init_plan=init_plan, plan_length=self.planning_horizon)
+        if self.restarts > 1:
+            plan = self._plan_with_restarts(x0, x_goal, init_plan)
+        else:
+            plan = self.plan(x0, x_goal, horizon=self.planning_horizon, init_plan=init_plan,
+                             plan_length=self.planning_horizon)
         return plan.reshape(*batch_shape, self.planning_horizon, -1)
+
+    def _plan_with_restarts(self, x0: torch.Tensor, x_goal: torch.Tensor, init_plan: torch.Tensor | None) -> torch.Tensor:
+        """Plans ``restarts`` times side by side (one batch) and keeps, per sample, the plan whose
+        rollout ends nearest ``x_goal``: gradient descent from one initial plan can stall in front
+        of an obstacle, where another reaches around it."""
+        batch, horizon, k = x0.shape[0], self.planning_horizon, self.restarts
+        first = init_plan if init_plan is not None else self.initial_plan(batch, horizon, like=x0)
+        others = (torch.rand(batch * (k - 1), horizon, self.model.action_dim, device=x0.device, dtype=x0.dtype)
+                  * 2 - 1) * self.restart_scale
+        init_plans = torch.cat([first, others])  # restart-major: row r * B + b
+        x0_all, goal_all = x0.repeat(k, 1), x_goal.repeat(k, 1)
+        plans = self.plan(x0_all, goal_all, horizon=horizon, init_plan=init_plans)
+        with torch.no_grad():
+            mask = horizon_mask(horizon, horizon, batch * k, device=x0.device)
+            losses = planning_loss(rollout_latent(self.model.dynamics, x0_all, plans, mask), goal_all, self.huber_delta)
+        best = losses.reshape(k, batch).argmin(0)
+        return plans.reshape(k, batch, horizon, -1)[best, torch.arange(batch, device=x0.device)]
 
     def planning(self, tensordict: TensorDictBase) -> torch.Tensor:
         plan = self.full_plan(tensordict)
