@@ -139,11 +139,13 @@ class GDPPlannerModule(MPCPlannerBase):
             self.env.to(device)
         return self
 
-    def initial_plan(self, batch_size: int, plan_length: int, *, like: torch.Tensor, generator=None) -> torch.Tensor:
-        """The paper's element-wise ``U(-1, 1)`` initial plan, ``[B, T, A]``, scaled by ``init_scale``
-        (0: every plan starts at zero actions)."""
+    def initial_plan(self, batch_size: int, plan_length: int, *, like: torch.Tensor, generator=None,
+                     scale: float | None = None) -> torch.Tensor:
+        """The paper's element-wise ``U(-1, 1)`` initial plan, ``[B, T, A]``, scaled by ``scale``
+        (default ``init_scale``; 0: every plan starts at zero actions)."""
         shape = (batch_size, plan_length, self.model.action_dim)
-        return (torch.rand(shape, generator=generator, device=like.device, dtype=like.dtype) * 2 - 1) * self.init_scale
+        scale = self.init_scale if scale is None else scale
+        return (torch.rand(shape, generator=generator, device=like.device, dtype=like.dtype) * 2 - 1) * scale
 
     def plan(
         self,
@@ -215,8 +217,7 @@ class GDPPlannerModule(MPCPlannerBase):
         of an obstacle, where another reaches around it."""
         batch, horizon, k = x0.shape[0], self.planning_horizon, self.restarts
         first = init_plan if init_plan is not None else self.initial_plan(batch, horizon, like=x0)
-        others = (torch.rand(batch * (k - 1), horizon, self.model.action_dim, device=x0.device, dtype=x0.dtype)
-                  * 2 - 1) * self.restart_scale
+        others = self.initial_plan(batch * (k - 1), horizon, like=x0, scale=self.restart_scale)
         init_plans = torch.cat([first, others])  # restart-major: row r * B + b
         x0_all, goal_all = x0.repeat(k, 1), x_goal.repeat(k, 1)
         plans = self.plan(x0_all, goal_all, horizon=horizon, init_plan=init_plans)
