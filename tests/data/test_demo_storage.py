@@ -217,6 +217,19 @@ def test_ensure_dataset(tmp_path, monkeypatch):
         ensure_dataset(TASK, 4, 2, SEED, no_manifest, progress=False)
 
 
+def test_ensure_dataset_refuses_demos_of_another_expert(tmp_path, monkeypatch):
+    out_dir = tmp_path / "ds"
+    assert ensure_dataset(TASK, 3, 1, SEED, out_dir, progress=False).manifest["expert"] == {"edge_checks": False}
+    manifest = json.loads((out_dir / "manifest.json").read_text())
+    del manifest["expert"]  # as the datasets written before the manifest recorded the expert
+    (out_dir / "manifest.json").write_text(json.dumps(manifest))
+    assert ensure_dataset(TASK, 3, 1, SEED, out_dir, progress=False).path == out_dir.absolute()
+    # the same folder asked of an expert that checks its path's edges (as the 4- and 5-link reachers' does)
+    monkeypatch.setattr(collect_module, "expert_settings", lambda task: {"edge_checks": True})
+    with pytest.raises(DatasetMismatchError, match=r"from an expert with \{'edge_checks': False\}.*delete the folder"):
+        ensure_dataset(TASK, 3, 1, SEED, out_dir, progress=False)
+
+
 def test_empty_validation_split(tmp_path):
     ds = DemoDataset.load(collect_demos(TASK, 3, 0, SEED, tmp_path / "ds", progress=False))
     assert len(ds.split("val")) == 0 and len(ds.split("train")) == 3

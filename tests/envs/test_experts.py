@@ -9,7 +9,9 @@ from upn_trl.envs.simulator import robot_position
 
 
 @pytest.mark.parametrize("task,num,min_rate", [("point_fovg", 8, 0.85), ("point_vovg", 8, 0.85),
-                                                ("reacher3_fovg", 6, 0.6), ("reacher3_vovg", 6, 0.6)])
+                                                ("reacher3_fovg", 6, 0.6), ("reacher3_vovg", 6, 0.6),
+                                                # 38% of 100 test tasks before its path's steps were checked at their midpoints
+                                                ("reacher4_fovg", 20, 0.8)])
 def test_expert_succeeds_and_greedy_fails_when_blocked(task, num, min_rate):
     layouts = sample_layouts(task, "test", num, seed=0)
     expert = expert_rollout(task, layouts)

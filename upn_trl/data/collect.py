@@ -211,9 +211,17 @@ def collect_demos(
                 "action_dim": spec.action_dim,
                 "max_steps": int(template["action"].shape[0]),
             },
+            "expert": expert_settings(task),
             "created_by": _created_by(),
         }
         return writer.commit(manifest)
+
+
+def expert_settings(task: str) -> dict[str, bool]:
+    """What of the expert's planner a dataset's manifest records, so that demos an earlier expert
+    collected are not taken for this one's: whether its path's lattice steps were checked at
+    their midpoints (``TaskSpec.planner_edge_checks``, the 4- and 5-link reachers)."""
+    return {"edge_checks": task_spec(task).planner_edge_checks}
 
 
 def ensure_dataset(
@@ -259,5 +267,12 @@ def ensure_dataset(
         raise DatasetMismatchError(
             f"{out_dir}: holds a dataset with {found}, asked for {wanted}; "
             f"choose another out_dir or delete this one"
+        )
+    # Datasets written before the manifest recorded it came from an expert without edge checks.
+    found_expert = dataset.manifest.get("expert", {"edge_checks": False})
+    if found_expert != expert_settings(task):
+        raise DatasetMismatchError(
+            f"{out_dir}: its demos come from an expert with {found_expert}, this code's has "
+            f"{expert_settings(task)}; delete the folder to collect them anew"
         )
     return dataset

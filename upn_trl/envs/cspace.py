@@ -154,8 +154,33 @@ def nearest_free_cell(free: np.ndarray, cell: np.ndarray, periodic: bool) -> np.
     return candidates[np.argmin((delta ** 2).sum(-1))]
 
 
+def periodic_edge_midpoints_free(fine_free: np.ndarray, cells: int, max_nonzero: int = 3) -> np.ndarray:
+    """Whether each edge of the periodic lattice over ``[cells] * D`` has its midpoint free.
+
+    Args:
+        fine_free: bool grid ``[2 * cells] * D`` at twice the resolution, on the same axes (fine
+            cell ``2 k`` is coarse cell ``k``; fine cell ``2 k + 1`` lies halfway to ``k + 1``),
+            e.g. :func:`arm_free_grid` with ``2 * cells``.
+        cells: coarse cells per axis.
+        max_nonzero: as in :func:`shortest_path`.
+
+    Returns:
+        bool ``[E]``, one per stored entry of the lattice's CSR graph, in its order: what
+        :func:`shortest_path` takes as ``edge_free``.
+    """
+    shape = (cells,) * fine_free.ndim
+    if fine_free.shape != tuple(2 * c for c in shape):
+        raise ValueError(f"fine_free must have shape {[2 * c for c in shape]}, got {list(fine_free.shape)}")
+    graph, row_of_entry = _lattice(shape, True, min(max_nonzero, len(shape)))
+    rows = np.stack(np.unravel_index(row_of_entry, shape))
+    cols = np.stack(np.unravel_index(graph.indices, shape))
+    step = np.mod(cols - rows + 1, cells) - 1  # -1, 0 or +1 on each axis, across the wrap too
+    return fine_free[tuple(np.mod(2 * rows + step, 2 * cells))]
+
+
 def shortest_path(
-    free: np.ndarray, start: np.ndarray, goal: np.ndarray, periodic: bool, max_nonzero: int = 3
+    free: np.ndarray, start: np.ndarray, goal: np.ndarray, periodic: bool, max_nonzero: int = 3,
+    edge_free: np.ndarray | None = None,
 ) -> np.ndarray | None:
     """Shortest lattice path between two cells through free cells (Dijkstra).
 
@@ -165,6 +190,9 @@ def shortest_path(
         periodic: whether the grid wraps around (joint angles).
         max_nonzero: neighbours differ on at most this many axes (3^D - 1 neighbours when
             ``max_nonzero >= D``); lower it to keep high-dimensional lattices small.
+        edge_free: optional bool per lattice edge (:func:`periodic_edge_midpoints_free`): an edge
+            whose entry is False is not taken even when both its cells are free. On a coarse grid
+            a step between two free cells can sweep the robot through an obstacle.
 
     Returns:
         int array ``[P, D]`` of cells from start to goal, or None when they are disconnected.
@@ -175,8 +203,13 @@ def shortest_path(
         return None
     graph, row_of_entry = _lattice(free.shape, periodic, min(max_nonzero, free.ndim))
     flat = free.ravel()
+    usable = flat[row_of_entry] & flat[graph.indices]
+    if edge_free is not None:
+        if edge_free.shape != usable.shape:
+            raise ValueError(f"edge_free must hold one entry per lattice edge ({usable.size}), got {edge_free.size}")
+        usable &= edge_free
     weighted = graph.copy()
-    weighted.data = np.where(flat[row_of_entry] & flat[graph.indices], graph.data, np.inf)
+    weighted.data = np.where(usable, graph.data, np.inf)
     goal_node = np.ravel_multi_index(tuple(goal), free.shape)
     start_node = np.ravel_multi_index(tuple(start), free.shape)
     # Distances *to* the goal: run from the goal on the (symmetric) lattice and follow predecessors.

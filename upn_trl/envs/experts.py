@@ -22,7 +22,9 @@ import numpy as np
 import torch
 from tensordict import TensorDict
 
-from upn_trl.envs.cspace import arm_cell_angles, arm_free_grid, point_cell_centers, point_free_grid, shortest_path
+from upn_trl.envs.cspace import (
+    arm_cell_angles, arm_free_grid, periodic_edge_midpoints_free, point_cell_centers, point_free_grid, shortest_path,
+)
 from upn_trl.envs import scene
 from upn_trl.envs.geometry import arm_jacobian
 from upn_trl.envs.simulator import TaskSimulator, robot_position
@@ -44,20 +46,32 @@ def _wrap(angle: np.ndarray) -> np.ndarray:
     return np.mod(angle + np.pi, 2 * np.pi) - np.pi
 
 
-_FIXED_GRIDS: dict[str, np.ndarray] = {}
+_FIXED_GRIDS: dict[str, tuple[np.ndarray, np.ndarray | None]] = {}
 
 
-def _free_grid(spec: TaskSpec, layout: dict) -> np.ndarray:
+def _free_grid(spec: TaskSpec, layout: dict) -> tuple[np.ndarray, np.ndarray | None]:
+    """The expert's free cells, and with ``spec.planner_edge_checks`` whether each lattice edge's
+    midpoint is free (:func:`~upn_trl.envs.cspace.periodic_edge_midpoints_free`; else None)."""
     if not spec.varying_obstacles and spec.name in _FIXED_GRIDS:
         return _FIXED_GRIDS[spec.name]
     centers, halves = layout["obstacle_center"].astype(np.float64), layout["obstacle_half_size"].astype(np.float64)
+    edge_free = None
     if spec.robot == "point":
         free = point_free_grid(centers, halves, spec.clearance, scene.ARENA_HALF, spec.planner_cells)
     else:
         free = arm_free_grid(centers, halves, spec.link_lengths, spec.clearance, spec.planner_cells)
+        if spec.planner_edge_checks:
+            fine = arm_free_grid(centers, halves, spec.link_lengths, spec.clearance, 2 * spec.planner_cells)
+            edge_free = periodic_edge_midpoints_free(fine, spec.planner_cells, _arm_max_nonzero(spec))
     if not spec.varying_obstacles:
-        _FIXED_GRIDS[spec.name] = free
-    return free
+        _FIXED_GRIDS[spec.name] = free, edge_free
+    return free, edge_free
+
+
+def _arm_max_nonzero(spec: TaskSpec) -> int:
+    """Joints that one lattice step of the arm's path may move at once (fewer for longer arms, whose
+    lattices would otherwise grow as 3^N)."""
+    return 3 if spec.num_links <= 3 else 2
 
 
 def plan_path(spec: TaskSpec, layout: dict) -> np.ndarray:
@@ -69,7 +83,7 @@ def plan_path(spec: TaskSpec, layout: dict) -> np.ndarray:
     """
     init = layout["init_qpos"].astype(np.float64)
     goal = layout["goal_qpos"].astype(np.float64)
-    free = _free_grid(spec, layout)
+    free, edge_free = _free_grid(spec, layout)
     n = spec.planner_cells
     if spec.robot == "point":
         axis = point_cell_centers(scene.ARENA_HALF, n)
@@ -80,8 +94,8 @@ def plan_path(spec: TaskSpec, layout: dict) -> np.ndarray:
         return np.concatenate([init[None], axis[cells[1:-1]], goal[None]])
     angles = arm_cell_angles(n)
     to_cell = lambda q: np.mod(np.round((_wrap(q) + np.pi) / (2 * np.pi) * n), n).astype(int)
-    max_nonzero = 3 if spec.num_links <= 3 else 2
-    cells = shortest_path(free, to_cell(init), to_cell(goal), periodic=True, max_nonzero=max_nonzero)
+    cells = shortest_path(free, to_cell(init), to_cell(goal), periodic=True, max_nonzero=_arm_max_nonzero(spec),
+                          edge_free=edge_free)
     if cells is None:
         return np.stack([init, init + _wrap(goal - init)])
     waypoints = [init]

@@ -52,6 +52,11 @@ class TaskSpec:
         gear: actuator gear (an action of 1 is a force / torque of ``gear``).
         damping: joint damping.
         planner_cells: C-space grid cells per axis used by the expert.
+        planner_edge_checks: the expert's path also keeps each lattice step's midpoint free (a
+            grid at twice the resolution). On the 4- and 5-link reachers' coarse grids (16 and 10
+            cells, a 22.5-36 degree step) a step between two free cells swept the arm through an
+            obstacle: the 4-link expert solved 38% of 100 test tasks without the check, 90% with it.
+            The 3-link's 40 cells do without, so its demos stay the bytes its results were measured on.
         clearance: robot radius plus margin kept from obstacles by the planner (metres).
         fixed_layout: key of the fixed obstacle layout (in ``_FIXED_OBSTACLES``) the FOVG-style
             tasks use; the robot's name unless a task has its own.
@@ -79,6 +84,7 @@ class TaskSpec:
     damping: float
     planner_cells: int
     clearance: float
+    planner_edge_checks: bool = False
     fixed_layout: str = ""
     fixed_goal: bool = False
     limbs: bool = False
@@ -153,7 +159,7 @@ def _reacher_spec(name: str, num_links: int, varying: bool, *, fixed_layout: str
     return TaskSpec(
         name=name, robot="reacher", num_links=num_links, varying_obstacles=varying,
         max_episode_steps=100, num_obstacles=len(_FIXED_OBSTACLES[fixed_layout]), num_distractors=3,
-        timestep=0.01, frame_skip=5, gear=1.0, damping=0.5, planner_cells=cells,
+        timestep=0.01, frame_skip=5, gear=1.0, damping=0.5, planner_cells=cells, planner_edge_checks=num_links >= 4,
         clearance=scene.TIP_RADIUS + 0.01, fixed_layout=fixed_layout, fixed_goal=fixed_goal,
     )
 
