@@ -81,7 +81,7 @@ def sample_task_layouts(task: str, split: str, num: int, seed: int) -> TensorDic
 def task_spec(task: str | TaskSpec):
     """The spec of an imitation task: a planar ``TaskSpec``, or the poking task's ``PokeTaskSpec``
     (both say ``nq``, ``nv``, ``action_dim``, ``joint_state_dim``, ``pose_dim``,
-    ``max_episode_steps``, ``robot``)."""
+    ``max_episode_steps``, ``robot``, ``prerender_images``, ``planner_edge_checks``)."""
     return get_poke_task(task) if task in POKE_TASK_NAMES else get_task(task)
 
 

@@ -52,6 +52,7 @@ class PokeTaskSpec:
     pose_dim: int = ARM_JOINTS
     success_distance: float = POKE_SUCCESS_DISTANCE
     prerender_images: bool = True  #: MuJoCo draws the perspective camera at a few hundred frames/s: a demo sampler renders every stored state once
+    planner_edge_checks: bool = False  #: no C-space planner checks the pokes' paths: they are drawn, not planned (a dataset's manifest records it)
 
     @property
     def max_episode_steps(self) -> int:
