@@ -269,10 +269,10 @@ def ensure_dataset(
             f"choose another out_dir or delete this one"
         )
     # Datasets written before the manifest recorded it came from an expert without edge checks.
-    found_expert = dataset.manifest.get("expert", {"edge_checks": False})
-    if found_expert != expert_settings(task):
+    found_expert, expert = dataset.manifest.get("expert", {"edge_checks": False}), expert_settings(task)
+    if found_expert != expert:
         raise DatasetMismatchError(
             f"{out_dir}: its demos come from an expert with {found_expert}, this code's has "
-            f"{expert_settings(task)}; delete the folder to collect them anew"
+            f"{expert}; delete the folder to collect them anew"
         )
     return dataset

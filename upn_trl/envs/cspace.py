@@ -171,11 +171,19 @@ def periodic_edge_midpoints_free(fine_free: np.ndarray, cells: int, max_nonzero:
     shape = (cells,) * fine_free.ndim
     if fine_free.shape != tuple(2 * c for c in shape):
         raise ValueError(f"fine_free must have shape {[2 * c for c in shape]}, got {list(fine_free.shape)}")
-    graph, row_of_entry = _lattice(shape, True, min(max_nonzero, len(shape)))
+    return fine_free.ravel()[_edge_midpoint_index(cells, fine_free.ndim, min(max_nonzero, fine_free.ndim))]
+
+
+@functools.lru_cache(maxsize=4)
+def _edge_midpoint_index(cells: int, ndim: int, max_nonzero: int) -> np.ndarray:
+    """Flat index into the grid at twice the resolution of each periodic lattice edge's midpoint,
+    ``[E]`` in the CSR entries' order (the same for every layout, so kept)."""
+    shape = (cells,) * ndim
+    graph, row_of_entry = _lattice(shape, True, max_nonzero)
     rows = np.stack(np.unravel_index(row_of_entry, shape))
     cols = np.stack(np.unravel_index(graph.indices, shape))
     step = np.mod(cols - rows + 1, cells) - 1  # -1, 0 or +1 on each axis, across the wrap too
-    return fine_free[tuple(np.mod(2 * rows + step, 2 * cells))]
+    return np.ravel_multi_index(tuple(np.mod(2 * rows + step, 2 * cells)), (2 * cells,) * ndim)
 
 
 def shortest_path(
