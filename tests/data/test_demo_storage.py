@@ -219,14 +219,22 @@ def test_ensure_dataset(tmp_path, monkeypatch):
 
 def test_ensure_dataset_refuses_demos_of_another_expert(tmp_path, monkeypatch):
     out_dir = tmp_path / "ds"
-    assert ensure_dataset(TASK, 3, 1, SEED, out_dir, progress=False).manifest["expert"] == {"edge_checks": False}
+    settings = ensure_dataset(TASK, 3, 1, SEED, out_dir, progress=False).manifest["expert"]
+    assert settings == {"edge_checks": False, "split_steps": False}
     manifest = json.loads((out_dir / "manifest.json").read_text())
     del manifest["expert"]  # as the datasets written before the manifest recorded the expert
     (out_dir / "manifest.json").write_text(json.dumps(manifest))
     assert ensure_dataset(TASK, 3, 1, SEED, out_dir, progress=False).path == out_dir.absolute()
-    # the same folder asked of an expert that checks its path's edges (as the 4- and 5-link reachers' does)
-    monkeypatch.setattr(collect_module, "expert_settings", lambda task: {"edge_checks": True})
-    with pytest.raises(DatasetMismatchError, match=r"from an expert with \{'edge_checks': False\}.*delete the folder"):
+    # the same folder asked of the 4- and 5-link reachers' expert, which checks its path's edges
+    # and splits its long steps
+    coarse = {"edge_checks": True, "split_steps": True}
+    monkeypatch.setattr(collect_module, "expert_settings", lambda task: coarse)
+    with pytest.raises(DatasetMismatchError, match=r"from an expert with \{'edge_checks': False, 'split_steps': False\}.*delete the folder"):
+        ensure_dataset(TASK, 3, 1, SEED, out_dir, progress=False)
+    # a dataset of the expert that checked edges but did not yet split steps is refused too
+    manifest["expert"] = {"edge_checks": True}
+    (out_dir / "manifest.json").write_text(json.dumps(manifest))
+    with pytest.raises(DatasetMismatchError, match=r"'edge_checks': True, 'split_steps': False\}"):
         ensure_dataset(TASK, 3, 1, SEED, out_dir, progress=False)
 
 

@@ -217,11 +217,18 @@ def collect_demos(
         return writer.commit(manifest)
 
 
+#: What a manifest written before a setting was recorded means by its absence: the expert then
+#: had neither the midpoint checks nor the split steps.
+_EXPERT_BEFORE_SETTINGS = {"edge_checks": False, "split_steps": False}
+
+
 def expert_settings(task: str) -> dict[str, bool]:
     """What of the expert's planner a dataset's manifest records, so that demos an earlier expert
     collected are not taken for this one's: whether its path's lattice steps were checked at
-    their midpoints (``TaskSpec.planner_edge_checks``, the 4- and 5-link reachers)."""
-    return {"edge_checks": task_spec(task).planner_edge_checks}
+    their midpoints, and whether its tracker cut the long ones into pieces (both
+    ``TaskSpec.planner_edge_checks``: the 4- and 5-link reachers)."""
+    coarse = task_spec(task).planner_edge_checks
+    return {"edge_checks": coarse, "split_steps": coarse}
 
 
 def ensure_dataset(
@@ -268,8 +275,8 @@ def ensure_dataset(
             f"{out_dir}: holds a dataset with {found}, asked for {wanted}; "
             f"choose another out_dir or delete this one"
         )
-    # Datasets written before the manifest recorded it came from an expert without edge checks.
-    found_expert, expert = dataset.manifest.get("expert", {"edge_checks": False}), expert_settings(task)
+    found_expert = {**_EXPERT_BEFORE_SETTINGS, **dataset.manifest.get("expert", {})}
+    expert = expert_settings(task)
     if found_expert != expert:
         raise DatasetMismatchError(
             f"{out_dir}: its demos come from an expert with {found_expert}, this code's has "

@@ -104,10 +104,31 @@ def plan_path(spec: TaskSpec, layout: dict) -> np.ndarray:
     return np.stack(waypoints)
 
 
+def split_long_segments(path: np.ndarray, lookahead: float) -> np.ndarray:
+    """``path`` ``[P, D]`` with each segment longer than ``2 * lookahead`` cut into equal pieces no
+    longer than ``lookahead``; shorter segments, and so paths that have none, are left as they are.
+
+    :class:`_PathTracker` advances to the waypoint nearest the robot and aims ``lookahead`` beyond
+    it. On a segment longer than twice that, the aim point lies nearer the segment's start than
+    its end, so the robot settles on it and never advances: the 5-link reacher's 36-degree lattice
+    steps (0.89 rad across two joints) stopped every demo there (0% of 100 test tasks; 86% split).
+    The 3-link's and the point robot's paths have no such segment (the longest 0.40 rad and
+    0.021 m in 9,000 tasks each, against 0.7 and 0.24).
+    """
+    pieces = [path[:1]]
+    for start, end in zip(path[:-1], path[1:]):
+        length = np.linalg.norm(end - start)
+        count = int(np.ceil(length / lookahead)) if length > 2 * lookahead else 1
+        pieces.append(start + np.arange(1, count + 1)[:, None] / count * (end - start))
+    return np.concatenate(pieces)
+
+
 class _PathTracker:
     """Vectorised lookahead tracking of padded waypoint paths ``[B, P, D]``."""
 
-    def __init__(self, paths: list[np.ndarray], lookahead: float):
+    def __init__(self, paths: list[np.ndarray], lookahead: float, split_long: bool = False):
+        if split_long:
+            paths = [split_long_segments(p, lookahead) for p in paths]
         length = max(len(p) for p in paths)
         self.paths = np.stack([np.concatenate([p, np.repeat(p[-1:], length - len(p), 0)]) for p in paths])
         seg = np.linalg.norm(np.diff(self.paths, axis=1), axis=-1)
@@ -222,7 +243,7 @@ def expert_rollout(task, layouts: TensorDict, seed: int = 0, max_steps: int | No
     gains = _GAINS[spec.robot]
     arrays = layout_arrays(layouts)
     paths = [plan_path(spec, {k: v[i] for k, v in arrays.items()}) for i in range(layouts.shape[0])]
-    tracker = _PathTracker(paths, gains["lookahead"])
+    tracker = _PathTracker(paths, gains["lookahead"], split_long=spec.planner_edge_checks)
     goal_qpos = np.stack([p[-1] for p in paths])
     point = spec.robot == "point"
 

@@ -56,6 +56,8 @@ class TaskSpec:
             grid at twice the resolution). On the 4- and 5-link reachers' coarse grids (16 and 10
             cells, a 22.5-36 degree step) a step between two free cells swept the arm through an
             obstacle: the 4-link expert solved 38% of 100 test tasks without the check, 90% with it.
+            Its tracker also cuts the path's long steps (:func:`~upn_trl.envs.experts.split_long_segments`),
+            without which the 5-link expert stalled on every task (0%; 86% with both, 4-link 95%).
             The 3-link's 40 cells do without, so its demos stay the bytes its results were measured on.
         clearance: robot radius plus margin kept from obstacles by the planner (metres).
         fixed_layout: key of the fixed obstacle layout (in ``_FIXED_OBSTACLES``) the FOVG-style
