@@ -336,3 +336,22 @@ def test_a_tiny_push_run_on_a_latent_reward_sees_the_image_through_the_encoder(t
     result = train_rl(cfg)
     assert result["reward"] == "upn_poke" and result["iterations"] == 1
     assert 0.0 < _scalars(tmp_path / "run", "episode_reward")[0][1] <= 20.0  # 20 steps of a reward in (0, 1]
+
+
+def test_the_expert_beside_a_policy_has_the_policys_horizon():
+    """The expert row of an RL evaluation runs as many steps as the policy does (the 5-link
+    transfer's 250, not the task's default 100)."""
+    from torchrl.envs.utils import RandomPolicy
+
+    from upn_trl.rl import evaluate_policy
+    from upn_trl.rl.envs import make_rl_env
+
+    cfg = compose_rl(*TINY_RL)
+    env = make_rl_env(cfg, num_envs=8, split="test", seed=0)
+    actor = RandomPolicy(env.full_action_spec)  # shaped for the 8 tasks evaluated below
+    env.close()
+    results = {}
+    for steps in (3, 100):
+        cfg.eval.max_episode_steps = steps
+        results[steps] = evaluate_policy(cfg, actor, episodes=8, seed=0)["expert_success_rate"]
+    assert results[3] == 0.0 < results[100]  # no expert reaches a goal 0.35-0.95 m away in 3 steps

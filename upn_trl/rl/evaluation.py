@@ -54,7 +54,8 @@ def evaluate_policy(cfg: DictConfig, actor, *, episodes: int, seed: int, gif_pat
         gif["gif"] = str(save_rollout_gif(gif_rollout, gif_path, shown))
     end = first_episode_end(rollout)
     if cfg.env.task in TASK_NAMES:
-        expert = expert_rollout(cfg.env.task, layouts, seed=seed)
+        # the policy's horizon, not the task's default (the 5-link transfer's 250 steps, not 100)
+        expert = expert_rollout(cfg.env.task, layouts, seed=seed, max_steps=int(cfg.eval.max_episode_steps))
         baseline = {"expert_success_rate": float(expert["success"].float().mean())}
     else:  # a robot without an expert (the ant): uniform random actions on the same tasks instead
         env = make_rl_env(cfg, num_envs=episodes, split="test", seed=seed, layouts=layouts)
