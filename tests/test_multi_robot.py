@@ -130,7 +130,7 @@ def test_ppo_on_the_five_link_reacher_is_rewarded_by_the_shared_encoder(tmp_path
     train_cfg, policy, _ = _policy_and_loss()
     checkpoint = save_checkpoint(tmp_path / "upn_multi", policy, _model_config(train_cfg))
     cfg = compose_rl(*TINY_RL, "reward=upn_multi", f"reward.transform.checkpoint={checkpoint}", "ppo.total_frames=40",
-                     f"out_dir={tmp_path / 'run'}", config_name="ppo_reacher5")
+                     "ppo.workers=1", f"out_dir={tmp_path / 'run'}", config_name="ppo_reacher5")
     assert cfg.env.task == "reacher5_fovg" and cfg.ppo.gamma == 0.995
     result = train_rl(cfg)
     assert result["task"] == "reacher5_fovg" and result["reward"] == "upn_multi" and 0 <= result["success_rate"] <= 1

@@ -2,8 +2,9 @@
 #
 # Transfer across robots: PPO on the 5-link reacher around the same obstacles, rewarded by the
 # latent distance of the UPN trained on the 3- and 4-link reachers (reward=upn_multi: its shared
-# encoder; the paper's e^{-Huber}). Horizon 250, discount 0.995 (the paper's); CPU-sized PPO
-# otherwise (configs/ppo/cpu.yaml).
+# encoder; the paper's e^{-Huber}). Horizon 250, discount 0.995 (the paper's); otherwise the PPO
+# that solves the sanity task (ppo_reacher.yaml): observation normalisation, PPO1's linear
+# schedule, 64 envs in two collector processes.
 defaults:
   - ppo_reacher_hard
   - override env: reacher5_fovg
@@ -11,7 +12,14 @@ defaults:
   - _self_
 
 name: ppo_reacher5
+agent:
+  normalize_observations: true  # PPO1's running mean / std of the networks' input
 ppo:
   gamma: 0.995                # the paper's for this experiment
-  frames_per_batch: 4000      # 8 envs x 500 steps: two 250-step episodes each
-  minibatch_size: 800
+  num_envs: 64                # 32 in each of the two collector processes
+  workers: 2
+  frames_per_batch: 16000     # one 250-step episode of every env an iteration
+  total_frames: 3000000
+  minibatch_size: 1600
+  schedule: linear            # PPO1's: lr and clip range fall linearly to 0
+  checkpoint_every: 20

@@ -21,7 +21,7 @@ rows:
   vae_multi: [reward=upn_multi, reward.name=vae_multi, reward.transform.checkpoint=outputs/upn_reacher_multi_vae-s0/checkpoints/best]
   spatial: [reward=spatial]       # exp(-sigma d) of the true end-effector distance (privileged)
 overrides:                        # every cell's budget
-  - ppo.total_frames=200000
+  - ppo.total_frames=3000000      # ppo_reacher5's own: 188 iterations of 64 x 250 steps
 seeds: [0, 1, 2]
 encoders:
   upn_multi: python -m upn_trl.train --config-name upn_reacher_multi
