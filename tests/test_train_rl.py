@@ -340,7 +340,7 @@ def test_a_tiny_push_run_on_a_latent_reward_sees_the_image_through_the_encoder(t
 
 def test_the_expert_beside_a_policy_has_the_policys_horizon():
     """The expert row of an RL evaluation runs as many steps as the policy does (the 5-link
-    transfer's 250, not the task's default 100)."""
+    transfer's 250, not the task's default 100); a random policy's row sits beside it."""
     from torchrl.envs.utils import RandomPolicy
 
     from upn_trl.rl import evaluate_policy
@@ -353,5 +353,8 @@ def test_the_expert_beside_a_policy_has_the_policys_horizon():
     results = {}
     for steps in (3, 100):
         cfg.eval.max_episode_steps = steps
-        results[steps] = evaluate_policy(cfg, actor, episodes=8, seed=0)["expert_success_rate"]
+        result = evaluate_policy(cfg, actor, episodes=8, seed=0)
+        results[steps] = result["expert_success_rate"]
+        assert 0.0 <= result["random_success_rate"] <= 1.0 and result["random_final_distance"] > 0.0
+        assert result["random_episode_steps"] == min(steps, cfg.env.max_episode_steps)
     assert results[3] == 0.0 < results[100]  # no expert reaches a goal 0.35-0.95 m away in 3 steps

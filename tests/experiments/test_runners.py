@@ -139,3 +139,19 @@ def test_runner_values_are_refused_in_train(tmp_path):
     cfg = tiny_experiment("data_efficiency", tmp_path, "+train.data.num_demos=5")
     with pytest.raises(ConfigError, match=r"^train.data.num_demos: set by the experiment runner"):
         data_efficiency.run(cfg)
+
+
+def test_transfer_rl_report_shows_the_expert_of_a_robot_that_has_one(experiment_runs, tmp_path):
+    """The 5-link reacher has an expert (the ant has none): its row sits beside the random policy's."""
+    import json
+
+    from upn_trl.experiments import transfer_rl
+
+    cfg, results = experiment_runs["transfer_rl"]
+    loaded = json.loads((Path(cfg.out_dir) / "results.json").read_text())
+    body = transfer_rl.report_section(str(Path(cfg.out_dir) / "results.json"), tmp_path).body
+    assert "random policy (the same tasks)" in body and "expert (the same tasks)" not in body
+    loaded["summary"]["rows"]["upn"]["expert"] = {"mean": 0.86, "std": 0.05, "min": 0.8, "max": 0.9, "n": 2}
+    (tmp_path / "results.json").write_text(json.dumps(loaded))
+    body = transfer_rl.report_section(str(tmp_path / "results.json"), tmp_path).body
+    assert "| expert (the same tasks) | 2 | 86.0% ± 5.0% (80.0%–90.0%) |" in body

@@ -187,6 +187,9 @@ def report_section(results: str, figures_dir: Path, title: str = "Transfer acros
         table.append(["random policy (the same tasks)", str(first["seeds"]), _fmt(first["random"]["success_rate"], "%", 100, 1),
                       _fmt(first["start_distance"]), _fmt(first["random"]["final_distance"]),
                       _fmt(first["random"]["episode_steps"], digits=0)])
+    expert = next((entry for entry in rows.values() if "expert" in entry), None)
+    if expert is not None:
+        table.append(["expert (the same tasks)", str(expert["seeds"]), _fmt(expert["expert"], "%", 100, 1), "", "", ""])
     budget = ", ".join(config["overrides"]) or "the config's own budget"
     per_seed = {entry["episodes"] // entry["seeds"] for entry in rows.values()}
     parts = [f"`{command}`: PPO (`{config['train_config']}`) on each row's reward, {budget}, training seeds "

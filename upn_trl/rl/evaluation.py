@@ -35,8 +35,8 @@ def first_episode_end(rollout: TensorDictBase) -> dict[str, torch.Tensor]:
 @torch.no_grad()
 def evaluate_policy(cfg: DictConfig, actor, *, episodes: int, seed: int, gif_path: Path | None = None) -> dict[str, Any]:
     """Success of the mean action on ``episodes`` held-out test tasks at the end of each one's first
-    episode, beside the expert's on the same ones (for a robot without one, the ant: ``None``, and
-    a uniform random policy's success, final distance and steps to its first done instead); with
+    episode, beside a uniform random policy's success, final distance and steps to its first done
+    on the same ones, and the expert's success (``None`` for a robot without one: the ant); with
     ``gif_path``, the first ``eval.gif_episodes`` of those rollouts run again with their
     pixels kept and are saved there as a GIF (``"gif"`` in the results)."""
     layouts = sample_task_layouts(cfg.env.task, split="test", num=episodes, seed=seed)
@@ -53,18 +53,19 @@ def evaluate_policy(cfg: DictConfig, actor, *, episodes: int, seed: int, gif_pat
         gif_env.close()
         gif["gif"] = str(save_rollout_gif(gif_rollout, gif_path, shown))
     end = first_episode_end(rollout)
+    # uniform random actions on the same tasks: the floor every reward's policy is judged against
+    env = make_rl_env(cfg, num_envs=episodes, split="test", seed=seed, layouts=layouts)
+    torch.manual_seed(seed)
+    random_end = first_episode_end(env.rollout(cfg.eval.max_episode_steps, break_when_any_done=False))
+    env.close()
+    baseline = {"random_success_rate": float(random_end["success"].float().mean()),
+                "random_final_distance": float(random_end["goal_distance"].mean()),
+                "random_episode_steps": float(random_end["steps"].float().mean()),
+                "expert_success_rate": None}  # a robot without an expert: the ant, the pusher
     if cfg.env.task in TASK_NAMES:
         # the policy's horizon, not the task's default (the 5-link transfer's 250 steps, not 100)
         expert = expert_rollout(cfg.env.task, layouts, seed=seed, max_steps=int(cfg.eval.max_episode_steps))
-        baseline = {"expert_success_rate": float(expert["success"].float().mean())}
-    else:  # a robot without an expert (the ant): uniform random actions on the same tasks instead
-        env = make_rl_env(cfg, num_envs=episodes, split="test", seed=seed, layouts=layouts)
-        torch.manual_seed(seed)
-        random_end = first_episode_end(env.rollout(cfg.eval.max_episode_steps, break_when_any_done=False))
-        env.close()
-        baseline = {"expert_success_rate": None, "random_success_rate": float(random_end["success"].float().mean()),
-                    "random_final_distance": float(random_end["goal_distance"].mean()),
-                    "random_episode_steps": float(random_end["steps"].float().mean())}
+        baseline["expert_success_rate"] = float(expert["success"].float().mean())
     return {
         "success_rate": float(end["success"].float().mean()),
         "start_distance": float(end["start_distance"].mean()),
