@@ -157,3 +157,28 @@ def test_the_baselines_take_the_multi_robot_form_too(model, tmp_path):
         assert results["evaluation"].startswith("skipped")
     else:
         assert set(results["robots"]) == set(ROBOTS) and 0 <= results["robots"]["reacher4_fovg"][model]["success_rate"] <= 1
+
+
+def test_the_evaluate_cli_runs_each_head_on_its_own_robots_tasks(tmp_path, monkeypatch, capsys):
+    """``python -m upn_trl.evaluate checkpoint=<multi-robot>``: each head plans on its robot's test
+    tasks (another test seed than training's, say); a planner= override is refused in one line."""
+    from cli_support import call_main
+
+    from upn_trl.checkpoint import save_checkpoint
+    from upn_trl.evaluate import main as evaluate_main
+    from upn_trl.train import _model_config
+
+    train_cfg, policy, _ = _policy_and_loss()
+    checkpoint = save_checkpoint(tmp_path / "upn_multi", policy, _model_config(train_cfg))
+    code, out, err = call_main(evaluate_main, f"checkpoint={checkpoint}", "episodes=2", "max_episode_steps=3",
+                               "seed=1", "plan_steps=3", "gif_episodes=0", f"out_dir={tmp_path / 'eval'}",
+                               monkeypatch=monkeypatch, capsys=capsys)
+    assert code == 0, err
+    results = json.loads((tmp_path / "eval" / "test-gdp-steps3.json").read_text())
+    assert set(results["robots"]) == set(ROBOTS) and results["plan_steps"] == 3
+    for robot in ROBOTS:
+        assert results["robots"][robot]["task"] == robot and results["robots"][robot]["episodes"] == 2
+        assert 0 <= results["robots"][robot]["upn"]["success_rate"] <= 1 and "expert" in results["robots"][robot]
+    code, _, err = call_main(evaluate_main, f"checkpoint={checkpoint}", "planner=cem", "episodes=1",
+                             monkeypatch=monkeypatch, capsys=capsys)
+    assert code != 0 and "multi-robot" in err and len(err.strip().splitlines()) == 1

@@ -8,7 +8,9 @@ controller and a random policy run on the same tasks for reference.
 Any checkpoint of ``upn_trl.train`` with a policy evaluates the same way: a UPN by its GDP planner
 as trained, or by the planner a ``planner=`` config names (``planner=cem`` / ``mppi``: TorchRL's
 sampling planners on its latent model), an AIL by planning with its RNN and executing the first
-action, an RIL reactively (the supplementary's action selection for each).
+action, an RIL reactively (the supplementary's action selection for each). A multi-robot
+checkpoint (``upn_reacher_multi``) evaluates each robot's head on that robot's test tasks, its
+results under ``robots.<task>``.
 """
 
 from __future__ import annotations
@@ -30,6 +32,7 @@ from upn_trl.builders import model_name, planner_name, trained_module
 from upn_trl.checkpoint import CheckpointMismatchError, load_policy
 from upn_trl.cli import entry_point
 from upn_trl.config_checks import ConfigError, validate_evaluate_config
+from upn_trl.modules.multi_robot import MultiRobotModel, MultiRobotPlanner
 from upn_trl.modules.planners import Planner
 from upn_trl.envs import make_env, reference_rollouts, sample_task_layouts
 from upn_trl.io import atomic_path, write_json  # noqa: F401  (write_json: results written here, importable from here)
@@ -162,7 +165,7 @@ def policy_from_checkpoint(cfg: DictConfig):
     Returns:
         ``(policy, config, planner name or None, plan_steps or None)``: the name results are filed
         under (``gdp``, ``cem``, ``mppi``: the planner's ``short_name``) and its updates, None for a
-        baseline.
+        baseline. For a multi-robot checkpoint ``policy`` is ``{robot task: its head's policy}``.
 
     Raises:
         CheckpointMismatchError: a VAE checkpoint (no policy), or ``plan_steps`` / ``impl`` /
@@ -178,6 +181,8 @@ def policy_from_checkpoint(cfg: DictConfig):
         if cfg.get("restarts") is not None:
             overrides["restarts"] = int(cfg.restarts)
     policy, config = load_policy(cfg.checkpoint, **overrides)
+    if isinstance(policy, (MultiRobotModel, MultiRobotPlanner)):
+        return _multi_robot_policy(cfg, policy, config)
     if not isinstance(policy, Planner):
         name = model_name(config["model"])
         if "action" not in getattr(policy, "out_keys", ()):
@@ -194,6 +199,22 @@ def policy_from_checkpoint(cfg: DictConfig):
     return chosen_policy, config, planner_name(chosen), steps
 
 
+def _multi_robot_policy(cfg: DictConfig, policy, config: dict):
+    """:func:`policy_from_checkpoint` for a multi-robot checkpoint: its heads, ``{robot: policy}``,
+    each planning with the checkpoint's own planner (``plan_steps``, ``impl`` and ``restarts``
+    apply to every head)."""
+    if cfg.get("planner") is not None:
+        raise ConfigError(f"planner={planner_name(cfg.planner)}: checkpoint {cfg.checkpoint} holds a multi-robot "
+                          f"model, which plans with its own planner only; leave planner unset")
+    heads = dict(policy.heads)
+    if not all("action" in getattr(head, "out_keys", ()) for head in heads.values()):
+        raise CheckpointMismatchError(f"checkpoint {cfg.checkpoint} holds a multi-robot "
+                                      f"{model_name(config['model'])} model, which has no policy to evaluate")
+    if isinstance(policy, MultiRobotPlanner):
+        return heads, config, planner_name(config["planner"]), getattr(next(iter(heads.values())), "optim_steps", None)
+    return heads, config, None, None
+
+
 @entry_point("evaluate")
 def main(cfg: DictConfig) -> None:
     validate_evaluate_config(cfg)
@@ -202,19 +223,25 @@ def main(cfg: DictConfig) -> None:
     name = model_name(config["model"])
     out_dir = Path(cfg.out_dir or Path(cfg.checkpoint).parent / "eval")
     tag = f"{cfg.split}-{planner}-steps{plan_steps}" if planner is not None else f"{cfg.split}-{name}"
-    results = evaluate(
-        policy,
-        config["task"],
-        episodes=cfg.episodes,
-        seed=cfg.seed,
-        image_size=config["image_size"],
-        max_episode_steps=cfg.max_episode_steps or config["max_episode_steps"],
-        baselines=cfg.baselines,
-        gif_path=out_dir / f"{tag}.gif",
-        gif_episodes=cfg.gif_episodes,
-        split=cfg.split,
-        policy_name=name,
-    )
+    # a multi-robot checkpoint: each robot's head on that robot's test tasks, under robots.<task>
+    heads = policy if isinstance(policy, dict) else {config["task"]: policy}
+    per_robot = {}
+    for task, head in heads.items():
+        robot_tag = tag if len(heads) == 1 else f"{tag}-{task}"
+        per_robot[task] = evaluate(
+            head,
+            task,
+            episodes=cfg.episodes,
+            seed=cfg.seed,
+            image_size=config["image_size"],
+            max_episode_steps=cfg.max_episode_steps or config["max_episode_steps"],
+            baselines=cfg.baselines,
+            gif_path=out_dir / f"{robot_tag}.gif",
+            gif_episodes=cfg.gif_episodes,
+            split=cfg.split,
+            policy_name=name,
+        )
+    results = per_robot[config["task"]] if len(heads) == 1 else {"task": config["task"], "robots": per_robot}
     results["planner"] = planner if planner is not None else name
     results["plan_steps"] = plan_steps
     write_json(results, out_dir / f"{tag}.json")
