@@ -154,4 +154,4 @@ def test_transfer_rl_report_shows_the_expert_of_a_robot_that_has_one(experiment_
     loaded["summary"]["rows"]["upn"]["expert"] = {"mean": 0.86, "std": 0.05, "min": 0.8, "max": 0.9, "n": 2}
     (tmp_path / "results.json").write_text(json.dumps(loaded))
     body = transfer_rl.report_section(str(tmp_path / "results.json"), tmp_path).body
-    assert "| expert (the same tasks) | 2 | 86.0% ± 5.0% (80.0%–90.0%) |" in body
+    assert "| expert (the same tasks) | 2 | 86.0% ± 5.0 (80.0–90.0) |" in body
