@@ -32,7 +32,7 @@ from upn_trl.builders import model_name, planner_name, trained_module
 from upn_trl.checkpoint import CheckpointMismatchError, load_policy
 from upn_trl.cli import entry_point
 from upn_trl.config_checks import ConfigError, validate_evaluate_config
-from upn_trl.modules.multi_robot import MultiRobotModel, MultiRobotPlanner
+from upn_trl.modules.multi_robot import MultiRobotModel, MultiRobotPlanner, robot_policies
 from upn_trl.modules.planners import Planner
 from upn_trl.envs import make_env, reference_rollouts, sample_task_layouts
 from upn_trl.io import atomic_path, write_json  # noqa: F401  (write_json: results written here, importable from here)
@@ -165,7 +165,8 @@ def policy_from_checkpoint(cfg: DictConfig):
     Returns:
         ``(policy, config, planner name or None, plan_steps or None)``: the name results are filed
         under (``gdp``, ``cem``, ``mppi``: the planner's ``short_name``) and its updates, None for a
-        baseline. For a multi-robot checkpoint ``policy`` is ``{robot task: its head's policy}``.
+        baseline. A multi-robot checkpoint's policy is its :class:`MultiRobotPlanner` (or
+        :class:`MultiRobotModel` of RIL / AIL heads), planning with its own planner.
 
     Raises:
         CheckpointMismatchError: a VAE checkpoint (no policy), or ``plan_steps`` / ``impl`` /
@@ -200,19 +201,18 @@ def policy_from_checkpoint(cfg: DictConfig):
 
 
 def _multi_robot_policy(cfg: DictConfig, policy, config: dict):
-    """:func:`policy_from_checkpoint` for a multi-robot checkpoint: its heads, ``{robot: policy}``,
-    each planning with the checkpoint's own planner (``plan_steps``, ``impl`` and ``restarts``
-    apply to every head)."""
+    """:func:`policy_from_checkpoint` for a multi-robot checkpoint: it plans with its own planner
+    (``plan_steps``, ``impl`` and ``restarts`` apply to every head)."""
     if cfg.get("planner") is not None:
         raise ConfigError(f"planner={planner_name(cfg.planner)}: checkpoint {cfg.checkpoint} holds a multi-robot "
                           f"model, which plans with its own planner only; leave planner unset")
-    heads = dict(policy.heads)
-    if not all("action" in getattr(head, "out_keys", ()) for head in heads.values()):
+    heads = robot_policies(policy, config["task"]).values()
+    if not all("action" in getattr(head, "out_keys", ()) for head in heads):
         raise CheckpointMismatchError(f"checkpoint {cfg.checkpoint} holds a multi-robot "
                                       f"{model_name(config['model'])} model, which has no policy to evaluate")
     if isinstance(policy, MultiRobotPlanner):
-        return heads, config, planner_name(config["planner"]), getattr(next(iter(heads.values())), "optim_steps", None)
-    return heads, config, None, None
+        return policy, config, planner_name(config["planner"]), getattr(next(iter(heads)), "optim_steps", None)
+    return policy, config, None, None
 
 
 @entry_point("evaluate")
@@ -224,10 +224,10 @@ def main(cfg: DictConfig) -> None:
     out_dir = Path(cfg.out_dir or Path(cfg.checkpoint).parent / "eval")
     tag = f"{cfg.split}-{planner}-steps{plan_steps}" if planner is not None else f"{cfg.split}-{name}"
     # a multi-robot checkpoint: each robot's head on that robot's test tasks, under robots.<task>
-    heads = policy if isinstance(policy, dict) else {config["task"]: policy}
+    multi_robot = isinstance(policy, (MultiRobotModel, MultiRobotPlanner))
     per_robot = {}
-    for task, head in heads.items():
-        robot_tag = tag if len(heads) == 1 else f"{tag}-{task}"
+    for task, head in robot_policies(policy, config["task"]).items():
+        robot_tag = f"{tag}-{task}" if multi_robot else tag
         per_robot[task] = evaluate(
             head,
             task,
@@ -241,7 +241,7 @@ def main(cfg: DictConfig) -> None:
             split=cfg.split,
             policy_name=name,
         )
-    results = per_robot[config["task"]] if len(heads) == 1 else {"task": config["task"], "robots": per_robot}
+    results = {"task": config["task"], "robots": per_robot} if multi_robot else per_robot[config["task"]]
     results["planner"] = planner if planner is not None else name
     results["plan_steps"] = plan_steps
     write_json(results, out_dir / f"{tag}.json")

@@ -82,7 +82,7 @@ from upn_trl.envs import task_spec
 from upn_trl.evaluate import evaluate
 from upn_trl.io import write_json
 from upn_trl.loggers import log_rollout_gif, open_run_logger
-from upn_trl.modules.multi_robot import MultiRobotModel, MultiRobotPlanner
+from upn_trl.modules.multi_robot import MultiRobotModel, MultiRobotPlanner, robot_policies
 from upn_trl.run_lock import hold_folder
 from upn_trl.runtime import configure_cpu
 from upn_trl.training.distributed import ProcessGroupRun
@@ -369,8 +369,8 @@ def _train_and_evaluate(cfg: DictConfig, *, baselines: bool, run: ProcessGroupRu
         policy, config = load_policy(summary["best_checkpoint"], optim_steps=int(cfg.eval.plan_steps))
     else:
         policy, config = load_policy(summary["best_checkpoint"])
+    heads = robot_policies(policy, config["task"])
     multi_robot = isinstance(policy, (MultiRobotModel, MultiRobotPlanner))
-    heads = dict(policy.heads) if multi_robot else {config["task"]: policy}
     if not all(isinstance(head, TensorDictModuleBase) and "action" in head.out_keys for head in heads.values()):
         results = {"task": config["task"], "model": name,
                    "evaluation": f"skipped: a {name} model has no policy to run by MPC"}

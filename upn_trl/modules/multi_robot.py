@@ -114,3 +114,11 @@ class MultiRobotPlanner(_Heads, nn.Module):
         super().__init__()
         self.model = model
         self.heads = nn.ModuleDict({name: make_planner(model.head(name)) for name in model.robot_names})
+
+
+def robot_policies(policy: nn.Module, task: str) -> dict[str, nn.Module]:
+    """``{robot task: the policy that acts for it}``: each head of a multi-robot model or planner,
+    or ``{task: policy}`` for a one-robot ``policy`` trained on ``task``."""
+    if isinstance(policy, (MultiRobotModel, MultiRobotPlanner)):
+        return dict(policy.heads)
+    return {task: policy}
