@@ -9,6 +9,8 @@ defaults:
   - override env: point_fovg_limbs
   - _self_
 name: upn_point_limbs
+trainer:
+  total_updates: 9000         # the budget it was measured at (README), trainer=cpu's before the main job's went to 7,500
 data:
   num_demos: 10000            # 250 demos per appearance (the paper's: 40k trajectories over 40 appearances)
   num_val_demos: 500

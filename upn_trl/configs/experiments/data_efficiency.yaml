@@ -10,7 +10,7 @@
 # 10 minutes per (task, size) for the three methods, x 3 sizes x 2 tasks = about 60 minutes, plus
 # under a minute of demo collection. More seeds: seeds=[0,1,2] adds an hour per seed and reruns
 # nothing. UPN needs several thousand updates before its plans are usable (the README's main job
-# trains 9,000), so at 2,000 updates a cell ranks the methods early in training;
+# trains 7,500), so at 2,000 updates a cell ranks the methods early in training;
 # experiments/data_efficiency_equal_updates.yaml is one column of this grid at a larger budget.)
 # Values under train / task_train / method_train are merged into the cells' training configs;
 # a key the default does not list needs Hydra's '+', e.g. +train.trainer.batch_size=32.

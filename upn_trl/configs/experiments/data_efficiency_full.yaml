@@ -3,7 +3,7 @@
 #     --multirun hydra/launcher=joblib shard.count=2 shard.index=0,1      (then once without, to gather)
 #
 # The data-efficiency grid at each task's full training budget: every cell trains for as many
-# updates as its task's main job (upn_point: 9,000; upn_point_vovg: 12,000), equal for every method,
+# updates as its task's main job had when it ran (upn_point: 9,000, 7,500 now; upn_point_vovg: 12,000), equal for every method,
 # with two training seeds. The default grid (2,000 updates a cell) ranks the methods early in
 # UPN's training. The baselines get UPN's tuning where it applies to them: the weight average and
 # schedule of trainer=cpu (every method), the horizon curriculum (AIL, as the paper has it) and the

@@ -3,7 +3,7 @@
 #     --multirun hydra/launcher=joblib shard.count=2 shard.index=0,1      (then once without, to gather)
 #
 # The full-budget grid (data_efficiency_full.yaml) at equal wall time instead of equal updates:
-# UPN keeps the main job's 9,000 updates, and RIL and AIL train for as long as UPN does, in the
+# UPN keeps data_efficiency_full's 9,000 updates, and RIL and AIL train for as long as UPN does, in the
 # updates that time buys them. Measured in data_efficiency_full's 3,000-demo cells (two cells side
 # by side, one thread each, nothing else running): UPN 1,665 s for 9,000 updates, RIL 795-804 s, so
 # an RIL update costs 0.48 of a UPN update and 9,000 UPN updates' time is 18,700 RIL updates. AIL's

@@ -3,7 +3,7 @@
 #
 # Success vs test-time planning steps for a UPN trained with 40 planning updates (the paper's
 # training value; the main job trains with 8). Sized for a 2-core CPU, on the task where a CPU
-# budget learns (point FOVG): the main job's 9,000 updates per seed at 40 planning steps, then the
+# budget learns (point FOVG): 9,000 updates per seed (the main job's when it ran; 7,500 now) at 40 planning steps, then the
 # sweep on 200 test tasks. Each seed is one process on one core; the two run side by side as two
 # shards (--multirun hydra/launcher=joblib shard.count=2 shard.index=0,1), and a last run without
 # them (every cell skipped) writes results.json. The reacher: task=reacher3_fovg train_config=upn_reacher.
@@ -28,7 +28,7 @@ train:                   # merged into each training config
   planner:
     optim_steps: 40      # the paper's training value (the prototype trained with 5 gained nothing from more)
   trainer:
-    total_updates: 9000   # the main job's budget (configs/trainer/cpu.yaml)
+    total_updates: 9000   # the main job's budget when these cells ran (it trains 7,500 now: configs/trainer/cpu.yaml)
     num_threads: 1        # one core per seed: two seeds run side by side
     adapt_threads: false
     val_every: 250

@@ -8,7 +8,7 @@ warmup_updates: 0              # linear warm-up of the learning rate
 final_lr_ratio: 0.0
 ema_decay: 0.995               # moving average of the weights (validated, kept, evaluated); null: off (the paper's)
 max_grad_norm: 1.0            # outer gradient-norm clip; without it a prototype diverged (DESIGN.md)
-total_updates: 9000            # what fits the main job's 15 minutes at 2 threads; the validation loss is still falling at the end
+total_updates: 7500            # what fits the main job's 15 minutes at 2 threads on the slower hosts too; the validation loss is still falling at the end
 val_every: 250                # validate on held-out demos and keep the best checkpoint
 val_batches: 4
 curriculum_updates: 1000      # Poisson-skewed short horizons for these updates, then uniform
