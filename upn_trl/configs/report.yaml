@@ -23,7 +23,7 @@ sections:
   data_efficiency_full:   # the grid at each task's full training budget, two training seeds
     _target_: upn_trl.experiments.data_efficiency.report_section
     results: outputs/experiments/data_efficiency_full/results.json
-    title: "Imitation at the full training budget: the main job's 9,000 updates for every method, two training seeds"
+    title: "Imitation at the full training budget: the main job's 9,000 updates (its budget then) for every method, two training seeds"
     figure: data_efficiency_full.png
     condition: at the main job's budget
     command: python -m upn_trl.experiments.data_efficiency --config-name experiments/data_efficiency_full
@@ -61,6 +61,18 @@ sections:
       feature spaces (VAE, AIL, and RIL)", and the spatial reward "also performs poorly" (Sec. 5.2, its
       transfer figure; UPN on 20,000 demonstrations of each of the 3- and 4-link reachers; success within
       0.05 m); no number is given in the text.
+  transfer_humanoid:    # PPO on the humanoid rewarded by the point robot's UPN (experiments/transfer_humanoid.yaml)
+    _target_: upn_trl.experiments.transfer_rl.report_section
+    results: outputs/experiments/transfer_humanoid/results.json
+    title: "Transfer from the point robot to a humanoid"
+    command: python -m upn_trl.experiments.transfer_rl --config-name experiments/transfer_humanoid
+    figure: transfer_humanoid.png
+    reference_row: spatial_humanoid
+    paper: >-
+      with the point robot UPN's reward (0.6 e^-H + 0.4 e^-2.5H of the point robot re-drawn at the humanoid's
+      centre of mass) and a decaying bonus for staying on its feet, the humanoid "locomote[s] around obstacles
+      and reach[es] the green goal" (Sec. 5.4, its humanoid figure and video; 1e9 PPO steps); no number is
+      given, and no other reward is compared.
   push_probe:           # the poke encoders' rewards along scripted pushes, beside the shaped one
     _target_: upn_trl.experiments.push_probe.report_section
     results: outputs/experiments/push_probe/results.json

@@ -195,7 +195,7 @@ def report_section(results: str, figures_dir: Path, title: str = "Transfer acros
     parts = [f"`{command}`: PPO (`{config['train_config']}`) on each row's reward, {budget}, training seeds "
              f"{list(config['seeds'])}; each seed evaluated on {'/'.join(map(str, sorted(per_seed)))} held-out test "
              "tasks of its own (mean ± std over seeds, range in brackets). Distances in the "
-             "robot's metres; steps: to the first done (a fall ends an ant's episode) or the horizon.", "",
+             "robot's metres; steps: to the first done (a fall ends an ant's or a humanoid's episode) or the horizon.", "",
              f"![PPO curves]({figure.name})", "",
              md_table(["reward (row)", "seeds", "success", "start distance", "final distance", "steps"], table)]
     if paper:
