@@ -5,7 +5,8 @@ defaults:
   - _self_
 name: upn_point_vovg
 trainer:
-  total_updates: 12000        # what fits 20 minutes at 2 threads, with the larger dataset's collection
+  total_updates: 12000        # sized for about 20 minutes at 2 threads on the faster hosts (the README gives the measured wall times)
+  final_goal_fraction: 0.8    # samples whose goal is the demo's end (the main job's 0.5): most test goals here lie beyond the plan and behind an obstacle
 data:
   num_demos: 20000            # the paper's VOVG dataset (collected in about 2 minutes): with 3,000 layouts the validation loss rose after 3,500 updates
 model:
