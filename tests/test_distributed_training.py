@@ -138,3 +138,9 @@ def test_the_benchmark_times_one_and_two_processes_and_plots_them(tmp_path):
     assert all(row["updates_per_s"] > 0 and len(row["seconds"]) == 1 for row in rows)
     path = data_parallel.plot({"rows": rows, "size": "cpu", "batch": 64, "cores": 2}, tmp_path / "bench" / "dp.png")
     assert path.stat().st_size > 1000
+
+
+def test_a_failed_benchmark_worker_raises_with_its_own_error():
+    # an unknown size fails inside the torchrun worker (SIZES lookup); the error must carry its traceback's end
+    with pytest.raises(RuntimeError, match=r"(?s)torchrun \(1x1, no_such_size size\) exited with .*no_such_size"):
+        data_parallel.updates_per_s("1x1", "no_such_size", updates=1, warmup=0)

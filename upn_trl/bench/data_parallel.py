@@ -59,7 +59,14 @@ def updates_per_s(setting: str, size: str, updates: int, warmup: int = 3) -> dic
         cmd = [sys.executable, "-m", "torch.distributed.run", "--standalone", f"--nproc_per_node={processes}",
                "-m", "upn_trl.bench.data_parallel", "--worker", "--size", size, "--updates", str(updates),
                "--warmup", str(warmup), "--out", str(out)]
-        subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=1200, check=True)
+        done = subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=1200)
+        if done.returncode != 0:  # torchrun's summary names only the exit code: show the workers' last words before it
+            lines = (done.stderr or done.stdout).strip().splitlines()
+            starts = [i for i, line in enumerate(lines) if line.startswith("Traceback")]
+            # a worker's traceback comes first, torchrun's own (ChildFailedError) last
+            own = lines[:starts[-1]] if len(starts) > 1 else lines
+            tail = "\n".join(own[-15:])
+            raise RuntimeError(f"torchrun ({setting}, {size} size) exited with {done.returncode}:\n{tail}")
         result = json.loads(out.read_text())
     return {"setting": setting, "processes": processes, "threads_per_process": result["threads_per_process"],
             "updates_per_s": 1.0 / result["median_s"], "seconds": result["seconds"]}
