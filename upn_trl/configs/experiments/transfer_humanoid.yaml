@@ -26,9 +26,9 @@ rows:
 overrides:                   # every cell's budget
   - ppo.total_frames=1000000 # the upright bonus's decay; ppo_humanoid's own is 2M
 seeds: [0, 1, 2]
-encoders:
-  upn_point_humanoid: python -m upn_trl.train
-  upn_point_humanoid_fitted: python -m upn_trl.train
+encoders:                    # row -> the command that makes its encoder checkpoint: the main job at the 9,000 updates seed 0's cells read (it trains 7,500 now)
+  upn_point_humanoid: python -m upn_trl.train trainer.total_updates=9000
+  upn_point_humanoid_fitted: python -m upn_trl.train trainer.total_updates=9000
 claim_row: upn_point_humanoid
 compare_rows: []             # the paper compares no other reward on the humanoid
 reference_row: spatial_humanoid   # the privileged reward: what this budget lets PPO reach at all
