@@ -17,11 +17,21 @@ def test_each_mode_collects_through_the_training_env(capsys):
         (mode, policy) for mode in rl_throughput.MODES for policy in ("random", "ppo")}
     for row in results["rows"]:
         assert row["batch"] == 2 and row["workers"] == 1 and row["env_steps_per_s"] > 0
+        assert row["limit_steps_per_s"] == rl_throughput.binding_limit(results["limits"], row["mode"], 2)
     limits = results["limits"]
     assert limits["mj_control_steps_per_s"] > 0 and limits["render_frames_per_s"][2] > 0
     assert limits["encoder_images_per_s"][2] > 0
     out = capsys.readouterr().out
     assert "MuJoCo, one task's control steps/s" in out and "latent" in out
+
+
+def test_a_rows_limit_is_the_slowest_part_its_mode_runs_at_its_per_process_batch():
+    limits = {"mj_control_steps_per_s": 9000.0, "render_frames_per_s": {4: 7000.0, 8: 8000.0},
+              "encoder_images_per_s": {4: 3000.0, 8: 5000.0}}
+    assert rl_throughput.binding_limit(limits, "state", 8) == 9000.0  # no pixels drawn: MuJoCo alone
+    assert rl_throughput.binding_limit(limits, "pixels", 8) == 8000.0
+    assert rl_throughput.binding_limit(limits, "latent", 8) == 5000.0
+    assert rl_throughput.binding_limit(limits, "latent", 4) == 3000.0
 
 
 @pytest.mark.parametrize("mode, pixels", [("state", False), ("pixels", True), ("latent", False)])

@@ -37,6 +37,20 @@ def test_goal_pixels_show_robot_at_goal():
     assert not torch.equal(td["pixels"], td["goal_pixels"])
 
 
+def test_step_images_are_the_scenes_drawn_afresh_after_a_partial_reset():
+    # the env draws each layout's arena once a reset; a partial reset must redraw the new tasks'
+    env = make_env("reacher3_vovg", seed=2, image_size=SIZE, batch_size=(3,))
+    td = env.reset()
+    first_layouts = env.layouts.clone()
+    td = env.step(td.set("action", torch.ones(3, 3)))["next"]
+    td = env.reset(td.set("_reset", torch.tensor([[True], [False], [True]])))
+    assert not torch.equal(env.layouts["obstacle_center"][0], first_layouts["obstacle_center"][0])
+    for _ in range(2):
+        td = env.step(td.set("action", -torch.ones(3, 3)))["next"]
+        assert torch.equal(td["pixels"], render_scenes("reacher3_vovg", env.layouts, env.sim.qpos, SIZE))
+    assert torch.equal(td["goal_pixels"], render_scenes("reacher3_vovg", env.layouts, env.layouts["goal_qpos"], SIZE))
+
+
 def test_seed_gives_same_tasks_and_trajectories():
     def run(seed):
         env = make_env("reacher3_vovg", seed=seed, image_size=SIZE, batch_size=(2,))

@@ -9,9 +9,15 @@ iteration, 100-step episodes), with a random policy and with the PPO actor, for
 (c) ``latent``: the latent-distance reward, the UPN's encoder (``ConvEncoder``, untrained: the cost
 is the same) run on every frame.
 With ``--workers 2``, TorchRL's ``MultiSyncCollector`` runs two processes of one thread each, each
-with half the envs. The limits: one task's control step in MuJoCo (``frame_skip`` ``mj_step``
-calls), the OpenCV renderer's frames/s at the batch size, and the encoder's forward images/s at
-the batch size, each on one thread. Prints a table; the last line is the JSON of the results.
+with half the envs.
+
+The limits, each on one thread and at every batch a process steps (``batch / workers``): one
+task's control step in MuJoCo (``frame_skip`` ``mj_step`` calls), the OpenCV renderer's frames/s
+(the robot drawn on its pre-drawn arena, as the env does between resets) and the encoder's forward
+images/s. Each row's ``limit_steps_per_s`` is the slowest limit that applies to its mode (MuJoCo
+always, the renderer unless ``state``, the encoder for ``latent``) at its per-process batch, times
+its processes: the rate it would reach if that part were all it did. Prints a table; the last line
+is the JSON of the results.
 """
 from __future__ import annotations
 
@@ -26,6 +32,8 @@ import torch
 from omegaconf import OmegaConf
 
 from upn_trl.envs import render_scenes, sample_layouts
+from upn_trl.envs.layouts import layout_arrays
+from upn_trl.envs.render import draw_arena
 from upn_trl.envs.simulator import TaskSimulator
 from upn_trl.envs.tasks import get_task
 
@@ -103,27 +111,34 @@ def mj_step_rate(task: str, repeats: int = 2000) -> float:
     return repeats / (time.perf_counter() - start)
 
 
-def render_rate(task: str, batch: int, image_size: int = 84, repeats: int = 5) -> float:
-    """Frames/s of the OpenCV renderer over ``batch`` tasks at their start states."""
+def render_rate(task: str, batch: int, image_size: int = 84, frames: int = 2048) -> float:
+    """Frames/s of the OpenCV renderer over ``batch`` tasks at their start states, each drawn on its
+    arena drawn once (as the env draws every step between resets), over about ``frames`` frames."""
     layouts = sample_layouts(task, "train", batch, seed=0)
-    render_scenes(task, layouts, layouts["init_qpos"], image_size)
+    arena = draw_arena(layout_arrays(layouts), image_size)
+    render_scenes(task, layouts, layouts["init_qpos"], image_size, arena=arena)
+    repeats = max(3, frames // batch)
     start = time.perf_counter()
     for _ in range(repeats):
-        render_scenes(task, layouts, layouts["init_qpos"], image_size)
+        render_scenes(task, layouts, layouts["init_qpos"], image_size, arena=arena)
     return repeats * batch / (time.perf_counter() - start)
 
 
 @torch.no_grad()
-def encoder_rate(batch: int, image_size: int = 84, repeats: int = 5) -> float:
-    """Images/s of the UPN encoder's forward pass (uint8 in, as the reward calls it)."""
+def encoder_rate(batch: int, image_size: int = 84, images: int = 1024) -> float:
+    """Images/s of the UPN encoder's forward pass on uint8 images laid out as the renderer gives
+    them (channels-last), as the reward calls it, over about ``images`` images after a warm-up."""
     from upn_trl.modules import ConvEncoder
 
     encoder = ConvEncoder(image_size=image_size).eval()
-    images = torch.randint(0, 256, (batch, 3, image_size, image_size), dtype=torch.uint8)
-    encoder(images)
+    pixels = torch.randint(0, 256, (batch, 3, image_size, image_size), dtype=torch.uint8)
+    pixels = pixels.contiguous(memory_format=torch.channels_last)
+    repeats = max(3, images // batch)
+    for _ in range(2):
+        encoder(pixels)
     start = time.perf_counter()
     for _ in range(repeats):
-        encoder(images)
+        encoder(pixels)
     return repeats * batch / (time.perf_counter() - start)
 
 
@@ -137,11 +152,12 @@ def main(argv=None) -> dict:
     parser.add_argument("--iterations", type=int, default=3, help="timed collector batches per row")
     args = parser.parse_args(argv)
     torch.set_num_threads(1)
-    results = {"task": args.task, "threads_per_process": 1,
-               "limits": {"mj_control_steps_per_s": mj_step_rate(args.task),
-                          "render_frames_per_s": {b: render_rate(args.task, b) for b in args.batches},
-                          "encoder_images_per_s": {b: encoder_rate(b) for b in args.batches}},
-               "rows": []}
+    per_process = sorted({batch // workers for batch in args.batches for workers in args.workers
+                          if batch % workers == 0})
+    limits = {"mj_control_steps_per_s": mj_step_rate(args.task),
+              "render_frames_per_s": {b: render_rate(args.task, b) for b in per_process},
+              "encoder_images_per_s": {b: encoder_rate(b) for b in per_process}}
+    results = {"task": args.task, "threads_per_process": 1, "limits": limits, "rows": []}
     for mode in args.modes:
         for policy in args.policies:
             for workers in args.workers:
@@ -149,12 +165,26 @@ def main(argv=None) -> dict:
                     if batch % workers:
                         continue
                     rate = collection_steps_per_s(args.task, mode, policy, batch, workers, args.iterations)
+                    limit = binding_limit(limits, mode, batch // workers) * workers
                     results["rows"].append({"mode": mode, "policy": policy, "workers": workers, "batch": batch,
-                                            "env_steps_per_s": rate})
-                    print(f"  {mode:7} {policy:6} workers={workers} batch={batch:4}: {rate:9.0f} env steps/s", flush=True)
+                                            "env_steps_per_s": rate, "limit_steps_per_s": limit})
+                    print(f"  {mode:7} {policy:6} workers={workers} batch={batch:4}: {rate:9.0f} env steps/s "
+                          f"({limit / rate:.2f}x below its limit)", flush=True)
     print_table(results)
     print(json.dumps(results))
     return results
+
+
+def binding_limit(limits: dict, mode: str, batch: int) -> float:
+    """Steps/s of one process stepping ``batch`` envs in ``mode`` if it did nothing but its slowest
+    part: MuJoCo's control steps, the renderer's frames (unless no pixels are drawn) and the
+    encoder's images (for the latent reward)."""
+    rates = [limits["mj_control_steps_per_s"]]
+    if mode != "state":
+        rates.append(limits["render_frames_per_s"][batch])
+    if mode == "latent":
+        rates.append(limits["encoder_images_per_s"][batch])
+    return min(rates)
 
 
 def print_table(r) -> None:
@@ -168,10 +198,17 @@ def print_table(r) -> None:
     keys = sorted({(row["mode"], row["policy"], row["workers"]) for row in r["rows"]},
                   key=lambda k: (MODES.index(k[0]), k[1] != "random", k[2]))
     for mode, policy, workers in keys:
-        cells = {row["batch"]: row["env_steps_per_s"] for row in r["rows"]
+        cells = {row["batch"]: row for row in r["rows"]
                  if (row["mode"], row["policy"], row["workers"]) == (mode, policy, workers)}
-        print(f"  {mode:8} {policy:7} {workers:7} " + "".join(f"{cells[b]:10.0f}" if b in cells else f"{'-':>10}"
-                                                            for b in batches))
+        print(f"  {mode:8} {policy:7} {workers:7} " + "".join(f"{cells[b]['env_steps_per_s']:10.0f}" if b in cells
+                                                            else f"{'-':>10}" for b in batches))
+    print("  each row's binding limit (the slowest part that applies, times its processes) over its rate:")
+    for mode, policy, workers in keys:
+        cells = {row["batch"]: row for row in r["rows"]
+                 if (row["mode"], row["policy"], row["workers"]) == (mode, policy, workers)}
+        print(f"  {mode:8} {policy:7} {workers:7} " + "".join(
+            f"{cells[b]['limit_steps_per_s'] / cells[b]['env_steps_per_s']:9.2f}x" if b in cells else f"{'-':>10}"
+            for b in batches))
 
 
 if __name__ == "__main__":

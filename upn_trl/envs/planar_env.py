@@ -12,9 +12,9 @@ import torch
 from tensordict import TensorDict
 
 from upn_trl.envs.goal_env import GoalTaskEnv
-from upn_trl.envs.render import render_scenes
+from upn_trl.envs.layouts import layout_arrays, sample_layouts
+from upn_trl.envs.render import draw_arena, render_scenes
 from upn_trl.envs.simulator import TaskSimulator, joint_state
-from upn_trl.envs.layouts import sample_layouts
 from upn_trl.envs.tasks import SUCCESS_DISTANCE, get_task
 
 
@@ -52,6 +52,7 @@ class PlanarTaskEnv(GoalTaskEnv):
     def __init__(self, task: str, seed: int = 0, image_size: int = 84, batch_size=(1,), device="cpu",
                  split: str = "test", renderer: str = "opencv", max_episode_steps: int | None = None,
                  layouts: TensorDict | None = None, pixels: bool = True):
+        self._arena = None  # the OpenCV renderer's images of the tasks without their robot
         super().__init__(get_task(task), success_distance=SUCCESS_DISTANCE, seed=seed, image_size=image_size,
                          batch_size=batch_size, device=device, split=split, renderer=renderer,
                          max_episode_steps=max_episode_steps, layouts=layouts, pixels=pixels)
@@ -66,10 +67,15 @@ class PlanarTaskEnv(GoalTaskEnv):
         return sample_layouts(self.spec_task, self.split, num_tasks, seed=seed)
 
     def _render(self) -> torch.Tensor:
-        return render_scenes(self.spec_task, self.layouts, self.sim.qpos, self.image_size, self.renderer)
+        return render_scenes(self.spec_task, self.layouts, self.sim.qpos, self.image_size, self.renderer, self._arena)
 
     def _render_goal(self) -> torch.Tensor:
-        return render_scenes(self.spec_task, self.layouts, self.layouts["goal_qpos"], self.image_size, self.renderer)
+        # every reset renders the goals after it changes the layouts: the arena (floor, walls, goal
+        # marker, obstacles) is drawn here once, for the goal and for every step's image until the next
+        if self.renderer == "opencv":
+            self._arena = draw_arena(layout_arrays(self.layouts), self.image_size)
+        return render_scenes(self.spec_task, self.layouts, self.layouts["goal_qpos"], self.image_size, self.renderer,
+                             self._arena)
 
     def _robot_state(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         goal = self.layouts["goal_position"].numpy().astype(np.float64)

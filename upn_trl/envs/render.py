@@ -163,7 +163,8 @@ def point_robot_discs(center: np.ndarray, image_size: int) -> tuple[list, int]:
     return xy, int(to_fixed_point(np.float64(scene.POINT_RADIUS * scale - DISC_GROWTH_PX)))
 
 
-def render_opencv(spec: TaskSpec, layouts: dict[str, np.ndarray], qpos: np.ndarray, image_size: int) -> np.ndarray:
+def render_opencv(spec: TaskSpec, layouts: dict[str, np.ndarray], qpos: np.ndarray, image_size: int,
+                  arena: np.ndarray | None = None) -> np.ndarray:
     """Render a batch with OpenCV.
 
     Args:
@@ -171,6 +172,8 @@ def render_opencv(spec: TaskSpec, layouts: dict[str, np.ndarray], qpos: np.ndarr
         layouts: batched layout arrays (see :func:`~upn_trl.envs.layouts.layout_arrays`), ``[N, ...]``.
         qpos: ``[N, nq]`` configurations to draw the robot at.
         image_size: pixels per side.
+        arena: :func:`draw_arena`'s images of these layouts, for a caller that draws the same
+            scenes at many states (an env between resets): copied, not drawn on. ``None``: drawn here.
 
     Returns:
         uint8 ``[N, H, W, 3]`` (RGB).
@@ -179,7 +182,7 @@ def render_opencv(spec: TaskSpec, layouts: dict[str, np.ndarray], qpos: np.ndarr
     scale = image_size / (2 * scene.VIEW_HALF)
     shrink = POLYGON_GROWTH_PX / scale  # metres
     px = functools.partial(world_to_pixel, image_size=image_size)
-    images = draw_arena(layouts, image_size)
+    images = draw_arena(layouts, image_size) if arena is None else arena.copy()
     if spec.limbs:  # under the disc
         draw_limbs(images, layout_appearance(layouts, spec.name), qpos[:, :2], image_size)
     if spec.robot == "point":
@@ -213,6 +216,7 @@ def render_scenes(
     qpos: torch.Tensor,
     image_size: int = 84,
     backend: str = "opencv",
+    arena: np.ndarray | None = None,
 ) -> torch.Tensor:
     """Top-down images of tasks with the robot at ``qpos``.
 
@@ -223,9 +227,12 @@ def render_scenes(
             ``render_scenes(task, layouts, layouts["goal_qpos"])``.
         image_size: pixels per side (>= 44).
         backend: ``"opencv"`` (fast, what the networks see) or ``"mujoco"`` (reference).
+        arena: the OpenCV backend's :func:`draw_arena` images of ``layouts``, drawn once by a
+            caller that renders the same layouts at many states (``None``: drawn here).
 
     Returns:
-        uint8 tensor ``[N, 3, H, W]`` on CPU.
+        uint8 tensor ``[N, 3, H, W]`` on CPU, stored channels-last (NHWC): the renderers' own
+        layout and the one the encoder's convolutions read, so neither side copies it.
 
     Examples:
         >>> from upn_trl.envs.layouts import sample_layouts
@@ -241,9 +248,11 @@ def render_scenes(
         raise ValueError(f"qpos must have shape [{layouts.shape[0]}, {spec.nq}], got {list(qpos.shape)}")
     arrays = layout_arrays(layouts)
     if backend == "opencv":
-        images = render_opencv(spec, arrays, qpos, image_size)
+        images = render_opencv(spec, arrays, qpos, image_size, arena)
+    elif arena is not None:
+        raise ValueError("arena: only the opencv backend draws on a pre-drawn arena")
     else:
         from upn_trl.envs.mujoco_render import render_mujoco  # needs an OpenGL context
 
         images = render_mujoco(spec, arrays, qpos, image_size)
-    return torch.from_numpy(images).permute(0, 3, 1, 2).contiguous()
+    return torch.from_numpy(images).permute(0, 3, 1, 2)

@@ -106,7 +106,10 @@ class ConvEncoder(nn.Module):
         self.check_pixels(pixels)
         batch_shape = pixels.shape[:-3]
         dtype = self.fc[0][0].weight.dtype
-        images = pixels.reshape(-1, *pixels.shape[-3:]).to(dtype) / 255.0
+        # to NHWC before the cast: on uint8 that copy moves a quarter of the bytes (and none for the
+        # renderer's images, already NHWC)
+        images = pixels.reshape(-1, *pixels.shape[-3:]).contiguous(memory_format=torch.channels_last)
+        images = images.to(dtype) / 255.0
         if self.coord_channels:
             images = torch.cat([images, self.coords.to(dtype).expand(images.shape[0], -1, -1, -1)], dim=1)
         features = self.convs(images.contiguous(memory_format=torch.channels_last)).flatten(1)
