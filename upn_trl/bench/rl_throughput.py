@@ -197,18 +197,17 @@ def print_table(r) -> None:
     print(f"  {'mode':8} {'policy':7} {'workers':>7} " + "".join(f"{'B=' + str(b):>10}" for b in batches))
     keys = sorted({(row["mode"], row["policy"], row["workers"]) for row in r["rows"]},
                   key=lambda k: (MODES.index(k[0]), k[1] != "random", k[2]))
-    for mode, policy, workers in keys:
-        cells = {row["batch"]: row for row in r["rows"]
-                 if (row["mode"], row["policy"], row["workers"]) == (mode, policy, workers)}
-        print(f"  {mode:8} {policy:7} {workers:7} " + "".join(f"{cells[b]['env_steps_per_s']:10.0f}" if b in cells
-                                                            else f"{'-':>10}" for b in batches))
+    table = {key: {row["batch"]: row for row in r["rows"] if (row["mode"], row["policy"], row["workers"]) == key}
+             for key in keys}
+
+    def print_rows(cell) -> None:
+        for (mode, policy, workers), cells in table.items():
+            print(f"  {mode:8} {policy:7} {workers:7} "
+                  + "".join(cell(cells[b]) if b in cells else f"{'-':>10}" for b in batches))
+
+    print_rows(lambda row: f"{row['env_steps_per_s']:10.0f}")
     print("  each row's binding limit (the slowest part that applies, times its processes) over its rate:")
-    for mode, policy, workers in keys:
-        cells = {row["batch"]: row for row in r["rows"]
-                 if (row["mode"], row["policy"], row["workers"]) == (mode, policy, workers)}
-        print(f"  {mode:8} {policy:7} {workers:7} " + "".join(
-            f"{cells[b]['limit_steps_per_s'] / cells[b]['env_steps_per_s']:9.2f}x" if b in cells else f"{'-':>10}"
-            for b in batches))
+    print_rows(lambda row: f"{row['limit_steps_per_s'] / row['env_steps_per_s']:9.2f}x")
 
 
 if __name__ == "__main__":
