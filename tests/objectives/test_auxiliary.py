@@ -8,7 +8,7 @@ from torch import nn
 
 from upn_trl.modules import UPN, AutoregressiveImitationPolicy, GDPPlannerModule, ReactiveImitationPolicy
 from upn_trl.objectives import AutoregressiveImitationLoss, ImitationLoss, ReactiveImitationLoss
-from upn_trl.objectives.auxiliary import latent_consistency_loss, pose_loss, rollout_pose_loss
+from upn_trl.objectives.auxiliary import latent_consistency_loss, latent_metric_loss, pose_loss, rollout_pose_loss
 
 
 class _Shift(nn.Module):
@@ -71,6 +71,40 @@ def test_rollout_pose_is_zero_for_dynamics_whose_rollout_reads_as_the_expert_pos
     assert float(loss) == pytest.approx(1.0 / 4)  # one of the four valid steps off by 1 in both pose entries
     loss.backward()
     assert float(x0.grad.abs().sum()) > 0
+
+
+def test_metric_is_zero_for_latents_whose_distances_scale_the_poses_and_positive_where_they_saturate():
+    g = torch.Generator().manual_seed(0)
+    poses = torch.randn(12, 3, generator=g)
+    rotation, _ = torch.linalg.qr(torch.randn(8, 8, generator=g))
+    isometric = 5.0 * torch.cat([poses, torch.zeros(12, 5)], -1) @ rotation + 2.0  # scaled, rotated, shifted
+    assert float(latent_metric_loss(isometric, poses)) < 1e-10
+    # a latent whose distances level off beyond a radius, as the reacher's trained by imitation do
+    saturated = torch.cat([torch.tanh(poses), torch.zeros(12, 5)], -1)
+    assert float(latent_metric_loss(saturated, poses)) > 1e-3
+
+
+def test_metric_gradient_is_finite_for_identical_frames():
+    latents = torch.tensor([[1.0, 2.0], [1.0, 2.0], [0.0, 0.0]], requires_grad=True)  # a sample settled at its goal
+    latent_metric_loss(latents, torch.tensor([[0.0], [0.0], [1.0]])).backward()
+    assert torch.isfinite(latents.grad).all() and float(latents.grad.abs().sum()) > 0
+
+
+def test_metric_weight_needs_a_pose_decoder_and_is_weighted():
+    torch.manual_seed(0)
+    plain = GDPPlannerModule(UPN(image_size=48, joint_state_dim=4, action_dim=2), planning_horizon=5, optim_steps=2)
+    with pytest.raises(ValueError, match="metric_weight > 0 needs a model with a pose decoder"):
+        ImitationLoss(plain, metric_weight=1.0)
+    upn = UPN(image_size=48, joint_state_dim=4, pose_dim=2, action_dim=2, pose_decoder=True)
+    planner = GDPPlannerModule(upn, planning_horizon=5, optim_steps=2)
+    loss = ImitationLoss(planner, metric_weight=2.0)
+    assert "goal_joint_state" in loss.in_keys
+    out = loss(_batch())
+    assert float(out["loss_metric"]) > 0
+    torch.testing.assert_close(out["loss_metric"], 2 * ImitationLoss(planner, metric_weight=1.0)(_batch())["loss_metric"])
+    upn.zero_grad()
+    out["loss_metric"].backward()
+    assert float(upn.encoder.convs[0].weight.grad.abs().sum()) > 0
 
 
 def _batch(batch=4, horizon_len=5, size=48):

@@ -14,6 +14,11 @@ off at weight 0, the paper's setting).
   demonstration's actions should reach the encoding of the frame they led to, ``f(o_{t+h})``: the
   planner's own objective, made dense (TD-MPC2 trains its latent model with such a consistency
   term, against a stop-gradient target).
+* :func:`latent_metric_loss`: the distances between the image features of a batch's frames should
+  be proportional to the distances between the poses they show. Trained by imitation alone, the
+  reacher's latent distance is precise near the goal and saturates beyond about 1.5 rad of it
+  (README, "RL"); this keeps it graded, so that a reward ``exp(-sigma * Huber(f(o_t), f(o_g)))``
+  still ranks far poses.
 """
 from __future__ import annotations
 
@@ -92,3 +97,38 @@ def latent_consistency_loss(
     per_sample = F.huber_loss(reached, target.detach(), reduction="none", delta=huber_delta).mean(-1)
     weight = valid.to(per_sample.dtype)
     return masked_mean((per_sample * weight).sum(), weight.sum())
+
+
+def pairwise_distances(points: torch.Tensor, eps: float = 1e-8) -> torch.Tensor:
+    """The Euclidean distances between the rows of ``points`` ``[N, D]``, each pair once (the upper
+    triangle, ``[N (N - 1) / 2]``). ``eps`` under the square root keeps the gradient finite for
+    identical rows (a sample settled at its goal shows the goal's image).
+
+    Examples:
+        >>> import torch
+        >>> pairwise_distances(torch.tensor([[0.0, 0.0], [3.0, 4.0], [0.0, 4.0]]), eps=0.0)
+        tensor([5., 4., 3.])
+    """
+    first, second = torch.triu_indices(points.shape[0], points.shape[0], offset=1, device=points.device)
+    return ((points[first] - points[second]).pow(2).sum(-1) + eps).sqrt()
+
+
+def latent_metric_loss(latents: torch.Tensor, poses: torch.Tensor) -> torch.Tensor:
+    """Mean squared difference between the pairwise distances of ``latents`` ``[N, D]`` and those
+    of ``poses`` ``[N, P]`` (the same frames), each divided by its own mean over the pairs: zero
+    when the latent distances are proportional to the pose distances, at any scale, so the term
+    neither shrinks nor grows the latent space (the planner's Huber loss sets its scale).
+
+    Examples:
+        >>> import torch
+        >>> poses = torch.tensor([[0.0, 0.0], [1.0, 0.0], [0.0, 2.0]])
+        >>> float(latent_metric_loss(torch.cat([3 * poses, torch.zeros(3, 2)], -1), poses)) < 1e-12
+        True
+        >>> float(latent_metric_loss(torch.eye(3), poses)) > 0.01   # every pair equally far
+        True
+    """
+    latent_distance = pairwise_distances(latents)
+    pose_distance = pairwise_distances(poses.to(latents.dtype))
+    relative_latent = latent_distance / latent_distance.mean()
+    relative_pose = pose_distance / pose_distance.mean()
+    return (relative_latent - relative_pose).pow(2).mean()

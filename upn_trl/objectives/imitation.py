@@ -10,7 +10,7 @@ from tensordict.utils import NestedKey
 
 from upn_trl.modules.planners.protocol import Planner
 from upn_trl.objectives.demo_loss import DemoBatchKeys, DemoLoss, check_pose_weight
-from upn_trl.objectives.auxiliary import latent_consistency_loss, pose_loss, rollout_pose_loss
+from upn_trl.objectives.auxiliary import latent_consistency_loss, latent_metric_loss, pose_loss, rollout_pose_loss
 from upn_trl.objectives.reduction import masked_mean
 
 
@@ -70,9 +70,14 @@ class ImitationLoss(DemoLoss):
             :func:`~upn_trl.objectives.auxiliary.latent_consistency_loss` (0: off, the paper's):
             the dynamics rolled out under the expert's actions should reach ``x_g = f(o_g)`` on the
             samples whose goal frame the horizon reaches (``start_step + horizon >= goal_step``).
+        metric_weight (float): weight of
+            :func:`~upn_trl.objectives.auxiliary.latent_metric_loss` (0: off, the paper's): the
+            distances between ``f(o_t)`` and ``f(o_g)`` of all the batch's frames, pair by pair,
+            proportional to those between the poses they show; needs ``pose_decoder=True`` (its
+            output size is the pose's) and ``goal_joint_state`` in the batch.
 
     Returns, from ``forward``: a TensorDict with ``loss_imitation`` (to minimise), ``loss_pose``,
-    ``loss_rollout_pose`` and ``loss_consistency`` when their weights are set (already weighted; the trainer minimises the
+    ``loss_rollout_pose``, ``loss_consistency`` and ``loss_metric`` when their weights are set (already weighted; the trainer minimises the
     sum of the ``loss_*`` entries) and detached diagnostics: ``plan_loss_first`` /
     ``plan_loss_last`` (mean planning loss at the first and the last inner update, so a user can
     see the planner learning to plan) and ``action_mse``.
@@ -118,7 +123,8 @@ class ImitationLoss(DemoLoss):
     out_keys = ["loss_imitation", "plan_loss_first", "plan_loss_last", "action_mse"]
 
     def __init__(self, planner: Planner, *, num_steps: int | None = None, first_action_weight: float = 1.0,
-                 pose_weight: float = 0.0, consistency_weight: float = 0.0, rollout_pose_weight: float = 0.0):
+                 pose_weight: float = 0.0, consistency_weight: float = 0.0, rollout_pose_weight: float = 0.0,
+                 metric_weight: float = 0.0):
         super().__init__()
         if not isinstance(planner, Planner):
             raise TypeError(f"ImitationLoss needs a planner with model, huber_delta and plan(...) "
@@ -130,6 +136,8 @@ class ImitationLoss(DemoLoss):
         self.pose_weight = check_pose_weight(pose_weight, getattr(planner.model, "pose_decoder", None))
         self.rollout_pose_weight = check_pose_weight(rollout_pose_weight, getattr(planner.model, "pose_decoder", None),
                                                      name="rollout_pose_weight")
+        self.metric_weight = check_pose_weight(metric_weight, getattr(planner.model, "pose_decoder", None),
+                                               name="metric_weight")
         self.planner = planner
         self.num_steps = num_steps
         self.first_action_weight = float(first_action_weight)
@@ -137,7 +145,7 @@ class ImitationLoss(DemoLoss):
 
     def used_keys(self) -> list[str]:
         keys = ["pixels", "goal_pixels", "joint_state", "expert_action", "mask", "horizon"]
-        if self.pose_weight:
+        if self.pose_weight or self.metric_weight:
             keys.append("goal_joint_state")
         if self.consistency_weight:
             keys += ["start_step", "goal_step"]
@@ -179,6 +187,10 @@ class ImitationLoss(DemoLoss):
             frames = torch.stack([features, x_goal])
             states = torch.stack([joint_state, tensordict.get(keys.goal_joint_state)])
             out["loss_pose"] = self.pose_weight * pose_loss(model.pose_decoder, frames, states)
+        if self.metric_weight:
+            pose_dim = model.pose_decoder.out_features
+            poses = torch.cat([joint_state[..., :pose_dim], tensordict.get(keys.goal_joint_state)[..., :pose_dim]])
+            out["loss_metric"] = self.metric_weight * latent_metric_loss(torch.cat([features, x_goal]), poses)
         if self.rollout_pose_weight:
             out["loss_rollout_pose"] = self.rollout_pose_weight * rollout_pose_loss(
                 model.pose_decoder, model.dynamics, x0, expert_action, mask, tensordict.get(keys.next_joint_state))

@@ -4,3 +4,4 @@ first_action_weight: 1.0      # the executed action's weight in the mean of the 
 pose_weight: 0.0              # auxiliary: read the robot's pose back from f(o_t) and f(o_g) (needs model.pose_decoder=true); 0: off (the paper's)
 rollout_pose_weight: 0.0      # auxiliary: read the expert's next poses back from the dynamics' rollout under the expert's actions (needs model.pose_decoder=true); 0: off (the paper's)
 consistency_weight: 0.0       # auxiliary: the dynamics under the expert's actions reach f(o_g) (TD-MPC2-style, stop-gradient target); 0: off (the paper's)
+metric_weight: 0.0            # auxiliary: pairwise distances between f(o_t), f(o_g) of the batch's frames proportional to their poses' (keeps the latent reward graded far from the goal; needs model.pose_decoder=true); 0: off (the paper's)
