@@ -130,6 +130,18 @@ def test_pose_readout_encoder_and_reward(runs, tiny_data, tiny_train_overrides, 
     expected = torch.exp(-(torch.nn.functional.huber_loss(
         encoder(rollout["next", "pixels"]), rollout["goal_feature"], delta=0.85, reduction="none").sum(-1, keepdim=True)))
     torch.testing.assert_close(rollout["next", "reward"], expected)
+    # policy_goal="pose": the latent reward (reward=upn), the policy shown the goal's pose read-out
+    latent = load_encoder(path)
+    env = TransformedEnv(make_env("point_fovg", image_size=48, batch_size=(2,)),
+                         latent_reward_from_checkpoint(path, policy_goal="pose", form="sigma1"))
+    check_env_specs(env)
+    rollout = env.rollout(3)
+    torch.testing.assert_close(rollout["goal_feature"], encoder(rollout["goal_pixels"]))
+    expected = torch.exp(-(torch.nn.functional.huber_loss(
+        latent(rollout["next", "pixels"]), latent(rollout["goal_pixels"]), delta=0.85, reduction="none").sum(-1, keepdim=True)))
+    torch.testing.assert_close(rollout["next", "reward"], expected)
+    with pytest.raises(ValueError, match="policy_goal='joints': one of reward, pose"):
+        latent_reward_from_checkpoint(path, policy_goal="joints")
 
 
 def test_baselines_have_no_planner_to_override(runs):

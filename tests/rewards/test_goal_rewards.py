@@ -155,3 +155,20 @@ def test_observation_feature_is_the_encoding_of_the_current_image_at_reset_and_a
     torch.testing.assert_close(rollout["next", "observation_feature"],
                                encoder(rollout["next", "pixels"].flatten(0, 1)).reshape(2, 3, -1))
     assert "observation_feature" not in _env(LatentDistanceReward(encoder, form="sigma1")).rollout(1).keys()
+
+
+def test_goal_head_shows_the_policy_a_read_out_of_the_goal_while_the_reward_compares_latents():
+    """goal_head: the policy sees head(f(o_g)) (e.g. the pose read-out); the reward is unchanged."""
+    encoder, head = ChannelMeanEncoder(), nn.Linear(6, 2)
+    env = _env(LatentDistanceReward(encoder, form="sigma1", goal_head=head))
+    check_env_specs(env)
+    rollout = env.rollout(3)
+    goal_latent = encoder(rollout["goal_pixels"].flatten(0, 1)).reshape(2, 3, -1)
+    with torch.no_grad():
+        torch.testing.assert_close(rollout["goal_feature"], head(goal_latent))
+        torch.testing.assert_close(rollout["next", "goal_feature"], head(goal_latent))
+        latent = encoder(rollout["next", "pixels"].flatten(0, 1)).reshape(2, 3, -1)
+        expected = torch.exp(-_huber(latent - goal_latent, 0.85).sum(-1, keepdim=True))  # the latents, not the read-outs
+    torch.testing.assert_close(rollout["next", "reward"], expected)
+    with pytest.raises(ValueError, match="goal_head and observation_feature_key"):
+        LatentDistanceReward(encoder, form="sigma1", goal_head=head, observation_feature_key="observation_feature")

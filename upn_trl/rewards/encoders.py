@@ -24,15 +24,22 @@ def load_feature_encoder(path: str | Path, *, readout: str = "latent") -> tuple[
     return load_encoder(path, readout=readout), load_config(path)
 
 
-def latent_reward_from_checkpoint(checkpoint: str | Path, *, readout: str = "latent", **reward_kwargs):
+def latent_reward_from_checkpoint(checkpoint: str | Path, *, readout: str = "latent", policy_goal: str = "reward",
+                                  **reward_kwargs):
     """A :class:`~upn_trl.rewards.LatentDistanceReward` on the frozen encoder of ``checkpoint``
     (the ``reward=upn|ril|ail|vae`` configs' target). The checkpoint's config is kept as
     ``transform.encoder_config`` (``image_size``: the env must render images of that size).
     ``readout="pose"`` measures the distance between the poses read out of ``f(o_t)`` and ``f(o_g)``
-    (the ``reward=upn_pose`` config)."""
+    (the ``reward=upn_pose`` config). ``policy_goal``: what the policy sees of the goal image, the
+    feature the reward compares (``"reward"``: ``f(o_g)`` for the latent reward, the paper's) or
+    the pose read out of ``f(o_g)`` (``"pose"``; a UPN trained with ``model.pose_decoder: true``)."""
     from upn_trl.rewards.latent_distance import LatentDistanceReward
 
+    if policy_goal not in ("reward", "pose"):
+        raise ValueError(f"policy_goal={policy_goal!r}: one of reward, pose")
     encoder, config = load_feature_encoder(checkpoint, readout=readout)
+    if policy_goal == "pose" and readout != "pose":
+        reward_kwargs["goal_head"] = load_encoder(checkpoint, readout="pose").encoder[1]  # the linear read-out after f
     transform = LatentDistanceReward(encoder, **reward_kwargs)
     transform.encoder_config = config
     return transform

@@ -8,8 +8,9 @@ step's input (the action: :meth:`GoalReward.step_reward`). The base class
 
 * keeps the goal feature of every env in the batch and refreshes only the reset ones on a
   partial reset (``"_reset"`` mask), so a goal is computed once per episode;
-* writes it into the observation under ``goal_feature_key`` (the policy is goal-conditioned on
-  it) and declares it in the observation spec;
+* writes it (or what :meth:`GoalReward.observed_goal` makes of it) into the observation under
+  ``goal_feature_key`` (the policy is goal-conditioned on it) and declares it in the observation
+  spec;
 * moves the env's own reward to ``env_reward_key`` (kept for analysis, declared in the observation
   spec, 0 at reset) and writes the new reward under ``reward_key``.
 """
@@ -50,8 +51,14 @@ class GoalReward(Transform):
         raise NotImplementedError
 
     def feature_dim(self, observation_spec: Composite) -> int:
-        """Size D of the goal feature, from the (untransformed) observation spec."""
+        """Size D of the goal feature the observation gets (:meth:`observed_goal`'s), from the
+        (untransformed) observation spec."""
         raise NotImplementedError
+
+    def observed_goal(self, goal_feature: torch.Tensor) -> torch.Tensor:
+        """What the policy sees of the cached goal feature ``[*b, D]``: the feature itself unless
+        a subclass shows it another way (e.g. a read-out of it)."""
+        return goal_feature
 
     # -- TorchRL Transform API -----------------------------------------------------------------
     def _reset(self, tensordict: TensorDictBase, tensordict_reset: TensorDictBase) -> TensorDictBase:
@@ -66,7 +73,7 @@ class GoalReward(Transform):
             if mask.any():
                 feature[mask] = self.goal_features(tensordict_reset[mask.to(tensordict_reset.device)]).to(cache.device)
         self._goal_feature = feature.detach()
-        tensordict_reset.set(self.goal_feature_key, self._goal_feature.to(tensordict_reset.device))
+        tensordict_reset.set(self.goal_feature_key, self.observed_goal(self._goal_feature).to(tensordict_reset.device))
         tensordict_reset.set(self.env_reward_key, torch.zeros((*batch, 1), dtype=torch.float32, device=tensordict_reset.device))
         return tensordict_reset
 
@@ -77,7 +84,7 @@ class GoalReward(Transform):
         next_tensordict.set(self.env_reward_key, next_tensordict.get(self.reward_key))
         reward = self.step_reward(next_tensordict, goal_feature, tensordict)
         next_tensordict.set(self.reward_key, reward.to(next_tensordict.device, torch.float32))
-        next_tensordict.set(self.goal_feature_key, goal_feature)
+        next_tensordict.set(self.goal_feature_key, self.observed_goal(goal_feature))
         return next_tensordict
 
     def transform_observation_spec(self, observation_spec: Composite) -> Composite:

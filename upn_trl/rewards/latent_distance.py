@@ -63,11 +63,16 @@ class LatentDistanceReward(GoalReward):
         huber_delta: delta of the Huber distance (0.85, the planner's).
         pixels_key, goal_pixels_key: observation keys of the current and goal images.
         goal_feature_key, env_reward_key, reward_key: see :class:`~upn_trl.rewards.GoalReward`.
-        feature_dim: D; found by encoding one blank image when not given.
+        feature_dim: D, the size of the goal feature the policy sees; found by encoding one blank
+            image when not given.
         observation_feature_key: also write ``f(o_t)`` into the observation under this key (at
             reset and after every step), for a policy that sees the current image through the
             frozen encoder (the paper's pushing policy sees the image, not ``f(o_g)``); ``None``
             writes nothing.
+        goal_head: the policy sees ``goal_head(f(o_g))`` under ``goal_feature_key`` instead of
+            ``f(o_g)`` (the paper's), e.g. the pose read-out a reacher UPN trains beside its latent:
+            the goal in the coordinates of the policy's own joint state. The reward still
+            compares the latents. ``None``: ``f(o_g)``.
 
     Examples:
         >>> import torch
@@ -85,8 +90,11 @@ class LatentDistanceReward(GoalReward):
                  weights: Sequence[float] | None = None, huber_delta: float = 0.85, pixels_key: str = "pixels",
                  goal_pixels_key: str = "goal_pixels", goal_feature_key: str = "goal_feature",
                  env_reward_key: str = "env_reward", reward_key: str = "reward", feature_dim: int | None = None,
-                 observation_feature_key: str | None = None):
+                 observation_feature_key: str | None = None, goal_head: nn.Module | None = None):
         super().__init__(goal_feature_key=goal_feature_key, env_reward_key=env_reward_key, reward_key=reward_key)
+        if goal_head is not None and observation_feature_key is not None:
+            raise ValueError("goal_head and observation_feature_key: give one or the other (the policy sees "
+                             "either a read-out of f(o_g) or f(o_t) itself)")
         self.observation_feature_key = observation_feature_key
         if observation_feature_key is not None:
             self.out_keys = [*self.out_keys, observation_feature_key]
@@ -96,6 +104,7 @@ class LatentDistanceReward(GoalReward):
         if huber_delta <= 0:
             raise ValueError(f"huber_delta={huber_delta}: must be > 0")
         self.encoder = encoder.requires_grad_(False).eval()
+        self.goal_head = goal_head.requires_grad_(False).eval() if goal_head is not None else None
         self.register_buffer("sigmas", torch.tensor(sigmas, dtype=torch.float32))
         self.register_buffer("weights", torch.tensor(weights, dtype=torch.float32))
         self.huber_delta = float(huber_delta)
@@ -106,6 +115,8 @@ class LatentDistanceReward(GoalReward):
     def train(self, mode: bool = True):
         super().train(mode)
         self.encoder.eval()  # frozen: e.g. a VAE's sampling or dropout must not switch on
+        if self.goal_head is not None:
+            self.goal_head.eval()
         return self
 
     @torch.no_grad()
@@ -118,6 +129,13 @@ class LatentDistanceReward(GoalReward):
 
     def goal_features(self, tensordict: TensorDictBase) -> torch.Tensor:
         return self.encode(tensordict.get(self.goal_pixels_key))
+
+    @torch.no_grad()
+    def observed_goal(self, goal_feature: torch.Tensor) -> torch.Tensor:
+        if self.goal_head is None:
+            return goal_feature
+        device = next(iter(self.goal_head.parameters()), goal_feature).device
+        return self.goal_head(goal_feature.to(device)).to(goal_feature.device, torch.float32)
 
     def step_reward(self, next_tensordict: TensorDictBase, goal_feature: torch.Tensor,
                     step_input: TensorDictBase) -> torch.Tensor:
@@ -148,7 +166,7 @@ class LatentDistanceReward(GoalReward):
         if self._feature_dim is None:
             pixel_spec = observation_spec[self.pixels_key]
             blank = torch.zeros((1, *pixel_spec.shape[-3:]), dtype=pixel_spec.dtype, device=pixel_spec.device)
-            self._feature_dim = int(self.encode(blank).shape[-1])
+            self._feature_dim = int(self.observed_goal(self.encode(blank)).shape[-1])
         return self._feature_dim
 
     def transform_reward_spec(self, reward_spec: TensorSpec) -> TensorSpec:

@@ -8,3 +8,4 @@ transform:
   form: sigma1                # or sigma2.5 / mixture (0.6 e^{-H} + 0.4 e^{-2.5 H}), or sigmas=[...] weights=[...]
   huber_delta: 0.85           # the planner's
   goal_feature_key: goal_feature
+  policy_goal: reward          # the goal the policy sees: the reward's f(o_g) (the paper's) | pose: the pose read out of f(o_g) (needs model.pose_decoder)
