@@ -38,6 +38,7 @@ class GoalReward(Transform):
         self.env_reward_key = env_reward_key
         self.reward_key = reward_key
         self._goal_feature: torch.Tensor | None = None
+        self._observed_goal: torch.Tensor | None = None  # observed_goal(_goal_feature), once a reset
 
     # -- what a subclass provides ------------------------------------------------------------
     def goal_features(self, tensordict: TensorDictBase) -> torch.Tensor:
@@ -73,7 +74,8 @@ class GoalReward(Transform):
             if mask.any():
                 feature[mask] = self.goal_features(tensordict_reset[mask.to(tensordict_reset.device)]).to(cache.device)
         self._goal_feature = feature.detach()
-        tensordict_reset.set(self.goal_feature_key, self.observed_goal(self._goal_feature).to(tensordict_reset.device))
+        self._observed_goal = self.observed_goal(self._goal_feature)
+        tensordict_reset.set(self.goal_feature_key, self._observed_goal.to(tensordict_reset.device))
         tensordict_reset.set(self.env_reward_key, torch.zeros((*batch, 1), dtype=torch.float32, device=tensordict_reset.device))
         return tensordict_reset
 
@@ -84,7 +86,7 @@ class GoalReward(Transform):
         next_tensordict.set(self.env_reward_key, next_tensordict.get(self.reward_key))
         reward = self.step_reward(next_tensordict, goal_feature, tensordict)
         next_tensordict.set(self.reward_key, reward.to(next_tensordict.device, torch.float32))
-        next_tensordict.set(self.goal_feature_key, self.observed_goal(goal_feature))
+        next_tensordict.set(self.goal_feature_key, self._observed_goal.to(next_tensordict.device))
         return next_tensordict
 
     def transform_observation_spec(self, observation_spec: Composite) -> Composite:
