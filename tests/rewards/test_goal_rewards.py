@@ -72,6 +72,19 @@ def test_explicit_sigmas_and_bad_forms():
         LatentDistanceReward(ChannelMeanEncoder(), sigmas=[1.0, 2.0], weights=[1.0])
 
 
+def test_l2_distance_is_the_euclidean_norm_and_has_a_cusp_at_the_goal():
+    t = LatentDistanceReward(ChannelMeanEncoder(), sigmas=[0.5], distance="l2")
+    goal = torch.zeros(1, 2)
+    assert t.reward(torch.tensor([[3.0, 4.0]]), goal).item() == pytest.approx(math.exp(-0.5 * 5.0))
+    # a step of 1e-3 from the goal costs a first-order drop (sigma * 1e-3), not the Huber's second-order one
+    near = torch.tensor([[1e-3, 0.0]])
+    assert 1 - t.reward(near, goal).item() == pytest.approx(0.5e-3, rel=1e-2)
+    huber = LatentDistanceReward(ChannelMeanEncoder(), sigmas=[0.5])
+    assert 1 - huber.reward(near, goal).item() < 1e-6
+    with pytest.raises(ValueError, match="distance='l1': one of huber, l2"):
+        LatentDistanceReward(ChannelMeanEncoder(), distance="l1")
+
+
 @pytest.mark.parametrize("make", [lambda: LatentDistanceReward(ConvEncoder(image_size=SIZE)),
                                   lambda: SpatialDistanceReward(sigma=5.0)], ids=["latent", "spatial"])
 def test_specs_pass_check_env_specs(make):

@@ -4,7 +4,9 @@ metrics for rewards"): ``r_t = sum_k w_k * exp(-sigma_k * Huber_delta(f(o_t), f(
 ``f`` is any frozen image encoder (UPN, RIL, AIL, VAE): uint8 pixels ``[..., 3, H, W]`` -> float
 features ``[..., D]``. The Huber distance is the planner's own
 (:func:`upn_trl.modules.planners.gdp.planning_loss`: summed over feature dimensions), so the reward measures
-what the UPN was trained to minimise.
+what the UPN was trained to minimise. ``distance="l2"`` (not the paper's) uses the Euclidean norm
+``||f(o_t) - f(o_g)||_2`` instead: it has a cusp at the goal, as the spatial reward ``exp(-5 d)``
+has, where the summed Huber is quadratic (flat) in every dimension close to it.
 """
 from __future__ import annotations
 
@@ -26,6 +28,18 @@ REWARD_FORMS: dict[str, tuple[tuple[float, ...], tuple[float, ...]]] = {
     "sigma2.5": ((2.5,), (1.0,)),
     "mixture": ((1.0, 2.5), (0.6, 0.4)),
 }
+
+#: The distances between ``f(o_t)`` and ``f(o_g)`` a reward can exponentiate: the planner's summed
+#: Huber (the paper's) or the Euclidean norm.
+LATENT_DISTANCES = ("huber", "l2")
+
+
+def latent_distance(feature: torch.Tensor, goal_feature: torch.Tensor, distance: str, huber_delta: float) -> torch.Tensor:
+    """``[*b]`` distances between features ``[*b, D]``: ``sum_d Huber_delta`` (``"huber"``) or
+    ``||.||_2`` (``"l2"``)."""
+    if distance == "huber":
+        return planning_loss(feature, goal_feature, huber_delta)
+    return torch.linalg.vector_norm(feature - goal_feature, dim=-1)
 
 
 def reward_form(form: str | None, sigmas: Sequence[float] | None, weights: Sequence[float] | None):
@@ -50,7 +64,8 @@ def reward_form(form: str | None, sigmas: Sequence[float] | None, weights: Seque
 class LatentDistanceReward(GoalReward):
     """Reward from the distance between the encodings of the observation and the goal image.
 
-    ``reward = sum_k w_k exp(-sigma_k * sum_d Huber_delta(f(o_t) - f(o_g)))`` after every step (the
+    ``reward = sum_k w_k exp(-sigma_k * sum_d Huber_delta(f(o_t) - f(o_g)))`` (or, ``distance="l2"``,
+    ``exp(-sigma_k ||f(o_t) - f(o_g)||_2)``) after every step (the
     env's own reward moves to ``env_reward_key``); ``f(o_g)`` is computed once per episode, at
     reset, and written into the observation under ``goal_feature_key`` so the policy can be
     goal-conditioned on it. The encoder is frozen: no gradients (``requires_grad_(False)``,
@@ -61,6 +76,8 @@ class LatentDistanceReward(GoalReward):
         form: a named form of :data:`REWARD_FORMS` (``"sigma1"``, ``"sigma2.5"``, ``"mixture"``);
             or give ``sigmas`` (and ``weights``) instead.
         huber_delta: delta of the Huber distance (0.85, the planner's).
+        distance: ``"huber"`` (the paper's: the planner's Huber, summed over dimensions) or ``"l2"``
+            (the Euclidean norm; ``huber_delta`` unused).
         pixels_key, goal_pixels_key: observation keys of the current and goal images.
         goal_feature_key, env_reward_key, reward_key: see :class:`~upn_trl.rewards.GoalReward`.
         feature_dim: D, the size of the goal feature the policy sees; found by encoding one blank
@@ -90,7 +107,8 @@ class LatentDistanceReward(GoalReward):
                  weights: Sequence[float] | None = None, huber_delta: float = 0.85, pixels_key: str = "pixels",
                  goal_pixels_key: str = "goal_pixels", goal_feature_key: str = "goal_feature",
                  env_reward_key: str = "env_reward", reward_key: str = "reward", feature_dim: int | None = None,
-                 observation_feature_key: str | None = None, goal_head: nn.Module | None = None):
+                 observation_feature_key: str | None = None, goal_head: nn.Module | None = None,
+                 distance: str = "huber"):
         super().__init__(goal_feature_key=goal_feature_key, env_reward_key=env_reward_key, reward_key=reward_key)
         if goal_head is not None and observation_feature_key is not None:
             raise ValueError("goal_head and observation_feature_key: give one or the other (the policy sees "
@@ -103,6 +121,9 @@ class LatentDistanceReward(GoalReward):
         sigmas, weights = reward_form(form, sigmas, weights)
         if huber_delta <= 0:
             raise ValueError(f"huber_delta={huber_delta}: must be > 0")
+        if distance not in LATENT_DISTANCES:
+            raise ValueError(f"distance={distance!r}: one of {', '.join(LATENT_DISTANCES)}")
+        self.distance = distance
         self.encoder = encoder.requires_grad_(False).eval()
         self.goal_head = goal_head.requires_grad_(False).eval() if goal_head is not None else None
         self.register_buffer("sigmas", torch.tensor(sigmas, dtype=torch.float32))
@@ -157,8 +178,8 @@ class LatentDistanceReward(GoalReward):
         return observation_spec
 
     def reward(self, feature: torch.Tensor, goal_feature: torch.Tensor) -> torch.Tensor:
-        """``sum_k w_k exp(-sigma_k H)`` ``[*b, 1]`` for features ``[*b, D]``."""
-        distance = planning_loss(feature, goal_feature, self.huber_delta).unsqueeze(-1)  # [*b, 1]
+        """``sum_k w_k exp(-sigma_k d)`` ``[*b, 1]`` for features ``[*b, D]``, ``d`` the Huber or L2 distance."""
+        distance = latent_distance(feature, goal_feature, self.distance, self.huber_delta).unsqueeze(-1)  # [*b, 1]
         sigmas, weights = self.sigmas.to(distance.device), self.weights.to(distance.device)
         return (weights * torch.exp(-sigmas * distance)).sum(-1, keepdim=True)
 
