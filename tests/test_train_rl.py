@@ -29,7 +29,8 @@ def test_rl_configs_compose_and_validate(name):
     assert cfg.goal_conditioned == ("fixed" not in name)
     assert list(cfg.agent.hidden) == [128, 128, 128]
     # the paper's reward: exp(-Huber) of f(o_g) and f(o_t), the policy shown f(o_g)
-    assert cfg.reward.transform.distance == "huber" and cfg.reward.transform.policy_goal == "reward"
+    assert cfg.reward.transform.distance == "huber" and cfg.reward.transform.distance_power == 1.0
+    assert cfg.reward.transform.policy_goal == "reward"
     if name.endswith("_paper"):  # supplementary, "PPO hyperparameters used for simpler RL experiments"
         assert (cfg.ppo.frames_per_batch, cfg.ppo.lr, cfg.ppo.total_frames, cfg.ppo.epochs, cfg.ppo.gae_lambda,
                 cfg.ppo.minibatch_size) == (4096, 5e-5, 100_000_000, 1, 0.95, 256)

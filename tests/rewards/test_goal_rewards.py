@@ -85,6 +85,14 @@ def test_l2_distance_is_the_euclidean_norm_and_has_a_cusp_at_the_goal():
         LatentDistanceReward(ChannelMeanEncoder(), distance="l1")
 
 
+def test_distance_power_exponentiates_the_distance():
+    squared = LatentDistanceReward(ChannelMeanEncoder(), sigmas=[0.1], distance="l2", distance_power=2.0)
+    feature, goal = torch.tensor([[3.0, 4.0], [0.3, 0.4]]), torch.zeros(2, 2)
+    torch.testing.assert_close(squared.reward(feature, goal), torch.tensor([[math.exp(-2.5)], [math.exp(-0.025)]]))
+    with pytest.raises(ValueError, match="distance_power=0.0: must be > 0"):
+        LatentDistanceReward(ChannelMeanEncoder(), distance_power=0.0)
+
+
 @pytest.mark.parametrize("make", [lambda: LatentDistanceReward(ConvEncoder(image_size=SIZE)),
                                   lambda: SpatialDistanceReward(sigma=5.0)], ids=["latent", "spatial"])
 def test_specs_pass_check_env_specs(make):

@@ -4,9 +4,13 @@ metrics for rewards"): ``r_t = sum_k w_k * exp(-sigma_k * Huber_delta(f(o_t), f(
 ``f`` is any frozen image encoder (UPN, RIL, AIL, VAE): uint8 pixels ``[..., 3, H, W]`` -> float
 features ``[..., D]``. The Huber distance is the planner's own
 (:func:`upn_trl.modules.planners.gdp.planning_loss`: summed over feature dimensions), so the reward measures
-what the UPN was trained to minimise. ``distance="l2"`` (not the paper's) uses the Euclidean norm
-``||f(o_t) - f(o_g)||_2`` instead: it has a cusp at the goal, as the spatial reward ``exp(-5 d)``
-has, where the summed Huber is quadratic (flat) in every dimension close to it.
+what the UPN was trained to minimise. Two options that are not the paper's:
+
+* ``distance="l2"`` uses the Euclidean norm ``||f(o_t) - f(o_g)||_2`` instead: it has a cusp at the
+  goal, as the spatial reward ``exp(-5 d)`` has, where the summed Huber is quadratic (flat) in every
+  dimension close to it.
+* ``distance_power=p`` exponentiates ``d ** p``: with ``p = 2`` the reward stays flat near the goal and
+  keeps changing far from it, where a UPN's latent distance saturates (``p = 1``: the paper's).
 """
 from __future__ import annotations
 
@@ -65,7 +69,7 @@ class LatentDistanceReward(GoalReward):
     """Reward from the distance between the encodings of the observation and the goal image.
 
     ``reward = sum_k w_k exp(-sigma_k * sum_d Huber_delta(f(o_t) - f(o_g)))`` (or, ``distance="l2"``,
-    ``exp(-sigma_k ||f(o_t) - f(o_g)||_2)``) after every step (the
+    ``exp(-sigma_k ||f(o_t) - f(o_g)||_2)``; either raised to ``distance_power``) after every step (the
     env's own reward moves to ``env_reward_key``); ``f(o_g)`` is computed once per episode, at
     reset, and written into the observation under ``goal_feature_key`` so the policy can be
     goal-conditioned on it. The encoder is frozen: no gradients (``requires_grad_(False)``,
@@ -78,6 +82,7 @@ class LatentDistanceReward(GoalReward):
         huber_delta: delta of the Huber distance (0.85, the planner's).
         distance: ``"huber"`` (the paper's: the planner's Huber, summed over dimensions) or ``"l2"``
             (the Euclidean norm; ``huber_delta`` unused).
+        distance_power: ``p`` of ``exp(-sigma d ** p)`` (1: the paper's).
         pixels_key, goal_pixels_key: observation keys of the current and goal images.
         goal_feature_key, env_reward_key, reward_key: see :class:`~upn_trl.rewards.GoalReward`.
         feature_dim: D, the size of the goal feature the policy sees; found by encoding one blank
@@ -108,7 +113,7 @@ class LatentDistanceReward(GoalReward):
                  goal_pixels_key: str = "goal_pixels", goal_feature_key: str = "goal_feature",
                  env_reward_key: str = "env_reward", reward_key: str = "reward", feature_dim: int | None = None,
                  observation_feature_key: str | None = None, goal_head: nn.Module | None = None,
-                 distance: str = "huber"):
+                 distance: str = "huber", distance_power: float = 1.0):
         super().__init__(goal_feature_key=goal_feature_key, env_reward_key=env_reward_key, reward_key=reward_key)
         if goal_head is not None and observation_feature_key is not None:
             raise ValueError("goal_head and observation_feature_key: give one or the other (the policy sees "
@@ -123,7 +128,9 @@ class LatentDistanceReward(GoalReward):
             raise ValueError(f"huber_delta={huber_delta}: must be > 0")
         if distance not in LATENT_DISTANCES:
             raise ValueError(f"distance={distance!r}: one of {', '.join(LATENT_DISTANCES)}")
-        self.distance = distance
+        if distance_power <= 0:
+            raise ValueError(f"distance_power={distance_power}: must be > 0")
+        self.distance, self.distance_power = distance, float(distance_power)
         self.encoder = encoder.requires_grad_(False).eval()
         self.goal_head = goal_head.requires_grad_(False).eval() if goal_head is not None else None
         self.register_buffer("sigmas", torch.tensor(sigmas, dtype=torch.float32))
@@ -178,8 +185,10 @@ class LatentDistanceReward(GoalReward):
         return observation_spec
 
     def reward(self, feature: torch.Tensor, goal_feature: torch.Tensor) -> torch.Tensor:
-        """``sum_k w_k exp(-sigma_k d)`` ``[*b, 1]`` for features ``[*b, D]``, ``d`` the Huber or L2 distance."""
+        """``sum_k w_k exp(-sigma_k d ** p)`` ``[*b, 1]`` for features ``[*b, D]``, ``d`` the Huber or L2 distance."""
         distance = latent_distance(feature, goal_feature, self.distance, self.huber_delta).unsqueeze(-1)  # [*b, 1]
+        if self.distance_power != 1.0:
+            distance = distance ** self.distance_power
         sigmas, weights = self.sigmas.to(distance.device), self.weights.to(distance.device)
         return (weights * torch.exp(-sigmas * distance)).sum(-1, keepdim=True)
 
