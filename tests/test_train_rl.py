@@ -199,6 +199,10 @@ def test_bad_rl_config_values_are_named():
         validate_train_rl_config(compose_rl(*TINY_RL, "env.task=reacher9"))
     with pytest.raises(ConfigError, match="ppo.gamma=1.5: must be <= 1"):
         validate_train_rl_config(compose_rl(*TINY_RL, "ppo.gamma=1.5"))
+    with pytest.raises(ConfigError, match="reward.transform.distance='l1'"):
+        validate_train_rl_config(compose_rl(*TINY_RL, "reward=upn", "reward.transform.distance=l1"))
+    with pytest.raises(ConfigError, match="reward.transform.distance_power=0"):
+        validate_train_rl_config(compose_rl(*TINY_RL, "reward=upn", "reward.transform.distance_power=0"))
 
 
 _TIMING = ("collect_env_steps_per_s", "collect_env_steps_per_cpu_s", "ppo_iterations_per_cpu_s", "train_wall_s", "wall_s", "curves")

@@ -14,6 +14,7 @@ from upn_trl.config_checks.schemas import CollectConfig, EvaluateConfig, Experts
 from upn_trl.config_checks.values import ConfigError, _ABSENT, _bool, _choice, _get, _int, _number, _step_sizes, _target
 from upn_trl.envs import task_spec
 from upn_trl.modules.planners.gdp_planner import PLAN_IMPLS
+from upn_trl.rewards.latent_distance import LATENT_DISTANCES
 
 
 def _planner(cfg, prefix: str = "planner") -> None:
@@ -152,6 +153,8 @@ def validate_train_rl_config(cfg: DictConfig) -> None:
         raise ConfigError(f"reward.policy_observation_keys={list(keys)}: must be a non-empty list of observation keys "
                           "(null: joint_state)")
     _number(cfg, "reward.transform.huber_delta", gt=0, required=False)
+    _choice(cfg, "reward.transform.distance", LATENT_DISTANCES, required=False)
+    _number(cfg, "reward.transform.distance_power", gt=0, required=False)
     _number(cfg, "reward.transform.sigma", gt=0, required=False)
     if _get(cfg, "ppo.frames_per_batch") % _get(cfg, "ppo.num_envs"):
         raise ConfigError(f"ppo.frames_per_batch={_get(cfg, 'ppo.frames_per_batch')}: must be a multiple of "
