@@ -29,7 +29,7 @@ def test_config_composes_and_builds(name):
         assert cfg.trainer.lr_schedule == "constant" and cfg.trainer.final_goal_fraction == 0.0
         assert cfg.model.joint_velocities and not cfg.model.pose_decoder
         assert cfg.loss.pose_weight == 0.0 and cfg.loss.rollout_pose_weight == 0.0 and cfg.loss.consistency_weight == 0.0
-        assert cfg.loss.metric_weight == 0.0
+        assert cfg.loss.metric_weight == 0.0 and cfg.loss.metric_scale == "linear"
 
 
 @pytest.mark.parametrize("logger", ["csv", "tensorboard", "wandb"])

@@ -84,10 +84,27 @@ def test_metric_is_zero_for_latents_whose_distances_scale_the_poses_and_positive
     assert float(latent_metric_loss(saturated, poses)) > 1e-3
 
 
+def test_log_metric_weighs_a_near_pair_s_error_as_much_as_a_far_pair_s():
+    """One pair of close poses whose latent distance is a third of what it should be: the linear
+    term barely notices it among the far pairs, the log term counts its ratio like any other's."""
+    g = torch.Generator().manual_seed(0)
+    poses = 3.0 * torch.randn(12, 3, generator=g)
+    poses[1] = poses[0] + 0.05
+    latents = poses.clone()
+    latents[1] = poses[0] + 0.05 / 3
+    linear, log = (float(latent_metric_loss(latents, poses, scale=scale)) for scale in ("linear", "log"))
+    assert linear < 1e-5 and log > 100 * linear
+    assert float(latent_metric_loss(poses.clone(), poses, scale="log")) < 1e-12
+    with pytest.raises(ValueError, match="metric scale 'cubic': expected one of linear, log"):
+        latent_metric_loss(latents, poses, scale="cubic")
+
+
 def test_metric_gradient_is_finite_for_identical_frames():
     latents = torch.tensor([[1.0, 2.0], [1.0, 2.0], [0.0, 0.0]], requires_grad=True)  # a sample settled at its goal
-    latent_metric_loss(latents, torch.tensor([[0.0], [0.0], [1.0]])).backward()
-    assert torch.isfinite(latents.grad).all() and float(latents.grad.abs().sum()) > 0
+    for scale in ("linear", "log"):
+        latents.grad = None
+        latent_metric_loss(latents, torch.tensor([[0.0], [0.0], [1.0]]), scale=scale).backward()
+        assert torch.isfinite(latents.grad).all() and float(latents.grad.abs().sum()) > 0
 
 
 def test_metric_weight_needs_a_pose_decoder_and_is_weighted():
@@ -102,6 +119,10 @@ def test_metric_weight_needs_a_pose_decoder_and_is_weighted():
     out = loss(_batch())
     assert float(out["loss_metric"]) > 0
     torch.testing.assert_close(out["loss_metric"], 2 * ImitationLoss(planner, metric_weight=1.0)(_batch())["loss_metric"])
+    log_scaled = ImitationLoss(planner, metric_weight=2.0, metric_scale="log")(_batch())["loss_metric"]
+    assert float(log_scaled) > 0 and not torch.allclose(log_scaled, out["loss_metric"])
+    with pytest.raises(ValueError, match="metric_scale 'cubic'"):
+        ImitationLoss(planner, metric_weight=1.0, metric_scale="cubic")
     upn.zero_grad()
     out["loss_metric"].backward()
     assert float(upn.encoder.convs[0].weight.grad.abs().sum()) > 0

@@ -69,6 +69,7 @@ def test_shipped_evaluate_config_passes():
         ("trainer.lr=nan", "trainer.lr=nan: must be a finite number"),
         ("trainer.lr=1e39", "trainer.lr=1e+39: overflows float32"),
         ("loss.first_action_weight=1e39", "loss.first_action_weight=1e+39: overflows float32"),
+        ("loss.metric_scale=cubic", "loss.metric_scale='cubic': must be one of 'linear', 'log'"),
         ("planner.huber_delta=-inf", "planner.huber_delta=-inf: must be a finite number"),
         ("trainer.max_grad_norm=0", "trainer.max_grad_norm=0.0: must be > 0"),
         ("trainer.final_goal_fraction=1.5", "trainer.final_goal_fraction=1.5: must be <= 1"),

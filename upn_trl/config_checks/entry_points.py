@@ -14,6 +14,7 @@ from upn_trl.config_checks.schemas import CollectConfig, EvaluateConfig, Experts
 from upn_trl.config_checks.values import ConfigError, _ABSENT, _bool, _choice, _get, _int, _number, _step_sizes, _target
 from upn_trl.envs import task_spec
 from upn_trl.modules.planners.gdp_planner import PLAN_IMPLS
+from upn_trl.objectives.auxiliary import METRIC_SCALES
 from upn_trl.rewards.latent_distance import LATENT_DISTANCES
 
 
@@ -50,6 +51,7 @@ def _model(cfg) -> None:
     _bool(cfg, "model.coord_channels", required=False)
     _number(cfg, "loss.kl_weight", ge=0, required=False)
     _number(cfg, "loss.first_action_weight", gt=0, required=False)
+    _choice(cfg, "loss.metric_scale", METRIC_SCALES, required=False)
     robots = _get(cfg, "model.robots", required=False)
     if robots is not _ABSENT:  # a multi-robot model: a head per listed task, the images of env.task's kind
         from upn_trl.envs import IMITATION_TASK_NAMES

@@ -113,11 +113,22 @@ def pairwise_distances(points: torch.Tensor, eps: float = 1e-8) -> torch.Tensor:
     return ((points[first] - points[second]).pow(2).sum(-1) + eps).sqrt()
 
 
-def latent_metric_loss(latents: torch.Tensor, poses: torch.Tensor) -> torch.Tensor:
+#: How :func:`latent_metric_loss` compares a pair's two relative distances.
+METRIC_SCALES = ("linear", "log")
+
+
+def latent_metric_loss(latents: torch.Tensor, poses: torch.Tensor, scale: str = "linear",
+                       log_floor: float = 0.02) -> torch.Tensor:
     """Mean squared difference between the pairwise distances of ``latents`` ``[N, D]`` and those
     of ``poses`` ``[N, P]`` (the same frames), each divided by its own mean over the pairs: zero
     when the latent distances are proportional to the pose distances, at any scale, so the term
     neither shrinks nor grows the latent space (the planner's Huber loss sets its scale).
+
+    ``scale="linear"`` compares the relative distances themselves, so the batch's many far pairs
+    dominate and a near pair's error counts in proportion to its size. ``scale="log"`` compares
+    ``log(relative distance + log_floor)``: every pair's *ratio* counts alike, near or far, so
+    the term shapes the latent close to a pose (a goal) as much as across the batch. The floor
+    keeps two frames of one pose (a sample settled at its goal) from dominating.
 
     Examples:
         >>> import torch
@@ -126,9 +137,15 @@ def latent_metric_loss(latents: torch.Tensor, poses: torch.Tensor) -> torch.Tens
         True
         >>> float(latent_metric_loss(torch.eye(3), poses)) > 0.01   # every pair equally far
         True
+        >>> float(latent_metric_loss(torch.cat([3 * poses, torch.zeros(3, 2)], -1), poses, scale="log")) < 1e-12
+        True
     """
+    if scale not in METRIC_SCALES:
+        raise ValueError(f"metric scale {scale!r}: expected one of {', '.join(METRIC_SCALES)}")
     latent_distance = pairwise_distances(latents)
     pose_distance = pairwise_distances(poses.to(latents.dtype))
     relative_latent = latent_distance / latent_distance.mean()
     relative_pose = pose_distance / pose_distance.mean()
+    if scale == "log":
+        return ((relative_latent + log_floor).log() - (relative_pose + log_floor).log()).pow(2).mean()
     return (relative_latent - relative_pose).pow(2).mean()

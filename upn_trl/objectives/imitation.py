@@ -10,7 +10,7 @@ from tensordict.utils import NestedKey
 
 from upn_trl.modules.planners.protocol import Planner
 from upn_trl.objectives.demo_loss import DemoBatchKeys, DemoLoss, check_pose_weight
-from upn_trl.objectives.auxiliary import latent_consistency_loss, latent_metric_loss, pose_loss, rollout_pose_loss
+from upn_trl.objectives.auxiliary import METRIC_SCALES, latent_consistency_loss, latent_metric_loss, pose_loss, rollout_pose_loss
 from upn_trl.objectives.reduction import masked_mean
 
 
@@ -75,6 +75,8 @@ class ImitationLoss(DemoLoss):
             distances between ``f(o_t)`` and ``f(o_g)`` of all the batch's frames, pair by pair,
             proportional to those between the poses they show; needs ``pose_decoder=True`` (its
             output size is the pose's) and ``goal_joint_state`` in the batch.
+        metric_scale (str): how that term compares a pair's distances: ``"linear"`` (their
+            relative sizes; far pairs dominate) or ``"log"`` (their ratio; near pairs count alike).
 
     Returns, from ``forward``: a TensorDict with ``loss_imitation`` (to minimise), ``loss_pose``,
     ``loss_rollout_pose``, ``loss_consistency`` and ``loss_metric`` when their weights are set (already weighted; the trainer minimises the
@@ -124,7 +126,7 @@ class ImitationLoss(DemoLoss):
 
     def __init__(self, planner: Planner, *, num_steps: int | None = None, first_action_weight: float = 1.0,
                  pose_weight: float = 0.0, consistency_weight: float = 0.0, rollout_pose_weight: float = 0.0,
-                 metric_weight: float = 0.0):
+                 metric_weight: float = 0.0, metric_scale: str = "linear"):
         super().__init__()
         if not isinstance(planner, Planner):
             raise TypeError(f"ImitationLoss needs a planner with model, huber_delta and plan(...) "
@@ -138,6 +140,9 @@ class ImitationLoss(DemoLoss):
                                                      name="rollout_pose_weight")
         self.metric_weight = check_pose_weight(metric_weight, getattr(planner.model, "pose_decoder", None),
                                                name="metric_weight")
+        if metric_scale not in METRIC_SCALES:
+            raise ValueError(f"metric_scale {metric_scale!r}: expected one of {', '.join(METRIC_SCALES)}")
+        self.metric_scale = metric_scale
         self.planner = planner
         self.num_steps = num_steps
         self.first_action_weight = float(first_action_weight)
@@ -190,7 +195,8 @@ class ImitationLoss(DemoLoss):
         if self.metric_weight:
             pose_dim = model.pose_decoder.out_features
             poses = torch.cat([joint_state[..., :pose_dim], tensordict.get(keys.goal_joint_state)[..., :pose_dim]])
-            out["loss_metric"] = self.metric_weight * latent_metric_loss(torch.cat([features, x_goal]), poses)
+            out["loss_metric"] = self.metric_weight * latent_metric_loss(torch.cat([features, x_goal]), poses,
+                                                                          scale=self.metric_scale)
         if self.rollout_pose_weight:
             out["loss_rollout_pose"] = self.rollout_pose_weight * rollout_pose_loss(
                 model.pose_decoder, model.dynamics, x0, expert_action, mask, tensordict.get(keys.next_joint_state))
