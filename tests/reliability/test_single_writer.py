@@ -2,7 +2,6 @@
 (exit status 2) and changes nothing; a writer killed with SIGKILL leaves no stale lock."""
 from __future__ import annotations
 
-import fcntl
 import os
 import signal
 import subprocess
@@ -36,21 +35,18 @@ def _holder(folder: Path, *, beside: bool = False) -> subprocess.Popen:
     return process
 
 
-def _wait_until_unlocked(path: Path, timeout: float = 30.0) -> None:
-    """Until nobody holds the ``flock`` on ``path``. The kill above lands as collect starts its
+def _wait_until_unlocked(folder: Path, timeout: float = 30.0) -> None:
+    """Until ``folder``'s beside-lock can be taken. The kill above lands as collect starts its
     worker pool: a worker between its fork and its exec still shares the lock's open file, and
     keeps the lock for that instant after the collector's death (its exec closes it)."""
     deadline = time.time() + timeout
-    with open(path) as file:
-        while True:
-            try:
-                fcntl.flock(file, fcntl.LOCK_EX | fcntl.LOCK_NB)
-            except BlockingIOError:
-                assert time.time() < deadline, f"{path} still locked {timeout} s after its holder was killed"
-                time.sleep(0.05)
-            else:
-                fcntl.flock(file, fcntl.LOCK_UN)
+    while True:
+        try:
+            with hold_folder(folder, beside=True):
                 return
+        except FolderBusyError:
+            assert time.time() < deadline, f"{folder}'s lock still held {timeout} s after its holder was killed"
+            time.sleep(0.05)
 
 
 @pytest.fixture
@@ -122,6 +118,6 @@ def test_a_killed_collection_leaves_no_partial_folder_after_the_next_one(tmp_pat
     collect.send_signal(signal.SIGKILL)
     collect.wait()
     assert list(tmp_path.glob(".demos.partial-*")) and not (tmp_path / "demos").exists()
-    _wait_until_unlocked(lock_path(tmp_path / "demos", beside=True))
+    _wait_until_unlocked(tmp_path / "demos")
     collect_demos("point_fovg", 2, 1, 0, tmp_path / "demos", progress=False)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["demos"]

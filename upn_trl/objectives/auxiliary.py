@@ -117,6 +117,13 @@ def pairwise_distances(points: torch.Tensor, eps: float = 1e-8) -> torch.Tensor:
 METRIC_SCALES = ("linear", "log")
 
 
+def check_metric_scale(scale: str, name: str = "metric scale") -> str:
+    """``scale`` if it is one of :data:`METRIC_SCALES`; else a ``ValueError`` naming ``name``."""
+    if scale not in METRIC_SCALES:
+        raise ValueError(f"{name} {scale!r}: expected one of {', '.join(METRIC_SCALES)}")
+    return scale
+
+
 def latent_metric_loss(latents: torch.Tensor, poses: torch.Tensor, scale: str = "linear",
                        log_floor: float = 0.02) -> torch.Tensor:
     """Mean squared difference between the pairwise distances of ``latents`` ``[N, D]`` and those
@@ -140,8 +147,7 @@ def latent_metric_loss(latents: torch.Tensor, poses: torch.Tensor, scale: str = 
         >>> float(latent_metric_loss(torch.cat([3 * poses, torch.zeros(3, 2)], -1), poses, scale="log")) < 1e-12
         True
     """
-    if scale not in METRIC_SCALES:
-        raise ValueError(f"metric scale {scale!r}: expected one of {', '.join(METRIC_SCALES)}")
+    check_metric_scale(scale)
     latent_distance = pairwise_distances(latents)
     pose_distance = pairwise_distances(poses.to(latents.dtype))
     relative_latent = latent_distance / latent_distance.mean()

@@ -10,7 +10,7 @@ from tensordict.utils import NestedKey
 
 from upn_trl.modules.planners.protocol import Planner
 from upn_trl.objectives.demo_loss import DemoBatchKeys, DemoLoss, check_pose_weight
-from upn_trl.objectives.auxiliary import METRIC_SCALES, latent_consistency_loss, latent_metric_loss, pose_loss, rollout_pose_loss
+from upn_trl.objectives.auxiliary import check_metric_scale, latent_consistency_loss, latent_metric_loss, pose_loss, rollout_pose_loss
 from upn_trl.objectives.reduction import masked_mean
 
 
@@ -140,9 +140,7 @@ class ImitationLoss(DemoLoss):
                                                      name="rollout_pose_weight")
         self.metric_weight = check_pose_weight(metric_weight, getattr(planner.model, "pose_decoder", None),
                                                name="metric_weight")
-        if metric_scale not in METRIC_SCALES:
-            raise ValueError(f"metric_scale {metric_scale!r}: expected one of {', '.join(METRIC_SCALES)}")
-        self.metric_scale = metric_scale
+        self.metric_scale = check_metric_scale(metric_scale, name="metric_scale")
         self.planner = planner
         self.num_steps = num_steps
         self.first_action_weight = float(first_action_weight)
