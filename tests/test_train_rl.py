@@ -16,7 +16,7 @@ from upn_trl.envs.ant_tasks import ARENA_SCALE  # noqa: E402
 from upn_trl.builders import build_planner  # noqa: E402
 from upn_trl.checkpoint import CheckpointMismatchError, save_checkpoint  # noqa: E402
 from upn_trl.config_checks import ConfigError, validate_train_rl_config  # noqa: E402
-from upn_trl.train_rl import train_rl  # noqa: E402
+from upn_trl.train_rl import NONDETERMINISTIC_KEYS, train_rl  # noqa: E402
 
 RL_CONFIGS = ["ppo_reacher_hard", "ppo_reacher_hard_fixed", "ppo_reacher_hard_paper", "ppo_reacher_hard_fixed_paper"]
 
@@ -86,9 +86,7 @@ def test_tiny_ppo_end_to_end_and_same_seed_same_metrics(tmp_path):
         assert rows == _scalars(tmp_path / "b", name)
     assert (tmp_path / "a" / "checkpoints" / "latest" / "checksums.json").is_file()
     assert (tmp_path / "a" / "curves.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
-    timing = ("collect_env_steps_per_s", "collect_env_steps_per_cpu_s", "ppo_iterations_per_cpu_s", "train_wall_s", "wall_s", "curves")
-    strip = lambda r: {k: v for k, v in r.items() if k not in timing}  # noqa: E731
-    assert strip(runs[0]) == strip(runs[1])
+    assert _without_timing(runs[0]) == _without_timing(runs[1])
 
 
 def _untrained_upn_checkpoint(path: Path, image_size: int = 48) -> Path:
@@ -205,11 +203,8 @@ def test_bad_rl_config_values_are_named():
         validate_train_rl_config(compose_rl(*TINY_RL, "reward=upn", "reward.transform.distance_power=0"))
 
 
-_TIMING = ("collect_env_steps_per_s", "collect_env_steps_per_cpu_s", "ppo_iterations_per_cpu_s", "train_wall_s", "wall_s", "curves")
-
-
 def _without_timing(result: dict) -> dict:
-    return {k: v for k, v in result.items() if k not in _TIMING}
+    return {k: v for k, v in result.items() if k not in NONDETERMINISTIC_KEYS}
 
 
 def test_two_collector_workers_collect_whole_batches_and_resume(tmp_path):

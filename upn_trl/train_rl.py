@@ -82,6 +82,11 @@ from upn_trl.training import (
 from upn_trl.training.curves import save_curves
 
 
+#: what ``eval.json`` holds that two runs of one seed do not share: timings, and the curves' path (in the out_dir)
+NONDETERMINISTIC_KEYS = ("collect_env_steps_per_s", "collect_env_steps_per_cpu_s", "ppo_iterations_per_cpu_s",
+                         "collect_wall_s", "update_wall_s", "train_wall_s", "wall_s", "curves")
+
+
 def _run_config(cfg: DictConfig) -> dict[str, Any]:
     """What a resumed run must share with its checkpoint."""
     return json.loads(json.dumps({
@@ -171,7 +176,7 @@ def _train_rl(cfg: DictConfig) -> dict[str, Any]:
         save_components(ckpt, {"agent": agent, "optimizer": optimizer, "rng": GlobalRNGState(),
                                "progress": dict(progress), "config": run_config}, metadata={"task": cfg.env.task})
 
-    collect_s = collect_cpu_s = update_cpu_s = 0.0  # CPU seconds too: wall time on a shared machine says little
+    collect_s = update_s = collect_cpu_s = update_cpu_s = 0.0  # CPU seconds too: wall time on a shared machine says little
     with deferred_interrupt() as interrupted, bar:
         for iteration in range(progress["iteration"], iterations):
             tick, cpu_tick = time.perf_counter(), time.process_time()
@@ -181,7 +186,7 @@ def _train_rl(cfg: DictConfig) -> dict[str, Any]:
                 batch = batch.reshape(-1, batch.shape[-1])
             collect_s += time.perf_counter() - tick
             collect_cpu_s += time.process_time() - cpu_tick
-            cpu_tick = time.process_time()
+            tick, cpu_tick = time.perf_counter(), time.process_time()
             scalars = episode_metrics(batch)
             if curriculum is not None:
                 curriculum.set_frames(progress["frames"])
@@ -191,6 +196,7 @@ def _train_rl(cfg: DictConfig) -> dict[str, Any]:
             scalars.update(ppo_update(batch, loss_module, advantage, optimizer, epochs=cfg.ppo.epochs,
                                       minibatch_size=cfg.ppo.minibatch_size, max_grad_norm=cfg.ppo.max_grad_norm))
             update_observation_norms(agent, batch)  # for the next batch: this one was collected under the old
+            update_s += time.perf_counter() - tick
             update_cpu_s += time.process_time() - cpu_tick
             if cfg.ppo.workers > 1:  # the workers' copies of the actor (in one process it is the actor)
                 collector.update_policy_weights_()
@@ -227,6 +233,7 @@ def _train_rl(cfg: DictConfig) -> dict[str, Any]:
         "collect_env_steps_per_s": round(done_here * fpb / collect_s, 1) if collect_s else None,
         "collect_env_steps_per_cpu_s": round(done_here * fpb / collect_cpu_s, 1) if collect_cpu_s else None,
         "ppo_iterations_per_cpu_s": round(done_here / (collect_cpu_s + update_cpu_s), 4) if done_here else None,
+        "collect_wall_s": round(collect_s, 1), "update_wall_s": round(update_s, 1),  # where train_wall_s went
     }
 
     results = {"task": cfg.env.task, "reward": cfg.reward.name, "goal_conditioned": bool(cfg.goal_conditioned),

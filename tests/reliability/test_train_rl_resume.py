@@ -12,8 +12,8 @@ from pathlib import Path
 from reliability_support import cli_env, run_clis
 from rl_support import TINY_RL
 from upn_trl.checkpoint import load_components
+from upn_trl.train_rl import NONDETERMINISTIC_KEYS
 
-_TIMING = {"collect_env_steps_per_s", "collect_env_steps_per_cpu_s", "ppo_iterations_per_cpu_s", "train_wall_s", "wall_s", "curves"}
 
 
 def _start(out_dir: Path, cwd: Path, tag: str) -> subprocess.Popen:
@@ -55,7 +55,8 @@ def test_sigkill_then_resume_matches_uninterrupted_run(tmp_path):
     assert f"resuming from {run / 'checkpoints' / 'latest'} at iteration {resumed_at}" in (tmp_path / "second.out").read_text()
     ref = json.loads((tmp_path / "reference" / "eval.json").read_text())
     got = json.loads((run / "eval.json").read_text())
-    assert {k: v for k, v in got.items() if k not in _TIMING} == {k: v for k, v in ref.items() if k not in _TIMING}
+    assert ({k: v for k, v in got.items() if k not in NONDETERMINISTIC_KEYS}
+            == {k: v for k, v in ref.items() if k not in NONDETERMINISTIC_KEYS})
     for name in ("success_rate", "episode_reward", "loss_objective", "loss_critic", "policy_std"):
         assert _csv(run, name) == _csv(tmp_path / "reference", name)  # each iteration logged once, same values
 
