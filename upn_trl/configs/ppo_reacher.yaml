@@ -1,5 +1,5 @@
 # python -m upn_trl.train_rl --config-name ppo_reacher                  (the goal's coordinates: spatial reward)
-# python -m upn_trl.train_rl --config-name ppo_reacher reward=upn       (the reacher UPN's latent distance)
+# python -m upn_trl.train_rl --config-name ppo_reacher_upn              (the reacher UPN's latent distance, sized for it)
 #
 # PPO's sanity task: the 3-link reacher with no obstacles and varying goals (env reacher3_free).
 # Before the hard table means anything, PPO must solve this; the policy sees joint_state ++ the
