@@ -15,7 +15,6 @@ from upn_trl.checkpoint import load_components
 from upn_trl.train_rl import NONDETERMINISTIC_KEYS
 
 
-
 def _start(out_dir: Path, cwd: Path, tag: str) -> subprocess.Popen:
     return subprocess.Popen([sys.executable, "-m", "upn_trl.train_rl", *TINY_RL, f"out_dir={out_dir}"], cwd=cwd,
                             stdout=open(cwd / f"{tag}.out", "w"), stderr=open(cwd / f"{tag}.err", "w"),
