@@ -118,6 +118,44 @@ def test_ppo_on_a_latent_reward_keeps_the_encoder_frozen(tmp_path):
         train_rl(missing)
 
 
+def test_start_reward_sets_the_one_sigma_at_which_the_median_start_reads_it(tmp_path):
+    """reward.start_reward=r: the latent reward's sigma is set from the encoder's start distances
+    on the run's first training tasks, recorded in eval.json; the config passed in is left alone;
+    a mixture, a spatial reward or r = 1 are refused by name."""
+    from upn_trl.envs import make_env
+    from upn_trl.rewards.calibration import calibrate_reward, start_distances
+    from upn_trl.rl.envs import build_reward
+
+    torch.set_num_threads(1)
+    ckpt = _untrained_upn_checkpoint(tmp_path / "upn")
+    cfg = compose_rl(*TINY_RL, "reward=upn", f"reward.transform.checkpoint={ckpt}", "reward.start_reward=0.3",
+                     "ppo.num_envs=4", "ppo.frames_per_batch=80", "ppo.total_frames=80", f"out_dir={tmp_path / 'run'}")
+    calibrated, record = calibrate_reward(cfg, num_envs=4, seed=7)
+    assert "sigmas" not in cfg.reward.transform and list(calibrated.reward.transform.sigmas) == [record["sigma"]]
+    reward = build_reward(calibrated)
+    distances = start_distances(reward, make_env("reacher3_hard_vg", seed=7, image_size=48, batch_size=(4,), split="train"))
+    assert float(distances.median()) == pytest.approx(record["start_distance_median"], rel=1e-3)
+    median_start = torch.exp(-reward.sigmas * distances.median())  # the reward is monotone in the distance
+    assert float(median_start) == pytest.approx(0.3, rel=2e-3)  # sigma has three significant digits
+    assert calibrate_reward(cfg, num_envs=4, seed=7)[1] == record  # the same tasks, the same sigma
+    assert calibrate_reward(cfg, num_envs=4, seed=8)[1] != record
+
+    result = train_rl(cfg)
+    from upn_trl.train_rl import _iteration_seed
+
+    assert result["reward_calibration"] == calibrate_reward(cfg, num_envs=4, seed=_iteration_seed(cfg.seed, 0))[1]
+
+    mixture = compose_rl(*TINY_RL, "reward=upn", f"reward.transform.checkpoint={ckpt}", "reward.transform.form=mixture",
+                         "reward.start_reward=0.3")
+    with pytest.raises(ConfigError, match=r"reward.start_reward=0.3: sets one sigma, and the reward has 2"):
+        calibrate_reward(mixture, num_envs=2, seed=0)
+    with pytest.raises(ConfigError, match="only a latent-distance reward is scaled this way"):
+        calibrate_reward(compose_rl(*TINY_RL, "reward.start_reward=0.3"), num_envs=2, seed=0)
+    with pytest.raises(ConfigError, match=r"reward.start_reward=1.0: must be in \(0, 1\)"):
+        calibrate_reward(compose_rl(*TINY_RL, "reward=upn", f"reward.transform.checkpoint={ckpt}",
+                                    "reward.start_reward=1"), num_envs=2, seed=0)
+
+
 def test_resume_accepts_the_reward_checkpoint_given_relative_then_absolute(tmp_path, monkeypatch, capsys):
     """The same encoder named as outputs/x and as $PWD/outputs/x is one run; another encoder is not."""
     torch.set_num_threads(1)

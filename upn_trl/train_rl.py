@@ -5,7 +5,10 @@ replaced by a reward transform chosen with ``reward=`` (``upn`` / ``ril`` / ``ai
 latent distance on that model's frozen encoder, :class:`~upn_trl.rewards.LatentDistanceReward`;
 ``spatial``: ``exp(-sigma * distance)``; ``env``: ``-distance``), and the policy sees
 ``joint_state ++ goal_feature`` (``goal_conditioned=false``: ``joint_state`` only, for one fixed
-goal; ``policy_goal_key=goal_position``: the goal's coordinates instead of the reward's feature). TorchRL components throughout: a ``Collector`` (``ppo.workers: N``: a ``MultiSyncCollector``
+goal; ``policy_goal_key=goal_position``: the goal's coordinates instead of the reward's feature).
+``reward.start_reward: r`` sets a latent reward's one sigma so that the median episode start of the
+first training tasks reads ``r`` (:mod:`upn_trl.rewards.calibration`; ``eval.json`` records it under
+``reward_calibration``; null, the default, keeps the configured sigma). TorchRL components throughout: a ``Collector`` (``ppo.workers: N``: a ``MultiSyncCollector``
 of N processes), ``GAE``, ``ClipPPOLoss`` (``loss=``), the actor and critic of ``agent=`` (with
 PPO1's running observation normalisation if ``agent.normalize_observations``), a
 ``torchrl.record.loggers`` logger (``logger=``, CSV by default). ``ppo.schedule: linear`` anneals
@@ -61,6 +64,7 @@ from upn_trl.config_checks import validate_train_rl_config
 from upn_trl.evaluate import write_json
 from upn_trl.loggers import log_rollout_gif, open_run_logger
 from upn_trl.modules.observation_norm import update_observation_norms
+from upn_trl.rewards.calibration import calibrate_reward
 from upn_trl.rl import (
     anneal,
     build_collector,
@@ -136,6 +140,8 @@ def _train_rl(cfg: DictConfig) -> dict[str, Any]:
     start = time.time()
     out_dir = Path(cfg.out_dir)
     ckpt = out_dir / "checkpoints" / "latest"
+    # before anything is built from cfg.reward: the collector's workers and the evaluation build it again
+    cfg, calibration = calibrate_reward(cfg, num_envs=cfg.ppo.num_envs, seed=_iteration_seed(cfg.seed, 0))
     torch.manual_seed(cfg.seed)
     env = make_rl_env(cfg, num_envs=cfg.ppo.num_envs, split="train", seed=_iteration_seed(cfg.seed, 0))
     # _partial_: the specs and modules passed in are objects, not config values
@@ -238,6 +244,7 @@ def _train_rl(cfg: DictConfig) -> dict[str, Any]:
 
     results = {"task": cfg.env.task, "reward": cfg.reward.name, "goal_conditioned": bool(cfg.goal_conditioned),
                "policy_goal_key": str(cfg.policy_goal_key),
+               **({"reward_calibration": calibration} if calibration else {}),
                **evaluate_policy(cfg, actor, episodes=cfg.eval.episodes, seed=cfg.seed,
                                  gif_path=out_dir / "eval_rollouts.gif"),
                "env_steps": progress["frames"], "iterations": progress["iteration"],

@@ -5,6 +5,7 @@ import json
 import sys
 from pathlib import Path
 
+import pytest
 import torch
 from hydra import compose, initialize_config_dir
 
@@ -31,7 +32,9 @@ def test_table_cells_skip_on_rerun_and_missing_encoders_name_their_command(tmp_p
     table = (tmp_path / "table.md").read_text()
     assert "| UPN-RL | missing | 69.84% | missing | 71.12% |" in table
     assert "| Expert | " in table and "46.77%" in table
-    assert "`python -m upn_trl.train --config-name upn_reacher_vovg`" in table
+    assert "`python -m upn_trl.train --config-name upn_reacher_vovg_metric`" in table
+    # the upn row's own overrides (row_overrides) chose its encoder
+    assert cells["varying"]["upn"]["checkpoint"] == "outputs/upn_reacher_vovg_metric-s0/checkpoints/best"
     assert not (tmp_path / "cells" / "varying-upn.json").exists()  # tried again next time
 
     done = tmp_path / "cells" / "varying-spatial.json"
@@ -64,7 +67,7 @@ def test_each_encoder_command_makes_the_checkpoint_its_reward_reads():
         train_cfg = compose_config(words[4], words[5:])
         validate_train_config(train_cfg)
         assert train_cfg.model._target_.endswith(targets[row]) and train_cfg.env.task == "reacher3_vovg"
-        reward = compose_config("ppo_reacher_hard", [f"reward={row}"]).reward
+        reward = compose_config("ppo_reacher_hard", [f"reward={row}", *table.row_overrides.get(row, [])]).reward
         assert reward.transform.checkpoint == f"{train_cfg.out_dir}/checkpoints/best"
     assert table.imitation.checkpoint == f"{compose_config(table.encoders.upn.split()[4]).out_dir}/checkpoints/best"
 
@@ -85,3 +88,13 @@ def test_the_command_line_runs_inside_its_hydra_job(tmp_path):
     last = json.loads(proc.stdout.strip().splitlines()[-1])
     assert last["fixed"]["upn_imitation"] == "missing" and 0.0 <= last["varying"]["spatial"] <= 1.0
     assert (tmp_path / "results.json").is_file() and (tmp_path / "rl_table.png").stat().st_size > 1000
+
+
+def test_row_overrides_name_only_ppo_rows(tmp_path):
+    from upn_trl.config_checks import ConfigError
+    from upn_trl.experiments.grid import compose_config
+
+    cfg = compose_config("rl_table", [f"out_dir={tmp_path}", "+row_overrides.expert=['seed=1']"])
+    with pytest.raises(ConfigError, match=r"row_overrides: unknown row\(s\) \['expert'\]; PPO rows"):
+        run_table(cfg)
+    assert not (tmp_path / "cells").exists()  # refused before any cell ran

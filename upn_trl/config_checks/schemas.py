@@ -138,6 +138,9 @@ class RewardConfig:
     policy_observation_keys: Optional[list[str]] = field(default=None, metadata={"checked_by": "validator"})
     # null: none; a transform applied by the learner to each collected batch (the humanoid's StayUprightCurriculum)
     curriculum: Any = field(default=None, metadata={"checked_by": "validator"})
+    # null: the transform's sigmas; r in (0, 1): a latent reward's one sigma set so that the median episode
+    # start of the run's first training tasks reads r (upn_trl/rewards/calibration.py)
+    start_reward: Optional[float] = number(gt=0, le=1, nullable=True, default=None)
 
 
 @dataclass

@@ -10,13 +10,6 @@ defaults:
   - override reward: spatial
   - _self_
 name: ppo_reacher
-agent:
-  normalize_observations: true  # PPO1's running mean / std of the networks' input
-ppo:
-  num_envs: 64                  # 32 in each of the two collector processes
-  workers: 2
-  frames_per_batch: 6400        # one 100-step episode of every env an iteration
+ppo:                            # ppo_reacher_hard's (ppo/reacher_cpu.yaml), but:
   total_frames: 4500000
-  minibatch_size: 640
-  schedule: linear              # PPO1's: lr and clip range fall linearly to 0
-  checkpoint_every: 20
+  lr: 3.0e-4                    # measured so (96% in 7.4 min); reacher_cpu's 1e-3 is not measured here

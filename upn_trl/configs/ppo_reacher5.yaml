@@ -12,14 +12,9 @@ defaults:
   - _self_
 
 name: ppo_reacher5
-agent:
-  normalize_observations: true  # PPO1's running mean / std of the networks' input
-ppo:
+ppo:                          # ppo_reacher_hard's (ppo/reacher_cpu.yaml: 64 envs in two processes), but:
   gamma: 0.995                # the paper's for this experiment
-  num_envs: 64                # 32 in each of the two collector processes
-  workers: 2
   frames_per_batch: 16000     # one 250-step episode of every env an iteration
   total_frames: 3000000
   minibatch_size: 1600
-  schedule: linear            # PPO1's: lr and clip range fall linearly to 0
-  checkpoint_every: 20
+  lr: 3.0e-4                  # measured so (README, "Transfer across robots")

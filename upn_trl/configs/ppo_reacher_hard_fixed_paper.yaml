@@ -4,3 +4,5 @@ defaults:
   - override ppo: paper
   - _self_
 name: ppo_reacher_hard_fixed_paper
+agent:
+  normalize_observations: false # the supplementary's PPO table says nothing of it; the CPU cells take PPO1's normalisation

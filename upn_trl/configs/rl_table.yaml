@@ -2,25 +2,36 @@
 # the task described in Figure 2d for fixed and varying goals")
 #
 # Each cell is one JSON under ${out_dir}/cells/ (written atomically); a rerun skips finished cells and
-# resumes an interrupted PPO run from its checkpoint. CPU budget: ppo.total_frames env steps per RL
-# cell (10 RL cells). Cells whose encoder checkpoint is missing are reported with the command that
-# makes it.
+# resumes an interrupted PPO run from its checkpoint. Cells whose encoder checkpoint is missing are
+# reported with the command that makes it. The PPO of every cell is ppo_reacher_hard's
+# (ppo/reacher_cpu.yaml: 2M env steps); seed= gives the PPO seed (the paper's table: 3 seeds; one
+# folder each: rl_table-s0, -s1, -s2).
 seed: 0
 out_dir: outputs/rl_table-s${seed}
 variants:                       # column -> train_rl config
   fixed: ppo_reacher_hard_fixed
   varying: ppo_reacher_hard
-rl_rows: [ril, ail, vae, spatial, upn]   # reward= groups
-rl_overrides:                   # applied to every RL cell (the CPU budget)
-  - ppo.total_frames=200000
+rl_rows: [ril, ail, vae, spatial, upn]   # reward= groups, run in this order within a column
+rl_overrides:                   # applied to every RL cell
   - eval.episodes=200
+row_overrides:                  # applied to one row's cells, after rl_overrides
+  # Each latent reward's one sigma is set so that the median episode start reads e^-1.5 (0.22) on its own
+  # encoder, since the latents' scales differ (upn_trl/rewards/calibration.py). The paper's exp(-Huber):
+  # reward.start_reward=null for every row.
+  ril: [reward.start_reward=0.22]
+  ail: [reward.start_reward=0.22]
+  vae: [reward.start_reward=0.22]
+  upn:
+    - reward.start_reward=0.22
+    - reward.transform.checkpoint=outputs/upn_reacher_vovg_metric-s0/checkpoints/best
+    - reward.transform.policy_goal=pose   # the policy reads the goal pose read out of f(o_g) (the paper's: f(o_g))
 encoders:                       # the command that makes each reward's encoder checkpoint
-  upn: python -m upn_trl.train --config-name upn_reacher_vovg
+  upn: python -m upn_trl.train --config-name upn_reacher_vovg_metric
   ril: python -m upn_trl.train --config-name upn_reacher_vovg model=ril name=ril_reacher_vovg
   ail: python -m upn_trl.train --config-name upn_reacher_vovg model=ail name=ail_reacher_vovg
   vae: python -m upn_trl.train --config-name upn_reacher_vovg model=vae name=vae_reacher_vovg
 imitation:                      # UPN imitation by MPC with 160 planning steps at test time, on the upn encoder's run (trained with its config's planner.optim_steps, 8; the paper's 40: add planner.optim_steps=40 to encoders.upn)
-  checkpoint: outputs/upn_reacher_vovg-s0/checkpoints/best
+  checkpoint: outputs/upn_reacher_vovg_metric-s0/checkpoints/best
   plan_steps: 160
   episodes: 200
 expert_episodes: 200

@@ -45,11 +45,13 @@ PAPER_ROWS = (
     ("expert", "Expert", 46.77, 51.1),
     ("upn", "UPN-RL", 69.84, 71.12),
 )
+#: the rows that are PPO runs (``reward=`` groups); the others are evaluations
+RL_ROWS = ("ril", "ail", "vae", "spatial", "upn")
 
 
 def _rl_config(cfg: DictConfig, column: str, row: str) -> DictConfig:
     overrides = [f"reward={row}", f"seed={cfg.seed}", f"out_dir={Path(cfg.out_dir) / 'runs' / f'{column}-{row}'}",
-                 *cfg.rl_overrides]
+                 *cfg.rl_overrides, *(cfg.get("row_overrides") or {}).get(row, [])]
     return compose_config(cfg.variants[column], overrides)  # inside the runner's Hydra job, and outside one
 
 
@@ -183,9 +185,12 @@ def run_table(cfg: DictConfig) -> dict[str, Any]:
 def _run_table(cfg: DictConfig) -> dict[str, Any]:
     out_dir = Path(cfg.out_dir)
     rows = [*cfg.rl_rows, "upn_imitation", "expert"]
-    unknown = [row for row in cfg.rl_rows if row not in {r for r, *_ in PAPER_ROWS}]
+    unknown = [row for row in cfg.rl_rows if row not in RL_ROWS]
     if unknown:
-        raise ConfigError(f"rl_rows: unknown row(s) {unknown}; known: {[r for r, *_ in PAPER_ROWS]}")
+        raise ConfigError(f"rl_rows: unknown row(s) {unknown}; PPO rows: {list(RL_ROWS)}")
+    unknown = [row for row in (cfg.get("row_overrides") or {}) if row not in RL_ROWS]
+    if unknown:
+        raise ConfigError(f"row_overrides: unknown row(s) {unknown}; PPO rows: {list(RL_ROWS)}")
     cells: dict[str, dict[str, Any]] = {}
     for column in cfg.variants:
         cells[column] = {}
@@ -206,8 +211,10 @@ def _run_table(cfg: DictConfig) -> dict[str, Any]:
             else:
                 print(f"{column}/{row}: missing {cell['checkpoint']} (make it with: {cell['command']})")
             cells[column][row] = cell
-    budget = (f"{', '.join(cfg.rl_overrides)} per RL cell (env steps); test-split episodes: "
-              f"expert {cfg.expert_episodes}, imitation {cfg.imitation.episodes} at {cfg.imitation.plan_steps} plan steps")
+    ppo = _rl_config(cfg, next(iter(cfg.variants)), "spatial").ppo
+    budget = (f"{ppo.total_frames:,} env steps per RL cell (PPO seed {cfg.seed}, {ppo.num_envs} envs, lr {ppo.lr:g}, "
+              f"{ppo.schedule} schedule); test-split episodes: expert {cfg.expert_episodes}, "
+              f"imitation {cfg.imitation.episodes} at {cfg.imitation.plan_steps} plan steps")
     table = markdown_table(cells, budget)
     tmp = out_dir / "table.md.tmp"
     tmp.write_text(table)
