@@ -40,6 +40,7 @@ def tiny_rl_table(out_dir: Path, encoder_checkpoint: Path):
                                       f"imitation.checkpoint={out_dir / 'no_upn'}"])
     cfg.rl_overrides = [o for o in TINY_RL if not o.startswith("reward=")]  # reward= is the row
     cfg.rl_overrides.append(f"++reward.transform.checkpoint={encoder_checkpoint}")  # ++: the expert cell composes the spatial row
+    cfg.row_overrides = {"upn": ["reward.start_reward=0.22"]}  # not the config's encoder: the tiny one, its sigma scaled
     return cfg
 
 

@@ -58,7 +58,9 @@ def test_rl_verdicts_are_computed_from_the_cells(experiment_runs, tmp_path):
     results = json.loads(paths["rl_table"].read_text())
     cells = results["summary"]["cells"]
     assert cells["varying"]["upn"]["status"] == "done" and cells["fixed"]["upn_imitation"]["status"] == "missing"
-    assert cells["varying"]["upn"]["curve"] and all(0 <= success <= 1 for _, success in cells["varying"]["upn"]["curve"])
+    (curve,) = cells["varying"]["upn"]["curves"]  # one seed's
+    assert curve and all(0 <= success <= 1 for _, success in curve)
+    assert cells["varying"]["upn"]["reward_calibration"]["sigma"] > 0  # the row's own overrides ran
     for column in cells:  # UPN-RL far above RIL-RL and the expert, on enough test tasks to tell
         for row, success in (("upn", 0.7), ("ril", 0.1), ("expert", 0.45)):
             cells[column][row].update(success_rate=success, episodes=1000)

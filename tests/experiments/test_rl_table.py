@@ -35,21 +35,21 @@ def test_table_cells_skip_on_rerun_and_missing_encoders_name_their_command(tmp_p
     assert "`python -m upn_trl.train --config-name upn_reacher_vovg_metric`" in table
     # the upn row's own overrides (row_overrides) chose its encoder
     assert cells["varying"]["upn"]["checkpoint"] == "outputs/upn_reacher_vovg_metric-s0/checkpoints/best"
-    assert not (tmp_path / "cells" / "varying-upn.json").exists()  # tried again next time
+    assert not (tmp_path / "cells" / "varying-upn-s0.json").exists()  # tried again next time
 
-    done = tmp_path / "cells" / "varying-spatial.json"
+    done = tmp_path / "cells" / "varying-spatial-s0.json"
     stamp = done.stat().st_mtime_ns
     capsys.readouterr()
     run_table(cfg)
-    assert "varying/spatial: done before, skipped" in capsys.readouterr().out
+    assert "varying/spatial/s0: done before, skipped" in capsys.readouterr().out
     assert done.stat().st_mtime_ns == stamp
 
     done.write_text("{")  # damage from outside: named, kept aside, the cell redone (its PPO run resumes)
     run_table(cfg)
     out = capsys.readouterr().out
     assert f"{done}: unreadable cell (Expecting property name" in out
-    assert "moved to varying-spatial.json.corrupt, redoing the cell" in out
-    assert done.with_name("varying-spatial.json.corrupt").read_text() == "{"
+    assert "moved to varying-spatial-s0.json.corrupt, redoing the cell" in out
+    assert done.with_name("varying-spatial-s0.json.corrupt").read_text() == "{"
     assert json.loads(done.read_text())["status"] == "done"
 
 
@@ -90,11 +90,33 @@ def test_the_command_line_runs_inside_its_hydra_job(tmp_path):
     assert (tmp_path / "results.json").is_file() and (tmp_path / "rl_table.png").stat().st_size > 1000
 
 
-def test_row_overrides_name_only_ppo_rows(tmp_path):
+def test_row_overrides_name_only_ppo_rows_and_seeds_are_distinct(tmp_path):
     from upn_trl.config_checks import ConfigError
     from upn_trl.experiments.grid import compose_config
 
     cfg = compose_config("rl_table", [f"out_dir={tmp_path}", "+row_overrides.expert=['seed=1']"])
     with pytest.raises(ConfigError, match=r"row_overrides: unknown row\(s\) \['expert'\]; PPO rows"):
         run_table(cfg)
+    with pytest.raises(ConfigError, match=r"seeds=\[0, 0\]: must be a non-empty list of distinct integers"):
+        run_table(compose_config("rl_table", [f"out_dir={tmp_path}", "seeds=[0,0]"]))
     assert not (tmp_path / "cells").exists()  # refused before any cell ran
+
+
+def test_seeds_merge_into_a_mean_with_each_seed_beside_it():
+    from upn_trl.experiments.rl_table import markdown_table, merge_seeds
+
+    def done(rate, curve):
+        return {"status": "done", "success_rate": rate, "episodes": 200, "final_distance": 0.1, "curve": curve}
+
+    missing = {"status": "missing", "checkpoint": "outputs/x", "command": "make x"}
+    cells = merge_seeds({0: {"fixed": {"upn": done(0.5, [[0, 0.1]]), "ril": missing}},
+                         1: {"fixed": {"upn": done(0.7, [[0, 0.3]]), "ril": done(0.2, [])}},
+                         2: {"fixed": {"upn": missing, "ril": done(0.4, [])}}})
+    upn, ril = cells["fixed"]["upn"], cells["fixed"]["ril"]
+    assert upn["success_rate"] == pytest.approx(0.6) and upn["n"] == 2 and upn["episodes"] == 400
+    assert upn["seed_success_rates"] == {"0": 0.5, "1": 0.7} and upn["curves"] == [[[0, 0.1]], [[0, 0.3]]]
+    assert ril["success_rate"] == pytest.approx(0.3) and (ril["min"], ril["max"]) == (0.2, 0.4)
+    table = markdown_table(cells, "test")
+    assert "| UPN-RL | 60.00% (50.0 / 70.0) |" in table and "| RIL-RL | 30.00% (20.0 / 40.0) |" in table
+    only_missing = merge_seeds({0: {"fixed": {"vae": missing}}, 1: {"fixed": {"vae": missing}}})
+    assert only_missing["fixed"]["vae"] == missing

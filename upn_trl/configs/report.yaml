@@ -78,7 +78,7 @@ sections:
     results: outputs/experiments/push_probe/results.json
   rl_table:
     _target_: upn_trl.experiments.rl_table.report_section
-    results: outputs/rl_table-s0/results.json      # python -m upn_trl.experiments.rl_table (seed 0)
+    results: outputs/rl_table/results.json      # python -m upn_trl.experiments.rl_table
 
 # No run folder (the report goes to out_dir): no .hydra/ record and no job log file in the working
 # directory (the job's logging still reaches the console).

@@ -4,10 +4,9 @@
 # Each cell is one JSON under ${out_dir}/cells/ (written atomically); a rerun skips finished cells and
 # resumes an interrupted PPO run from its checkpoint. Cells whose encoder checkpoint is missing are
 # reported with the command that makes it. The PPO of every cell is ppo_reacher_hard's
-# (ppo/reacher_cpu.yaml: 2M env steps); seed= gives the PPO seed (the paper's table: 3 seeds; one
-# folder each: rl_table-s0, -s1, -s2).
-seed: 0
-out_dir: outputs/rl_table-s${seed}
+# (ppo/reacher_cpu.yaml: 2M env steps).
+seeds: [0]                      # PPO seeds, each also the seed of its test tasks (the paper's table: 3; seeds=[0,1,2] adds two)
+out_dir: outputs/rl_table
 variants:                       # column -> train_rl config
   fixed: ppo_reacher_hard_fixed
   varying: ppo_reacher_hard

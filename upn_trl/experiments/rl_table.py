@@ -6,13 +6,15 @@ latent-distance rewards from RIL, AIL, VAE and UPN encoders and on the spatial d
 (``upn_trl.train_rl``), UPN imitation by MPC with 160 planning steps (``upn_trl.evaluate``), and the
 expert, all on held-out test tasks.
 
-Every cell is a JSON file ``<out_dir>/cells/<column>-<row>.json`` written atomically; a rerun skips
-finished cells (and a PPO cell killed half-way resumes from its checkpoint). A cell whose encoder
-checkpoint is missing is reported as missing, with the command that makes it, and is tried again
-on the next run. ``<out_dir>/table.md`` (the paper's layout, its numbers beside ours),
-``<out_dir>/results.json`` (``{"summary": {"cells", "budget"}}``, read by ``upn_trl.report``) and
-``<out_dir>/rl_table.png`` (the table as bars and each PPO run's training success curve) are
-rewritten at the end; the last printed line is the JSON.
+Every cell is a JSON file ``<out_dir>/cells/<column>-<row>-s<seed>.json`` written atomically, one
+per seed of ``seeds`` (the PPO seed and the seed of the test tasks; the paper's table: 3 seeds); a
+rerun skips finished cells (and a PPO cell killed half-way resumes from its checkpoint), so
+``seeds=[0,1,2]`` after ``seeds=[0]`` runs only the new seeds. A cell whose encoder checkpoint is
+missing is reported as missing, with the command that makes it, and is tried again on the next run.
+``<out_dir>/table.md`` (the paper's layout, its numbers beside ours: the mean over seeds, each
+seed's in brackets), ``<out_dir>/results.json`` (``{"summary": {"cells", "seed_cells", "budget"}}``,
+read by ``upn_trl.report``) and ``<out_dir>/rl_table.png`` (the table as bars and each PPO run's
+training success curve) are rewritten at the end; the last printed line is the JSON.
 """
 from __future__ import annotations
 
@@ -26,6 +28,7 @@ from upn_trl.checkpoint import load_planner, verify_checkpoint
 from upn_trl.cli import entry_point
 from upn_trl.config_checks import ConfigError, validate_train_rl_config
 from upn_trl.envs import expert_rollout, sample_layouts
+from upn_trl.experiments.data_efficiency import spread
 from upn_trl.evaluate import evaluate, write_json
 from upn_trl.experiments.grid import compose_config
 from upn_trl.loggers import read_csv_scalar
@@ -49,8 +52,8 @@ PAPER_ROWS = (
 RL_ROWS = ("ril", "ail", "vae", "spatial", "upn")
 
 
-def _rl_config(cfg: DictConfig, column: str, row: str) -> DictConfig:
-    overrides = [f"reward={row}", f"seed={cfg.seed}", f"out_dir={Path(cfg.out_dir) / 'runs' / f'{column}-{row}'}",
+def _rl_config(cfg: DictConfig, column: str, row: str, seed: int) -> DictConfig:
+    overrides = [f"reward={row}", f"seed={seed}", f"out_dir={Path(cfg.out_dir) / 'runs' / f'{column}-{row}-s{seed}'}",
                  *cfg.rl_overrides, *(cfg.get("row_overrides") or {}).get(row, [])]
     return compose_config(cfg.variants[column], overrides)  # inside the runner's Hydra job, and outside one
 
@@ -59,27 +62,28 @@ def _missing(checkpoint: str, command: str) -> dict[str, Any]:
     return {"status": "missing", "checkpoint": checkpoint, "command": command}
 
 
-def run_cell(cfg: DictConfig, column: str, row: str) -> dict[str, Any]:
-    """One cell's result (``status`` ``done`` with ``success_rate``, or ``missing``)."""
+def run_cell(cfg: DictConfig, column: str, row: str, seed: int) -> dict[str, Any]:
+    """One cell's result (``status`` ``done`` with ``success_rate``, or ``missing``) for one seed:
+    the PPO seed, and the seed of the test tasks every row is evaluated on."""
     if row == "expert":
-        task = OmegaConf.select(_rl_config(cfg, column, "spatial"), "env.task")
-        layouts = sample_layouts(task, split="test", num=cfg.expert_episodes, seed=cfg.seed)
-        success = float(expert_rollout(task, layouts, seed=cfg.seed)["success"].float().mean())
+        task = OmegaConf.select(_rl_config(cfg, column, "spatial", seed), "env.task")
+        layouts = sample_layouts(task, split="test", num=cfg.expert_episodes, seed=seed)
+        success = float(expert_rollout(task, layouts, seed=seed)["success"].float().mean())
         return {"status": "done", "success_rate": success, "episodes": cfg.expert_episodes, "task": task}
     if row == "upn_imitation":
-        rl_cfg = _rl_config(cfg, column, "spatial")
+        rl_cfg = _rl_config(cfg, column, "spatial", seed)
         try:
             verify_checkpoint(cfg.imitation.checkpoint)
         except FileNotFoundError:
             return _missing(cfg.imitation.checkpoint, cfg.encoders.upn)
         planner, config = load_planner(cfg.imitation.checkpoint, optim_steps=int(cfg.imitation.plan_steps))
-        result = evaluate(planner, rl_cfg.env.task, episodes=cfg.imitation.episodes, seed=cfg.seed,
+        result = evaluate(planner, rl_cfg.env.task, episodes=cfg.imitation.episodes, seed=seed,
                           image_size=config["image_size"], max_episode_steps=rl_cfg.env.max_episode_steps,
                           renderer=rl_cfg.env.renderer, baselines=False)
         return {"status": "done", "success_rate": result["upn"]["success_rate"], "plan_steps": planner.optim_steps,
                 "trained_plan_steps": int(config["planner"]["optim_steps"]),
                 "episodes": cfg.imitation.episodes, "task": rl_cfg.env.task}
-    rl_cfg = _rl_config(cfg, column, row)
+    rl_cfg = _rl_config(cfg, column, row, seed)
     validate_train_rl_config(rl_cfg)
     checkpoint = OmegaConf.select(rl_cfg, "reward.transform.checkpoint")
     if checkpoint is not None:
@@ -102,13 +106,16 @@ def training_curve(rl_cfg: DictConfig, scalar: str = "success_rate") -> list[lis
 
 
 def markdown_table(cells: dict[str, dict[str, dict[str, Any]]], budget: str) -> str:
-    """The paper's table with its numbers beside ours (``missing`` cells name their command)."""
+    """The paper's table with its numbers beside ours: the mean over seeds, each seed's in brackets
+    (``missing`` cells name their command)."""
     def ours(cell):
         if cell is None:
             return "not run"
         if cell["status"] == "missing":
             return "missing"
-        return f"{100 * cell['success_rate']:.2f}%"
+        seeds = cell.get("seed_success_rates") or {}
+        each = f" ({' / '.join(f'{100 * rate:.1f}' for rate in seeds.values())})" if len(seeds) > 1 else ""
+        return f"{100 * cell['success_rate']:.2f}%{each}"
 
     def paper(value):
         return "—" if value is None else f"{value:g}%"
@@ -130,8 +137,9 @@ def markdown_table(cells: dict[str, dict[str, dict[str, Any]]], budget: str) -> 
 
 
 def plot(cells: dict[str, dict[str, dict[str, Any]]], path: str | Path) -> Path:
-    """(a) the table as bars, ours beside the paper's, per column; (b) each PPO cell's training
-    success (episodes ending at the goal per collected batch) against environment steps."""
+    """(a) the table as bars (the mean over seeds), ours beside the paper's, per column; (b) each PPO
+    run's training success (episodes ending at the goal per collected batch) against environment
+    steps, one line a seed."""
     import matplotlib.pyplot as plt
 
     columns = list(cells)
@@ -149,9 +157,12 @@ def plot(cells: dict[str, dict[str, dict[str, Any]]], path: str | Path) -> Path:
         bars.barh([v + width for v in x], paper, height=width, alpha=0.35, label=f"{column} (paper)")
         for row, label, *_ in PAPER_ROWS:
             cell = cells[column].get(row, {})
-            if cell.get("curve"):
-                steps, success = zip(*cell["curve"])
-                curves[c].plot(steps, [100 * v for v in success], label=label)
+            colour = None
+            for curve in cell.get("curves") or ([cell["curve"]] if cell.get("curve") else []):  # one line a seed
+                steps, success = zip(*curve)
+                line, = curves[c].plot(steps, [100 * v for v in success], color=colour, alpha=0.8,
+                                       label=None if colour else label)
+                colour = line.get_color()
         curves[c].set_title(f"PPO training success, {column} goals")
         curves[c].set_xlabel("environment steps")
         curves[c].set_ylabel("success (%)")
@@ -188,42 +199,85 @@ def _run_table(cfg: DictConfig) -> dict[str, Any]:
     unknown = [row for row in cfg.rl_rows if row not in RL_ROWS]
     if unknown:
         raise ConfigError(f"rl_rows: unknown row(s) {unknown}; PPO rows: {list(RL_ROWS)}")
+    seeds = list(cfg.seeds)
+    if not seeds or len(set(seeds)) < len(seeds) or not all(isinstance(seed, int) and seed >= 0 for seed in seeds):
+        raise ConfigError(f"seeds={seeds}: must be a non-empty list of distinct integers >= 0")
     unknown = [row for row in (cfg.get("row_overrides") or {}) if row not in RL_ROWS]
     if unknown:
         raise ConfigError(f"row_overrides: unknown row(s) {unknown}; PPO rows: {list(RL_ROWS)}")
-    cells: dict[str, dict[str, Any]] = {}
-    for column in cfg.variants:
-        cells[column] = {}
-        for row in rows:
-            path = out_dir / "cells" / f"{column}-{row}.json"
-            if path.is_file():
-                try:
-                    cells[column][row] = _read_cell(path)
-                    print(f"{column}/{row}: done before, skipped")
-                    continue
-                except ValueError as error:  # damage from outside (writes are atomic): redo the cell
-                    path.replace(path.with_name(path.name + ".corrupt"))
-                    print(f"{path}: unreadable cell ({error}); moved to {path.name}.corrupt, redoing the cell")
-            print(f"{column}/{row}: running")
-            cell = run_cell(cfg, column, row)
-            if cell["status"] == "done":
-                write_json(cell, path)
-            else:
-                print(f"{column}/{row}: missing {cell['checkpoint']} (make it with: {cell['command']})")
-            cells[column][row] = cell
-    ppo = _rl_config(cfg, next(iter(cfg.variants)), "spatial").ppo
-    budget = (f"{ppo.total_frames:,} env steps per RL cell (PPO seed {cfg.seed}, {ppo.num_envs} envs, lr {ppo.lr:g}, "
-              f"{ppo.schedule} schedule); test-split episodes: expert {cfg.expert_episodes}, "
-              f"imitation {cfg.imitation.episodes} at {cfg.imitation.plan_steps} plan steps")
+    seed_cells: dict[int, dict[str, dict[str, Any]]] = {}
+    for seed in cfg.seeds:  # seed by seed: a first seed's whole table comes before any second seed's cell
+        seed_cells[seed] = {}
+        for column in cfg.variants:
+            seed_cells[seed][column] = cells = {}
+            for row in rows:
+                name = f"{column}/{row}/s{seed}"
+                path = out_dir / "cells" / f"{column}-{row}-s{seed}.json"
+                if path.is_file():
+                    try:
+                        cells[row] = _read_cell(path)
+                        print(f"{name}: done before, skipped")
+                        continue
+                    except ValueError as error:  # damage from outside (writes are atomic): redo the cell
+                        path.replace(path.with_name(path.name + ".corrupt"))
+                        print(f"{path}: unreadable cell ({error}); moved to {path.name}.corrupt, redoing the cell")
+                print(f"{name}: running")
+                cell = run_cell(cfg, column, row, seed)
+                if cell["status"] == "done":
+                    write_json(cell, path)
+                else:
+                    print(f"{name}: missing {cell['checkpoint']} (make it with: {cell['command']})")
+                cells[row] = cell
+    cells = merge_seeds(seed_cells)
+    ppo = _rl_config(cfg, next(iter(cfg.variants)), "spatial", cfg.seeds[0]).ppo
+    budget = (f"{ppo.total_frames:,} env steps per RL cell ({ppo.num_envs} envs, lr {ppo.lr:g}, {ppo.schedule} "
+              f"schedule), seeds {', '.join(map(str, cfg.seeds))} (PPO and test tasks); test-split episodes a seed: "
+              f"RL {OmegaConf.select(_rl_config(cfg, next(iter(cfg.variants)), 'spatial', cfg.seeds[0]), 'eval.episodes')}, "
+              f"expert {cfg.expert_episodes}, imitation {cfg.imitation.episodes} at {cfg.imitation.plan_steps} plan steps")
     table = markdown_table(cells, budget)
     tmp = out_dir / "table.md.tmp"
     tmp.write_text(table)
     tmp.replace(out_dir / "table.md")
-    summary = {"cells": cells, "budget": budget, "table": str(out_dir / "table.md")}
+    summary = {"cells": cells, "seed_cells": {str(seed): value for seed, value in seed_cells.items()},
+               "budget": budget, "table": str(out_dir / "table.md")}
     write_json({"summary": summary}, out_dir / "results.json")
     plot(cells, out_dir / "rl_table.png")
     print(table)
     return summary
+
+
+def merge_seeds(seed_cells: dict[int, dict[str, dict[str, Any]]]) -> dict[str, dict[str, Any]]:
+    """``{column: {row: cell}}`` over seeds: a row done on some seeds gets the mean ``success_rate``
+    and ``final_distance`` of those, ``seed_success_rates`` (seed -> rate), ``std`` / ``min`` /
+    ``max``, the summed ``episodes``, every seed's training ``curves``, and the first seed's other
+    keys; a row done on none keeps its first seed's cell (``missing``)."""
+    merged: dict[str, dict[str, Any]] = {}
+    for seed, columns in seed_cells.items():
+        for column, rows in columns.items():
+            for row, cell in rows.items():
+                merged.setdefault(column, {}).setdefault(row, {"first": cell, "done": {}})
+                if cell.get("status") == "done":
+                    merged[column][row]["done"][seed] = cell
+    cells: dict[str, dict[str, Any]] = {}
+    for column, rows in merged.items():
+        cells[column] = {}
+        for row, entry in rows.items():
+            done = entry["done"]
+            if not done:
+                cells[column][row] = entry["first"]
+                continue
+            rates = spread([float(cell["success_rate"]) for cell in done.values()])
+            distances = [cell["final_distance"] for cell in done.values() if cell.get("final_distance") is not None]
+            first = next(iter(done.values()))
+            cells[column][row] = {
+                **{key: value for key, value in first.items() if key != "curve"},
+                "success_rate": rates["mean"], **{key: rates[key] for key in ("std", "min", "max", "n")},
+                "seed_success_rates": {str(seed): cell["success_rate"] for seed, cell in done.items()},
+                "episodes": sum(int(cell.get("episodes") or 0) for cell in done.values()) or None,
+                "final_distance": sum(distances) / len(distances) if distances else None,
+                "curves": [cell["curve"] for cell in done.values() if cell.get("curve")],
+            }
+    return cells
 
 
 
