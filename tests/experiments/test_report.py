@@ -71,6 +71,7 @@ def test_rl_verdicts_are_computed_from_the_cells(experiment_runs, tmp_path):
     assert claims[rl_table.RL_TABLE_CLAIMS[0]] == "supported" and claims[rl_table.RL_TABLE_CLAIMS[1]] == "supported"
     assert "| UPN-RL | 70.00% | 69.84% | 70.00% | 71.12% |" in readme and "| RIL-RL | 10.00% | 0% |" in readme
     assert "| UPN-160 Imitation | missing |" in readme and "| UPN-RL | " in readme.split("Mean final distance")[1]
+    assert "(the paper's: sigma 1): UPN-RL fixed " in readme  # the row's scaled sigma, named
     cells["fixed"]["upn"]["success_rate"] = 0.05  # below RIL-RL in one column: only partly
     paths["rl_table"].write_text(json.dumps(results))
     readme = report.build_report(_report_config(tmp_path / "report", paths)).read_text()

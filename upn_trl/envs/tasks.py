@@ -136,7 +136,6 @@ class TaskSpec:
 _FIXED_OBSTACLES = {
     "point": (((-0.05, 0.12), (0.25, 0.04)), ((0.2, -0.18), (0.04, 0.2)), ((-0.27, -0.22), (0.1, 0.04))),
     "reacher": (((0.22, 0.1), (0.065, 0.06)), ((-0.15, -0.2), (0.07, 0.05))),
-    # reacher3_hard_*: four boxes close around the base, narrow passages between them
     # reacher3_hard_*: four boxes in a pinwheel around the base; the passages between them are
     # about one link wide, so most paths fold the arm through them
     "reacher_hard": (((0.12, 0.23), (0.12, 0.055)), ((-0.25, 0.12), (0.055, 0.12)),

@@ -300,6 +300,19 @@ def _imitation_row_note(cells: dict[str, Any]) -> str:
             f"trained with {', '.join(map(str, sorted(trained)))} (the paper trains with 40).")
 
 
+def _calibration_note(cells: dict[str, Any]) -> str:
+    """Each latent reward's sigma where ``reward.start_reward`` set it (the first seed's; the same
+    tasks give the same sigma), per column."""
+    rows = {label: [f"{column} {cells[column][row]['reward_calibration']['sigma']:g}" for column in cells
+                    if (cells[column].get(row) or {}).get("reward_calibration")]
+            for row, label, *_ in PAPER_ROWS}
+    parts = [f"{label} {', '.join(sigmas)}" for label, sigmas in rows.items() if sigmas]
+    if not parts:
+        return ""
+    return (" Each latent reward is exp(-sigma H), its sigma set so that the median episode start reads the "
+            "configured `reward.start_reward` on its own encoder (the paper's: sigma 1): " + "; ".join(parts) + ".")
+
+
 def report_section(results: str, figures_dir: Path) -> Section:
     """The hard-reacher table (the paper's "Average Success Rate %" table), its bars and PPO curves."""
     title = "Reinforcement learning with latent-distance rewards (hard reacher)"
@@ -312,7 +325,8 @@ def report_section(results: str, figures_dir: Path) -> Section:
     parts = [f"![RL table and PPO curves]({figure.name})", "",
              "Success within 0.05 m on held-out test tasks of the hard layout (`reacher3_hard_fg` / `_vg`); the "
              "encoders were trained on reacher VOVG demonstrations and are frozen. The curves are the share of "
-             "training episodes ending at the goal in each collected batch." + _imitation_row_note(cells), "",
+             "training episodes ending at the goal in each collected batch." + _imitation_row_note(cells)
+             + _calibration_note(cells), "",
              markdown_table(cells, summary["budget"]).rstrip()]
     def done(column: str, row: str) -> dict[str, Any] | None:
         cell = cells.get(column, {}).get(row)
