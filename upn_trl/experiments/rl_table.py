@@ -28,8 +28,8 @@ from upn_trl.checkpoint import load_planner, verify_checkpoint
 from upn_trl.cli import entry_point
 from upn_trl.config_checks import ConfigError, validate_train_rl_config
 from upn_trl.envs import expert_rollout, sample_layouts
-from upn_trl.experiments.data_efficiency import spread
 from upn_trl.evaluate import evaluate, write_json
+from upn_trl.experiments.data_efficiency import spread
 from upn_trl.experiments.grid import compose_config
 from upn_trl.loggers import read_csv_scalar
 from upn_trl.plots import save_figure
