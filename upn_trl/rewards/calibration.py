@@ -19,7 +19,7 @@ from omegaconf import DictConfig, OmegaConf, open_dict
 
 from upn_trl.config_checks import ConfigError
 from upn_trl.envs import make_env
-from upn_trl.rewards.latent_distance import LatentDistanceReward, latent_distance
+from upn_trl.rewards.latent_distance import LatentDistanceReward
 
 
 @torch.no_grad()
@@ -27,9 +27,8 @@ def start_distances(reward: LatentDistanceReward, env) -> torch.Tensor:
     """``[num_envs]`` latent distances ``d ** p`` between ``f(o_0)`` and ``f(o_g)`` of one reset of
     ``env`` (an env that renders ``pixels`` and ``goal_pixels``), as ``reward`` measures them."""
     reset = env.reset()
-    distance = latent_distance(reward.encode(reset.get(reward.pixels_key)),
-                               reward.encode(reset.get(reward.goal_pixels_key)), reward.distance, reward.huber_delta)
-    return distance.reshape(-1) ** reward.distance_power
+    return reward.powered_distance(reward.encode(reset.get(reward.pixels_key)),
+                                   reward.encode(reset.get(reward.goal_pixels_key))).reshape(-1)
 
 
 def sigma_for_start_reward(distances: torch.Tensor, start_reward: float) -> float:

@@ -184,11 +184,14 @@ class LatentDistanceReward(GoalReward):
             observation_spec[self.observation_feature_key] = observation_spec[self.goal_feature_key].clone()
         return observation_spec
 
+    def powered_distance(self, feature: torch.Tensor, goal_feature: torch.Tensor) -> torch.Tensor:
+        """``d ** p`` ``[*b]`` for features ``[*b, D]``, ``d`` the Huber or L2 distance: what the sigmas scale."""
+        distance = latent_distance(feature, goal_feature, self.distance, self.huber_delta)
+        return distance if self.distance_power == 1.0 else distance ** self.distance_power
+
     def reward(self, feature: torch.Tensor, goal_feature: torch.Tensor) -> torch.Tensor:
         """``sum_k w_k exp(-sigma_k d ** p)`` ``[*b, 1]`` for features ``[*b, D]``, ``d`` the Huber or L2 distance."""
-        distance = latent_distance(feature, goal_feature, self.distance, self.huber_delta).unsqueeze(-1)  # [*b, 1]
-        if self.distance_power != 1.0:
-            distance = distance ** self.distance_power
+        distance = self.powered_distance(feature, goal_feature).unsqueeze(-1)  # [*b, 1]
         sigmas, weights = self.sigmas.to(distance.device), self.weights.to(distance.device)
         return (weights * torch.exp(-sigmas * distance)).sum(-1, keepdim=True)
 
