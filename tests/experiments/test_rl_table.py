@@ -1,4 +1,4 @@
-"""rl_table: cells written once and skipped on rerun; missing encoders reported with their command."""
+"""rl_table: cells written once and skipped on rerun; missing or half-trained encoders reported with their command."""
 from __future__ import annotations
 
 import json
@@ -120,3 +120,20 @@ def test_seeds_merge_into_a_mean_with_each_seed_beside_it():
     assert "| UPN-RL | 60.00% (50.0 / 70.0) |" in table and "| RIL-RL | 30.00% (20.0 / 40.0) |" in table
     only_missing = merge_seeds({0: {"fixed": {"vae": missing}}, 1: {"fixed": {"vae": missing}}})
     assert only_missing["fixed"]["vae"] == missing
+
+
+def test_a_half_trained_encoder_fills_no_cell(tmp_path):
+    """An encoder checkpoint whose training run has not written its ``eval.json`` (killed half-way,
+    resumable) is reported with the command that resumes it, like a missing one; once the run has
+    finished it is read."""
+    from experiment_support import tiny_poke_checkpoint
+    from upn_trl.experiments.rl_table import encoder_not_ready, markdown_table
+
+    assert encoder_not_ready(str(tmp_path / "nothing")) == "not found"
+    checkpoint = tiny_poke_checkpoint(tmp_path / "run")  # <run>/checkpoints/best, as upn_trl.train saves one
+    reason = encoder_not_ready(str(checkpoint))
+    assert reason == f"its training run has not finished (no {tmp_path / 'run' / 'eval.json'}; its command resumes it)"
+    cell = {"status": "missing", "checkpoint": str(checkpoint), "command": "make it", "reason": reason}
+    assert f"- `{checkpoint}` ({reason}): `make it`" in markdown_table({"fixed": {"vae": cell}}, "test")
+    (tmp_path / "run" / "eval.json").write_text("{}")
+    assert encoder_not_ready(str(checkpoint)) is None

@@ -10,7 +10,8 @@ Every cell is a JSON file ``<out_dir>/cells/<column>-<row>-s<seed>.json`` writte
 per seed of ``seeds`` (the PPO seed and the seed of the test tasks; the paper's table: 3 seeds); a
 rerun skips finished cells (and a PPO cell killed half-way resumes from its checkpoint), so
 ``seeds=[0,1,2]`` after ``seeds=[0]`` runs only the new seeds. A cell whose encoder checkpoint is
-missing is reported as missing, with the command that makes it, and is tried again on the next run.
+missing, or whose training run has not finished, is reported as missing, with the command that makes
+(or resumes) it, and is tried again on the next run.
 ``<out_dir>/table.md`` (the paper's layout, its numbers beside ours: the mean over seeds, each
 seed's in brackets), ``<out_dir>/results.json`` (``{"summary": {"cells", "seed_cells", "budget"}}``,
 read by ``upn_trl.report``) and ``<out_dir>/rl_table.png`` (the table as bars and each PPO run's
@@ -58,8 +59,21 @@ def _rl_config(cfg: DictConfig, column: str, row: str, seed: int) -> DictConfig:
     return compose_config(cfg.variants[column], overrides)  # inside the runner's Hydra job, and outside one
 
 
-def _missing(checkpoint: str, command: str) -> dict[str, Any]:
-    return {"status": "missing", "checkpoint": checkpoint, "command": command}
+def _missing(checkpoint: str, command: str, reason: str) -> dict[str, Any]:
+    return {"status": "missing", "checkpoint": checkpoint, "command": command, "reason": reason}
+
+
+def encoder_not_ready(checkpoint: str) -> str | None:
+    """Why a cell cannot read ``checkpoint`` yet, or None: no checkpoint there, or it was saved by a
+    training run (``<run>/checkpoints/<name>``) that has not finished, so that a half-trained encoder
+    never fills a cell; ``upn_trl.train`` writes ``<run>/eval.json`` last."""
+    try:
+        path = verify_checkpoint(checkpoint)
+    except FileNotFoundError:
+        return "not found"
+    if path.parent.name == "checkpoints" and not (path.parent.parent / "eval.json").is_file():
+        return f"its training run has not finished (no {path.parent.parent / 'eval.json'}; its command resumes it)"
+    return None
 
 
 def run_cell(cfg: DictConfig, column: str, row: str, seed: int) -> dict[str, Any]:
@@ -72,10 +86,9 @@ def run_cell(cfg: DictConfig, column: str, row: str, seed: int) -> dict[str, Any
         return {"status": "done", "success_rate": success, "episodes": cfg.expert_episodes, "task": task}
     if row == "upn_imitation":
         rl_cfg = _rl_config(cfg, column, "spatial", seed)
-        try:
-            verify_checkpoint(cfg.imitation.checkpoint)
-        except FileNotFoundError:
-            return _missing(cfg.imitation.checkpoint, cfg.encoders.upn)
+        reason = encoder_not_ready(cfg.imitation.checkpoint)
+        if reason:
+            return _missing(cfg.imitation.checkpoint, cfg.encoders.upn, reason)
         planner, config = load_planner(cfg.imitation.checkpoint, optim_steps=int(cfg.imitation.plan_steps))
         result = evaluate(planner, rl_cfg.env.task, episodes=cfg.imitation.episodes, seed=seed,
                           image_size=config["image_size"], max_episode_steps=rl_cfg.env.max_episode_steps,
@@ -86,11 +99,9 @@ def run_cell(cfg: DictConfig, column: str, row: str, seed: int) -> dict[str, Any
     rl_cfg = _rl_config(cfg, column, row, seed)
     validate_train_rl_config(rl_cfg)
     checkpoint = OmegaConf.select(rl_cfg, "reward.transform.checkpoint")
-    if checkpoint is not None:
-        try:
-            verify_checkpoint(checkpoint)
-        except FileNotFoundError:
-            return _missing(checkpoint, cfg.encoders[row])
+    reason = None if checkpoint is None else encoder_not_ready(checkpoint)
+    if reason:
+        return _missing(checkpoint, cfg.encoders[row], reason)
     result = train_rl(rl_cfg)
     return {"status": "done", **result, "curve": training_curve(rl_cfg)}
 
@@ -128,11 +139,11 @@ def markdown_table(cells: dict[str, dict[str, dict[str, Any]]], budget: str) -> 
         lines.append(f"| {label} | {ours(fixed)} | {paper(paper_fixed)} | {ours(varying)} | {paper(paper_varying)} |")
         for cell in (fixed, varying):
             if cell and cell["status"] == "missing" and cell["checkpoint"] not in [m[0] for m in missing]:
-                missing.append((cell["checkpoint"], cell["command"]))
+                missing.append((cell["checkpoint"], cell.get("reason", "not found"), cell["command"]))
     lines += ["", f"Budget: {budget}."]
     if missing:
         lines += ["", "Missing encoder checkpoints (make them, then rerun this command):"]
-        lines += [f"- `{path}`: `{command}`" for path, command in missing]
+        lines += [f"- `{path}` ({reason}): `{command}`" for path, reason, command in missing]
     return "\n".join(lines) + "\n"
 
 
@@ -226,13 +237,14 @@ def _run_table(cfg: DictConfig) -> dict[str, Any]:
                 if cell["status"] == "done":
                     write_json(cell, path)
                 else:
-                    print(f"{name}: missing {cell['checkpoint']} (make it with: {cell['command']})")
+                    print(f"{name}: skipped, encoder {cell['checkpoint']}: {cell['reason']} (make it with: {cell['command']})")
                 cells[row] = cell
     cells = merge_seeds(seed_cells)
-    ppo = _rl_config(cfg, next(iter(cfg.variants)), "spatial", cfg.seeds[0]).ppo
+    spatial = _rl_config(cfg, next(iter(cfg.variants)), "spatial", cfg.seeds[0])
+    ppo = spatial.ppo
     budget = (f"{ppo.total_frames:,} env steps per RL cell ({ppo.num_envs} envs, lr {ppo.lr:g}, {ppo.schedule} "
               f"schedule), seeds {', '.join(map(str, cfg.seeds))} (PPO and test tasks); test-split episodes a seed: "
-              f"RL {OmegaConf.select(_rl_config(cfg, next(iter(cfg.variants)), 'spatial', cfg.seeds[0]), 'eval.episodes')}, "
+              f"RL {OmegaConf.select(spatial, 'eval.episodes')}, "
               f"expert {cfg.expert_episodes}, imitation {cfg.imitation.episodes} at {cfg.imitation.plan_steps} plan steps")
     table = markdown_table(cells, budget)
     tmp = out_dir / "table.md.tmp"
