@@ -181,6 +181,19 @@ def load_metadata(path: str | Path) -> tuple[dict[str, Any], dict[str, Any]]:
     return checked_policy_config(path, values["config"]), checked_progress(path, values["progress"])
 
 
+def unfinished_training(path: str | Path) -> tuple[int, int] | None:
+    """``(update, total_updates)`` of the training run that saved the checkpoint at ``path`` where it
+    stopped short (``upn_trl.train`` saves ``<run>/checkpoints/best`` beside ``latest``, whose
+    progress says how far the run got); None where it finished, or where ``path`` is not in such a
+    run, or its ``latest`` predates the record of ``total_updates``."""
+    latest = Path(path).parent / "latest"
+    if Path(path).parent.name != "checkpoints" or not (latest / "manifest.json").is_file():
+        return None
+    progress = load_metadata(latest)[1]
+    update, total = progress.get("update"), progress.get("total_updates")
+    return (int(update), int(total)) if update is not None and total is not None and update < total else None
+
+
 def load_progress(path: str | Path, policy: torch.nn.Module, optimizer: torch.optim.Optimizer,
                   averaged_model: torch.nn.Module | None = None) -> dict[str, Any]:
     """Restores weights, optimiser, RNG states (and the averaged weights, if given) in place, for

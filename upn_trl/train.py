@@ -210,6 +210,7 @@ def _train(cfg: DictConfig, run: ProcessGroupRun) -> tuple[dict[str, Any], Logge
             print(f"resuming from {latest} at update {progress['update']}")
 
     total = cfg.trainer.total_updates
+    progress["total_updates"] = total  # saved with it: a reader can tell a finished run's checkpoints from a half-trained one's
     val_name = validation_name(loss_module)
     max_skipped = cfg.trainer.max_skipped_updates
     bar = tqdm(range(progress["update"], total), initial=progress["update"], total=total, desc="train", dynamic_ncols=True, mininterval=2.0,

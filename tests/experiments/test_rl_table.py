@@ -122,18 +122,18 @@ def test_seeds_merge_into_a_mean_with_each_seed_beside_it():
     assert only_missing["fixed"]["vae"] == missing
 
 
-def test_a_half_trained_encoder_fills_no_cell(tmp_path):
-    """An encoder checkpoint whose training run has not written its ``eval.json`` (killed half-way,
-    resumable) is reported with the command that resumes it, like a missing one; once the run has
-    finished it is read."""
-    from experiment_support import tiny_poke_checkpoint
+def test_a_half_trained_encoder_fills_no_cell(experiment_runs, tmp_path, monkeypatch):
+    """An encoder checkpoint whose training run stopped short of its updates (killed half-way,
+    resumable) is reported with the command that resumes it, like a missing one; a finished run's is
+    read. (A run stopped short for real: tests/reliability/test_nonfinite_updates.py.)"""
+    from upn_trl.experiments import rl_table
     from upn_trl.experiments.rl_table import encoder_not_ready, markdown_table
 
     assert encoder_not_ready(str(tmp_path / "nothing")) == "not found"
-    checkpoint = tiny_poke_checkpoint(tmp_path / "run")  # <run>/checkpoints/best, as upn_trl.train saves one
-    reason = encoder_not_ready(str(checkpoint))
-    assert reason == f"its training run has not finished (no {tmp_path / 'run' / 'eval.json'}; its command resumes it)"
-    cell = {"status": "missing", "checkpoint": str(checkpoint), "command": "make it", "reason": reason}
-    assert f"- `{checkpoint}` ({reason}): `make it`" in markdown_table({"fixed": {"vae": cell}}, "test")
-    (tmp_path / "run" / "eval.json").write_text("{}")
-    assert encoder_not_ready(str(checkpoint)) is None
+    finished = Path(experiment_runs["planning_steps"][0].out_dir) / "runs" / "point_fovg" / "n16-s0" / "checkpoints" / "best"
+    assert encoder_not_ready(str(finished)) is None
+    monkeypatch.setattr(rl_table, "unfinished_training", lambda path: (1_200, 18_000))
+    reason = encoder_not_ready(str(finished))
+    assert reason == "its training run stopped at update 1,200 of 18,000; its command resumes it"
+    cell = {"status": "missing", "checkpoint": str(finished), "command": "make it", "reason": reason}
+    assert f"- `{finished}` ({reason}): `make it`" in markdown_table({"fixed": {"vae": cell}}, "test")

@@ -9,7 +9,7 @@ from tensordict import TensorDict
 
 import upn_trl.train as train_module
 from reliability_support import TINY, compose_train
-from upn_trl.checkpoint import load_metadata, load_planner, load_progress
+from upn_trl.checkpoint import load_metadata, load_planner, load_progress, unfinished_training
 from upn_trl.cli import EXIT_RUN_STOPPED, RunStoppedError, _reported
 from upn_trl.data import DemoSampler
 from upn_trl.train import train
@@ -97,6 +97,7 @@ def test_persistent_nans_stop_the_run_and_keep_the_last_good_checkpoint(tiny_dat
     _, progress = load_metadata(ckpts / "latest")
     assert progress["update"] == 4 and progress["skip_streak"] == 2 and progress["skipped_updates"] == 2
     assert progress["best_update"] == 2
+    assert unfinished_training(ckpts / "best") == (4, cfg.trainer.total_updates)  # runners refuse it as half-trained
     latest, _ = load_planner(ckpts / "latest")
     best, _ = load_planner(ckpts / "best")
     for a, b in zip(latest.model.parameters(), best.model.parameters()):

@@ -25,7 +25,7 @@ from typing import Any
 
 from omegaconf import DictConfig, OmegaConf
 
-from upn_trl.checkpoint import load_planner, verify_checkpoint
+from upn_trl.checkpoint import load_planner, unfinished_training, verify_checkpoint
 from upn_trl.cli import entry_point
 from upn_trl.config_checks import ConfigError, validate_train_rl_config
 from upn_trl.envs import expert_rollout, sample_layouts
@@ -64,15 +64,15 @@ def _missing(checkpoint: str, command: str, reason: str) -> dict[str, Any]:
 
 
 def encoder_not_ready(checkpoint: str) -> str | None:
-    """Why a cell cannot read ``checkpoint`` yet, or None: no checkpoint there, or it was saved by a
-    training run (``<run>/checkpoints/<name>``) that has not finished, so that a half-trained encoder
-    never fills a cell; ``upn_trl.train`` writes ``<run>/eval.json`` last."""
+    """Why a cell cannot read ``checkpoint`` yet, or None: no checkpoint there, or the training run
+    that saved it stopped short of its updates, so that a half-trained encoder never fills a cell."""
     try:
-        path = verify_checkpoint(checkpoint)
+        verify_checkpoint(checkpoint)
     except FileNotFoundError:
         return "not found"
-    if path.parent.name == "checkpoints" and not (path.parent.parent / "eval.json").is_file():
-        return f"its training run has not finished (no {path.parent.parent / 'eval.json'}; its command resumes it)"
+    stopped = unfinished_training(checkpoint)
+    if stopped:
+        return f"its training run stopped at update {stopped[0]:,} of {stopped[1]:,}; its command resumes it"
     return None
 
 
