@@ -69,7 +69,24 @@ def test_latent_map_writes_distances_correlations_and_a_png(experiment_runs):
     # every final pose is reachable, and a path is never shorter than the straight line
     assert all(p >= e - 0.02 for p, e in zip(result["path_length"], result["euclidean_distance"]))
     assert -1 <= result["spearman_latent_vs_path"] <= 1
+    # the point robot's joint space is its plane
+    assert result["joint_distance"] == pytest.approx(result["euclidean_distance"], abs=1e-6)
+    assert result["spearman_latent_vs_joint"] == pytest.approx(result["spearman_latent_vs_euclidean"])
     assert Path(results["plots"]["point_fovg"]).stat().st_size > 1000
+
+
+def test_latent_map_measures_an_arm_in_wrapped_joint_angles_and_probes_only_its_own_robot():
+    from upn_trl.envs import get_task
+    from upn_trl.experiments.latent_map import joint_space_distance, probed_task
+
+    arm = get_task("reacher3_hard_fg")
+    near_the_wrap = joint_space_distance(arm, np.array([[3.1, 0.0, 0.0]]), np.array([-3.1, 0.0, 0.0]))
+    assert near_the_wrap == pytest.approx([2 * np.pi - 6.2])  # one pose apart by 0.08 rad, not 6.2
+    assert joint_space_distance(arm, np.array([0.5, -0.5, 1.0]), np.zeros(3)) == pytest.approx(np.sqrt(1.5))
+    assert probed_task("reacher3_vovg", None) == "reacher3_vovg"
+    assert probed_task("reacher3_vovg", "reacher3_hard_fg") == "reacher3_hard_fg"
+    with pytest.raises(ConfigError, match="task=point_fovg: a point with 0 links, and the checkpoint was trained on reacher3_vovg"):
+        probed_task("reacher3_vovg", "point_fovg")
 
 
 def test_transfer_probe_reads_each_robot_along_its_way_to_the_goal(experiment_runs):

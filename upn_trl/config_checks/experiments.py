@@ -6,7 +6,8 @@ from omegaconf import DictConfig, OmegaConf
 from upn_trl.config_checks.fields import check_schema
 from upn_trl.config_checks.schemas import (DataEfficiencyConfig, LatentMapConfig, PlanningStepsConfig, PushProbeConfig, ReportConfig,
                                            TransferProbeConfig, TransferRLConfig)
-from upn_trl.config_checks.values import ConfigError, _ABSENT, _get, _int_list, _mapping, _per_task, _string, _string_list, _target, _tasks
+from upn_trl.config_checks.values import (TASK_NAMES, ConfigError, _ABSENT, _get, _int_list, _mapping, _per_task, _string, _string_list,
+                                          _target, _task, _tasks)
 
 
 RUNNER_KEYS = ("name", "seed", "out_dir", "data.num_demos", "data.seed", "data.dir", "eval.episodes", "eval.seed")
@@ -111,6 +112,8 @@ def validate_latent_map_config(cfg: DictConfig) -> None:
     check_schema(cfg, LatentMapConfig)
     _shard(cfg)
     _string_list(cfg, "checkpoints", empty=False)
+    if cfg.get("task") is not None:
+        _task(cfg, "task", TASK_NAMES)
 
 
 def validate_transfer_probe_config(cfg: DictConfig) -> None:

@@ -305,6 +305,7 @@ class LatentMapConfig:
     name: str = text()
     out_dir: str = text()
     checkpoints: list[str] = section_list()
+    task: Optional[str] = text(nullable=True, default=None)
     num_poses: int = integer(min=3)
     seed: int = integer(min=0)
     layout_index: int = integer(min=0)

@@ -1,18 +1,22 @@
 """The learned latent distance on the arena (the paper's "Latent Space Visualization"): for a fixed
 initial pose, the latent distance to about 150 random final poses, colour-mapped at each final
-end-effector position, beside the Euclidean distance and the obstacle-aware path length.
+end-effector position, beside the Euclidean distance, the obstacle-aware path length and the
+joint-space distance.
 
     python -m upn_trl.experiments.latent_map checkpoints=[outputs/upn_point-s0/checkpoints/best]
 
 For each checkpoint (any model: the encoder comes from :func:`upn_trl.checkpoint.load_encoder`) one
-cell, on its own task: a test layout (``layout_index`` of the test split of ``seed``), its initial
+cell, on its own task (or on ``task``, one of the same robot: e.g. the RL table's ``reacher3_hard_fg``
+for a reacher VOVG encoder, the layout its reward is used on): a test layout (``layout_index`` of the test split of ``seed``), its initial
 pose, and ``num_poses`` random collision-free final poses that the robot can reach from it. For a
 final pose ``q`` the task is the one the planner would meet: the goal marker at ``q``'s end-effector
 position, the current image ``o_t`` with the robot at the initial pose, the goal image ``o_g`` with
 the robot at ``q``; the latent distance is ``Huber_δ(f(o_t), f(o_g))`` summed over features (the
 planner's and the RL reward's metric). The obstacle-aware reference is the length of the expert's
 shortest collision-free path (its configuration-space grid), in metres travelled by the
-end-effector. Spearman rank correlations of the latent distance with each reference say which one
+end-effector. The joint-space distance is the norm of the joint angles' differences (each wrapped
+to [-pi, pi]; the point robot's: its Euclidean distance), what a latent trained to follow the robot's
+pose follows. Spearman rank correlations of the latent distance with each reference say which one
 it follows. Results: ``cells/*.json``, ``results.json`` and ``latent_map_<task>.png``.
 """
 from __future__ import annotations
@@ -92,6 +96,15 @@ def path_length(spec, layout: dict[str, np.ndarray], goal_qpos: np.ndarray) -> f
     return float(np.linalg.norm(np.diff(positions, axis=0), axis=-1).sum())
 
 
+def joint_space_distance(spec, qpos: np.ndarray, other: np.ndarray) -> np.ndarray:
+    """``||q - q'||`` ``[...]`` between configurations, the arm's angles wrapped (``q`` and ``q + 2 pi``
+    are one pose); the point robot's is its Euclidean distance."""
+    difference = np.asarray(qpos, np.float64) - np.asarray(other, np.float64)
+    if spec.robot != "point":
+        difference = np.mod(difference + np.pi, 2 * np.pi) - np.pi
+    return np.linalg.norm(difference, axis=-1)
+
+
 def checkpoint_digest(path: str | Path) -> str:
     """A short hash of a checkpoint's checksum table: which weights a cell was computed with."""
     path = verify_checkpoint(path)
@@ -100,10 +113,11 @@ def checkpoint_digest(path: str | Path) -> str:
 
 @torch.no_grad()
 def latent_map(checkpoint: str | Path, *, num_poses: int, seed: int, layout_index: int, huber_delta: float,
-               batch_size: int = 64) -> dict[str, Any]:
-    """The cell's computation (see the module docstring). Returns JSON-able arrays and correlations."""
+               task: str | None = None, batch_size: int = 64) -> dict[str, Any]:
+    """The cell's computation (see the module docstring) on ``task`` (None: the checkpoint's own).
+    Returns JSON-able arrays and correlations."""
     config = load_config(checkpoint)
-    task, image_size = config["task"], int(config["image_size"])
+    task, image_size = probed_task(config["task"], task), int(config["image_size"])
     spec = get_task(task)
     encoder = load_encoder(checkpoint)
     layouts = sample_layouts(task, split="test", num=layout_index + 1, seed=seed)[layout_index : layout_index + 1]
@@ -123,6 +137,7 @@ def latent_map(checkpoint: str | Path, *, num_poses: int, seed: int, layout_inde
     latent = torch.cat(distances).numpy().astype(np.float64)
     euclidean = np.linalg.norm(final_positions - start_position, axis=-1).astype(np.float64)
     path = np.array([path_length(spec, layout, q) for q in poses])
+    joint = joint_space_distance(spec, poses, layout["init_qpos"])
     return {
         "task": task,
         "checkpoint": str(checkpoint),
@@ -134,10 +149,26 @@ def latent_map(checkpoint: str | Path, *, num_poses: int, seed: int, layout_inde
         "latent_distance": latent.tolist(),
         "euclidean_distance": euclidean.tolist(),
         "path_length": path.tolist(),
+        "joint_distance": joint.tolist(),
         "spearman_latent_vs_path": float(spearmanr(latent, path).statistic),
         "spearman_latent_vs_euclidean": float(spearmanr(latent, euclidean).statistic),
         "spearman_path_vs_euclidean": float(spearmanr(path, euclidean).statistic),
+        "spearman_latent_vs_joint": float(spearmanr(latent, joint).statistic),
     }
+
+
+def probed_task(trained_task: str, task: str | None) -> str:
+    """The task a cell probes: ``task``, or the checkpoint's own where None.
+
+    Raises:
+        ConfigError: ``task`` is another robot than the checkpoint's (its encoder never saw it)."""
+    if task is None:
+        return trained_task
+    trained, probed = get_task(trained_task), get_task(task)
+    if (trained.robot, trained.num_links) != (probed.robot, probed.num_links):
+        raise ConfigError(f"task={task}: a {probed.robot} with {probed.num_links} links, and the checkpoint was "
+                          f"trained on {trained_task} (a {trained.robot} with {trained.num_links}); give a task of its robot")
+    return task
 
 
 def background(task: str, result: dict[str, Any], layout_seed: int, layout_index: int, image_size: int = 256) -> np.ndarray:
@@ -149,8 +180,8 @@ def background(task: str, result: dict[str, Any], layout_seed: int, layout_index
 
 
 def plot(result: dict[str, Any], image: np.ndarray, path: str | Path) -> Path:
-    """Three panels on the arena image: latent distance, Euclidean distance, obstacle-aware path
-    length, each colour-mapped at the final end-effector positions (lighter: larger, as in the
+    """Panels on the arena image: latent distance, Euclidean distance, obstacle-aware path length and
+    (for an arm, whose joint space is not its end-effector's plane) joint-space distance, each colour-mapped at the final end-effector positions (lighter: larger, as in the
     paper's figure), the initial position starred."""
     import matplotlib.pyplot as plt
 
@@ -160,7 +191,9 @@ def plot(result: dict[str, Any], image: np.ndarray, path: str | Path) -> Path:
     panels = [("latent distance", result["latent_distance"], None),
               ("Euclidean distance (m)", result["euclidean_distance"], result["spearman_latent_vs_euclidean"]),
               ("shortest-path length (m)", result["path_length"], result["spearman_latent_vs_path"])]
-    fig, axes = plt.subplots(1, 3, figsize=(12, 4.2))
+    if "joint_distance" in result and get_task(result["task"]).robot != "point":  # results written before it lack it
+        panels.append(("joint-space distance (rad)", result["joint_distance"], result["spearman_latent_vs_joint"]))
+    fig, axes = plt.subplots(1, len(panels), figsize=(4 * len(panels), 4.2))
     for ax, (title, values, rho) in zip(axes, panels):
         ax.imshow(image)
         points = ax.scatter(xy[:, 0], xy[:, 1], c=values, cmap="Blues_r", s=28, edgecolors="k", linewidths=0.3)
@@ -177,7 +210,7 @@ def build_cells(cfg: DictConfig) -> list[Cell]:
     checkpoint at the same path is a new cell; one checkpoint per task)."""
     cells, tasks = [], {}
     for checkpoint in cfg.checkpoints:
-        task = load_config(checkpoint)["task"]
+        task = probed_task(load_config(checkpoint)["task"], cfg.get("task"))
         if task in tasks:
             raise ConfigError(f"checkpoints: {tasks[task]} and {checkpoint} are both {task} checkpoints; give one per task")
         tasks[task] = checkpoint
@@ -186,7 +219,7 @@ def build_cells(cfg: DictConfig) -> list[Cell]:
                "layout_index": int(cfg.layout_index), "huber_delta": float(cfg.huber_delta)}
 
         def run(checkpoint=checkpoint) -> dict[str, Any]:
-            return latent_map(checkpoint, num_poses=int(cfg.num_poses), seed=int(cfg.seed),
+            return latent_map(checkpoint, num_poses=int(cfg.num_poses), seed=int(cfg.seed), task=task,
                               layout_index=int(cfg.layout_index), huber_delta=float(cfg.huber_delta))
 
         cells.append(Cell(f"{task}-{digest}", key, run))
@@ -195,8 +228,9 @@ def build_cells(cfg: DictConfig) -> list[Cell]:
 
 def summarize(records) -> dict[str, Any]:
     """Per task: the rank correlations of the latent distance with the references."""
-    keys = ("checkpoint", "model", "spearman_latent_vs_path", "spearman_latent_vs_euclidean", "spearman_path_vs_euclidean")
-    return {"tasks": {r["result"]["task"]: {k: r["result"][k] for k in keys} | {"num_poses": len(r["result"]["latent_distance"])}
+    keys = ("checkpoint", "model", "spearman_latent_vs_path", "spearman_latent_vs_euclidean", "spearman_path_vs_euclidean",
+            "spearman_latent_vs_joint")
+    return {"tasks": {r["result"]["task"]: {k: r["result"].get(k) for k in keys} | {"num_poses": len(r["result"]["latent_distance"])}
                       for r in records}}
 
 
@@ -232,7 +266,8 @@ def report_section(results: str, figures_dir: Path) -> Section:
              "end-effector position (lighter: larger), beside the Euclidean distance and the length of the "
              "shortest collision-free path. An obstacle-aware latent distance ranks the poses like the path length "
              "(a positive Spearman rank correlation) more than like the Euclidean distance; the claim is counted "
-             "as supported for a robot when ρ(latent, path) > max(ρ(latent, Euclidean), 0)."]
+             "as supported for a robot when ρ(latent, path) > max(ρ(latent, Euclidean), 0). The joint-space "
+             "distance (an arm's wrapped joint angles) is what a latent that follows the robot's pose follows."]
     rows, hits, notes = [], 0, []
     for record in loaded["cells"]:
         result = record["result"]
@@ -241,11 +276,14 @@ def report_section(results: str, figures_dir: Path) -> Section:
         figure = plot(result, image, Path(figures_dir) / f"latent_map_{task}.png")
         parts += ["", f"![latent map {task}]({figure.name})"]
         path_rho, euclid_rho = result["spearman_latent_vs_path"], result["spearman_latent_vs_euclidean"]
+        joint_rho = result.get("spearman_latent_vs_joint")
         rows.append([TITLES.get(task, task), str(len(result["latent_distance"])), f"{path_rho:.2f}",
-                     f"{euclid_rho:.2f}", f"{result['spearman_path_vs_euclidean']:.2f}"])
+                     f"{euclid_rho:.2f}", "—" if joint_rho is None else f"{joint_rho:.2f}",
+                     f"{result['spearman_path_vs_euclidean']:.2f}"])
         hits += path_rho > max(euclid_rho, 0.0)
         notes.append(f"{task}: ρ(latent, path) = {path_rho:.2f} vs ρ(latent, Euclidean) = {euclid_rho:.2f}")
-    parts += ["", md_table(["robot", "poses", "ρ(latent, path length)", "ρ(latent, Euclidean)", "ρ(path, Euclidean)"], rows)]
+    parts += ["", md_table(["robot", "poses", "ρ(latent, path length)", "ρ(latent, Euclidean)", "ρ(latent, joint space)",
+                            "ρ(path, Euclidean)"], rows)]
     claim = Claim(LATENT_MAP_CLAIM, verdict_of(hits, len(rows)), "; ".join(notes) or "no checkpoints")
     return Section(title, "\n".join(parts), [claim], summary)
 

@@ -11,7 +11,8 @@ name: latent_map
 out_dir: outputs/experiments/${name}
 checkpoints:             # the main job's UPN and the RL table's reacher UPN encoder (rl_table.yaml's encoders.upn) by default
   - outputs/upn_point-s0/checkpoints/best
-  - outputs/upn_reacher_vovg-s0/checkpoints/best
+  - outputs/upn_reacher_vovg_metric-s0/checkpoints/best
+task: null               # the task probed: null, each checkpoint's own; or one of the checkpoints' robot (e.g. reacher3_hard_fg, the RL table's fixed goal, for reacher checkpoints; then one checkpoint a run)
 num_poses: 150           # the paper's
 seed: 0                  # the test layout's split seed and the random poses'
 layout_index: 0          # which test task's layout and initial pose
