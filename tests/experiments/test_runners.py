@@ -75,6 +75,22 @@ def test_latent_map_writes_distances_correlations_and_a_png(experiment_runs):
     assert Path(results["plots"]["point_fovg"]).stat().st_size > 1000
 
 
+def test_latent_map_from_the_goal_measures_what_a_fixed_goal_reward_compares(experiment_runs):
+    from upn_trl.envs import sample_layouts
+    from upn_trl.experiments.latent_map import latent_map
+
+    cfg = experiment_runs["latent_map"][0]
+    checkpoint = cfg.checkpoints[0]
+    with pytest.raises(ConfigError, match="from_pose='end': one of start, goal"):
+        latent_map(checkpoint, num_poses=4, seed=0, layout_index=0, huber_delta=0.85, from_pose="end")
+    result = latent_map(checkpoint, num_poses=4, seed=0, layout_index=0, huber_delta=0.85, from_pose="goal")
+    layout = sample_layouts("point_fovg", split="test", num=1, seed=0)[0]
+    assert result["from_pose"] == "goal" and result["start_qpos"] == pytest.approx(layout["goal_qpos"].tolist())
+    to_goal = np.linalg.norm(np.asarray(result["final_position"]) - layout["goal_position"].numpy(), axis=-1)
+    assert result["euclidean_distance"] == pytest.approx(to_goal.tolist(), abs=1e-5)
+    assert all(d >= 0 for d in result["latent_distance"])
+
+
 def test_latent_map_measures_an_arm_in_wrapped_joint_angles_and_probes_only_its_own_robot():
     from upn_trl.envs import get_task
     from upn_trl.experiments.latent_map import joint_space_distance, probed_task

@@ -306,6 +306,7 @@ class LatentMapConfig:
     out_dir: str = text()
     checkpoints: list[str] = section_list()
     task: Optional[str] = text(nullable=True, default=None)
+    from_pose: str = choice(("start", "goal"), default="start")
     num_poses: int = integer(min=3)
     seed: int = integer(min=0)
     layout_index: int = integer(min=0)

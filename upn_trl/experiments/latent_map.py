@@ -17,7 +17,9 @@ shortest collision-free path (its configuration-space grid), in metres travelled
 end-effector. The joint-space distance is the norm of the joint angles' differences (each wrapped
 to [-pi, pi]; the point robot's: its Euclidean distance), what a latent trained to follow the robot's
 pose follows. Spearman rank correlations of the latent distance with each reference say which one
-it follows. Results: ``cells/*.json``, ``results.json`` and ``latent_map_<task>.png``.
+it follows. ``from_pose=goal`` measures from the layout's goal pose instead, with the goal marker
+kept at the layout's goal: what a fixed-goal reward compares (``exp(-sigma H(f(o_t), f(o_g)))``
+with one ``o_g``). Results: ``cells/*.json``, ``results.json`` and ``latent_map_<task>.png``.
 """
 from __future__ import annotations
 
@@ -67,11 +69,13 @@ def _component_of(spec, layout: dict[str, np.ndarray]):
     return lambda qpos: labels[tuple(cells(np.asarray(qpos, np.float64)).T)]
 
 
-def sample_final_poses(spec, layout: dict[str, np.ndarray], num: int, rng: np.random.Generator) -> np.ndarray:
+def sample_final_poses(spec, layout: dict[str, np.ndarray], num: int, rng: np.random.Generator,
+                       start_qpos: np.ndarray | None = None) -> np.ndarray:
     """``num`` random final poses ``[num, nq]``: collision-free (the expert's clearance) and in the
-    initial pose's connected component of free space, so that a path to each exists."""
+    connected component of free space of ``start_qpos`` (the initial pose where None), so that a
+    path to each exists."""
     component = _component_of(spec, layout)
-    start = component(layout["init_qpos"][None])[0]
+    start = component((layout["init_qpos"] if start_qpos is None else start_qpos)[None])[0]
     centers, halves = layout["obstacle_center"].astype(np.float64), layout["obstacle_half_size"].astype(np.float64)
     found: list[np.ndarray] = []
     for _ in range(1000):
@@ -89,11 +93,17 @@ def sample_final_poses(spec, layout: dict[str, np.ndarray], num: int, rng: np.ra
     raise RuntimeError(f"{spec.name}: could not sample {num} reachable poses")  # pragma: no cover
 
 
-def path_length(spec, layout: dict[str, np.ndarray], goal_qpos: np.ndarray) -> float:
-    """Metres the end-effector travels along the expert's shortest collision-free path to ``goal_qpos``."""
-    waypoints = plan_path(spec, {**layout, "goal_qpos": np.asarray(goal_qpos)})
+def path_length(spec, layout: dict[str, np.ndarray], goal_qpos: np.ndarray, start_qpos: np.ndarray | None = None) -> float:
+    """Metres the end-effector travels along the expert's shortest collision-free path to ``goal_qpos``
+    from ``start_qpos`` (the initial pose where None)."""
+    start = {} if start_qpos is None else {"init_qpos": np.asarray(start_qpos)}
+    waypoints = plan_path(spec, {**layout, **start, "goal_qpos": np.asarray(goal_qpos)})
     positions = robot_position(spec, waypoints)
     return float(np.linalg.norm(np.diff(positions, axis=0), axis=-1).sum())
+
+
+#: whose image the latent distances are measured from: the layout's initial pose or its goal pose
+FROM_POSES = ("start", "goal")
 
 
 def joint_space_distance(spec, qpos: np.ndarray, other: np.ndarray) -> np.ndarray:
@@ -113,36 +123,45 @@ def checkpoint_digest(path: str | Path) -> str:
 
 @torch.no_grad()
 def latent_map(checkpoint: str | Path, *, num_poses: int, seed: int, layout_index: int, huber_delta: float,
-               task: str | None = None, batch_size: int = 64) -> dict[str, Any]:
+               task: str | None = None, from_pose: str = "start", batch_size: int = 64) -> dict[str, Any]:
     """The cell's computation (see the module docstring) on ``task`` (None: the checkpoint's own).
-    Returns JSON-able arrays and correlations."""
+    ``from_pose="start"``: the planner's view, the paper's figure (the robot at the layout's initial
+    pose against the goal image of each final pose, the goal marker at that pose's end-effector);
+    ``"goal"``: a fixed-goal reward's view (the robot at each final pose against the layout's goal
+    image, the marker at the layout's goal). Returns JSON-able arrays and correlations."""
+    if from_pose not in FROM_POSES:
+        raise ConfigError(f"from_pose={from_pose!r}: one of {', '.join(FROM_POSES)}")
     config = load_config(checkpoint)
     task, image_size = probed_task(config["task"], task), int(config["image_size"])
     spec = get_task(task)
     encoder = load_encoder(checkpoint)
     layouts = sample_layouts(task, split="test", num=layout_index + 1, seed=seed)[layout_index : layout_index + 1]
     layout = layout_arrays(layouts, 0)
-    poses = sample_final_poses(spec, layout, num_poses, np.random.default_rng([seed, layout_index]))
+    start_qpos = layout["init_qpos"] if from_pose == "start" else layout["goal_qpos"]
+    poses = sample_final_poses(spec, layout, num_poses, np.random.default_rng([seed, layout_index]), start_qpos)
     final_positions = robot_position(spec, poses).astype(np.float32)
-    start_position = robot_position(spec, layout["init_qpos"]).astype(np.float32)
+    start_position = robot_position(spec, start_qpos).astype(np.float32)
     tasks = layouts.expand(num_poses).clone()
-    tasks["goal_qpos"] = torch.from_numpy(poses)
-    tasks["goal_position"] = torch.from_numpy(final_positions)
+    tasks["final_qpos"] = torch.from_numpy(poses)
+    if from_pose == "start":  # each final pose is a task's goal
+        tasks["goal_qpos"] = tasks["final_qpos"]
+        tasks["goal_position"] = torch.from_numpy(final_positions)
     distances = []
     for begin in range(0, num_poses, batch_size):
         chunk = tasks[begin : begin + batch_size]
-        current = render_scenes(task, chunk, chunk["init_qpos"], image_size=image_size)
+        current = render_scenes(task, chunk, chunk["init_qpos" if from_pose == "start" else "final_qpos"], image_size=image_size)
         goal = render_scenes(task, chunk, chunk["goal_qpos"], image_size=image_size)
         distances.append(planning_loss(encoder(current), encoder(goal), huber_delta))
     latent = torch.cat(distances).numpy().astype(np.float64)
     euclidean = np.linalg.norm(final_positions - start_position, axis=-1).astype(np.float64)
-    path = np.array([path_length(spec, layout, q) for q in poses])
-    joint = joint_space_distance(spec, poses, layout["init_qpos"])
+    path = np.array([path_length(spec, layout, q, start_qpos) for q in poses])
+    joint = joint_space_distance(spec, poses, start_qpos)
     return {
         "task": task,
         "checkpoint": str(checkpoint),
         "model": str(config["model"].get("_target_")),
-        "start_qpos": layout["init_qpos"].tolist(),
+        "from_pose": from_pose,
+        "start_qpos": start_qpos.tolist(),
         "start_position": start_position.tolist(),
         "final_qpos": poses.tolist(),
         "final_position": final_positions.tolist(),
@@ -216,13 +235,15 @@ def build_cells(cfg: DictConfig) -> list[Cell]:
         tasks[task] = checkpoint
         digest = checkpoint_digest(checkpoint)
         key = {"task": task, "checkpoint_digest": digest, "num_poses": int(cfg.num_poses), "seed": int(cfg.seed),
+               "from_pose": str(cfg.from_pose),
                "layout_index": int(cfg.layout_index), "huber_delta": float(cfg.huber_delta)}
 
-        def run(checkpoint=checkpoint) -> dict[str, Any]:
+        def run(checkpoint=checkpoint, task=task) -> dict[str, Any]:
             return latent_map(checkpoint, num_poses=int(cfg.num_poses), seed=int(cfg.seed), task=task,
+                              from_pose=str(cfg.from_pose),
                               layout_index=int(cfg.layout_index), huber_delta=float(cfg.huber_delta))
 
-        cells.append(Cell(f"{task}-{digest}", key, run))
+        cells.append(Cell(f"{task}-{digest}" + ("" if cfg.from_pose == "start" else f"-from-{cfg.from_pose}"), key, run))
     return cells
 
 
