@@ -190,8 +190,8 @@ def unfinished_training(path: str | Path) -> tuple[int, int] | None:
     if Path(path).parent.name != "checkpoints" or not (latest / "manifest.json").is_file():
         return None
     progress = load_metadata(latest)[1]
-    update, total = progress.get("update"), progress.get("total_updates")
-    return (int(update), int(total)) if update is not None and total is not None and update < total else None
+    update, total = int(progress["update"]), progress.get("total_updates")
+    return (update, int(total)) if total is not None and update < total else None
 
 
 def load_progress(path: str | Path, policy: torch.nn.Module, optimizer: torch.optim.Optimizer,

@@ -70,12 +70,11 @@ def _component_of(spec, layout: dict[str, np.ndarray]):
 
 
 def sample_final_poses(spec, layout: dict[str, np.ndarray], num: int, rng: np.random.Generator,
-                       start_qpos: np.ndarray | None = None) -> np.ndarray:
+                       start_qpos: np.ndarray) -> np.ndarray:
     """``num`` random final poses ``[num, nq]``: collision-free (the expert's clearance) and in the
-    connected component of free space of ``start_qpos`` (the initial pose where None), so that a
-    path to each exists."""
+    connected component of free space of ``start_qpos``, so that a path to each exists."""
     component = _component_of(spec, layout)
-    start = component((layout["init_qpos"] if start_qpos is None else start_qpos)[None])[0]
+    start = component(start_qpos[None])[0]
     centers, halves = layout["obstacle_center"].astype(np.float64), layout["obstacle_half_size"].astype(np.float64)
     found: list[np.ndarray] = []
     for _ in range(1000):
@@ -93,11 +92,10 @@ def sample_final_poses(spec, layout: dict[str, np.ndarray], num: int, rng: np.ra
     raise RuntimeError(f"{spec.name}: could not sample {num} reachable poses")  # pragma: no cover
 
 
-def path_length(spec, layout: dict[str, np.ndarray], goal_qpos: np.ndarray, start_qpos: np.ndarray | None = None) -> float:
-    """Metres the end-effector travels along the expert's shortest collision-free path to ``goal_qpos``
-    from ``start_qpos`` (the initial pose where None)."""
-    start = {} if start_qpos is None else {"init_qpos": np.asarray(start_qpos)}
-    waypoints = plan_path(spec, {**layout, **start, "goal_qpos": np.asarray(goal_qpos)})
+def path_length(spec, layout: dict[str, np.ndarray], start_qpos: np.ndarray, goal_qpos: np.ndarray) -> float:
+    """Metres the end-effector travels along the expert's shortest collision-free path from
+    ``start_qpos`` to ``goal_qpos``."""
+    waypoints = plan_path(spec, {**layout, "init_qpos": np.asarray(start_qpos), "goal_qpos": np.asarray(goal_qpos)})
     positions = robot_position(spec, waypoints)
     return float(np.linalg.norm(np.diff(positions, axis=0), axis=-1).sum())
 
@@ -154,7 +152,7 @@ def latent_map(checkpoint: str | Path, *, num_poses: int, seed: int, layout_inde
         distances.append(planning_loss(encoder(current), encoder(goal), huber_delta))
     latent = torch.cat(distances).numpy().astype(np.float64)
     euclidean = np.linalg.norm(final_positions - start_position, axis=-1).astype(np.float64)
-    path = np.array([path_length(spec, layout, q, start_qpos) for q in poses])
+    path = np.array([path_length(spec, layout, start_qpos, q) for q in poses])
     joint = joint_space_distance(spec, poses, start_qpos)
     return {
         "task": task,
