@@ -52,6 +52,13 @@ def test_table_cells_skip_on_rerun_and_missing_encoders_name_their_command(tmp_p
     assert done.with_name("varying-spatial-s0.json.corrupt").read_text() == "{"
     assert json.loads(done.read_text())["status"] == "done"
 
+    # a PPO row left out of rl_rows is tabulated from its cells on disk, and never run
+    (tmp_path / "cells" / "varying-ril-s0.json").write_text(done.read_text())
+    cells = run_table(cfg)["cells"]
+    assert cells["varying"]["ril"]["status"] == "done" and "ril" not in cells["fixed"]
+    assert not (tmp_path / "runs" / "fixed-ril-s0").exists()
+    assert "| RIL-RL | not run | 0% | " in (tmp_path / "table.md").read_text()
+
 
 def test_each_encoder_command_makes_the_checkpoint_its_reward_reads():
     """The table names a command per missing encoder: it must compose, train the model the reward

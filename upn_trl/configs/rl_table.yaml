@@ -10,7 +10,7 @@ out_dir: outputs/rl_table
 variants:                       # column -> train_rl config
   fixed: ppo_reacher_hard_fixed
   varying: ppo_reacher_hard
-rl_rows: [ril, ail, vae, spatial, upn]   # reward= groups, run in this order within a column
+rl_rows: [ril, ail, vae, spatial, upn]   # reward= groups run, in this order within a column; a row left out is still tabulated from the cells on disk
 rl_overrides:                   # applied to every RL cell
   - eval.episodes=200
 row_overrides:                  # applied to one row's cells, after rl_overrides

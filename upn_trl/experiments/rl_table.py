@@ -9,7 +9,9 @@ expert, all on held-out test tasks.
 Every cell is a JSON file ``<out_dir>/cells/<column>-<row>-s<seed>.json`` written atomically, one
 per seed of ``seeds`` (the PPO seed and the seed of the test tasks; the paper's table: 3 seeds); a
 rerun skips finished cells (and a PPO cell killed half-way resumes from its checkpoint), so
-``seeds=[0,1,2]`` after ``seeds=[0]`` runs only the new seeds. A cell whose encoder checkpoint is
+``seeds=[0,1,2]`` after ``seeds=[0]`` runs only the new seeds, and a PPO row left out of
+``rl_rows`` is tabulated from the cells on disk without running (``rl_rows=[spatial]
+seeds=[0,1]`` adds one row's second seed and keeps the rest of the table). A cell whose encoder checkpoint is
 missing, or whose training run has not finished, is reported as missing, with the command that makes
 (or resumes) it, and is tried again on the next run.
 ``<out_dir>/table.md`` (the paper's layout, its numbers beside ours: the mean over seeds, each
@@ -221,9 +223,11 @@ def _run_table(cfg: DictConfig) -> dict[str, Any]:
         seed_cells[seed] = {}
         for column in cfg.variants:
             seed_cells[seed][column] = cells = {}
-            for row in rows:
+            for row in [*rows, *(row for row in RL_ROWS if row not in rows)]:
                 name = f"{column}/{row}/s{seed}"
                 path = out_dir / "cells" / f"{column}-{row}-s{seed}.json"
+                if row not in rows and not path.is_file():
+                    continue  # a PPO row left out of rl_rows: tabulated where a cell is on disk, never run
                 if path.is_file():
                     try:
                         cells[row] = _read_cell(path)
