@@ -84,3 +84,13 @@ def test_a_missing_value_is_named():
     cfg.task = "???"
     with pytest.raises(ConfigError, match=r"^task: missing mandatory value"):
         check_schema(cfg, SCHEMAS["experts_schema"])
+
+
+def test_the_position_metric_is_refused_where_the_task_has_no_robot_position():
+    from upn_trl.config_checks import validate_train_config
+
+    validate_train_config(_compose("upn_reacher_vovg_metric", "loss.metric_reference=position"))
+    with pytest.raises(ConfigError, match=r"^loss.metric_reference='tip'"):
+        validate_train_config(_compose("upn_reacher_vovg_metric", "loss.metric_reference=tip"))
+    with pytest.raises(ConfigError, match=r"^loss.metric_reference=position: poke has no robot position"):
+        validate_train_config(_compose("upn_poke", "loss.metric_weight=1", "loss.metric_reference=position"))

@@ -51,6 +51,9 @@ def test_batch_contract_and_agreement_with_stored_demos(point_dataset, update_in
         last = demos["joint_state"].shape[1] - 1
         following = [min(t1 + 1 + j, last) for j in range(T)]
         assert torch.equal(batch["next_joint_state"][b], demos["joint_state"][i, following])
+        # the point robot's success point is its centre, at both frames
+        torch.testing.assert_close(batch["position"][b], demos["qpos"][i, t1, :2].float())
+        torch.testing.assert_close(batch["goal_position"][b], demos["qpos"][i, t1 + h, :2].float())
     layouts = demos["layouts"][index]
     assert torch.equal(batch["pixels"], render_scenes(split.task, layouts, demos["qpos"][index, start], image_size=IMAGE_SIZE))
     assert torch.equal(
@@ -142,3 +145,20 @@ def test_prerendered_frames_are_the_images_rendered_on_the_fly(tmp_path):
         a, b = cached.sample(update), direct.sample(update)
         assert torch.equal(a["pixels"], b["pixels"]) and torch.equal(a["goal_pixels"], b["goal_pixels"])
         assert torch.equal(a["expert_action"], b["expert_action"])
+
+
+def test_a_reacher_batch_s_positions_are_its_end_effector_s(tmp_path):
+    from upn_trl.data import DemoDataset, collect_demos
+    from upn_trl.envs.geometry import arm_end_effector
+
+    path = collect_demos(task="reacher3_fovg", num_demos=3, num_val_demos=1, seed=0, out_dir=tmp_path / "reacher",
+                         chunk_size=3, progress=False)
+    split = DemoDataset.load(path).split("train")
+    batch = _sampler(split, batch_size=8).sample(0)
+    qpos = split.demos["qpos"]
+    for key, step in (("position", batch["start_step"]), ("goal_position", batch["goal_step"])):
+        tip = arm_end_effector(qpos[batch["demo_index"], step].numpy(), get_task("reacher3_fovg").link_lengths)
+        assert batch[key].dtype == torch.float32 and batch[key].shape == (8, 2)
+        np.testing.assert_allclose(batch[key].numpy(), tip, atol=1e-6)
+    # the tip, not the first hinge's (cos, sin): they differ wherever the arm is not straight along x
+    assert not torch.allclose(batch["position"], batch["joint_state"][:, :2], atol=1e-3)

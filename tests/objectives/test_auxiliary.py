@@ -128,6 +128,29 @@ def test_metric_weight_needs_a_pose_decoder_and_is_weighted():
     assert float(upn.encoder.convs[0].weight.grad.abs().sum()) > 0
 
 
+def test_position_metric_follows_the_batch_s_positions_and_needs_no_pose_decoder():
+    torch.manual_seed(0)
+    planner = GDPPlannerModule(UPN(image_size=48, joint_state_dim=4, action_dim=2), planning_horizon=5, optim_steps=2)
+    loss = ImitationLoss(planner, metric_weight=1.0, metric_reference="position")
+    assert {"position", "goal_position"} <= set(loss.in_keys) and "goal_joint_state" not in loss.in_keys
+    batch = _batch()
+    with pytest.raises(KeyError, match="metric_reference='position' reads 'position', which this batch has not"):
+        loss(batch)
+    g = torch.Generator().manual_seed(1)
+    batch["position"], batch["goal_position"] = torch.randn(4, 2, generator=g), torch.randn(4, 2, generator=g)
+    out = loss(batch)
+    features = torch.cat([planner.model.encode_with_features(batch["pixels"], batch["goal_pixels"], batch["joint_state"])[i]
+                          for i in (2, 1)])  # f(o_t) of the batch, then f(o_g): the term's latents
+    positions = torch.cat([batch["position"], batch["goal_position"]])
+    torch.testing.assert_close(out["loss_metric"], latent_metric_loss(features, positions))
+    pose_reference = latent_metric_loss(features, torch.cat([batch["joint_state"][:, :2], batch["goal_joint_state"][:, :2]]))
+    assert not torch.allclose(out["loss_metric"], pose_reference)
+    with pytest.raises(ValueError, match="metric_reference 'tip': expected one of pose, position"):
+        ImitationLoss(planner, metric_weight=1.0, metric_reference="tip")
+    with pytest.raises(ValueError, match="metric_weight must be >= 0"):
+        ImitationLoss(planner, metric_weight=-1.0, metric_reference="position")
+
+
 def _batch(batch=4, horizon_len=5, size=48):
     g = torch.Generator().manual_seed(0)
     horizon = torch.tensor([5, 3, 1, 5])[:batch]

@@ -13,8 +13,9 @@ from upn_trl.config_checks.fields import check_schema
 from upn_trl.config_checks.schemas import CollectConfig, EvaluateConfig, ExpertsConfig, ShowConfig, TrainConfig, TrainRLConfig
 from upn_trl.config_checks.values import ConfigError, _ABSENT, _bool, _choice, _get, _int, _number, _step_sizes, _target
 from upn_trl.envs import task_spec
+from upn_trl.envs.tasks import TASK_NAMES
 from upn_trl.modules.planners.gdp_planner import PLAN_IMPLS
-from upn_trl.objectives.auxiliary import METRIC_SCALES
+from upn_trl.objectives.auxiliary import METRIC_REFERENCES, METRIC_SCALES
 from upn_trl.rewards.latent_distance import LATENT_DISTANCES
 
 
@@ -52,6 +53,7 @@ def _model(cfg) -> None:
     _number(cfg, "loss.kl_weight", ge=0, required=False)
     _number(cfg, "loss.first_action_weight", gt=0, required=False)
     _choice(cfg, "loss.metric_scale", METRIC_SCALES, required=False)
+    _choice(cfg, "loss.metric_reference", METRIC_REFERENCES, required=False)
     robots = _get(cfg, "model.robots", required=False)
     if robots is not _ABSENT:  # a multi-robot model: a head per listed task, the images of env.task's kind
         from upn_trl.envs import IMITATION_TASK_NAMES
@@ -83,6 +85,10 @@ def validate_train_config(cfg: DictConfig) -> None:
     if horizon > episode:
         raise ConfigError(f"planner.planning_horizon={horizon}: longer than an episode of {task} ({episode} steps, "
                           f"the demonstrations' length); the plan's tail would only ever be padding")
+    if (_get(cfg, "loss.metric_reference", required=False) == "position" and _get(cfg, "loss.metric_weight", required=False)
+            and task not in TASK_NAMES):
+        raise ConfigError(f"loss.metric_reference=position: {task} has no robot position to measure (a planar task's "
+                          f"robot centre or end effector); use metric_reference=pose")
     _model(cfg)
     for section in ("model", "planner", "loss", "logger"):
         _target(cfg, section)

@@ -22,6 +22,8 @@ from tqdm.auto import tqdm
 
 from upn_trl.data.storage import DemoSplit
 from upn_trl.envs import render_task_scenes, task_spec
+from upn_trl.envs.simulator import robot_position
+from upn_trl.envs.tasks import TASK_NAMES, get_task
 
 __all__ = ["DemoSampler"]
 
@@ -85,6 +87,10 @@ class DemoSampler:
     * ``"goal_pixels"`` uint8 [B, 3, H, W]: the state at ``t2 = t1 + horizon``,
     * ``"joint_state"`` float32 [B, S]: the proprioceptive state at ``t1``
       (:func:`upn_trl.envs.simulator.joint_state`), ``"goal_joint_state"`` the same at ``t2``,
+    * ``"position"`` float32 [B, 2]: the point whose distance to the goal decides success at
+      ``t1`` (:func:`upn_trl.envs.simulator.robot_position`: the point robot's centre, the
+      reacher's end effector), ``"goal_position"`` the same at ``t2``; planar tasks only (read by
+      the metric auxiliary's ``metric_reference="position"``),
     * ``"expert_action"`` float32 [B, T, A]: actions ``t1 .. t2-1``, zero after the horizon,
     * ``"next_joint_state"`` float32 [B, T, S]: the joint states ``t1+1 .. t1+T`` those actions
       led to (past the demo's end, its settled last state; read by the rollout-pose auxiliary),
@@ -162,6 +168,8 @@ class DemoSampler:
         self._qpos = _plain(demos["qpos"])
         self._joint_state = _plain(demos["joint_state"])
         self._action = _plain(demos["action"])
+        self._position = (torch.from_numpy(robot_position(get_task(self.task), self._qpos.numpy())).float()
+                          if self.task in TASK_NAMES else None)  # the poking task's success is its object's
         self._layouts = demos["layouts"].apply(_plain)
         self._steps = np.arange(max_horizon)
         if prerender is None:
@@ -231,8 +239,11 @@ class DemoSampler:
             images = render_task_scenes(self.task, self._layouts[both], self._qpos[both, both_steps],
                                         image_size=self.image_size, backend=self.render_backend)
         pixels, goal_pixels = images.split(self.batch_size)
+        positions = {} if self._position is None else {"position": self._position[demo_index, start_step],
+                                                       "goal_position": self._position[demo_index, goal_step]}
         return TensorDict(
             {
+                **positions,
                 "pixels": pixels,
                 "goal_pixels": goal_pixels,
                 "joint_state": self._joint_state[demo_index, start_step],

@@ -124,6 +124,17 @@ def check_metric_scale(scale: str, name: str = "metric scale") -> str:
     return scale
 
 
+#: What :func:`latent_metric_loss`'s reference distances are between (``ImitationLoss``'s ``metric_reference``).
+METRIC_REFERENCES = ("pose", "position")
+
+
+def check_metric_reference(reference: str, name: str = "metric reference") -> str:
+    """``reference`` if it is one of :data:`METRIC_REFERENCES`; else a ``ValueError`` naming ``name``."""
+    if reference not in METRIC_REFERENCES:
+        raise ValueError(f"{name} {reference!r}: expected one of {', '.join(METRIC_REFERENCES)}")
+    return reference
+
+
 def latent_metric_loss(latents: torch.Tensor, poses: torch.Tensor, scale: str = "linear",
                        log_floor: float = 0.02) -> torch.Tensor:
     """Mean squared difference between the pairwise distances of ``latents`` ``[N, D]`` and those

@@ -10,7 +10,8 @@ from tensordict.utils import NestedKey
 
 from upn_trl.modules.planners.protocol import Planner
 from upn_trl.objectives.demo_loss import DemoBatchKeys, DemoLoss, check_pose_weight
-from upn_trl.objectives.auxiliary import check_metric_scale, latent_consistency_loss, latent_metric_loss, pose_loss, rollout_pose_loss
+from upn_trl.objectives.auxiliary import (check_metric_reference, check_metric_scale, latent_consistency_loss, latent_metric_loss,
+                                         pose_loss, rollout_pose_loss)
 from upn_trl.objectives.reduction import masked_mean
 
 
@@ -75,6 +76,10 @@ class ImitationLoss(DemoLoss):
             distances between ``f(o_t)`` and ``f(o_g)`` of all the batch's frames, pair by pair,
             proportional to those between the poses they show; needs ``pose_decoder=True`` (its
             output size is the pose's) and ``goal_joint_state`` in the batch.
+        metric_reference (str): what that term's distances follow: ``"pose"`` (the pose the
+            joint state starts with: ``(cos q, sin q)`` for the reacher, so joint-space distance) or
+            ``"position"`` (the point whose distance to the goal decides success: the reacher's end
+            effector; reads ``position`` / ``goal_position``, needs no pose decoder).
         metric_scale (str): how that term compares a pair's distances: ``"linear"`` (their
             relative sizes; far pairs dominate) or ``"log"`` (their ratio; near pairs count alike).
 
@@ -111,7 +116,8 @@ class ImitationLoss(DemoLoss):
             mask: valid steps ``[B, T]``. horizon: steps to plan over ``[B]``. start_step,
             goal_step: the frames' indices in their demonstration (read with ``consistency_weight``).
             next_joint_state: the joint states the expert's actions led to ``[B, T, S]`` (read with
-            ``rollout_pose_weight``).
+            ``rollout_pose_weight``). position, goal_position: the robot's success point at the
+            two frames ``[B, 2]`` (read with ``metric_reference="position"``).
         """
 
         mask: NestedKey = "mask"
@@ -119,6 +125,8 @@ class ImitationLoss(DemoLoss):
         start_step: NestedKey = "start_step"
         goal_step: NestedKey = "goal_step"
         next_joint_state: NestedKey = "next_joint_state"
+        position: NestedKey = "position"
+        goal_position: NestedKey = "goal_position"
 
     tensor_keys: _AcceptedKeys
     default_keys = _AcceptedKeys
@@ -126,7 +134,7 @@ class ImitationLoss(DemoLoss):
 
     def __init__(self, planner: Planner, *, num_steps: int | None = None, first_action_weight: float = 1.0,
                  pose_weight: float = 0.0, consistency_weight: float = 0.0, rollout_pose_weight: float = 0.0,
-                 metric_weight: float = 0.0, metric_scale: str = "linear"):
+                 metric_weight: float = 0.0, metric_scale: str = "linear", metric_reference: str = "pose"):
         super().__init__()
         if not isinstance(planner, Planner):
             raise TypeError(f"ImitationLoss needs a planner with model, huber_delta and plan(...) "
@@ -138,8 +146,14 @@ class ImitationLoss(DemoLoss):
         self.pose_weight = check_pose_weight(pose_weight, getattr(planner.model, "pose_decoder", None))
         self.rollout_pose_weight = check_pose_weight(rollout_pose_weight, getattr(planner.model, "pose_decoder", None),
                                                      name="rollout_pose_weight")
-        self.metric_weight = check_pose_weight(metric_weight, getattr(planner.model, "pose_decoder", None),
-                                               name="metric_weight")
+        self.metric_reference = check_metric_reference(metric_reference, name="metric_reference")
+        if metric_reference == "pose":  # the pose's size is the pose decoder's output's
+            self.metric_weight = check_pose_weight(metric_weight, getattr(planner.model, "pose_decoder", None),
+                                                   name="metric_weight")
+        elif metric_weight < 0:
+            raise ValueError(f"metric_weight must be >= 0, got {metric_weight}")
+        else:
+            self.metric_weight = float(metric_weight)
         self.metric_scale = check_metric_scale(metric_scale, name="metric_scale")
         self.planner = planner
         self.num_steps = num_steps
@@ -148,8 +162,10 @@ class ImitationLoss(DemoLoss):
 
     def used_keys(self) -> list[str]:
         keys = ["pixels", "goal_pixels", "joint_state", "expert_action", "mask", "horizon"]
-        if self.pose_weight or self.metric_weight:
+        if self.pose_weight or (self.metric_weight and self.metric_reference == "pose"):
             keys.append("goal_joint_state")
+        if self.metric_weight and self.metric_reference == "position":
+            keys += ["position", "goal_position"]
         if self.consistency_weight:
             keys += ["start_step", "goal_step"]
         if self.rollout_pose_weight:
@@ -191,8 +207,14 @@ class ImitationLoss(DemoLoss):
             states = torch.stack([joint_state, tensordict.get(keys.goal_joint_state)])
             out["loss_pose"] = self.pose_weight * pose_loss(model.pose_decoder, frames, states)
         if self.metric_weight:
-            pose_dim = model.pose_decoder.out_features
-            poses = torch.cat([joint_state[..., :pose_dim], tensordict.get(keys.goal_joint_state)[..., :pose_dim]])
+            if self.metric_reference == "position":
+                if keys.position not in tensordict.keys(include_nested=True):
+                    raise KeyError(f"metric_reference='position' reads {keys.position!r}, which this batch has not "
+                                   f"(a planar task's DemoSampler gives it; the poking task's has no robot position)")
+                poses = torch.cat([tensordict.get(keys.position), tensordict.get(keys.goal_position)])
+            else:
+                pose_dim = model.pose_decoder.out_features
+                poses = torch.cat([joint_state[..., :pose_dim], tensordict.get(keys.goal_joint_state)[..., :pose_dim]])
             out["loss_metric"] = self.metric_weight * latent_metric_loss(torch.cat([features, x_goal]), poses,
                                                                           scale=self.metric_scale)
         if self.rollout_pose_weight:
