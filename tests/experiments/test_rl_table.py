@@ -32,9 +32,9 @@ def test_table_cells_skip_on_rerun_and_missing_encoders_name_their_command(tmp_p
     table = (tmp_path / "table.md").read_text()
     assert "| UPN-RL | missing | 69.84% | missing | 71.12% |" in table
     assert "| Expert | " in table and "46.77%" in table
-    assert "`python -m upn_trl.train --config-name upn_reacher_vovg_metric`" in table
+    assert "`python -m upn_trl.train --config-name upn_reacher_vovg_tip_metric`" in table
     # the upn row's own overrides (row_overrides) chose its encoder
-    assert cells["varying"]["upn"]["checkpoint"] == "outputs/upn_reacher_vovg_metric-s0/checkpoints/best"
+    assert cells["varying"]["upn"]["checkpoint"] == "outputs/upn_reacher_vovg_tip_metric-s0/checkpoints/best"
     assert not (tmp_path / "cells" / "varying-upn-s0.json").exists()  # tried again next time
 
     done = tmp_path / "cells" / "varying-spatial-s0.json"

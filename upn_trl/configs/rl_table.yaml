@@ -22,15 +22,15 @@ row_overrides:                  # applied to one row's cells, after rl_overrides
   vae: [reward.start_reward=0.22]
   upn:
     - reward.start_reward=0.22
-    - reward.transform.checkpoint=outputs/upn_reacher_vovg_metric-s0/checkpoints/best
+    - reward.transform.checkpoint=outputs/upn_reacher_vovg_tip_metric-s0/checkpoints/best   # its latent follows the end effector (upn_reacher_vovg_metric's, the joints: 41.5% on the fixed goal against 99.5%, README)
     - reward.transform.policy_goal=pose   # the policy reads the goal pose read out of f(o_g) (the paper's: f(o_g))
 encoders:                       # the command that makes each reward's encoder checkpoint
-  upn: python -m upn_trl.train --config-name upn_reacher_vovg_metric
+  upn: python -m upn_trl.train --config-name upn_reacher_vovg_tip_metric
   ril: python -m upn_trl.train --config-name upn_reacher_vovg model=ril name=ril_reacher_vovg
   ail: python -m upn_trl.train --config-name upn_reacher_vovg model=ail name=ail_reacher_vovg
   vae: python -m upn_trl.train --config-name upn_reacher_vovg model=vae name=vae_reacher_vovg
 imitation:                      # UPN imitation by MPC with 160 planning steps at test time, on the upn encoder's run (trained with its config's planner.optim_steps, 8; the paper's 40: add planner.optim_steps=40 to encoders.upn)
-  checkpoint: outputs/upn_reacher_vovg_metric-s0/checkpoints/best
+  checkpoint: outputs/upn_reacher_vovg_tip_metric-s0/checkpoints/best
   plan_steps: 160
   episodes: 200
 expert_episodes: 200

@@ -11,7 +11,7 @@ name: latent_map
 out_dir: outputs/experiments/${name}
 checkpoints:             # the main job's UPN and the RL table's reacher UPN encoder (rl_table.yaml's encoders.upn) by default
   - outputs/upn_point-s0/checkpoints/best
-  - outputs/upn_reacher_vovg_metric-s0/checkpoints/best
+  - outputs/upn_reacher_vovg_tip_metric-s0/checkpoints/best
 task: null               # the task probed: null, each checkpoint's own; or one of the checkpoints' robot (e.g. reacher3_hard_fg, the RL table's fixed goal, for reacher checkpoints; then one checkpoint a run)
 from_pose: start         # whose image the distances are measured from: start, the layout's initial pose (the planner's view, the paper's figure); goal, its goal pose, the marker kept at its goal (a fixed-goal reward's view)
 num_poses: 150           # the paper's
