@@ -58,6 +58,11 @@ def test_table_cells_skip_on_rerun_and_missing_encoders_name_their_command(tmp_p
     assert cells["varying"]["ril"]["status"] == "done" and "ril" not in cells["fixed"]
     assert not (tmp_path / "runs" / "fixed-ril-s0").exists()
     assert "| RIL-RL | not run | 0% | " in (tmp_path / "table.md").read_text()
+    (tmp_path / "cells" / "fixed-ril-s0.json").write_text("{")  # a damaged cell of such a row: set aside, not run
+    capsys.readouterr()
+    cells = run_table(cfg)["cells"]
+    assert "moved to fixed-ril-s0.json.corrupt, not redone: the row is not in rl_rows" in capsys.readouterr().out
+    assert "ril" not in cells["fixed"] and not (tmp_path / "runs" / "fixed-ril-s0").exists()
 
 
 def test_each_encoder_command_makes_the_checkpoint_its_reward_reads():

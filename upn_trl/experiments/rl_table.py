@@ -226,8 +226,6 @@ def _run_table(cfg: DictConfig) -> dict[str, Any]:
             for row in [*rows, *(row for row in RL_ROWS if row not in rows)]:
                 name = f"{column}/{row}/s{seed}"
                 path = out_dir / "cells" / f"{column}-{row}-s{seed}.json"
-                if row not in rows and not path.is_file():
-                    continue  # a PPO row left out of rl_rows: tabulated where a cell is on disk, never run
                 if path.is_file():
                     try:
                         cells[row] = _read_cell(path)
@@ -235,7 +233,10 @@ def _run_table(cfg: DictConfig) -> dict[str, Any]:
                         continue
                     except ValueError as error:  # damage from outside (writes are atomic): redo the cell
                         path.replace(path.with_name(path.name + ".corrupt"))
-                        print(f"{path}: unreadable cell ({error}); moved to {path.name}.corrupt, redoing the cell")
+                        redo = "redoing the cell" if row in rows else "not redone: the row is not in rl_rows"
+                        print(f"{path}: unreadable cell ({error}); moved to {path.name}.corrupt, {redo}")
+                if row not in rows:
+                    continue  # a PPO row left out of rl_rows: tabulated from a finished cell on disk, never run
                 print(f"{name}: running")
                 cell = run_cell(cfg, column, row, seed)
                 if cell["status"] == "done":

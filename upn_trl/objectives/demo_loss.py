@@ -45,10 +45,16 @@ class DemoLoss(LossModule):
         pass
 
 
+def check_weight(weight: float, name: str) -> float:
+    """A loss term's weight (``name``) as a float, if it is >= 0; else a ``ValueError`` naming it."""
+    if weight < 0:
+        raise ValueError(f"{name} must be >= 0, got {weight}")
+    return float(weight)
+
+
 def check_pose_weight(pose_weight: float, pose_decoder, name: str = "pose_weight") -> float:
     """A pose auxiliary's weight (``name``) as a float: >= 0, and > 0 only for a model with a pose decoder."""
-    if pose_weight < 0:
-        raise ValueError(f"{name} must be >= 0, got {pose_weight}")
+    check_weight(pose_weight, name)
     if pose_weight and pose_decoder is None:
         raise ValueError(f"{name} > 0 needs a model with a pose decoder (model.pose_decoder=true)")
     return float(pose_weight)

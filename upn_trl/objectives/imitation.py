@@ -9,7 +9,7 @@ from tensordict import TensorDict, TensorDictBase
 from tensordict.utils import NestedKey
 
 from upn_trl.modules.planners.protocol import Planner
-from upn_trl.objectives.demo_loss import DemoBatchKeys, DemoLoss, check_pose_weight
+from upn_trl.objectives.demo_loss import DemoBatchKeys, DemoLoss, check_pose_weight, check_weight
 from upn_trl.objectives.auxiliary import (check_metric_reference, check_metric_scale, latent_consistency_loss, latent_metric_loss,
                                          pose_loss, rollout_pose_loss)
 from upn_trl.objectives.reduction import masked_mean
@@ -141,24 +141,18 @@ class ImitationLoss(DemoLoss):
                             f"(upn_trl.modules.planners.Planner), got {type(planner).__name__}")
         if first_action_weight <= 0:
             raise ValueError(f"first_action_weight must be > 0, got {first_action_weight}")
-        if consistency_weight < 0:
-            raise ValueError(f"consistency_weight must be >= 0, got {consistency_weight}")
         self.pose_weight = check_pose_weight(pose_weight, getattr(planner.model, "pose_decoder", None))
         self.rollout_pose_weight = check_pose_weight(rollout_pose_weight, getattr(planner.model, "pose_decoder", None),
                                                      name="rollout_pose_weight")
         self.metric_reference = check_metric_reference(metric_reference, name="metric_reference")
-        if metric_reference == "pose":  # the pose's size is the pose decoder's output's
-            self.metric_weight = check_pose_weight(metric_weight, getattr(planner.model, "pose_decoder", None),
-                                                   name="metric_weight")
-        elif metric_weight < 0:
-            raise ValueError(f"metric_weight must be >= 0, got {metric_weight}")
-        else:
-            self.metric_weight = float(metric_weight)
+        self.metric_weight = (  # the pose's size is the pose decoder's output's; a position is 2 numbers
+            check_pose_weight(metric_weight, getattr(planner.model, "pose_decoder", None), name="metric_weight")
+            if metric_reference == "pose" else check_weight(metric_weight, "metric_weight"))
         self.metric_scale = check_metric_scale(metric_scale, name="metric_scale")
         self.planner = planner
         self.num_steps = num_steps
         self.first_action_weight = float(first_action_weight)
-        self.consistency_weight = float(consistency_weight)
+        self.consistency_weight = check_weight(consistency_weight, "consistency_weight")
 
     def used_keys(self) -> list[str]:
         keys = ["pixels", "goal_pixels", "joint_state", "expert_action", "mask", "horizon"]
