@@ -9,7 +9,7 @@ the code that produced the numbers:
 * ``upn_trl.experiments.transfer_probe.report_section``: a point encoder reading the ant;
 * ``upn_trl.experiments.transfer_rl.report_section``: PPO on the ant, and on the pusher, over training seeds;
 * ``upn_trl.experiments.push_probe.report_section``: the poke encoders' rewards along scripted pushes;
-* ``upn_trl.experiments.rl_table.report_section``: the hard-reacher RL table;
+* ``upn_trl.experiments.rl_table_report.report_section``: the hard-reacher RL table;
 * another results folder plugs in as one more entry of ``sections``, e.g. the RL experiments'
   ``+sections.rl={_target_: my_module.rl_section, results: outputs/rl/results.json}``: any callable
   ``(results: str, figures_dir: Path) -> Section``.

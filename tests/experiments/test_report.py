@@ -7,7 +7,7 @@ from pathlib import Path
 import pytest
 
 from upn_trl import report
-from upn_trl.experiments import data_efficiency, latent_map, planning_steps, rl_table, verdicts
+from upn_trl.experiments import data_efficiency, latent_map, planning_steps, rl_table_report, verdicts
 from upn_trl.config_checks import ConfigError, validate_report_config
 from upn_trl.experiments.grid import compose_config
 
@@ -68,14 +68,14 @@ def test_rl_verdicts_are_computed_from_the_cells(experiment_runs, tmp_path):
     paths["rl_table"].write_text(json.dumps(results))
     readme = report.build_report(_report_config(tmp_path / "report", paths)).read_text()
     claims = _claims(readme)
-    assert claims[rl_table.RL_TABLE_CLAIMS[0]] == "supported" and claims[rl_table.RL_TABLE_CLAIMS[1]] == "supported"
+    assert claims[rl_table_report.RL_TABLE_CLAIMS[0]] == "supported" and claims[rl_table_report.RL_TABLE_CLAIMS[1]] == "supported"
     assert "| UPN-RL | 70.00% | 69.84% | 70.00% | 71.12% |" in readme and "| RIL-RL | 10.00% | 0% |" in readme
     assert "| UPN-160 Imitation | missing |" in readme and "| UPN-RL | " in readme.split("Mean final distance")[1]
     assert "(the paper's: sigma 1): UPN-RL fixed " in readme  # the row's scaled sigma, named
     cells["fixed"]["upn"]["success_rate"] = 0.05  # below RIL-RL in one column: only partly
     paths["rl_table"].write_text(json.dumps(results))
     readme = report.build_report(_report_config(tmp_path / "report", paths)).read_text()
-    assert _claims(readme)[rl_table.RL_TABLE_CLAIMS[0]] == "partly supported"
+    assert _claims(readme)[rl_table_report.RL_TABLE_CLAIMS[0]] == "partly supported"
 
 
 def test_differences_within_the_sampling_noise_decide_nothing():
@@ -153,8 +153,8 @@ def test_planning_steps_note_puts_the_papers_reacher_vovg_numbers_where_they_bel
 def test_imitation_row_note_says_how_many_steps_the_upn_was_trained_with():
     cells = {"fixed": {"upn_imitation": {"status": "done", "plan_steps": 160, "trained_plan_steps": 8}},
              "varying": {"upn_imitation": {"status": "missing"}}}
-    assert "plans with 160 steps at test time, on a UPN trained with 8" in rl_table._imitation_row_note(cells)
-    assert rl_table._imitation_row_note({"fixed": {"upn_imitation": {"status": "done", "plan_steps": 160}}}) == ""
+    assert "plans with 160 steps at test time, on a UPN trained with 8" in rl_table_report._imitation_row_note(cells)
+    assert rl_table_report._imitation_row_note({"fixed": {"upn_imitation": {"status": "done", "plan_steps": 160}}}) == ""
 
 
 def test_kept_sections_come_from_the_last_build_while_the_others_are_rebuilt(experiment_runs, tmp_path):

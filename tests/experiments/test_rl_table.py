@@ -115,7 +115,7 @@ def test_row_overrides_name_only_ppo_rows_and_seeds_are_distinct(tmp_path):
 
 
 def test_seeds_merge_into_a_mean_with_each_seed_beside_it():
-    from upn_trl.experiments.rl_table import markdown_table, merge_seeds
+    from upn_trl.experiments.rl_table_report import markdown_table, merge_seeds
 
     def done(rate, curve):
         return {"status": "done", "success_rate": rate, "episodes": 200, "final_distance": 0.1, "curve": curve}
@@ -139,7 +139,8 @@ def test_a_half_trained_encoder_fills_no_cell(experiment_runs, tmp_path, monkeyp
     resumable) is reported with the command that resumes it, like a missing one; a finished run's is
     read. (A run stopped short for real: tests/reliability/test_nonfinite_updates.py.)"""
     from upn_trl.experiments import rl_table
-    from upn_trl.experiments.rl_table import encoder_not_ready, markdown_table
+    from upn_trl.experiments.rl_table import encoder_not_ready
+    from upn_trl.experiments.rl_table_report import markdown_table
 
     assert encoder_not_ready(str(tmp_path / "nothing")) == "not found"
     finished = Path(experiment_runs["planning_steps"][0].out_dir) / "runs" / "point_fovg" / "n16-s0" / "checkpoints" / "best"
@@ -149,3 +150,48 @@ def test_a_half_trained_encoder_fills_no_cell(experiment_runs, tmp_path, monkeyp
     assert reason == "its training run stopped at update 1,200 of 18,000; its command resumes it"
     cell = {"status": "missing", "checkpoint": str(finished), "command": "make it", "reason": reason}
     assert f"- `{finished}` ({reason}): `make it`" in markdown_table({"fixed": {"vae": cell}}, "test")
+
+
+def test_a_joblib_sweep_of_two_shards_then_the_tabulating_run(tmp_path):
+    """``--multirun hydra/launcher=joblib shard.count=2 shard.index=0,1``: each shard runs its
+    share of the cells (round-robin in run order) in its own process and writes no table; the run
+    without shard.* finds every cell done and tabulates them."""
+    import subprocess
+
+    tiny = [o for o in TINY_RL if not o.startswith("reward=")]
+    args = [f"out_dir={tmp_path / 'table'}", "rl_rows=[spatial]", "expert_episodes=4",
+            f"imitation.checkpoint={tmp_path / 'none'}", "rl_overrides=[" + ",".join(f"'{o}'" for o in tiny) + "]"]
+    run = lambda *extra: subprocess.run([sys.executable, "-m", "upn_trl.experiments.rl_table", *extra, *args],  # noqa: E731
+                                        cwd=tmp_path, capture_output=True, text=True, timeout=900)
+    sweep = run("--multirun", "hydra/launcher=joblib", "hydra.launcher.n_jobs=2", "shard.count=2", "shard.index=0,1")
+    assert sweep.returncode == 0, sweep.stderr[-3000:]
+    outcomes = [json.loads((tmp_path / "table" / "shards" / f"{i}-of-2" / "outcome.json").read_text())["cells"]
+                for i in range(2)]
+    # run order: fixed spatial, imitation, expert, then varying's; dealt alternately
+    assert list(outcomes[0]) == ["fixed-spatial-s0", "fixed-expert-s0", "varying-upn_imitation-s0"]
+    assert list(outcomes[1]) == ["fixed-upn_imitation-s0", "varying-spatial-s0", "varying-expert-s0"]
+    assert outcomes[0]["fixed-spatial-s0"] == "done" and outcomes[1]["fixed-upn_imitation-s0"] == "missing"
+    assert sorted(p.name for p in (tmp_path / "table" / "cells").iterdir()) == [
+        "fixed-expert-s0.json", "fixed-spatial-s0.json", "varying-expert-s0.json", "varying-spatial-s0.json"]
+    assert not (tmp_path / "table" / "table.md").exists() and not (tmp_path / "table" / "results.json").exists()
+    assert (tmp_path / "table" / "sweeps" / "shard-1-of-2" / ".hydra").is_dir()
+
+    gather = run()
+    assert gather.returncode == 0, gather.stderr[-3000:]
+    for cell in ("fixed/spatial/s0", "fixed/expert/s0", "varying/spatial/s0", "varying/expert/s0"):
+        assert f"{cell}: done before, skipped" in gather.stdout
+    assert "varying/spatial/s0: running" not in gather.stdout
+    last = json.loads(gather.stdout.strip().splitlines()[-1])
+    assert 0.0 <= last["varying"]["spatial"] <= 1.0 and last["fixed"]["upn_imitation"] == "missing"
+    assert (tmp_path / "table" / "table.md").is_file()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["table"]  # nothing in the working directory
+
+
+def test_a_shard_index_past_the_count_is_refused_before_any_cell(tmp_path):
+    from upn_trl.config_checks import ConfigError
+    from upn_trl.experiments.grid import compose_config
+
+    cfg = compose_config("rl_table", [f"out_dir={tmp_path}", "shard.count=2", "shard.index=2"])
+    with pytest.raises(ConfigError, match=r"^shard.index=2, shard.count=2: need 0 <= index < count$"):
+        run_table(cfg)
+    assert not (tmp_path / "cells").exists() and not (tmp_path / "shards").exists()

@@ -77,7 +77,7 @@ sections:
     _target_: upn_trl.experiments.push_probe.report_section
     results: outputs/experiments/push_probe/results.json
   rl_table:
-    _target_: upn_trl.experiments.rl_table.report_section
+    _target_: upn_trl.experiments.rl_table_report.report_section
     results: outputs/rl_table/results.json      # python -m upn_trl.experiments.rl_table
 
 # No run folder (the report goes to out_dir): no .hydra/ record and no job log file in the working

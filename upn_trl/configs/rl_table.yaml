@@ -7,6 +7,9 @@
 # (ppo/reacher_cpu.yaml: 2M env steps).
 seeds: [0]                      # PPO seeds, each also the seed of its test tasks (the paper's table: 3; seeds=[0,1,2] adds two)
 out_dir: outputs/rl_table
+shard:                          # this run's share of the cells that run, for Hydra's launchers (--multirun shard.count=N shard.index=0,...,N-1; then once more without, to tabulate)
+  index: 0
+  count: 1
 variants:                       # column -> train_rl config
   fixed: ppo_reacher_hard_fixed
   varying: ppo_reacher_hard
@@ -40,6 +43,9 @@ expert_episodes: 200
 hydra:
   run:
     dir: ${upn.run_dir:${out_dir}}
+  sweep:                        # --multirun: each launched shard's .hydra/ record and log under the table's folder
+    dir: ${upn.run_dir:${out_dir}}/sweeps
+    subdir: shard-${shard.index}-of-${shard.count}
   output_subdir: .hydra
   job:
     chdir: false
