@@ -76,8 +76,9 @@ def arm_free_grid(
     for k in range(num_links):
         phi = phi[..., None] + angles.reshape((1,) * k + (cells,))
         end = start[..., None, :] + link_lengths[k] * np.stack([np.cos(phi), np.sin(phi)], -1)
-        start_b = np.broadcast_to(start[..., None, :], end.shape)
-        hit = segments_hit_boxes(start_b, end, centers, half_sizes, clearance).any(-1)
+        # the link's start only depends on the first k angles: left unbroadcast, the box offsets
+        # from it are computed once per start, not once per (start, angle k)
+        hit = segments_hit_boxes(start[..., None, :], end, centers, half_sizes, clearance).any(-1)
         free &= ~hit.reshape(hit.shape + (1,) * (num_links - k - 1))
         start = end
     return free
