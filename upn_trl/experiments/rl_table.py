@@ -28,6 +28,7 @@ the run without ``shard`` then tabulates. The table and the plot: :mod:`.rl_tabl
 from __future__ import annotations
 
 import json
+from functools import partial
 from pathlib import Path
 from typing import Any
 
@@ -38,7 +39,7 @@ from upn_trl.cli import entry_point
 from upn_trl.config_checks import ConfigError, validate_train_rl_config
 from upn_trl.envs import expert_rollout, sample_layouts
 from upn_trl.evaluate import evaluate, write_json
-from upn_trl.experiments.grid import compose_config
+from upn_trl.experiments.grid import Cell, compose_config, shard_cells
 from upn_trl.loggers import read_csv_scalar
 from upn_trl.run_lock import hold_folder
 from upn_trl.runtime import configure_cpu
@@ -126,8 +127,8 @@ def run_table(cfg: DictConfig) -> dict[str, Any]:
     only shard ``shard.index``'s share of the cells that run (dealt round-robin in run order),
     holding ``<out_dir>/shards/<i>-of-<N>``'s lock instead, and writes nothing but those cells and
     the shard's ``outcome.json``: the run without ``shard`` then finds them done and tabulates."""
-    rows = _check_table_config(cfg)
-    index, count = int(OmegaConf.select(cfg, "shard.index", default=0)), int(OmegaConf.select(cfg, "shard.count", default=1))
+    index, count = OmegaConf.select(cfg, "shard.index", default=0), OmegaConf.select(cfg, "shard.count", default=1)
+    rows = _check_table_config(cfg, index, count)
     if count > 1:
         shard_dir = Path(cfg.out_dir) / "shards" / f"{index}-of-{count}"
         with hold_folder(shard_dir):
@@ -136,7 +137,7 @@ def run_table(cfg: DictConfig) -> dict[str, Any]:
         return _run_table(cfg, rows)
 
 
-def _check_table_config(cfg: DictConfig) -> list[str]:
+def _check_table_config(cfg: DictConfig, index, count) -> list[str]:
     """The rows that run (``rl_rows``, then the imitation and the expert), once the values the
     table reads are checked (a :class:`ConfigError` names the first wrong one)."""
     unknown = [row for row in cfg.rl_rows if row not in RL_ROWS]
@@ -148,7 +149,6 @@ def _check_table_config(cfg: DictConfig) -> list[str]:
     unknown = [row for row in (cfg.get("row_overrides") or {}) if row not in RL_ROWS]
     if unknown:
         raise ConfigError(f"row_overrides: unknown row(s) {unknown}; PPO rows: {list(RL_ROWS)}")
-    index, count = OmegaConf.select(cfg, "shard.index", default=0), OmegaConf.select(cfg, "shard.count", default=1)
     if not (isinstance(count, int) and isinstance(index, int) and count >= 1 and 0 <= index < count):
         raise ConfigError(f"shard.index={index}, shard.count={count}: need 0 <= index < count")
     return [*cfg.rl_rows, "upn_imitation", "expert"]
@@ -190,11 +190,11 @@ def _cell(cfg: DictConfig, rows: list[str], seed: int, column: str, row: str) ->
 
 
 def _run_shard(cfg: DictConfig, rows: list[str], index: int, count: int, shard_dir: Path) -> dict[str, Any]:
-    mine = [key for position, key in enumerate(key for key in _table_cells(cfg, rows) if key[2] in rows)
-            if position % count == index]
-    statuses = {}
-    for seed, column, row in mine:
-        statuses[f"{column}-{row}-s{seed}"] = _cell(cfg, rows, seed, column, row)["status"]
+    runnable = [Cell(f"{column}-{row}-s{seed}", {"seed": seed, "column": column, "row": row},
+                     partial(_cell, cfg, rows, seed, column, row))
+                for seed, column, row in _table_cells(cfg, rows) if row in rows]
+    # each cell its own group: dealt round-robin in run order
+    statuses = {cell.cell_id: cell.run()["status"] for cell in shard_cells(runnable, index, count)}
     outcome = {"shard": {"index": index, "count": count}, "cells": statuses}
     write_json(outcome, shard_dir / "outcome.json")
     return outcome
