@@ -7,6 +7,7 @@ from typing import Any
 from torch import nn
 
 from upn_trl.checkpoint import load_config, load_encoder
+from upn_trl.modules.encoder import FrozenImageEncoder
 
 
 def load_feature_encoder(path: str | Path, *, readout: str = "latent") -> tuple[nn.Module, dict[str, Any]]:
@@ -37,9 +38,13 @@ def latent_reward_from_checkpoint(checkpoint: str | Path, *, readout: str = "lat
 
     if policy_goal not in ("reward", "pose"):
         raise ValueError(f"policy_goal={policy_goal!r}: one of reward, pose")
-    encoder, config = load_feature_encoder(checkpoint, readout=readout)
     if policy_goal == "pose" and readout != "pose":
-        reward_kwargs["goal_head"] = load_encoder(checkpoint, readout="pose").encoder[1]  # the linear read-out after f
+        # one load for both: f for the reward, the linear read-out after it for the policy's goal
+        posed, config = load_feature_encoder(checkpoint, readout="pose")
+        latent, reward_kwargs["goal_head"] = posed.encoder
+        encoder = FrozenImageEncoder(latent, image_size=posed.image_size, feature_dim=reward_kwargs["goal_head"].in_features)
+    else:
+        encoder, config = load_feature_encoder(checkpoint, readout=readout)
     transform = LatentDistanceReward(encoder, **reward_kwargs)
     transform.encoder_config = config
     return transform
