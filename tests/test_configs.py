@@ -119,5 +119,5 @@ def test_report_config_composes_and_passes_its_checks():
     validate_report_config(cfg)
     assert list(cfg.sections) == ["data_efficiency", "data_efficiency_equal_updates", "data_efficiency_full",
                                   "planning_steps", "latent_map",
-                                  "transfer_probe", "transfer_rl", "transfer_push", "transfer_reacher5", "transfer_humanoid", "push_probe",
+                                  "transfer_probe", "transfer_rl", "transfer_push", "transfer_push_long", "transfer_reacher5", "transfer_humanoid", "push_probe",
                                   "rl_table"]

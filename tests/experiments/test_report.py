@@ -22,6 +22,7 @@ def _results_paths(experiment_runs):
     paths["data_efficiency_equal_updates"] = paths["data_efficiency"]  # the same experiment, another budget
     paths["data_efficiency_full"] = paths["data_efficiency"]
     paths["transfer_push"] = paths["transfer_rl"]  # the same runner on other robots
+    paths["transfer_push_long"] = paths["transfer_rl"]
     paths["transfer_reacher5"] = paths["transfer_rl"]
     paths["transfer_humanoid"] = paths["transfer_rl"]
     return paths
@@ -37,10 +38,10 @@ def test_report_from_the_tiny_runs(experiment_runs, tmp_path):
     readme = path.read_text()
     for figure in ("data_efficiency.png", "data_efficiency_equal_updates.png", "data_efficiency_full.png", "planning_steps.png",
                    "latent_map_point_fovg.png", "rl_table.png", "transfer_probe.png", "transfer_rl.png",
-                   "transfer_push.png", "transfer_reacher5.png", "transfer_humanoid.png", "push_probe.png"):
+                   "transfer_push.png", "transfer_push_long.png", "transfer_reacher5.png", "transfer_humanoid.png", "push_probe.png"):
         assert (tmp_path / "report" / figure).stat().st_size > 1000 and f"({figure})" in readme
     for name in ("data_efficiency", "data_efficiency_equal_updates", "data_efficiency_full", "planning_steps",
-                 "latent_map", "rl_table", "transfer_probe", "transfer_rl", "transfer_push", "transfer_reacher5", "transfer_humanoid",
+                 "latent_map", "rl_table", "transfer_probe", "transfer_rl", "transfer_push", "transfer_push_long", "transfer_reacher5", "transfer_humanoid",
                  "push_probe"):
         assert json.loads((tmp_path / "report" / f"{name}.json").read_text())
     claims = _claims(readme)
@@ -164,7 +165,7 @@ def test_kept_sections_come_from_the_last_build_while_the_others_are_rebuilt(exp
     stored = json.loads((out / report.SECTIONS_FILE).read_text())
     assert set(stored) == {"data_efficiency", "data_efficiency_equal_updates", "data_efficiency_full", "planning_steps",
                            "latent_map", "rl_table",
-                           "transfer_probe", "transfer_rl", "transfer_push", "transfer_reacher5", "transfer_humanoid", "push_probe"}
+                           "transfer_probe", "transfer_rl", "transfer_push", "transfer_push_long", "transfer_reacher5", "transfer_humanoid", "push_probe"}
     rl_summary = (out / "rl_table.json").read_text()
     # rl_table's results are gone from this machine; planning_steps reran with other numbers
     results = json.loads(paths["planning_steps"].read_text())

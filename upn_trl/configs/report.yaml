@@ -46,10 +46,18 @@ sections:
     command: python -m upn_trl.experiments.transfer_rl --config-name experiments/transfer_push
     figure: transfer_push.png
     reference_row: shaped
-    paper: >-
+    paper: &push_paper >-    # (the YAML anchor is read once, when the file loads: transfer_push_long reuses it)
       UPN-RL, rewarded by the poke UPN's latent distance and seeing only the current image, "approaches
       the performance of the shaped reward function in terms of task success" (Sec. 5.5, its pushing
       figure; 1e8 PPO steps, success within 0.08 m); no number is given in the text.
+  transfer_push_long:   # the same rows at 1,500,000 PPO steps a cell (experiments/transfer_push_long.yaml)
+    _target_: upn_trl.experiments.transfer_rl.report_section
+    results: outputs/experiments/transfer_push_long/results.json
+    title: "3D control from a non-orthographic view: poking -> pushing at 1,500,000 PPO steps"
+    command: python -m upn_trl.experiments.transfer_rl --config-name experiments/transfer_push_long
+    figure: transfer_push_long.png
+    reference_row: shaped
+    paper: *push_paper
   transfer_reacher5:    # PPO on the 5-link reacher rewarded by multi-robot encoders (experiments/transfer_reacher5.yaml)
     _target_: upn_trl.experiments.transfer_rl.report_section
     results: outputs/experiments/transfer_reacher5/results.json
