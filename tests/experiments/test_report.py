@@ -7,7 +7,7 @@ from pathlib import Path
 import pytest
 
 from upn_trl import report
-from upn_trl.experiments import data_efficiency, latent_map, planning_steps, rl_table_report, verdicts
+from upn_trl.experiments import data_efficiency, latent_map, planning_steps, rl_table_report, transfer_rl, verdicts
 from upn_trl.config_checks import ConfigError, validate_report_config
 from upn_trl.experiments.grid import compose_config
 
@@ -52,6 +52,10 @@ def test_report_from_the_tiny_runs(experiment_runs, tmp_path):
     obstacle_aware = result["spearman_latent_vs_path"] > max(result["spearman_latent_vs_euclidean"], 0)
     assert claims[latent_map.LATENT_MAP_CLAIM] == ("supported" if obstacle_aware else "not supported")
     assert "| demos | UPN | RIL |" in readme and "| 16 |" in readme
+    # a transfer claim names the train_rl config and the budget it ran at (one config, several budgets)
+    transfer_cfg = experiment_runs["transfer_rl"][0]
+    measured_on = ", ".join([transfer_cfg.train_config, *transfer_cfg.overrides])
+    assert f"{transfer_rl.CLAIMS[0]} ({measured_on})" in claims and transfer_cfg.overrides
 
 
 def test_rl_verdicts_are_computed_from_the_cells(experiment_runs, tmp_path):
@@ -194,7 +198,6 @@ def test_kept_sections_come_from_the_last_build_while_the_others_are_rebuilt(exp
 def test_a_reference_row_adds_the_claim_that_the_upn_reward_approaches_it():
     """The pusher's claim (transfer_push.yaml): UPN-RL approaches the privileged shaped reward, judged
     only where the shaped reward itself beats a random policy."""
-    from upn_trl.experiments import transfer_rl
 
     def row(success, random=0.0, episodes=300):
         spread = lambda v: {"mean": v, "std": 0.0, "min": v, "max": v, "n": 3}  # noqa: E731

@@ -171,7 +171,7 @@ def report_section(results: str, figures_dir: Path, title: str = "Transfer acros
     """The rows' evaluation over seeds, beside a random policy, the curves and the computed verdicts
     (``figure``: the curves' file name in ``figures_dir``; ``reference_row``: the claim a privileged
     row adds, listed as not run before the results exist; ``paper``: the paper's result, quoted
-    beside ours). Each claim names the ``train_config`` it was measured on."""
+    beside ours). Each claim names the ``train_config`` and the budget ``overrides`` it was measured on."""
     loaded = load_results(results)
     if loaded is None:
         return not_run(title, command, results, [*CLAIMS, *([REFERENCE_CLAIM] if reference_row else [])])
@@ -203,8 +203,9 @@ def report_section(results: str, figures_dir: Path, title: str = "Transfer acros
     if summary.get("missing"):
         parts += ["", "Rows not run, their encoder missing (make it, then rerun):", ""]
         parts += [f"- `{row}`: `{make}`" for row, make in summary["missing"].items()]
-    claims = [dataclasses.replace(claim, text=f"{claim.text} ({config['train_config']})")
-              for claim in _claims(rows, config)]
+    # the budget too: one train_config may run at several (transfer_push, transfer_push_long)
+    measured_on = ", ".join([config["train_config"], *config["overrides"]])
+    claims = [dataclasses.replace(claim, text=f"{claim.text} ({measured_on})") for claim in _claims(rows, config)]
     return Section(title, "\n".join(parts), claims, summary)
 
 
