@@ -73,6 +73,23 @@ def test_missing_checkpoint_is_named(tmp_path):
         load_planner(tmp_path / "nope")
 
 
+def test_a_missing_training_checkpoint_names_the_command_that_writes_it(tmp_path):
+    """A train config's ``out_dir/checkpoints/best`` that is not there: the error gives the train
+    command (a config's own name, or a baseline trained from a UPN config); other paths get none."""
+    from upn_trl.checkpoint import training_command
+
+    assert training_command("outputs/upn_reacher-s0/checkpoints/best") == "python -m upn_trl.train --config-name upn_reacher"
+    assert training_command(tmp_path / "ril_reacher_vovg-s2" / "checkpoints" / "latest") == (
+        "python -m upn_trl.train --config-name upn_reacher_vovg model=ril name=ril_reacher_vovg seed=2")
+    for other in ("outputs/upn_reacher/checkpoints/best", "outputs/mine-s0/checkpoints/best",
+                  "outputs/upn_reacher-s0/best", "outputs/xyz_reacher-s0/checkpoints/best"):
+        assert training_command(other) is None, other
+    missing = tmp_path / "outputs" / "vae_poke-s0" / "checkpoints" / "best"
+    with pytest.raises(FileNotFoundError, match=f"checkpoint not found: {missing} .*; python -m upn_trl.train "
+                                                "--config-name upn_poke model=vae name=vae_poke writes it$"):
+        load_planner(missing)
+
+
 def test_evaluate_cli_with_more_plan_steps(trained):
     root, _ = trained
     result = _run("upn_trl.evaluate", f"checkpoint={root}/run/checkpoints/best", "plan_steps=4", "episodes=2",

@@ -65,6 +65,33 @@ class NonFiniteCheckpointError(ValueError):
     """A checkpoint would hold a NaN or an infinity (diverged weights): it is not published."""
 
 
+def training_command(path: str | Path) -> str | None:
+    """The ``upn_trl.train`` command that writes the checkpoint ``path``, where ``path`` is a train
+    config's ``out_dir`` (``outputs/<name>-s<seed>``) plus ``checkpoints/<best|latest>``: the config
+    named ``<name>``, or a baseline's ``<model>_<rest>`` trained from ``upn_<rest>`` (``ril_reacher_vovg``:
+    ``--config-name upn_reacher_vovg model=ril name=ril_reacher_vovg``). None for any other path.
+
+    Examples:
+        >>> training_command("outputs/upn_poke-s0/checkpoints/best")
+        'python -m upn_trl.train --config-name upn_poke'
+        >>> training_command("outputs/vae_reacher_vovg-s1/checkpoints/best")
+        'python -m upn_trl.train --config-name upn_reacher_vovg model=vae name=vae_reacher_vovg seed=1'
+    """
+    from upn_trl.config_path import CONFIG_DIR  # not at the top: config_path imports the config checks, which import this
+
+    path = Path(path)
+    run, _, seed = path.parent.parent.name.rpartition("-s")
+    if path.parent.name != "checkpoints" or path.name not in ("best", "latest") or not seed.isdigit():
+        return None
+    seed_override = f" seed={seed}" if seed != "0" else ""
+    if (CONFIG_DIR / f"{run}.yaml").is_file():
+        return f"python -m upn_trl.train --config-name {run}{seed_override}"
+    model, _, rest = run.partition("_")
+    if (CONFIG_DIR / "model" / f"{model}.yaml").is_file() and (CONFIG_DIR / f"upn_{rest}.yaml").is_file():
+        return f"python -m upn_trl.train --config-name upn_{rest} model={model} name={run}{seed_override}"
+    return None
+
+
 def _sibling(path: Path, kind: str) -> Path:
     return path.with_name(f".{path.name}.{kind}")
 
@@ -105,6 +132,8 @@ def verify_checkpoint(path: str | Path) -> Path:
         hint = ""
         if _sibling(path, "old").exists() or _sibling(path, "new").exists():
             hint = f"; an interrupted save left {_sibling(path, 'old').name}: run upn_trl.train again with the same out_dir to restore it"
+        elif (command := training_command(path)) is not None:
+            hint = f"; {command} writes it"
         raise FileNotFoundError(f"checkpoint not found: {path} (expected a checkpoint directory with manifest.json){hint}")
     sums_path = path / CHECKSUMS_NAME
     if not sums_path.is_file():
