@@ -74,7 +74,7 @@ def test_the_reacher_recipe_reads_the_pose_without_velocities_and_trains_both_po
 
 
 @pytest.mark.parametrize("name", ["data_efficiency", "data_efficiency_full", "data_efficiency_full_equal_time",
-                                  "data_efficiency_paper", "planning_steps", "planning_steps_paper", "latent_map"])
+                                  "data_efficiency_full_point_vovg", "data_efficiency_paper", "planning_steps", "planning_steps_paper", "latent_map"])
 def test_experiment_configs_compose_and_pass_their_checks(name):
     from upn_trl import config_checks
 
@@ -90,6 +90,12 @@ def test_experiment_configs_compose_and_pass_their_checks(name):
             assert {m: c.trainer.total_updates for m, c in cells.items()} == dict.fromkeys(cells, updates)
             assert all(c.trainer.num_threads == cfg.num_threads and not c.trainer.adapt_threads for c in cells.values())
             assert cells["ail"].loss.first_action_weight == cells["upn"].loss.first_action_weight == 4.0
+    if name == "data_efficiency_full_point_vovg":  # data_efficiency_full's point VOVG cells, in a folder of their own
+        from upn_trl.experiments import data_efficiency
+
+        assert list(cfg.tasks) == ["point_vovg"] and cfg.out_dir.endswith("/data_efficiency_full_point_vovg")
+        _, upn = data_efficiency.method_cell(cfg, "point_vovg", "upn", 3000, 0)
+        assert upn.trainer.total_updates == 12000 and upn.env.task == "point_vovg"
     if name == "data_efficiency_full_equal_time":  # the baselines get UPN's training time in updates
         from upn_trl.experiments import data_efficiency
 
