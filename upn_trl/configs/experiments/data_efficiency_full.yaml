@@ -15,7 +15,7 @@ defaults:
   - _self_
 
 name: data_efficiency_full
-tasks: [point_fovg]      # + point_vovg: 12,000 updates a cell, about 2.5x point_fovg's compute
+tasks: [point_fovg]      # point VOVG (12,000 updates a cell): experiments/data_efficiency_full_point_vovg.yaml
 seeds: [0, 1]
 episodes: 200            # held-out test tasks per cell, as the main jobs evaluate
 train:
