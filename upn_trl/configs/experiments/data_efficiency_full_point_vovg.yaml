@@ -4,8 +4,8 @@
 #
 # data_efficiency_full's grid on point VOVG: every method at upn_point_vovg's 12,000 updates, two
 # training seeds, in its own folder, so that data_efficiency_full's point FOVG cells and report
-# section stand as they are. Cost per (size, seed), two cells side by side on one thread each:
-# UPN about 23 min, RIL and AIL about 12-13 min each (README, "Imitation at the full budget").
+# section stand as they are. A UPN cell costs about twice a RIL or AIL cell (README, "Imitation at
+# the full budget": the measured cell times).
 # The grid outlasts a 2-core session: finished cells are kept in git under report/cells/${name}/
 # (their keys hold settings only), and copied back before a rerun, which then skips them:
 #     mkdir -p outputs/experiments/data_efficiency_full_point_vovg/cells
