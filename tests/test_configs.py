@@ -74,7 +74,8 @@ def test_the_reacher_recipe_reads_the_pose_without_velocities_and_trains_both_po
 
 
 @pytest.mark.parametrize("name", ["data_efficiency", "data_efficiency_full", "data_efficiency_full_equal_time",
-                                  "data_efficiency_full_point_vovg", "data_efficiency_paper", "planning_steps",
+                                  "data_efficiency_full_point_vovg", "data_efficiency_full_point_vovg_equal_time",
+                                  "data_efficiency_paper", "planning_steps",
                                   "planning_steps_paper", "latent_map"])
 def test_experiment_configs_compose_and_pass_their_checks(name):
     from upn_trl import config_checks
@@ -102,6 +103,15 @@ def test_experiment_configs_compose_and_pass_their_checks(name):
 
         cells = {m: data_efficiency.method_cell(cfg, "point_fovg", m, 300, 1)[1] for m in ("upn", "ril", "ail")}
         assert [cells[m].trainer.total_updates for m in ("upn", "ril", "ail")] == [9000, 18700, 16250]
+    if name == "data_efficiency_full_point_vovg_equal_time":  # the same on point VOVG, its UPN cells shared with the equal-updates grid
+        from upn_trl.experiments import data_efficiency
+
+        cells = {m: data_efficiency.method_cell(cfg, "point_vovg", m, 1000, 0) for m in ("upn", "ril", "ail")}
+        assert [cells[m][1].trainer.total_updates for m in ("upn", "ril", "ail")] == [12000, 22100, 22900]
+        with initialize_config_dir(config_dir=config_dir(), version_base="1.3"):
+            equal_updates = compose(config_name="experiments/data_efficiency_full_point_vovg")
+        assert cells["upn"][0].key == data_efficiency.method_cell(equal_updates, "point_vovg", "upn", 1000, 0)[0].key
+        assert cells["ril"][0].key != data_efficiency.method_cell(equal_updates, "point_vovg", "ril", 1000, 0)[0].key
     if name.endswith("_paper"):  # the paper's sizes (supplementary, "Hyperparameters for Imitation Learning Tasks")
         from upn_trl.experiments import data_efficiency, planning_steps
 
@@ -125,6 +135,6 @@ def test_report_config_composes_and_passes_its_checks():
         cfg = compose(config_name="report")
     validate_report_config(cfg)
     assert list(cfg.sections) == ["data_efficiency", "data_efficiency_equal_updates", "data_efficiency_full",
-                                  "planning_steps", "latent_map",
+                                  "data_efficiency_full_point_vovg", "planning_steps", "latent_map",
                                   "transfer_probe", "transfer_rl", "transfer_push", "transfer_push_long", "transfer_reacher5", "transfer_humanoid", "push_probe",
                                   "rl_table"]

@@ -27,6 +27,13 @@ sections:
     figure: data_efficiency_full.png
     condition: at the main job's budget
     command: python -m upn_trl.experiments.data_efficiency --config-name experiments/data_efficiency_full
+  data_efficiency_full_point_vovg:   # the same grid on point VOVG, at its main job's 12,000 updates
+    _target_: upn_trl.experiments.data_efficiency.report_section
+    results: outputs/experiments/data_efficiency_full_point_vovg/results.json
+    title: "Imitation at the full training budget on point VOVG: the main job's 12,000 updates for every method, two training seeds"
+    figure: data_efficiency_full_point_vovg.png
+    condition: at point VOVG's main-job budget
+    command: python -m upn_trl.experiments.data_efficiency --config-name experiments/data_efficiency_full_point_vovg
   planning_steps:
     _target_: upn_trl.experiments.planning_steps.report_section
     results: outputs/experiments/planning_steps/results.json
