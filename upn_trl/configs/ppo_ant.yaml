@@ -15,6 +15,6 @@ name: ppo_ant
 env:
   max_episode_steps: 500        # the paper's 1500 at ppo_ant_paper; a third keeps an iteration short here
 agent:
-  normalize_observations: true  # PPO1's running mean / std: the ant's 27 joint numbers differ in scale
+  normalize_observations: true  # PPO1's running mean / std: the ant's 29 joint numbers differ in scale
 eval:
   episodes: 50

@@ -3,7 +3,7 @@
 #
 # The default data-efficiency grid gives every method 2,000 updates, enough for RIL and AIL to reach
 # most of what they reach but not for UPN, which needs several thousand more. This is one column of
-# the grid at 6,300 updates (the main job's budget when report/ was measured; it trains 9,000 now):
+# the grid at 6,300 updates (the main job's budget when report/ was measured; configs/upn_point.yaml has its budget now):
 # point_fovg, 3,000 demos, UPN with the main job's curriculum. About 17 min (UPN) + 2 x 8 min (RIL, AIL)
 # on one core; the methods can run as separate processes into the same out_dir (methods=[upn] and
 # methods=[ril,ail]), and a last rerun with all three (every cell skipped) writes results.json.

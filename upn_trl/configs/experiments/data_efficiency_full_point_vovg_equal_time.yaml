@@ -4,14 +4,11 @@
 #
 # The point VOVG full-budget grid (data_efficiency_full_point_vovg.yaml) at equal wall time instead
 # of equal updates: UPN keeps its 12,000 updates, and RIL and AIL train for as long as UPN does, in
-# the updates that time buys them. Measured in that grid's 3,000-demo cells (two cells side by side,
-# one thread each, nothing else running): UPN 1,362-1,401 s for 12,000 updates (1,381 s on average),
-# RIL 733-765 s (749 s), AIL 722-723 s, so 12,000 UPN updates' time is 22,100 RIL updates and
-# 22,900 AIL updates. A fixed count, not a time limit, so that a seed still gives the same numbers
-# on another machine.
+# the updates that time buys them at each method's cost per update, measured in that grid's
+# 3,000-demo cells (README, "Imitation at the full budget"). A fixed count, not a time limit, so
+# that a seed still gives the same numbers on another machine.
 # Its UPN cells and its expert cell (the expert, greedy and random) are data_efficiency_full_point_vovg's
-# (the same settings): copy
-# that run's cells here and they are skipped, e.g. from the kept ones:
+# (the same settings): copy that run's cells here and they are skipped, e.g. from the kept ones:
 #     mkdir -p outputs/experiments/data_efficiency_full_point_vovg_equal_time/cells/point_vovg
 #     cp -r report/cells/data_efficiency_full_point_vovg/point_vovg/{upn,expert.json} \
 #         outputs/experiments/data_efficiency_full_point_vovg_equal_time/cells/point_vovg/
@@ -23,7 +20,7 @@ name: data_efficiency_full_point_vovg_equal_time
 method_train:
   ril:
     trainer:
-      total_updates: 22100   # 12,000 x 1,381 / 749 s
+      total_updates: 22100   # 12,000 UPN updates' time at an RIL update's cost (0.54 of UPN's)
   ail:
     trainer:
-      total_updates: 22900   # 12,000 x 1,381 / 722.5 s
+      total_updates: 22900   # the same at an AIL update's cost (0.52 of UPN's)

@@ -1,5 +1,5 @@
 # @package _global_
-# python -m upn_trl.experiments.state_bc                       (reacher3_fovg, the 3,000 demos the reacher UPN trains on)
+# python -m upn_trl.experiments.state_bc                       (reacher3_fovg, 3,000 demos: the reacher UPN's earlier recipe; upn_reacher takes 10,000)
 # python -m upn_trl.experiments.state_bc angles=raw             (raw hinge angles instead of (cos, sin))
 # python -m upn_trl.experiments.state_bc relative=false batch_size=64 updates=3000   (what RIL's sampler gives it)
 # python -m upn_trl.experiments.state_bc velocities=false   (the pose without the joint velocities, as model.joint_velocities=false)
