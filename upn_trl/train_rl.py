@@ -68,6 +68,7 @@ from upn_trl.rewards.calibration import calibrate_reward
 from upn_trl.rl import (
     anneal,
     build_collector,
+    collecting,
     episode_metrics,
     evaluate_policy,
     make_rl_env,
@@ -183,7 +184,7 @@ def _train_rl(cfg: DictConfig) -> dict[str, Any]:
                                "progress": dict(progress), "config": run_config}, metadata={"task": cfg.env.task})
 
     collect_s = update_s = collect_cpu_s = update_cpu_s = 0.0  # CPU seconds too: wall time on a shared machine says little
-    with deferred_interrupt() as interrupted, bar:
+    with collecting(collector), deferred_interrupt() as interrupted, bar:
         for iteration in range(progress["iteration"], iterations):
             tick, cpu_tick = time.perf_counter(), time.process_time()
             collector.set_seed(_iteration_seed(cfg.seed, iteration))
@@ -230,7 +231,6 @@ def _train_rl(cfg: DictConfig) -> dict[str, Any]:
                     f"same out_dir to resume"
                 )
     bar.close()
-    collector.shutdown()
     curves = save_curves(logger, [("success rate", ["train/success_rate"]), ("episode return", ["train/episode_reward"])],
                          out_dir / "curves.png", title=f"{cfg.name} ({cfg.reward.name} reward)", x_label="env steps")
     train_wall_s = time.time() - start

@@ -162,3 +162,17 @@ def test_train_rl_never_saves_diverged_weights(tmp_path):
         train_rl(compose_rl(*TINY_RL, "ppo.lr=inf", f"out_dir={tmp_path / 'rl'}"))
     assert not (tmp_path / "rl" / "checkpoints" / "latest").exists()
     assert not list((tmp_path / "rl" / "logs").rglob("policy_std.csv"))
+
+
+def test_a_diverged_ppo_run_leaves_no_collector_worker_running(tmp_path):
+    """ppo.workers=2: the error ends the MultiSyncCollector's worker processes with the run, not
+    when the collector is garbage-collected (the traceback held here keeps it alive, as a caller's
+    error handler or a debugger would)."""
+    import multiprocessing
+
+    from rl_support import TINY_RL, compose_rl
+    from upn_trl.train_rl import train_rl
+    before = set(multiprocessing.active_children())
+    with pytest.raises(TrainingDivergedError, match=r"^PPO stopped at iteration 0") as error:
+        train_rl(compose_rl(*TINY_RL, "ppo.workers=2", "ppo.lr=inf", f"out_dir={tmp_path / 'rl'}"))
+    assert error.tb is not None and set(multiprocessing.active_children()) - before == set()

@@ -2,7 +2,8 @@
 collector over it, and the sizes of the policy's inputs."""
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
 from functools import partial
 
 from hydra.utils import instantiate
@@ -62,6 +63,16 @@ def build_collector(cfg: DictConfig, env: TransformedEnv, actor):
     make = partial(make_rl_env, cfg, num_envs=cfg.ppo.num_envs // workers, split="train", seed=0)
     return MultiSyncCollector([make] * workers, actor, frames_per_batch=cfg.ppo.frames_per_batch, total_frames=-1,
                               reset_at_each_iter=True, num_sub_threads=1, cat_results="stack")
+
+
+@contextmanager
+def collecting(collector) -> Iterator:
+    """``collector`` for the block, shut down however the block ends: an error or Ctrl-C in the
+    training loop must not leave a ``MultiSyncCollector``'s worker processes running."""
+    try:
+        yield collector
+    finally:
+        collector.shutdown()
 
 
 def policy_input_dims(env: TransformedEnv, goal_conditioned: bool, goal_key: str = "goal_feature",
