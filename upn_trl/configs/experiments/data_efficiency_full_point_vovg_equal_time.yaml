@@ -12,6 +12,8 @@
 #     mkdir -p outputs/experiments/data_efficiency_full_point_vovg_equal_time/cells/point_vovg
 #     cp -r report/cells/data_efficiency_full_point_vovg/point_vovg/{upn,expert.json} \
 #         outputs/experiments/data_efficiency_full_point_vovg_equal_time/cells/point_vovg/
+# and this grid's own finished cells, kept the same way:
+#     cp -r report/cells/data_efficiency_full_point_vovg_equal_time/. outputs/experiments/data_efficiency_full_point_vovg_equal_time/cells/
 defaults:
   - data_efficiency_full_point_vovg
   - _self_
