@@ -12,4 +12,4 @@ defaults:
 name: ppo_reacher
 ppo:                            # ppo_reacher_hard's (ppo/reacher_cpu.yaml), but:
   total_frames: 4500000
-  lr: 3.0e-4                    # measured so (96% in 7.4 min); reacher_cpu's 1e-3 is not measured here
+  lr: 3.0e-4                    # the rate this task was measured at (README, "The sanity task"); reacher_cpu's 1e-3 was not tried here

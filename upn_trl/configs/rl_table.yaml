@@ -25,7 +25,7 @@ row_overrides:                  # applied to one row's cells, after rl_overrides
   vae: [reward.start_reward=0.22]
   upn:
     - reward.start_reward=0.22
-    - reward.transform.checkpoint=outputs/upn_reacher_vovg_tip_metric-s0/checkpoints/best   # its latent follows the end effector (upn_reacher_vovg_metric's, the joints: 41.5% on the fixed goal against 99.5%, README)
+    - reward.transform.checkpoint=outputs/upn_reacher_vovg_tip_metric-s0/checkpoints/best   # its latent follows the end effector (upn_reacher_vovg_metric's follows the joints; README, the RL table, compares the two)
     - reward.transform.policy_goal=pose   # the policy reads the goal pose read out of f(o_g) (the paper's: f(o_g))
 encoders:                       # the command that makes each reward's encoder checkpoint
   upn: python -m upn_trl.train --config-name upn_reacher_vovg_tip_metric

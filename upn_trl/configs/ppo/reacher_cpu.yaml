@@ -9,5 +9,5 @@ frames_per_batch: 6400        # one 100-step episode of every env an iteration
 total_frames: 2000000         # the issue's budget for a table cell (the paper's: 1e8)
 minibatch_size: 640
 schedule: linear              # PPO1's: lr and the clip range fall linearly to 0
-lr: 1.0e-3                    # ours (cpu.yaml's 3e-4 reached 54% where this reached 65%: README, "Twenty minutes")
+lr: 1.0e-3                    # ours, above cpu.yaml's 3e-4 on the hard reacher (README, "Twenty minutes", has both)
 checkpoint_every: 20
