@@ -1,6 +1,8 @@
-"""Running an entry point's ``main()`` in the test process, shared by the CLI tests of every folder
-(pytest puts ``tests/``, where the root conftest lives, on ``sys.path``)."""
+"""Running an entry point's ``main()`` in the test process, and finding a CLI's child processes,
+shared by the CLI tests of every folder (pytest puts ``tests/``, where the root conftest lives, on
+``sys.path``)."""
 import sys
+from pathlib import Path
 
 import pytest
 
@@ -19,3 +21,26 @@ def call_main(main, *argv, monkeypatch, capsys):
         raise SystemExit(0)
     out, err = capsys.readouterr()
     return info.value.code, out, err
+
+
+def child_pids(pid: int, command_contains: str = "") -> list[int]:
+    """Live direct children of ``pid`` whose command line contains ``command_contains`` (from /proc)."""
+    found = []
+    for entry in Path("/proc").iterdir():
+        if entry.name.isdigit():
+            try:
+                fields = (entry / "stat").read_text().rsplit(")", 1)[1].split()
+                command = (entry / "cmdline").read_bytes().replace(b"\0", b" ").decode(errors="replace")
+            except OSError:  # it exited while we looked
+                continue
+            if int(fields[1]) == pid and fields[0] != "Z" and command_contains in command:
+                found.append(int(entry.name))
+    return found
+
+
+def is_alive(pid: int) -> bool:
+    """Whether ``pid`` is a running (not exited, not zombie) process."""
+    try:
+        return (Path("/proc") / str(pid) / "stat").read_text().rsplit(")", 1)[1].split()[0] != "Z"
+    except OSError:
+        return False

@@ -14,6 +14,7 @@ from pathlib import Path
 import pytest
 import torch
 
+from cli_support import child_pids
 from upn_trl.bench import data_parallel
 from upn_trl.checkpoint import load_policy
 from upn_trl.training.distributed import ProcessGroupRun
@@ -67,20 +68,6 @@ def test_two_ranks_at_half_the_batch_train_like_one_process(tiny, tmp_path):
     assert results_two["train"]["updates"] == 6
 
 
-def _children(pid: int) -> list[int]:
-    """Direct children of ``pid`` (from /proc: torchrun's worker processes)."""
-    found = []
-    for entry in Path("/proc").iterdir():
-        if entry.name.isdigit():
-            try:
-                fields = (entry / "stat").read_text().rsplit(")", 1)[1].split()
-            except OSError:
-                continue
-            if int(fields[1]) == pid:
-                found.append(int(entry.name))
-    return found
-
-
 def _logged_steps(run: Path) -> int:
     files = list((run / "logs").rglob("train/loss_imitation.csv"))
     lines = files[0].read_text().splitlines() if files else []
@@ -101,7 +88,7 @@ def test_a_killed_rank_restarts_the_group_from_latest(tiny, tmp_path):
         assert agent.poll() is None, (tmp_path / "killed.err").read_text()[-3000:]
         assert time.time() < deadline, "the run did not get there"
         time.sleep(0.02)
-    workers = sorted(_children(agent.pid))
+    workers = sorted(child_pids(agent.pid))  # torchrun's worker processes
     assert len(workers) == 2, workers
     os.kill(workers[-1], signal.SIGKILL)
     assert agent.wait(timeout=300) == 0, (tmp_path / "killed.err").read_text()[-3000:]

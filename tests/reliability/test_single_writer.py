@@ -1,5 +1,5 @@
 """Two writers on one output folder: the second is refused with one line naming the first's PID
-(exit status 2) and changes nothing; a writer killed with SIGKILL leaves no stale lock."""
+(exit status 2) and changes nothing; a writer killed with SIGKILL leaves no stale lock, and a killed collection no worker processes."""
 from __future__ import annotations
 
 import os
@@ -11,6 +11,7 @@ from pathlib import Path
 
 import pytest
 
+from cli_support import child_pids, is_alive
 from reliability_support import TINY, call_main, cli_env
 from rl_support import TINY_RL
 from upn_trl.collect import main as collect_main
@@ -112,12 +113,16 @@ def test_a_killed_collection_leaves_no_partial_folder_after_the_next_one(tmp_pat
                                 f"out_dir={tmp_path / 'demos'}"], cwd=tmp_path, stdout=subprocess.DEVNULL,
                                stderr=subprocess.DEVNULL, env=cli_env(OMP_NUM_THREADS="1"))
     deadline = time.time() + 120
-    while not list(tmp_path.glob(".demos.partial-*")):
+    while not (list(tmp_path.glob(".demos.partial-*")) and len(child_pids(collect.pid, "spawn_main")) == 2):
         assert collect.poll() is None and time.time() < deadline
         time.sleep(0.05)
+    workers = child_pids(collect.pid, "spawn_main")  # its two chunk workers (collect's default workers=2)
     collect.send_signal(signal.SIGKILL)
     collect.wait()
     assert list(tmp_path.glob(".demos.partial-*")) and not (tmp_path / "demos").exists()
+    while any(is_alive(pid) for pid in workers):  # they exit with their parent, not wait on its queue for ever
+        assert time.time() < deadline + 30, f"collection workers {[p for p in workers if is_alive(p)]} outlived their parent"
+        time.sleep(0.05)
     _wait_until_unlocked(tmp_path / "demos")
     collect_demos("point_fovg", 2, 1, 0, tmp_path / "demos", progress=False)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["demos"]

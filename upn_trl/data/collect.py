@@ -9,8 +9,10 @@ pokes: ``upn_trl.envs.demonstrations``); this module draws the task layouts, run
 from __future__ import annotations
 
 import multiprocessing
+import multiprocessing.connection
 import os
 import platform
+import threading
 from collections import deque
 from concurrent.futures import ProcessPoolExecutor
 from contextlib import contextmanager
@@ -84,8 +86,20 @@ def _from_arrays(arrays: dict[str, np.ndarray]) -> TensorDict:
     return TensorDict({key: torch.from_numpy(value) for key, value in arrays.items()}, batch_size=[size]).unflatten_keys("/")
 
 
-def _one_thread() -> None:
-    torch.set_num_threads(1)  # a worker per core: the experts are numpy and MuJoCo, one thread each
+def _init_worker() -> None:
+    """A chunk worker: one thread (a worker per core: the experts are numpy and MuJoCo, one thread
+    each), and gone when its parent is. A parent killed with SIGKILL runs no ``shutdown``, and an idle
+    ``ProcessPoolExecutor`` worker would wait on its queue for ever (it holds the queue's write end
+    itself, so it never reads end-of-file)."""
+    torch.set_num_threads(1)
+    parent = multiprocessing.parent_process()
+    if parent is not None:
+        threading.Thread(target=_exit_with, args=(parent.sentinel,), daemon=True, name="exit-with-parent").start()
+
+
+def _exit_with(parent_sentinel: int) -> None:
+    multiprocessing.connection.wait([parent_sentinel])  # ready once the parent has exited, however it ended
+    os._exit(1)
 
 
 def _chunks(executor, jobs, workers: int):
@@ -120,7 +134,7 @@ def _worker_pool(workers: int):
     if workers == 1 or not can_start_workers():
         yield None
         return
-    executor = ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn"), initializer=_one_thread)
+    executor = ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn"), initializer=_init_worker)
     try:
         yield executor
     finally:
