@@ -11,6 +11,12 @@ from upn_trl.experiments import data_efficiency, latent_map, planning_steps, rl_
 from upn_trl.config_checks import ConfigError, validate_report_config
 from upn_trl.experiments.grid import compose_config
 
+#: every section report.yaml builds, written out (not read from the config) so that a section the
+#: config drops or renames fails here; each writes <name>.json and <name>.png (latent_map: one map per task)
+SECTIONS = ("data_efficiency", "data_efficiency_equal_updates", "data_efficiency_full", "data_efficiency_full_point_vovg",
+            "data_efficiency_full_point_vovg_equal_time", "planning_steps", "latent_map", "rl_table", "transfer_probe",
+            "transfer_rl", "transfer_push", "transfer_push_long", "transfer_reacher5", "transfer_humanoid", "push_probe")
+
 
 def _report_config(out_dir, results, *extra):
     overrides = [f"out_dir={out_dir}"] + [f"sections.{name}.results={path}" for name, path in results.items()]
@@ -22,6 +28,7 @@ def _results_paths(experiment_runs):
     paths["data_efficiency_equal_updates"] = paths["data_efficiency"]  # the same experiment, another budget
     paths["data_efficiency_full"] = paths["data_efficiency"]
     paths["data_efficiency_full_point_vovg"] = paths["data_efficiency"]
+    paths["data_efficiency_full_point_vovg_equal_time"] = paths["data_efficiency"]
     paths["transfer_push"] = paths["transfer_rl"]  # the same runner on other robots
     paths["transfer_push_long"] = paths["transfer_rl"]
     paths["transfer_reacher5"] = paths["transfer_rl"]
@@ -37,18 +44,13 @@ def _claims(readme: str) -> dict[str, str]:
 def test_report_from_the_tiny_runs(experiment_runs, tmp_path):
     path = report.build_report(_report_config(tmp_path / "report", _results_paths(experiment_runs)))
     readme = path.read_text()
-    for figure in ("data_efficiency.png", "data_efficiency_equal_updates.png", "data_efficiency_full.png",
-                   "data_efficiency_full_point_vovg.png", "planning_steps.png",
-                   "latent_map_point_fovg.png", "rl_table.png", "transfer_probe.png", "transfer_rl.png",
-                   "transfer_push.png", "transfer_push_long.png", "transfer_reacher5.png", "transfer_humanoid.png", "push_probe.png"):
+    for figure in [f"{name}.png" for name in SECTIONS if name != "latent_map"] + ["latent_map_point_fovg.png"]:
         assert (tmp_path / "report" / figure).stat().st_size > 1000 and f"({figure})" in readme
-    for name in ("data_efficiency", "data_efficiency_equal_updates", "data_efficiency_full", "data_efficiency_full_point_vovg", "planning_steps",
-                 "latent_map", "rl_table", "transfer_probe", "transfer_rl", "transfer_push", "transfer_push_long", "transfer_reacher5", "transfer_humanoid",
-                 "push_probe"):
+    for name in SECTIONS:
         assert json.loads((tmp_path / "report" / f"{name}.json").read_text())
     claims = _claims(readme)
     assert f"{data_efficiency.DATA_EFFICIENCY_CLAIMS[0]} (at 6,300 updates each)" in claims
-    assert len(claims) == 15 and set(claims.values()) <= {"supported", "partly supported", "not supported", "inconclusive"}
+    assert len(claims) == 17 and set(claims.values()) <= {"supported", "partly supported", "not supported", "inconclusive"}
     # the latent-map verdict follows the numbers in the results file
     result = experiment_runs["latent_map"][1]["cells"][0]["result"]
     obstacle_aware = result["spearman_latent_vs_path"] > max(result["spearman_latent_vs_euclidean"], 0)
@@ -169,10 +171,7 @@ def test_kept_sections_come_from_the_last_build_while_the_others_are_rebuilt(exp
     out = tmp_path / "report"
     first = report.build_report(_report_config(out, paths)).read_text()
     stored = json.loads((out / report.SECTIONS_FILE).read_text())
-    assert set(stored) == {"data_efficiency", "data_efficiency_equal_updates", "data_efficiency_full",
-                           "data_efficiency_full_point_vovg", "planning_steps",
-                           "latent_map", "rl_table",
-                           "transfer_probe", "transfer_rl", "transfer_push", "transfer_push_long", "transfer_reacher5", "transfer_humanoid", "push_probe"}
+    assert set(stored) == set(SECTIONS)
     rl_summary = (out / "rl_table.json").read_text()
     # rl_table's results are gone from this machine; planning_steps reran with other numbers
     results = json.loads(paths["planning_steps"].read_text())

@@ -34,6 +34,13 @@ sections:
     figure: data_efficiency_full_point_vovg.png
     condition: at point VOVG's main-job budget
     command: python -m upn_trl.experiments.data_efficiency --config-name experiments/data_efficiency_full_point_vovg
+  data_efficiency_full_point_vovg_equal_time:   # the same on point VOVG at equal wall time: RIL and AIL train for UPN's 12,000 updates' time
+    _target_: upn_trl.experiments.data_efficiency.report_section
+    results: outputs/experiments/data_efficiency_full_point_vovg_equal_time/results.json
+    title: "Imitation at equal wall time on point VOVG: RIL and AIL train for as long as UPN's 12,000 updates take, two training seeds"
+    figure: data_efficiency_full_point_vovg_equal_time.png
+    condition: at equal wall time on point VOVG
+    command: python -m upn_trl.experiments.data_efficiency --config-name experiments/data_efficiency_full_point_vovg_equal_time
   planning_steps:
     _target_: upn_trl.experiments.planning_steps.report_section
     results: outputs/experiments/planning_steps/results.json
