@@ -23,24 +23,30 @@ def call_main(main, *argv, monkeypatch, capsys):
     return info.value.code, out, err
 
 
+def _state_and_parent(pid: int | str) -> tuple[str, int] | None:
+    """A process's state letter and parent PID from /proc/<pid>/stat, or None once it has gone."""
+    try:
+        fields = (Path("/proc") / str(pid) / "stat").read_text().rsplit(")", 1)[1].split()
+    except OSError:
+        return None
+    return fields[0], int(fields[1])
+
+
 def child_pids(pid: int, command_contains: str = "") -> list[int]:
     """Live direct children of ``pid`` whose command line contains ``command_contains`` (from /proc)."""
     found = []
     for entry in Path("/proc").iterdir():
-        if entry.name.isdigit():
+        if entry.name.isdigit() and (stat := _state_and_parent(entry.name)) and stat[1] == pid and stat[0] != "Z":
             try:
-                fields = (entry / "stat").read_text().rsplit(")", 1)[1].split()
                 command = (entry / "cmdline").read_bytes().replace(b"\0", b" ").decode(errors="replace")
             except OSError:  # it exited while we looked
                 continue
-            if int(fields[1]) == pid and fields[0] != "Z" and command_contains in command:
+            if command_contains in command:
                 found.append(int(entry.name))
     return found
 
 
 def is_alive(pid: int) -> bool:
     """Whether ``pid`` is a running (not exited, not zombie) process."""
-    try:
-        return (Path("/proc") / str(pid) / "stat").read_text().rsplit(")", 1)[1].split()[0] != "Z"
-    except OSError:
-        return False
+    stat = _state_and_parent(pid)
+    return stat is not None and stat[0] != "Z"
