@@ -76,7 +76,7 @@ def test_the_reacher_recipe_reads_the_pose_without_velocities_and_trains_both_po
 @pytest.mark.parametrize("name", ["data_efficiency", "data_efficiency_full", "data_efficiency_full_equal_time",
                                   "data_efficiency_full_point_vovg", "data_efficiency_full_point_vovg_equal_time",
                                   "data_efficiency_paper", "planning_steps",
-                                  "planning_steps_paper", "latent_map"])
+                                  "planning_steps_paper", "latent_map", "plan_fidelity"])
 def test_experiment_configs_compose_and_pass_their_checks(name):
     from upn_trl import config_checks
 

@@ -37,6 +37,7 @@ from upn_trl.config_checks.experiments import (
     RUNNER_KEYS,
     validate_data_efficiency_config,
     validate_latent_map_config,
+    validate_plan_fidelity_config,
     validate_planning_steps_config,
     validate_push_probe_config,
     validate_report_config,
@@ -46,6 +47,6 @@ from upn_trl.config_checks.experiments import (
 from upn_trl.config_checks.values import ConfigError, first_difference
 
 __all__ = ["ConfigError", "first_difference", "validate_collect_config", "validate_data_efficiency_config", "validate_evaluate_config",
-           "validate_experts_config", "validate_latent_map_config", "validate_planning_steps_config", "validate_push_probe_config", "validate_report_config",
+           "validate_experts_config", "validate_latent_map_config", "validate_plan_fidelity_config", "validate_planning_steps_config", "validate_push_probe_config", "validate_report_config",
            "validate_show_config", "validate_train_config", "validate_train_rl_config", "validate_transfer_probe_config", "validate_transfer_rl_config",
            "RUNNER_KEYS"]

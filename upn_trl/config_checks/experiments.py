@@ -4,7 +4,7 @@ from __future__ import annotations
 from omegaconf import DictConfig, OmegaConf
 
 from upn_trl.config_checks.fields import check_schema
-from upn_trl.config_checks.schemas import (DataEfficiencyConfig, LatentMapConfig, PlanningStepsConfig, PushProbeConfig, ReportConfig,
+from upn_trl.config_checks.schemas import (DataEfficiencyConfig, LatentMapConfig, PlanFidelityConfig, PlanningStepsConfig, PushProbeConfig, ReportConfig,
                                            TransferProbeConfig, TransferRLConfig)
 from upn_trl.config_checks.values import (TASK_NAMES, ConfigError, _ABSENT, _get, _int_list, _mapping, _per_task, _string, _string_list,
                                           _target, _task, _tasks)
@@ -112,6 +112,22 @@ def validate_latent_map_config(cfg: DictConfig) -> None:
     check_schema(cfg, LatentMapConfig)
     _shard(cfg)
     _string_list(cfg, "checkpoints", empty=False)
+    if cfg.get("task") is not None:
+        _task(cfg, "task", TASK_NAMES)
+
+
+def validate_plan_fidelity_config(cfg: DictConfig) -> None:
+    """Checks the composed ``upn_trl.experiments.plan_fidelity`` config
+    (``configs/experiments/plan_fidelity.yaml``); the checkpoint's existence and integrity are checked
+    when it is read.
+
+    Raises:
+        ConfigError: naming the first unknown key, missing key, wrong type or impossible value.
+    """
+    check_schema(cfg, PlanFidelityConfig)
+    _shard(cfg)
+    _string(cfg, "checkpoint")
+    _int_list(cfg, "plan_steps", min=0)
     if cfg.get("task") is not None:
         _task(cfg, "task", TASK_NAMES)
 

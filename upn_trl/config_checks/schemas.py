@@ -316,6 +316,22 @@ class LatentMapConfig:
 
 
 @dataclass
+class PlanFidelityConfig:
+    """``python -m upn_trl.experiments.plan_fidelity`` (``configs/experiments/plan_fidelity.yaml``)."""
+
+    name: str = text()
+    out_dir: str = text()
+    checkpoint: str = text()
+    task: Optional[str] = text(nullable=True, default=None)
+    plan_steps: list[int] = section_list()
+    episodes: int = integer(min=1)
+    seed: int = integer(min=0)
+    mpc: bool = flag()
+    num_threads: int = integer(min=1)
+    shard: ShardConfig = field(default_factory=ShardConfig)
+
+
+@dataclass
 class TransferProbeConfig:
     """``python -m upn_trl.experiments.transfer_probe`` (``configs/experiments/transfer_probe.yaml``)."""
 
@@ -386,6 +402,7 @@ SCHEMAS: dict[str, type] = {
     "data_efficiency_schema": DataEfficiencyConfig,
     "planning_steps_schema": PlanningStepsConfig,
     "latent_map_schema": LatentMapConfig,
+    "plan_fidelity_schema": PlanFidelityConfig,
     "transfer_probe_schema": TransferProbeConfig,
     "push_probe_schema": PushProbeConfig,
     "transfer_rl_schema": TransferRLConfig,
