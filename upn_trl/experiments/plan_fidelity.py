@@ -39,7 +39,7 @@ from omegaconf import DictConfig
 
 from upn_trl.checkpoint import load_config, load_planner
 from upn_trl.cli import entry_point
-from upn_trl.config_checks import validate_plan_fidelity_config
+from upn_trl.config_checks import ConfigError, validate_plan_fidelity_config
 from upn_trl.envs import get_task, make_env, sample_task_layouts
 from upn_trl.evaluate import SUCCESS_RADIUS, rollout_policy
 from upn_trl.experiments.data_efficiency import TITLES
@@ -78,7 +78,7 @@ def plan_fidelity(checkpoint: str | Path, *, plan_steps: int, task: str | None, 
     layouts = sample_task_layouts(task, split="test", num=episodes, seed=seed)
     env = make_env(task, seed=seed, image_size=image_size, batch_size=(episodes,), layouts=layouts)
     if horizon > env.max_episode_steps:
-        raise ValueError(f"the planner's horizon ({horizon}) is longer than {task}'s episode ({env.max_episode_steps} steps)")
+        raise ConfigError(f"task={task}: the planner's horizon ({horizon}) is longer than {task}'s episode ({env.max_episode_steps} steps)")
     start = env.reset()
     x0, x_goal = model.encode(start["pixels"], start["goal_pixels"], start["joint_state"])
     init_plan = planner.initial_plan(episodes, horizon, like=x0, generator=torch.Generator().manual_seed(seed))
