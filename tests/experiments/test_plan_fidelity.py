@@ -57,14 +57,13 @@ def test_the_open_loop_execution_is_the_envs_and_a_seed_repeats_the_cell(checkpo
 
 def test_the_mpc_outcome_is_what_evaluate_measures(checkpoint):
     from upn_trl.checkpoint import load_planner
-    from upn_trl.envs import sample_task_layouts
+    from upn_trl.envs import make_env, sample_task_layouts
     from upn_trl.evaluate import evaluate
 
     planner, config = load_planner(checkpoint, optim_steps=2)
     layouts = sample_task_layouts("point_fovg", split="test", num=3, seed=1)
-    bounds = torch.full((2,), -1.0), torch.full((2,), 1.0)
-    outcome = plan_fidelity.mpc_outcome(planner, "point_fovg", layouts, seed=1, image_size=config["image_size"],
-                                        max_episode_steps=10, low=bounds[0], high=bounds[1])
+    env = make_env("point_fovg", seed=1, image_size=config["image_size"], batch_size=(3,), layouts=layouts, max_episode_steps=10)
+    outcome = plan_fidelity.mpc_outcome(planner, env, seed=1)
     torch.manual_seed(1)
     summary = evaluate(planner, "point_fovg", episodes=3, seed=1, image_size=config["image_size"], max_episode_steps=10,
                        baselines=False)["upn"]

@@ -40,7 +40,7 @@ from omegaconf import DictConfig
 from upn_trl.checkpoint import load_config, load_planner
 from upn_trl.cli import entry_point
 from upn_trl.config_checks import ConfigError, validate_plan_fidelity_config
-from upn_trl.envs import get_task, make_env, sample_task_layouts
+from upn_trl.envs import make_env, sample_task_layouts
 from upn_trl.evaluate import SUCCESS_RADIUS, rollout_policy
 from upn_trl.experiments.data_efficiency import TITLES
 from upn_trl.experiments.grid import Cell, print_outcome, run_experiment
@@ -54,6 +54,12 @@ MEASURES = ("start_loss", "model_loss", "model_loss_executed", "real_loss", "pre
 
 #: what :func:`mpc_outcome` records, ``mpc_<name>`` in the summary
 MPC_MEASURES = ("success_rate", "final_distance", "reached_rate", "saturated_last_quarter", "final_speed")
+
+
+def action_bounds(env) -> tuple[torch.Tensor, torch.Tensor]:
+    """The lower and upper bound of one action, ``[A]`` each, from a batched env's action spec."""
+    space = env.action_spec.space
+    return space.low.reshape(-1, space.low.shape[-1])[0], space.high.reshape(-1, space.high.shape[-1])[0]
 
 
 def execute_open_loop(env, actions: torch.Tensor):
@@ -76,14 +82,15 @@ def plan_fidelity(checkpoint: str | Path, *, plan_steps: int, task: str | None, 
     planner, _ = load_planner(checkpoint, optim_steps=plan_steps)
     model, horizon, delta = planner.model, planner.planning_horizon, planner.huber_delta
     layouts = sample_task_layouts(task, split="test", num=episodes, seed=seed)
-    env = make_env(task, seed=seed, image_size=image_size, batch_size=(episodes,), layouts=layouts)
+    env = make_env(task, seed=seed, image_size=image_size, batch_size=(episodes,), layouts=layouts,
+                   max_episode_steps=int(config["max_episode_steps"]))  # the episode MPC runs, as evaluate does
     if horizon > env.max_episode_steps:
         raise ConfigError(f"task={task}: the planner's horizon ({horizon}) is longer than {task}'s episode ({env.max_episode_steps} steps)")
     start = env.reset()
-    x0, x_goal = model.encode(start["pixels"], start["goal_pixels"], start["joint_state"])
+    x0, x_goal, start_latent = model.encode_with_features(start["pixels"], start["goal_pixels"], start["joint_state"])
     init_plan = planner.initial_plan(episodes, horizon, like=x0, generator=torch.Generator().manual_seed(seed))
     plan = planner.plan(x0, x_goal, horizon=horizon, init_plan=init_plan)
-    low, high = (bound.reshape(-1, plan.shape[-1])[0] for bound in (env.action_spec.space.low, env.action_spec.space.high))
+    low, high = action_bounds(env)
     executed = torch.maximum(torch.minimum(plan, high), low)
     mask = horizon_mask(horizon, horizon, episodes)
     predicted = rollout_latent(model.dynamics, x0, executed, mask)
@@ -91,7 +98,7 @@ def plan_fidelity(checkpoint: str | Path, *, plan_steps: int, task: str | None, 
     reached_latent = model.encoder(reached["pixels"])
     result = {
         "task": task, "plan_steps": plan_steps, "planning_horizon": horizon,
-        "start_loss": planning_loss(model.encoder(start["pixels"]), x_goal, delta).tolist(),
+        "start_loss": planning_loss(start_latent, x_goal, delta).tolist(),
         "model_loss": planning_loss(rollout_latent(model.dynamics, x0, plan, mask), x_goal, delta).tolist(),
         "model_loss_executed": planning_loss(predicted, x_goal, delta).tolist(),
         "real_loss": planning_loss(reached_latent, x_goal, delta).tolist(),
@@ -100,26 +107,23 @@ def plan_fidelity(checkpoint: str | Path, *, plan_steps: int, task: str | None, 
         "open_loop_distance": reached["goal_distance"].reshape(-1).tolist(),
     }
     if mpc:
-        result["mpc"] = mpc_outcome(planner, task, layouts, seed=seed, image_size=image_size,
-                                    max_episode_steps=int(config["max_episode_steps"]), low=low, high=high)
+        result["mpc"] = mpc_outcome(planner, env, seed=seed)
     return result
 
 
-def mpc_outcome(planner, task: str, layouts, *, seed: int, image_size: int, max_episode_steps: int,
-                low: torch.Tensor, high: torch.Tensor) -> dict[str, Any]:
-    """MPC on the tasks ``layouts`` over the whole episode, as :func:`upn_trl.evaluate.evaluate`
+def mpc_outcome(planner, env, *, seed: int) -> dict[str, Any]:
+    """MPC in ``env`` (batched, fixed layouts) over its whole episode, as :func:`upn_trl.evaluate.evaluate`
     runs it, and how it ends: ``success_rate`` / ``final_distance`` (evaluate's), ``reached_rate``
     (within the success radius at any step), ``saturated_last_quarter`` (the share of executed
     action entries at a bound over the episode's last quarter: a plan pushing at full force where
     the arm should stop) and ``final_speed`` (the norm of the joint velocities at the end)."""
     start = time.time()
-    env = make_env(task, seed=seed, image_size=image_size, batch_size=(layouts.shape[0],), layouts=layouts,
-                   max_episode_steps=max_episode_steps)
+    max_episode_steps, (low, high) = env.max_episode_steps, action_bounds(env)
     torch.manual_seed(seed)  # the MPC planner's initial plans come from the global generator
     rollout = rollout_policy(env, planner, max_episode_steps, progress=f"MPC at {planner.optim_steps} updates")
     distance = rollout["next", "goal_distance"][..., 0]  # [B, steps]
     actions = rollout["action"][:, -max(max_episode_steps // 4, 1):]
-    velocity = rollout["next", "joint_state"][:, -1, get_task(task).pose_dim:]  # the pose first, then the velocities
+    velocity = rollout["next", "joint_state"][:, -1, env.spec_task.pose_dim:]  # the pose first, then the velocities
     at_bound = (actions <= low + 1e-3) | (actions >= high - 1e-3)
     return {
         "success_rate": float((distance[:, -1] < SUCCESS_RADIUS).float().mean()),
@@ -155,7 +159,7 @@ def summarize(records) -> dict[str, Any]:
     for record in sorted(records, key=lambda r: r["result"]["plan_steps"]):
         result = record["result"]
         row = {"plan_steps": result["plan_steps"], **{m: float(np.mean(result[m])) for m in MEASURES},
-               "open_loop_success": float(np.mean(np.asarray(result["open_loop_distance"]) < 0.05))}
+               "open_loop_success": float(np.mean(np.asarray(result["open_loop_distance"]) < SUCCESS_RADIUS))}
         if "mpc" in result:
             row |= {f"mpc_{key}": result["mpc"][key] for key in MPC_MEASURES}
         rows.append(row)
