@@ -138,7 +138,9 @@ def test_a_chosen_planner_takes_the_checkpoint_s_values_for_the_keys_it_leaves_n
     own, _, name, steps = policy_from_checkpoint(_evaluate_config(checkpoint))
     assert name == "gdp" and steps == 2 and own.planning_horizon == 5 and own.restarts == 1
     restarted, _, _, _ = policy_from_checkpoint(_evaluate_config(checkpoint, "restarts=3"))
-    assert restarted.restarts == 3 and restarted.optim_steps == 2
+    assert restarted.restarts == 3 and restarted.optim_steps == 2 and restarted.plan_bound is None
+    bounded, _, _, _ = policy_from_checkpoint(_evaluate_config(checkpoint, "plan_bound=1.0"))
+    assert bounded.plan_bound == 1.0 and bounded.restarts == 1
     gdp, _, name, steps = policy_from_checkpoint(_evaluate_config(checkpoint, "planner=gdp", "impl=reference"))
     assert name == "gdp" and (gdp.planning_horizon, gdp.optim_steps, gdp.impl) == (16, 8, "reference")  # gdp.yaml's
     assert all(torch.equal(x, y) for x, y in zip(gdp.model.state_dict().values(), own.model.state_dict().values()))

@@ -125,18 +125,19 @@ def evaluate(
 
 
 def evaluation_planner(planner_cfg, trained_cfg: dict, model, *, plan_steps: int | None = None,
-                       impl: str | None = None, restarts: int | None = None):
+                       impl: str | None = None, restarts: int | None = None, plan_bound: float | None = None):
     """The planner ``planner_cfg`` names (a ``configs/planner/`` entry), built around a checkpoint's
     trained ``model``: each of its keys left null takes the value of the checkpoint's own planner
     config ``trained_cfg`` (the horizon and Huber delta it was trained with, its number of
-    updates); then ``plan_steps`` sets ``optim_steps``, and ``impl`` and ``restarts`` set their keys.
+    updates); then ``plan_steps`` sets ``optim_steps``, and ``impl``, ``restarts`` and ``plan_bound``
+    set their keys.
 
     Returns:
         ``(policy, optim_steps)``: the policy (eval mode), writing ``action``.
 
     Raises:
-        ConfigError: a null key the checkpoint's planner does not have, or ``impl`` / ``restarts``
-            for a planner that takes none.
+        ConfigError: a null key the checkpoint's planner does not have, or ``impl`` / ``restarts`` /
+            ``plan_bound`` for a planner that takes none.
     """
     name = planner_name(planner_cfg)
     cfg = OmegaConf.to_container(OmegaConf.create(planner_cfg), resolve=True)
@@ -148,7 +149,7 @@ def evaluation_planner(planner_cfg, trained_cfg: dict, model, *, plan_steps: int
             cfg[key] = trained_cfg[key]
     if plan_steps is not None:
         cfg["optim_steps"] = int(plan_steps)
-    for key, value in (("impl", impl), ("restarts", restarts)):
+    for key, value in (("impl", impl), ("restarts", restarts), ("plan_bound", plan_bound)):
         if value is not None:
             if key not in cfg:
                 raise ConfigError(f"{key}={value}: planner={name} takes no {key} (it overrides a GDP planner's)")
@@ -159,7 +160,7 @@ def evaluation_planner(planner_cfg, trained_cfg: dict, model, *, plan_steps: int
 def policy_from_checkpoint(cfg: DictConfig):
     """The policy to evaluate: the checkpoint's own planner (``planner`` unset), or the planner
     ``cfg.planner`` configures (:func:`evaluation_planner`) on the checkpoint's latent model, with
-    ``plan_steps`` optimisation steps, ``impl`` and ``restarts``; for a baseline checkpoint (RIL, AIL) its own
+    ``plan_steps`` optimisation steps, ``impl``, ``restarts`` and ``plan_bound``; for a baseline checkpoint (RIL, AIL) its own
     policy (no planning updates).
 
     Returns:
@@ -170,7 +171,7 @@ def policy_from_checkpoint(cfg: DictConfig):
 
     Raises:
         CheckpointMismatchError: a VAE checkpoint (no policy), or ``plan_steps`` / ``impl`` /
-            ``restarts`` / ``planner`` for a checkpoint without a planner.
+            ``restarts`` / ``plan_bound`` / ``planner`` for a checkpoint without a planner.
         ConfigError: see :func:`evaluation_planner`.
     """
     chosen = cfg.get("planner")
@@ -181,6 +182,8 @@ def policy_from_checkpoint(cfg: DictConfig):
             overrides["optim_steps"] = int(cfg.plan_steps)
         if cfg.get("restarts") is not None:
             overrides["restarts"] = int(cfg.restarts)
+        if cfg.get("plan_bound") is not None:
+            overrides["plan_bound"] = float(cfg.plan_bound)
     policy, config = load_policy(cfg.checkpoint, **overrides)
     if isinstance(policy, (MultiRobotModel, MultiRobotPlanner)):
         return _multi_robot_policy(cfg, policy, config)
@@ -196,13 +199,13 @@ def policy_from_checkpoint(cfg: DictConfig):
         return policy, config, planner_name(config["planner"]), getattr(policy, "optim_steps", None)
     chosen_policy, steps = evaluation_planner(chosen, config["planner"], trained_module(policy),
                                               plan_steps=cfg.plan_steps, impl=cfg.impl or None,
-                                              restarts=cfg.get("restarts"))
+                                              restarts=cfg.get("restarts"), plan_bound=cfg.get("plan_bound"))
     return chosen_policy, config, planner_name(chosen), steps
 
 
 def _multi_robot_policy(cfg: DictConfig, policy, config: dict):
     """:func:`policy_from_checkpoint` for a multi-robot checkpoint: it plans with its own planner
-    (``plan_steps``, ``impl`` and ``restarts`` apply to every head)."""
+    (``plan_steps``, ``impl``, ``restarts`` and ``plan_bound`` apply to every head)."""
     if cfg.get("planner") is not None:
         raise ConfigError(f"planner={planner_name(cfg.planner)}: checkpoint {cfg.checkpoint} holds a multi-robot "
                           f"model, which plans with its own planner only; leave planner unset")

@@ -103,7 +103,7 @@ def test_planning_loss_is_summed_huber():
 
 
 @pytest.mark.parametrize("bad", [dict(planning_horizon=0), dict(optim_steps=-1), dict(step_sizes=[0.5, -0.1]), dict(impl="magic"),
-                                 dict(restarts=0), dict(restart_scale=-1.0)])
+                                 dict(restarts=0), dict(restart_scale=-1.0), dict(plan_bound=0.0)])
 def test_planner_rejects_impossible_settings(bad):
     with pytest.raises(ValueError, match=next(iter(bad)).split("_")[0]):
         GDPPlannerModule(UPN(image_size=44, joint_state_dim=4, action_dim=2), **bad)

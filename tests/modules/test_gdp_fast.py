@@ -133,6 +133,22 @@ def test_zero_steps_and_zero_horizon(plan_fast):
         torch.testing.assert_close(fast_losses, ref_losses)
 
 
+@pytest.mark.parametrize("horizon", [torch.tensor([4, 2, 0, 3]), 6])
+def test_plan_bound_matches_reference_and_binds(horizon, plan_fast):
+    """Projected updates (``plan_bound``): the same plans, losses and outer gradients as the
+    reference, every action inside the bound, and a plan the bound changed (or the test is vacuous)."""
+    dynamics = _dynamics(torch.float64, weight_scale=4.0)
+    x0, x_goal, init_plan, target = _inputs(torch.float64, 4, 6)
+    inputs = (x0, x_goal, 1.5 * init_plan, target)  # some initial actions start outside the bound
+    kwargs = dict(horizon=horizon, num_steps=5, plan_bound=0.8)
+    ref = _assert_same(plan_fast, dynamics, inputs, atol=1e-8, rtol=1e-8, **kwargs)
+    assert ref[0].abs().max() <= 0.8
+    unbounded = gdp_plan(dynamics, *inputs[:3], horizon=horizon, num_steps=5)
+    assert unbounded.abs().max() > 0.8 and not torch.allclose(unbounded, ref[0])
+    at_test_time = plan_fast(dynamics, *inputs[:3], **kwargs)
+    torch.testing.assert_close(at_test_time, ref[0], atol=1e-10, rtol=1e-10)
+
+
 class _OtherDynamics(nn.Module):
     def __init__(self):
         super().__init__()

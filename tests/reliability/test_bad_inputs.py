@@ -99,6 +99,7 @@ def test_train_config_errors_name_the_key(override, message):
         ("episodes=0", "episodes=0: must be >= 1"),
         ("plan_steps=-1", "plan_steps=-1: must be >= 0"),
         ("restarts=0", "restarts=0: must be >= 1"),
+        ("plan_bound=0", "plan_bound=0.0: must be > 0"),
         ("split=dev", "split='dev': must be one of 'train', 'val', 'test'"),
         ("baselines=maybe", "baselines=maybe; Value 'maybe' is not a valid bool"),
         ("+plan_step=3", "plan_step: unknown key"),
@@ -120,6 +121,8 @@ def test_evaluate_config_errors_name_the_key(override, message):
         (("planner=gdp", "planner.impl=slow"), "planner.impl='slow': must be one of"),
         (("planner=mppi", "restarts=4"), "restarts=4: the chosen planner (upn_trl.modules.planners.latent_mppi_policy) "
                                          "takes no restarts"),
+        (("planner=cem", "plan_bound=1.0"), "plan_bound=1.0: the chosen planner (upn_trl.modules.planners.latent_cem_policy) "
+                                            "takes no plan_bound"),
     ],
 )
 def test_evaluate_planner_errors_name_the_key(overrides, message):

@@ -30,6 +30,7 @@ def _planner(cfg, prefix: str = "planner") -> None:
     _number(cfg, f"{prefix}.init_scale", ge=0, required=False)
     _int(cfg, f"{prefix}.restarts", min=1, required=False)
     _number(cfg, f"{prefix}.restart_scale", ge=0, required=False)
+    _number(cfg, f"{prefix}.plan_bound", gt=0, nullable=True, required=False)
     _choice(cfg, f"{prefix}.impl", sorted(PLAN_IMPLS), required=False)
 
 
@@ -112,7 +113,7 @@ def validate_evaluate_config(cfg: DictConfig) -> None:
         if isinstance(candidates, int) and isinstance(top_k, int) and top_k > candidates:
             raise ConfigError(f"planner.top_k={top_k}: must be <= planner.num_candidates ({candidates})")
         _choice(cfg, "planner.impl", sorted(PLAN_IMPLS), required=False)
-        for key in ("impl", "restarts"):  # overrides of a GDP planner's keys
+        for key in ("impl", "restarts", "plan_bound"):  # overrides of a GDP planner's keys
             if _get(cfg, key) is not None and _get(cfg, f"planner.{key}", required=False) is _ABSENT:
                 raise ConfigError(f"{key}={_get(cfg, key)}: the chosen planner ({_get(cfg, 'planner._target_')}) "
                                   f"takes no {key}")

@@ -212,6 +212,7 @@ class EvaluateConfig:
     checkpoint: str = text()
     plan_steps: Optional[int] = integer(min=0, nullable=True)
     restarts: Optional[int] = integer(min=1, nullable=True, default=None)
+    plan_bound: Optional[float] = number(gt=0, nullable=True, default=None)
     planner: Any = None  # null: the checkpoint's own; planner=<name>: a config of the planner group
     impl: Optional[str] = choice((None, *sorted(PLAN_IMPLS)))
     episodes: int = integer(min=1)

@@ -8,6 +8,7 @@ defaults:
 checkpoint: ???               # a checkpoint directory written by upn_trl.train
 plan_steps: null              # test-time planning updates (null: the planner's; sets optim_steps)
 restarts: null                # GDP plans from different initial plans at each MPC step, the nearest to the goal executed (null: the planner's)
+plan_bound: null              # GDP clamps its plan to [-plan_bound, plan_bound] after each update, 1.0 the action box (null: the planner's; the paper's: unconstrained)
 impl: null                    # implementation override of a GDP planner: reference | fast | fused
 episodes: 200
 split: test

@@ -9,4 +9,5 @@ warm_start: false
 init_scale: 1.0               # initial plan U(-init_scale, init_scale), the paper's U(-1, 1)
 restarts: 1                   # when acting (MPC), plans from this many initial plans side by side, the one ending nearest the goal executed; training plans once
 restart_scale: 1.0            # the other restarts' initial plans: U(-restart_scale, restart_scale)
+# plan_bound (not set: the paper's unconstrained updates, the env clipping what it executes): +planner.plan_bound=1.0 clamps the plan to the action box after each update (projected gradient descent); at test time: python -m upn_trl.evaluate ... plan_bound=1.0
 impl: fused                   # fused (hand-written inner gradient as C kernels: CPU, the fastest there) | fast (the same as torch ops: any device, the GPU path) | reference (autograd, Algorithm 1 as written); all tested equal

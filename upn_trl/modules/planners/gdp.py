@@ -60,6 +60,7 @@ def gdp_plan(
     grad_clip: float = 25.0,
     create_graph: bool = False,
     return_losses: bool = False,
+    plan_bound: float | None = None,
 ):
     """Plans by gradient descent in latent space (Algorithm 1).
 
@@ -69,6 +70,7 @@ def gdp_plan(
             x̂ <- x0;  for j < horizon: x̂ <- g(x̂, â_j)          # unroll the latent model
             L_plan = Huber_delta(x̂, x_goal)                        # distance to the goal latent
             â <- â - α_i * clip(∇_â L_plan, -c, c)                 # one gradient step on the plan
+            â <- clip(â, -b, b)                                    # only with plan_bound b (not the paper's)
 
     Args:
         dynamics: any differentiable ``(latent [B, D], action [B, A]) -> latent [B, D]``.
@@ -84,6 +86,10 @@ def gdp_plan(
         create_graph (bool): keep the graph of every update so an outer loss can be
             back-propagated through the whole planning computation (training); False at test time.
         return_losses (bool): also return the per-update planning losses ``[num_steps, B]``.
+        plan_bound (float or None): projected gradient descent: after each update the plan is
+            clamped to ``[-plan_bound, plan_bound]``, the action box the model was trained on, so
+            that the plan the model scores is the one the robot executes. None (the paper's): the
+            updates are unconstrained, and the env clips what it executes.
 
     Returns:
         the plan ``[B, T, A]`` after ``num_steps`` updates (and the losses if asked).
@@ -103,6 +109,8 @@ def gdp_plan(
             loss = planning_loss(final_latent, x_goal, huber_delta)
             (grad,) = torch.autograd.grad(loss.sum(), plan, create_graph=create_graph)
             plan = plan - step_size_at(step_sizes, update) * grad.clamp(-grad_clip, grad_clip)
+            if plan_bound is not None:
+                plan = plan.clamp(-plan_bound, plan_bound)
             if not create_graph:
                 plan = plan.detach().requires_grad_(True)
             losses.append(loss.detach())

@@ -57,6 +57,9 @@ class GDPPlannerModule(MPCPlannerBase):
             latent is executed. The first starts as above, the others from
             ``U(-restart_scale, restart_scale)``. 1: the paper's single plan.
         restart_scale (float): the spread of the other restarts' initial plans.
+        plan_bound (float or None): clamp the plan to ``[-plan_bound, plan_bound]`` after each update
+            (projected gradient descent; 1.0 is the envs' action box). None: the paper's unconstrained
+            updates, whose out-of-box actions the env clips when it executes them.
         action_key, plan_key, pixels_key, goal_pixels_key, joint_state_key: tensordict keys.
 
     Examples:
@@ -86,6 +89,7 @@ class GDPPlannerModule(MPCPlannerBase):
         init_scale: float = 1.0,
         restarts: int = 1,
         restart_scale: float = 1.0,
+        plan_bound: float | None = None,
         action_key: str = "action",
         plan_key: str = "plan",
         pixels_key: str = "pixels",
@@ -104,6 +108,8 @@ class GDPPlannerModule(MPCPlannerBase):
             raise ValueError(f"restarts must be >= 1, got {restarts}")
         if restart_scale < 0:
             raise ValueError(f"restart_scale must be >= 0, got {restart_scale}")
+        if plan_bound is not None and plan_bound <= 0:
+            raise ValueError(f"plan_bound must be > 0 or None, got {plan_bound}")
         if impl not in PLAN_IMPLS:
             raise ValueError(f"planner impl must be one of {sorted(PLAN_IMPLS)}, got {impl!r}")
         if impl == "fused":
@@ -123,6 +129,7 @@ class GDPPlannerModule(MPCPlannerBase):
         self.init_scale = float(init_scale)
         self.restarts = int(restarts)
         self.restart_scale = float(restart_scale)
+        self.plan_bound = None if plan_bound is None else float(plan_bound)
         self.plan_key = plan_key
         self.pixels_key, self.goal_pixels_key, self.joint_state_key = pixels_key, goal_pixels_key, joint_state_key
         # MPCPlannerBase reads the latent env's observation keys; GDP reads images.
@@ -187,6 +194,7 @@ class GDPPlannerModule(MPCPlannerBase):
             grad_clip=self.grad_clip,
             create_graph=create_graph,
             return_losses=return_losses,
+            plan_bound=self.plan_bound,
         )
 
     def _warm_start_plan(self, tensordict: TensorDictBase, batch_size: int, like: torch.Tensor):

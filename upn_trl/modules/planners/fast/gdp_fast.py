@@ -36,7 +36,7 @@ FUSED_DTYPES = (torch.float32, torch.float64)
 
 
 def _plan_inference_torch_ops(p: Params, c: Consts, plan, x0, x_goal, masks, masks_f, hmin: int, *, num_steps: int,
-                    step_sizes, huber_delta: float, grad_clip: float, return_losses: bool):
+                    step_sizes, huber_delta: float, grad_clip: float, return_losses: bool, plan_bound: float | None):
     """Test-time planning as torch ops (inference mode): the same math as
     :func:`~.inner_gradient.inner_gradient`, on buffers allocated once per call whose per-step views
     are taken once, so each of the ``num_steps`` updates is only the unavoidable per-step ops (no
@@ -102,11 +102,14 @@ def _plan_inference_torch_ops(p: Params, c: Consts, plan, x0, x_goal, masks, mas
         qa = torch.addcmul(gna, na, (gna * na).mean(-1, keepdim=True), value=-1)
         grad = torch.mm(qa, c.enc_w_c)
         a.add_(grad.clamp_(-grad_clip, grad_clip), alpha=-step_size_at(step_sizes, update))
+        if plan_bound is not None:
+            a.clamp_(-plan_bound, plan_bound)
     return losses
 
 
 def _plan_inference_fused(kernels: FusedKernels, p: Params, c: Consts, plan, x0, x_goal, masks_f, hmin: int, *,
-                          num_steps: int, step_sizes, huber_delta: float, grad_clip: float, return_losses: bool):
+                          num_steps: int, step_sizes, huber_delta: float, grad_clip: float, return_losses: bool,
+                          plan_bound: float | None):
     """Test-time planning with the fused kernels: each update is the forward of
     :func:`~.inner_gradient.inner_gradient` (the action encoder, the unroll, the adjoint and back
     through the encoder: :class:`~.fused_ops.FusedOps`' four calls) and an in-place step, on
@@ -148,6 +151,8 @@ def _plan_inference_fused(kernels: FusedKernels, p: Params, c: Consts, plan, x0,
         adjoint()
         back()
         plan.add_(step.clamp_(-grad_clip, grad_clip), alpha=-step_size_at(step_sizes, update))
+        if plan_bound is not None:
+            plan.clamp_(-plan_bound, plan_bound)
     return losses
 
 
@@ -167,6 +172,7 @@ def gdp_plan_fast(
     grad_clip: float = 25.0,
     create_graph: bool = False,
     return_losses: bool = False,
+    plan_bound: float | None = None,
     kernels: FusedKernels | None = None,
 ):
     """Algorithm 1, same arguments, returns and semantics as :func:`~upn_trl.modules.planners.gdp.gdp_plan`.
@@ -190,7 +196,7 @@ def gdp_plan_fast(
         torch.Size([3, 5, 2])
     """
     kwargs = dict(horizon=horizon, num_steps=num_steps, step_sizes=step_sizes, huber_delta=huber_delta,
-                  grad_clip=grad_clip, create_graph=create_graph, return_losses=return_losses)
+                  grad_clip=grad_clip, create_graph=create_graph, return_losses=return_losses, plan_bound=plan_bound)
     if not supports_fast_path(dynamics):
         if type(dynamics) not in _warned_fallback:
             _warned_fallback.add(type(dynamics))
@@ -224,7 +230,7 @@ def gdp_plan_fast(
         plan = plan.contiguous() if create_graph else plan.clone(memory_format=torch.contiguous_format)
         if not create_graph and hmax > 0:
             options = dict(num_steps=num_steps, step_sizes=step_sizes, huber_delta=huber_delta, grad_clip=grad_clip,
-                           return_losses=return_losses)
+                           return_losses=return_losses, plan_bound=plan_bound)
             if kernels is None:
                 losses = _plan_inference_torch_ops(p, c, plan, x0, x_goal, masks, masks_f, hmin, **options)
             else:
@@ -237,15 +243,20 @@ def gdp_plan_fast(
                     plan, x0, x_goal, p.enc_w, p.enc_b, p.enc_gamma, p.enc_beta, weight, p.bias, p.gamma,
                     p.beta, p, c, masks, masks_f, hmin, huber_delta, ops)
                 plan = torch.add(plan, grad.clamp(-grad_clip, grad_clip), alpha=-step_size_at(step_sizes, update))
+                if plan_bound is not None:
+                    plan = plan.clamp(-plan_bound, plan_bound)
             if return_losses:
                 with torch.no_grad():
                     losses.append(planning_loss(latent, x_goal, huber_delta))
+        # the steps no horizon reaches keep their initial actions (under plan_bound: clamped once,
+        # as the reference clamps the whole plan at each update)
+        rest = init_plan if plan_bound is None or num_steps == 0 else init_plan.clamp(-plan_bound, plan_bound)
         if num_steps == 0 or hmax == 0:
-            result = init_plan
+            result = rest
         elif hmax == plan_length:
             result = plan.transpose(0, 1).contiguous()
         else:
-            result = torch.cat([plan.transpose(0, 1), init_plan[:, hmax:]], dim=1)
+            result = torch.cat([plan.transpose(0, 1), rest[:, hmax:]], dim=1)
     if not create_graph:
         result = result.clone()
         losses = [loss.clone() for loss in losses]
