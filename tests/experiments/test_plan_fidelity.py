@@ -80,3 +80,23 @@ def test_plan_fidelity_refuses_bad_update_counts_and_another_robots_task(checkpo
     with pytest.raises(ConfigError, match="task=reacher3_hard_fg: a reacher with 3 links, and the checkpoint was trained on point_fovg"):
         plan_fidelity.run(cfg)
     assert not (tmp_path / "results.json").exists()
+
+
+def test_start_at_goal_starts_every_task_at_its_goal_and_is_recorded(checkpoint, tmp_path):
+    from tensordict import TensorDict
+
+    from upn_trl.envs import make_env, sample_task_layouts
+
+    layouts = sample_task_layouts("point_fovg", split="test", num=3, seed=2)
+    at_goal = plan_fidelity.start_at_goal(layouts, "point_fovg")
+    assert not torch.equal(layouts["init_qpos"], at_goal["init_qpos"])  # the caller's layouts are left as they were
+    first = make_env("point_fovg", seed=2, image_size=48, batch_size=(3,), layouts=at_goal).reset()
+    assert first["goal_distance"].abs().max() < 1e-6
+    cfg = tiny_experiment("plan_fidelity", tmp_path, f"checkpoint={checkpoint}", "task=null", "plan_steps=[0]",
+                          "episodes=3", "num_threads=1", "start=goal", "mpc=false")
+    summary = plan_fidelity.run(cfg)["summary"]
+    assert summary["start"] == "goal"
+    # the first frame is the goal's own image: no latent distance to begin with
+    assert summary["rows"][0]["start_loss"] == pytest.approx(0.0, abs=1e-5)
+    with pytest.raises(ConfigError, match="start=goal: poke's tasks have no goal pose to start from"):
+        plan_fidelity.start_at_goal(TensorDict({"init_qpos": torch.zeros(2, 3)}, [2]), "poke")

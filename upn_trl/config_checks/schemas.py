@@ -328,6 +328,7 @@ class PlanFidelityConfig:
     episodes: int = integer(min=1)
     seed: int = integer(min=0)
     mpc: bool = flag()
+    start: str = choice(("task", "goal"))
     num_threads: int = integer(min=1)
     shard: ShardConfig = field(default_factory=ShardConfig)
 

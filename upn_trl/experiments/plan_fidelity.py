@@ -25,6 +25,10 @@ task (seeded; the same for every update count, so the plans lie along one descen
   (re-planning at every step, as :func:`upn_trl.evaluate.evaluate` runs it): its success and final
   distance, how many tasks it reached at some step, and how it ends (:func:`mpc_outcome`).
 
+With ``start=goal`` every task starts at its own goal pose instead: the same measures then say
+whether the planner holds a goal it has reached (``model_loss`` at 0 updates is what the model
+predicts for keeping still, and MPC success is the share of tasks on which the arm stays).
+
 One cell per update count (resumable); ``results.json`` and ``plan_fidelity.png``.
 """
 from __future__ import annotations
@@ -73,21 +77,23 @@ def execute_open_loop(env, actions: torch.Tensor):
 
 @torch.no_grad()
 def plan_fidelity(checkpoint: str | Path, *, plan_steps: int, task: str | None, episodes: int, seed: int,
-                  mpc: bool = True) -> dict[str, Any]:
+                  mpc: bool = True, start: str = "task") -> dict[str, Any]:
     """The cell's computation at ``plan_steps`` updates (see the module docstring): per-task figures
-    as lists and, with ``mpc``, the MPC summary."""
+    as lists and, with ``mpc``, the MPC summary; ``start="goal"`` starts every task at its goal pose."""
     config = load_config(checkpoint)
     task = probed_task(config["task"], task)
     image_size = int(config["image_size"])
     planner, _ = load_planner(checkpoint, optim_steps=plan_steps)
     model, horizon, delta = planner.model, planner.planning_horizon, planner.huber_delta
     layouts = sample_task_layouts(task, split="test", num=episodes, seed=seed)
+    if start == "goal":
+        layouts = start_at_goal(layouts, task)
     env = make_env(task, seed=seed, image_size=image_size, batch_size=(episodes,), layouts=layouts,
                    max_episode_steps=int(config["max_episode_steps"]))  # the episode MPC runs, as evaluate does
     if horizon > env.max_episode_steps:
         raise ConfigError(f"task={task}: the planner's horizon ({horizon}) is longer than {task}'s episode ({env.max_episode_steps} steps)")
-    start = env.reset()
-    x0, x_goal, start_latent = model.encode_with_features(start["pixels"], start["goal_pixels"], start["joint_state"])
+    first = env.reset()
+    x0, x_goal, start_latent = model.encode_with_features(first["pixels"], first["goal_pixels"], first["joint_state"])
     init_plan = planner.initial_plan(episodes, horizon, like=x0, generator=torch.Generator().manual_seed(seed))
     plan = planner.plan(x0, x_goal, horizon=horizon, init_plan=init_plan)
     low, high = action_bounds(env)
@@ -97,7 +103,7 @@ def plan_fidelity(checkpoint: str | Path, *, plan_steps: int, task: str | None, 
     reached = execute_open_loop(env, executed)
     reached_latent = model.encoder(reached["pixels"])
     result = {
-        "task": task, "plan_steps": plan_steps, "planning_horizon": horizon,
+        "task": task, "start": start, "plan_steps": plan_steps, "planning_horizon": horizon,
         "start_loss": planning_loss(start_latent, x_goal, delta).tolist(),
         "model_loss": planning_loss(rollout_latent(model.dynamics, x0, plan, mask), x_goal, delta).tolist(),
         "model_loss_executed": planning_loss(predicted, x_goal, delta).tolist(),
@@ -109,6 +115,15 @@ def plan_fidelity(checkpoint: str | Path, *, plan_steps: int, task: str | None, 
     if mpc:
         result["mpc"] = mpc_outcome(planner, env, seed=seed)
     return result
+
+
+def start_at_goal(layouts, task: str):
+    """``layouts`` with each task's start pose replaced by its goal pose (``init_qpos`` <- ``goal_qpos``)."""
+    if "init_qpos" not in layouts.keys() or "goal_qpos" not in layouts.keys():
+        raise ConfigError(f"start=goal: {task}'s tasks have no goal pose to start from (init_qpos / goal_qpos)")
+    layouts = layouts.clone()
+    layouts["init_qpos"] = layouts["goal_qpos"].clone()
+    return layouts
 
 
 def mpc_outcome(planner, env, *, seed: int) -> dict[str, Any]:
@@ -139,16 +154,18 @@ def build_cells(cfg: DictConfig) -> list[Cell]:
     """One cell per update count, keyed by the task, a digest of the weights and the settings."""
     task = probed_task(load_config(cfg.checkpoint)["task"], cfg.get("task"))
     digest = checkpoint_digest(cfg.checkpoint)
+    start = str(cfg.start)
+    folder = f"{task}-{digest}" + ("-from_goal" if start == "goal" else "")
     cells = []
     for steps in cfg.plan_steps:
         key = {"task": task, "checkpoint_digest": digest, "plan_steps": int(steps), "episodes": int(cfg.episodes),
-               "seed": int(cfg.seed), "mpc": bool(cfg.mpc)}
+               "seed": int(cfg.seed), "mpc": bool(cfg.mpc), "start": start}
 
         def run(steps=int(steps)) -> dict[str, Any]:
             return plan_fidelity(cfg.checkpoint, plan_steps=steps, task=task, episodes=int(cfg.episodes),
-                                 seed=int(cfg.seed), mpc=bool(cfg.mpc))
+                                 seed=int(cfg.seed), mpc=bool(cfg.mpc), start=start)
 
-        cells.append(Cell(f"{task}-{digest}/steps{int(steps)}", key, run, group=digest))
+        cells.append(Cell(f"{folder}/steps{int(steps)}", key, run, group=digest))
     return cells
 
 
@@ -163,7 +180,8 @@ def summarize(records) -> dict[str, Any]:
         if "mpc" in result:
             row |= {f"mpc_{key}": result["mpc"][key] for key in MPC_MEASURES}
         rows.append(row)
-    return {"task": records[0]["result"]["task"] if records else None, "rows": rows}
+    first = records[0]["result"] if records else {}
+    return {"task": first.get("task"), "start": first.get("start", "task"), "rows": rows}
 
 
 def plot(summary: dict[str, Any], path: str | Path) -> Path:
@@ -191,7 +209,8 @@ def plot(summary: dict[str, Any], path: str | Path) -> Path:
             right.plot(steps, [r[key] for r in rows], style, label=label)
     right.set(xscale="log", xlabel="planning updates", ylabel="fraction", ylim=(0, 1), title="outcome")
     right.legend(fontsize=8)
-    fig.suptitle(f"{TITLES.get(summary['task'], summary['task'])}: plan fidelity", fontsize=11)
+    start = " (every task starts at its goal)" if summary.get("start") == "goal" else ""
+    fig.suptitle(f"{TITLES.get(summary['task'], summary['task'])}: plan fidelity{start}", fontsize=11)
     return save_figure(fig, path)
 
 

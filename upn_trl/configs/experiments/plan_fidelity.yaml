@@ -17,6 +17,7 @@ plan_steps: [8, 16, 40, 80, 160]   # test-time planning updates, one cell each (
 episodes: 200            # held-out tasks of the test split
 seed: 0                  # the test tasks' split seed and the initial plans'
 mpc: true                # also evaluate MPC at each update count over the whole episode (the costly part: about a minute a cell at 160 updates)
+start: task              # task: each test task's own start; goal: every task starts at its goal pose (does the planner hold a goal it has reached?)
 num_threads: 2
 shard:                   # this run's share of the cells, for Hydra's launchers (--multirun shard.count=N shard.index=0,...,N-1; then once more without, to gather)
   index: 0
