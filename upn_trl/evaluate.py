@@ -34,6 +34,7 @@ from upn_trl.cli import entry_point
 from upn_trl.config_checks import ConfigError, validate_evaluate_config
 from upn_trl.modules.multi_robot import MultiRobotModel, MultiRobotPlanner, robot_policies
 from upn_trl.modules.planners import Planner
+from upn_trl.modules.planners.gdp_planner import EVALUATE_OVERRIDES
 from upn_trl.envs import make_env, reference_rollouts, sample_task_layouts
 from upn_trl.io import atomic_path, write_json  # noqa: F401  (write_json: results written here, importable from here)
 
@@ -125,19 +126,20 @@ def evaluate(
 
 
 def evaluation_planner(planner_cfg, trained_cfg: dict, model, *, plan_steps: int | None = None,
-                       impl: str | None = None, restarts: int | None = None, plan_bound: float | None = None):
+                       overrides: dict | None = None):
     """The planner ``planner_cfg`` names (a ``configs/planner/`` entry), built around a checkpoint's
     trained ``model``: each of its keys left null takes the value of the checkpoint's own planner
     config ``trained_cfg`` (the horizon and Huber delta it was trained with, its number of
-    updates); then ``plan_steps`` sets ``optim_steps``, and ``impl``, ``restarts`` and ``plan_bound``
-    set their keys.
+    updates); then ``plan_steps`` sets ``optim_steps``, and ``overrides`` (of
+    :data:`~upn_trl.modules.planners.gdp_planner.EVALUATE_OVERRIDES`: ``impl``, ``restarts``,
+    ``plan_bound``) set their keys.
 
     Returns:
         ``(policy, optim_steps)``: the policy (eval mode), writing ``action``.
 
     Raises:
-        ConfigError: a null key the checkpoint's planner does not have, or ``impl`` / ``restarts`` /
-            ``plan_bound`` for a planner that takes none.
+        ConfigError: a null key the checkpoint's planner does not have, or an override for a
+            planner that takes no such key.
     """
     name = planner_name(planner_cfg)
     cfg = OmegaConf.to_container(OmegaConf.create(planner_cfg), resolve=True)
@@ -149,11 +151,10 @@ def evaluation_planner(planner_cfg, trained_cfg: dict, model, *, plan_steps: int
             cfg[key] = trained_cfg[key]
     if plan_steps is not None:
         cfg["optim_steps"] = int(plan_steps)
-    for key, value in (("impl", impl), ("restarts", restarts), ("plan_bound", plan_bound)):
-        if value is not None:
-            if key not in cfg:
-                raise ConfigError(f"{key}={value}: planner={name} takes no {key} (it overrides a GDP planner's)")
-            cfg[key] = value
+    for key, value in (overrides or {}).items():
+        if key not in cfg:
+            raise ConfigError(f"{key}={value}: planner={name} takes no {key} (it overrides a GDP planner's)")
+        cfg[key] = value
     return instantiate(cfg, model=model).eval(), cfg.get("optim_steps")
 
 
@@ -175,16 +176,13 @@ def policy_from_checkpoint(cfg: DictConfig):
         ConfigError: see :func:`evaluation_planner`.
     """
     chosen = cfg.get("planner")
-    overrides = {}
+    overrides = {key: cfg.get(key) for key in EVALUATE_OVERRIDES if cfg.get(key) is not None}
+    own_overrides = {}
     if chosen is None:
-        overrides = {"impl": cfg.impl} if cfg.impl else {}
+        own_overrides = dict(overrides)
         if cfg.plan_steps is not None:
-            overrides["optim_steps"] = int(cfg.plan_steps)
-        if cfg.get("restarts") is not None:
-            overrides["restarts"] = int(cfg.restarts)
-        if cfg.get("plan_bound") is not None:
-            overrides["plan_bound"] = float(cfg.plan_bound)
-    policy, config = load_policy(cfg.checkpoint, **overrides)
+            own_overrides["optim_steps"] = int(cfg.plan_steps)
+    policy, config = load_policy(cfg.checkpoint, **own_overrides)
     if isinstance(policy, (MultiRobotModel, MultiRobotPlanner)):
         return _multi_robot_policy(cfg, policy, config)
     if not isinstance(policy, Planner):
@@ -198,8 +196,7 @@ def policy_from_checkpoint(cfg: DictConfig):
     if chosen is None:
         return policy, config, planner_name(config["planner"]), getattr(policy, "optim_steps", None)
     chosen_policy, steps = evaluation_planner(chosen, config["planner"], trained_module(policy),
-                                              plan_steps=cfg.plan_steps, impl=cfg.impl or None,
-                                              restarts=cfg.get("restarts"), plan_bound=cfg.get("plan_bound"))
+                                              plan_steps=cfg.plan_steps, overrides=overrides)
     return chosen_policy, config, planner_name(chosen), steps
 
 

@@ -14,7 +14,7 @@ from upn_trl.config_checks.schemas import CollectConfig, EvaluateConfig, Experts
 from upn_trl.config_checks.values import ConfigError, _ABSENT, _bool, _choice, _get, _int, _number, _step_sizes, _target
 from upn_trl.envs import task_spec
 from upn_trl.envs.tasks import TASK_NAMES
-from upn_trl.modules.planners.gdp_planner import PLAN_IMPLS
+from upn_trl.modules.planners.gdp_planner import EVALUATE_OVERRIDES, PLAN_IMPLS
 from upn_trl.objectives.auxiliary import METRIC_REFERENCES, METRIC_SCALES
 from upn_trl.rewards.latent_distance import LATENT_DISTANCES
 
@@ -113,7 +113,7 @@ def validate_evaluate_config(cfg: DictConfig) -> None:
         if isinstance(candidates, int) and isinstance(top_k, int) and top_k > candidates:
             raise ConfigError(f"planner.top_k={top_k}: must be <= planner.num_candidates ({candidates})")
         _choice(cfg, "planner.impl", sorted(PLAN_IMPLS), required=False)
-        for key in ("impl", "restarts", "plan_bound"):  # overrides of a GDP planner's keys
+        for key in EVALUATE_OVERRIDES:  # overrides of a GDP planner's keys
             if _get(cfg, key) is not None and _get(cfg, f"planner.{key}", required=False) is _ABSENT:
                 raise ConfigError(f"{key}={_get(cfg, key)}: the chosen planner ({_get(cfg, 'planner._target_')}) "
                                   f"takes no {key}")

@@ -181,7 +181,7 @@ def summarize(records) -> dict[str, Any]:
             row |= {f"mpc_{key}": result["mpc"][key] for key in MPC_MEASURES}
         rows.append(row)
     first = records[0]["result"] if records else {}
-    return {"task": first.get("task"), "start": first.get("start", "task"), "rows": rows}
+    return {"task": first.get("task"), "start": first.get("start"), "rows": rows}
 
 
 def plot(summary: dict[str, Any], path: str | Path) -> Path:

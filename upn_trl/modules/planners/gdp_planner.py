@@ -17,6 +17,10 @@ from upn_trl.modules.upn import UPN
 #: Implementations of Algorithm 1 selectable by ``GDPPlannerModule(impl=...)`` (``planner.impl``).
 PLAN_IMPLS = {"reference": gdp_plan, "fast": gdp_plan_fast, "fused": gdp_plan_fused}
 
+#: GDP arguments that ``python -m upn_trl.evaluate`` overrides by a top-level key of the same name
+#: (null: the planner's own value); a planner without the argument refuses the key.
+EVALUATE_OVERRIDES = ("impl", "restarts", "plan_bound")
+
 
 class GDPPlannerModule(MPCPlannerBase):
     """Gradient-descent planner of UPN (Algorithm 1) as an :class:`MPCPlannerBase`.

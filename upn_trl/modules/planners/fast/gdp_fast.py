@@ -248,15 +248,14 @@ def gdp_plan_fast(
             if return_losses:
                 with torch.no_grad():
                     losses.append(planning_loss(latent, x_goal, huber_delta))
-        # the steps no horizon reaches keep their initial actions (under plan_bound: clamped once,
-        # as the reference clamps the whole plan at each update)
-        rest = init_plan if plan_bound is None or num_steps == 0 else init_plan.clamp(-plan_bound, plan_bound)
-        if num_steps == 0 or hmax == 0:
-            result = rest
+        if num_steps == 0:
+            result = init_plan
         elif hmax == plan_length:
             result = plan.transpose(0, 1).contiguous()
-        else:
-            result = torch.cat([plan.transpose(0, 1), rest[:, hmax:]], dim=1)
+        else:  # the steps no horizon reaches keep their initial actions, clamped under plan_bound as
+            # the reference clamps the whole plan at each update
+            rest = init_plan[:, hmax:] if plan_bound is None else init_plan[:, hmax:].clamp(-plan_bound, plan_bound)
+            result = torch.cat([plan.transpose(0, 1), rest], dim=1) if hmax else rest
     if not create_graph:
         result = result.clone()
         losses = [loss.clone() for loss in losses]
