@@ -24,7 +24,7 @@ def test_config_composes_and_builds(name):
         assert cfg.trainer.batch_size == 128 and cfg.trainer.lr == 3e-4 and cfg.trainer.total_updates == 1_000_000
         assert cfg.planner.planning_horizon == (50 if "point" in name else 100)
         # and none of the CPU configs' deviations
-        assert cfg.planner.init_scale == 1.0 and cfg.loss.first_action_weight == 1.0
+        assert cfg.planner.init_scale == 1.0 and cfg.loss.first_action_weight == 1.0 and cfg.planner.goal_target == "absolute"
         assert cfg.trainer.ema_decay is None and cfg.trainer.hold_fraction == 0.0
         assert cfg.trainer.lr_schedule == "constant" and cfg.trainer.final_goal_fraction == 0.0
         assert cfg.model.joint_velocities and not cfg.model.pose_decoder

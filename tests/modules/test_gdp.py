@@ -6,7 +6,7 @@ from tensordict import TensorDict
 from torch import nn
 
 from upn_trl.modules import UPN, GDPPlannerModule, gdp_plan, planning_loss
-from upn_trl.modules.planners.gdp import horizon_mask, rollout_latent, step_size_at
+from upn_trl.modules.planners.gdp import horizon_mask, relative_goal, rollout_latent, step_size_at
 
 
 class LinearDynamics(nn.Module):
@@ -131,3 +131,47 @@ def test_restarts_execute_the_plan_that_ends_nearest_the_goal():
 
         assert (final_loss(chosen) <= final_loss(single) + 1e-6).all()
         assert (final_loss(chosen) < final_loss(single) - 1e-6).any()
+
+
+class DriftingDynamics(nn.Module):
+    """x' = 0.9 x + B a: under zero actions the latent decays, so f(o_g) is not a fixed point."""
+
+    def __init__(self, control: torch.Tensor):
+        super().__init__()
+        self.control = nn.Parameter(control)
+
+    def forward(self, latent, action):
+        return 0.9 * latent + action @ self.control.T
+
+
+def test_relative_goal_adds_the_rollout_of_zero_actions_for_each_horizon():
+    torch.manual_seed(3)
+    dtype = torch.float64
+    x0, x_goal, features = (torch.randn(3, 6, dtype=dtype) for _ in range(3))
+    horizon = torch.tensor([4, 2, 0])
+    goal = relative_goal(DriftingDynamics(torch.randn(6, 2, dtype=dtype)), x0, x_goal, features,
+                         horizon_mask(horizon, 4, 3), action_dim=2)
+    expected = x_goal - features + 0.9 ** horizon.to(dtype)[:, None] * x0
+    torch.testing.assert_close(goal, expected, rtol=1e-12, atol=1e-12)
+
+
+def test_relative_goal_keeps_still_at_the_goal():
+    """Started at its goal (the same image), the relative goal's planner keeps its zero initial plan
+    however long it plans; the paper's goal moves it, since the model's rollout of zero actions does
+    not end at f(o_g) (why long planning walked the reacher off its goal). The reference's rollout
+    is bit for bit relative_goal's, so its gradient is exactly zero; the fast and fused rollouts
+    round differently (by 1e-7, tested equal elsewhere), and on this untrained model, where the
+    step size is too large for the curvature, gradient descent grows that noise."""
+    impl = "reference"
+    torch.manual_seed(0)
+    model = UPN(image_size=44, joint_state_dim=4, action_dim=2).eval()
+    image = torch.randint(0, 255, (6, 3, 44, 44), dtype=torch.uint8)
+    td = TensorDict({"pixels": image, "goal_pixels": image.clone(), "joint_state": torch.randn(6, 4)}, [6])
+    kwargs = dict(planning_horizon=5, optim_steps=40, init_scale=0.0, impl=impl)
+    assert torch.equal(GDPPlannerModule(model, goal_target="relative", **kwargs).full_plan(td), torch.zeros(6, 5, 2))
+    assert GDPPlannerModule(model, **kwargs).full_plan(td).abs().max() > 0.01
+
+
+def test_planner_rejects_an_unknown_goal_target():
+    with pytest.raises(ValueError, match="goal_target must be one of \\['absolute', 'relative'\\], got 'nearest'"):
+        GDPPlannerModule(UPN(image_size=44, joint_state_dim=4, action_dim=2), goal_target="nearest")

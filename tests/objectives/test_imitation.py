@@ -95,3 +95,24 @@ def test_first_action_weight_reweights_the_executed_step_only():
     torch.testing.assert_close(out["loss_imitation"], expected)
     # the reported action MSE stays the unweighted mean, comparable across weights
     torch.testing.assert_close(out["action_mse"], error.sum() / (batch["mask"].sum() * 2))
+
+
+def test_relative_goal_trains_through_its_zero_action_rollout():
+    """With ``goal_target="relative"`` the planner plans to ``f(o_g) - f(o_t) + x̂_T(0)``: the loss
+    differs from the paper's goal's on the same batch and model, and its gradient reaches the
+    encoder and the dynamics; a sample already at its goal, whose expert keeps still, costs nothing."""
+    batch = _batch()
+    torch.manual_seed(0)
+    model = UPN(image_size=48, joint_state_dim=4, action_dim=2)
+    losses = {target: ImitationLoss(GDPPlannerModule(model, planning_horizon=5, optim_steps=3, init_scale=0.0,
+                                                     goal_target=target)) for target in ("absolute", "relative")}
+    relative = losses["relative"](batch)["loss_imitation"]
+    assert not torch.isclose(relative, losses["absolute"](batch)["loss_imitation"])
+    relative.backward()
+    for module in (model.encoder, model.dynamics):
+        assert sum(float(p.grad.abs().sum()) for p in module.parameters()) > 0
+    at_goal = batch.clone()
+    at_goal["goal_pixels"] = at_goal["pixels"].clone()
+    at_goal["expert_action"] = torch.zeros_like(at_goal["expert_action"])
+    assert float(losses["relative"](at_goal)["loss_imitation"].detach()) == 0.0
+    assert float(losses["absolute"](at_goal)["loss_imitation"].detach()) > 0.0

@@ -14,6 +14,7 @@ from upn_trl.config_checks.schemas import CollectConfig, EvaluateConfig, Experts
 from upn_trl.config_checks.values import ConfigError, _ABSENT, _bool, _choice, _get, _int, _number, _step_sizes, _target
 from upn_trl.envs import task_spec
 from upn_trl.envs.tasks import TASK_NAMES
+from upn_trl.modules.planners.gdp import GOAL_TARGETS
 from upn_trl.modules.planners.gdp_planner import EVALUATE_OVERRIDES, PLAN_IMPLS
 from upn_trl.objectives.auxiliary import METRIC_REFERENCES, METRIC_SCALES
 from upn_trl.rewards.latent_distance import LATENT_DISTANCES
@@ -31,6 +32,7 @@ def _planner(cfg, prefix: str = "planner") -> None:
     _int(cfg, f"{prefix}.restarts", min=1, required=False)
     _number(cfg, f"{prefix}.restart_scale", ge=0, required=False)
     _number(cfg, f"{prefix}.plan_bound", gt=0, nullable=True, required=False)
+    _choice(cfg, f"{prefix}.goal_target", GOAL_TARGETS, required=False)
     _choice(cfg, f"{prefix}.impl", sorted(PLAN_IMPLS), required=False)
 
 

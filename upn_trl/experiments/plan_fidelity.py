@@ -95,17 +95,23 @@ def plan_fidelity(checkpoint: str | Path, *, plan_steps: int, task: str | None, 
     first = env.reset()
     x0, x_goal, start_latent = model.encode_with_features(first["pixels"], first["goal_pixels"], first["joint_state"])
     init_plan = planner.initial_plan(episodes, horizon, like=x0, generator=torch.Generator().manual_seed(seed))
-    plan = planner.plan(x0, x_goal, horizon=horizon, init_plan=init_plan)
+    target = planner.planning_goal(x0, x_goal, start_latent, horizon=horizon)
+    plan = planner.plan(x0, target, horizon=horizon, init_plan=init_plan)
     low, high = action_bounds(env)
     executed = torch.maximum(torch.minimum(plan, high), low)
     mask = horizon_mask(horizon, horizon, episodes)
-    predicted = rollout_latent(model.dynamics, x0, executed, mask)
+    # The model's prediction of the reached frame's encoding: its rollout, less the offset between
+    # the latent planned to and f(o_g) (none for the paper's goal; relative_goal's otherwise), so
+    # that every latent below is compared in the encoder's space and model_loss is L_plan itself.
+    offset = target - x_goal
+    rolled_out = lambda actions: rollout_latent(model.dynamics, x0, actions, mask) - offset  # noqa: E731
+    predicted = rolled_out(executed)
     reached = execute_open_loop(env, executed)
     reached_latent = model.encoder(reached["pixels"])
     result = {
         "task": task, "start": start, "plan_steps": plan_steps, "planning_horizon": horizon,
         "start_loss": planning_loss(start_latent, x_goal, delta).tolist(),
-        "model_loss": planning_loss(rollout_latent(model.dynamics, x0, plan, mask), x_goal, delta).tolist(),
+        "model_loss": planning_loss(rolled_out(plan), x_goal, delta).tolist(),
         "model_loss_executed": planning_loss(predicted, x_goal, delta).tolist(),
         "real_loss": planning_loss(reached_latent, x_goal, delta).tolist(),
         "prediction_error": planning_loss(predicted, reached_latent, delta).tolist(),

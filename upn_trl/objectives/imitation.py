@@ -46,7 +46,8 @@ class ImitationLoss(DemoLoss):
     ::
 
         x̂_t, x_g = encode(o_t, o_g, q_t)
-        â = GDP(x̂_t, x_g, horizon)                   # n_p differentiable gradient steps
+        â = GDP(x̂_t, x_g, horizon)                   # n_p differentiable gradient steps (to the
+                                                   # planner's planning_goal: x_g, the paper's)
         L_imitate = Σ_valid ||â_j - a*_j||² / (#valid · A)
 
     Args:
@@ -178,9 +179,12 @@ class ImitationLoss(DemoLoss):
         model = self.planner.model
         joint_state = tensordict.get(keys.joint_state)
         x0, x_goal, features = model.encode_with_features(tensordict.get(keys.pixels), tensordict.get(keys.goal_pixels), joint_state)
+        planning_goal = getattr(self.planner, "planning_goal", None)  # optional (protocol.Planner)
+        target = x_goal if planning_goal is None else planning_goal(x0, x_goal, features, horizon=horizon,
+                                                                     plan_length=expert_action.shape[1])
         plan, plan_losses = self.planner.plan(
             x0,
-            x_goal,
+            target,
             horizon=horizon,
             num_steps=self.num_steps,
             plan_length=expert_action.shape[1],

@@ -10,4 +10,5 @@ init_scale: 1.0               # initial plan U(-init_scale, init_scale), the pap
 restarts: 1                   # when acting (MPC), plans from this many initial plans side by side, the one ending nearest the goal executed; training plans once
 restart_scale: 1.0            # the other restarts' initial plans: U(-restart_scale, restart_scale)
 # plan_bound (not set: the paper's unconstrained updates, the env clipping what it executes): +planner.plan_bound=1.0 clamps the plan to the action box after each update (projected gradient descent); at test time: python -m upn_trl.evaluate ... plan_bound=1.0
+goal_target: absolute         # L_plan's goal: absolute, f(o_g) (the paper's) | relative, f(o_g) - f(o_t) + the rollout of zero actions, so that keeping still at the goal is L_plan's minimum (upn_trl/modules/planners/gdp.py: relative_goal)
 impl: fused                   # fused (hand-written inner gradient as C kernels: CPU, the fastest there) | fast (the same as torch ops: any device, the GPU path) | reference (autograd, Algorithm 1 as written); all tested equal

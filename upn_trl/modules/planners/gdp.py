@@ -41,6 +41,28 @@ def rollout_latent(dynamics: Dynamics, x0: torch.Tensor, actions: torch.Tensor, 
     return latent
 
 
+#: What L_plan compares the plan's last latent with (``GDPPlannerModule(goal_target=...)``):
+#: ``absolute``, f(o_g) itself (the paper's); ``relative``, :func:`relative_goal`.
+GOAL_TARGETS = ("absolute", "relative")
+
+
+def relative_goal(dynamics: Dynamics, x0: torch.Tensor, x_goal: torch.Tensor, start_features: torch.Tensor,
+                  mask: torch.Tensor, action_dim: int) -> torch.Tensor:
+    """The goal latent of ``goal_target="relative"`` (not the paper's), ``[B, D]``:
+    ``x_g - f(o_t) + x̂_T(0)``, where ``x̂_T(0)`` is the model's rollout from ``x0`` under zero
+    actions for each sample's horizon (``mask`` ``[B, T]``).
+
+    L_plan then asks a plan to move the latent, relative to doing nothing, by as much as the goal
+    image's encoding differs from the current one's: ``x̂_T(a) - x̂_T(0) ≈ f(o_g) - f(o_t)``. Why:
+    with the paper's goal, the rollout of zero actions from the goal itself need not end at f(o_g)
+    (``x0`` is the embodiment projection of f(o_t), not f(o_t)), so L_plan's minimum need not be
+    at the goal and long planning walks the arm off a goal it has reached (README, "Why it falls
+    at 160"). Here, at the goal (``f(o_t) = f(o_g)``) zero actions are L_plan's exact minimum.
+    """
+    zeros = x0.new_zeros(x0.shape[0], mask.shape[1], action_dim)
+    return x_goal - start_features + rollout_latent(dynamics, x0, zeros, mask)
+
+
 def step_size_at(step_sizes: Sequence[float], update: int) -> float:
     """The paper's schedule: ``step_sizes[i]`` for update i, the last value for the rest
     (``[0.5, 0.25]``: 0.5 for the first update, 0.25 after)."""

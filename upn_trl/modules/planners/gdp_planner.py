@@ -10,7 +10,7 @@ from torchrl.modules.planners import MPCPlannerBase
 
 from upn_trl.modules.planners.fast import gdp_plan_fast, gdp_plan_fused
 from upn_trl.modules.planners.fast.gdp_fast import fused_kernels_or_none
-from upn_trl.modules.planners.gdp import gdp_plan, horizon_mask, planning_loss, rollout_latent
+from upn_trl.modules.planners.gdp import GOAL_TARGETS, gdp_plan, horizon_mask, planning_loss, relative_goal, rollout_latent
 from upn_trl.modules.planners.latent_env import LatentPlanningEnv
 from upn_trl.modules.upn import UPN
 
@@ -64,6 +64,10 @@ class GDPPlannerModule(MPCPlannerBase):
         plan_bound (float or None): clamp the plan to ``[-plan_bound, plan_bound]`` after each update
             (projected gradient descent; 1.0 is the envs' action box). None: the paper's unconstrained
             updates, whose out-of-box actions the env clips when it executes them.
+        goal_target (str): what L_plan compares the plan's last latent with (:meth:`planning_goal`):
+            ``"absolute"``, the goal image's encoding f(o_g) (the paper's); ``"relative"``,
+            :func:`~upn_trl.modules.planners.gdp.relative_goal`, whose minimum at the goal is to
+            keep still. A model is trained for one; plan with the one it was trained with.
         action_key, plan_key, pixels_key, goal_pixels_key, joint_state_key: tensordict keys.
 
     Examples:
@@ -94,6 +98,7 @@ class GDPPlannerModule(MPCPlannerBase):
         restarts: int = 1,
         restart_scale: float = 1.0,
         plan_bound: float | None = None,
+        goal_target: str = "absolute",
         action_key: str = "action",
         plan_key: str = "plan",
         pixels_key: str = "pixels",
@@ -114,6 +119,8 @@ class GDPPlannerModule(MPCPlannerBase):
             raise ValueError(f"restart_scale must be >= 0, got {restart_scale}")
         if plan_bound is not None and plan_bound <= 0:
             raise ValueError(f"plan_bound must be > 0 or None, got {plan_bound}")
+        if goal_target not in GOAL_TARGETS:
+            raise ValueError(f"goal_target must be one of {list(GOAL_TARGETS)}, got {goal_target!r}")
         if impl not in PLAN_IMPLS:
             raise ValueError(f"planner impl must be one of {sorted(PLAN_IMPLS)}, got {impl!r}")
         if impl == "fused":
@@ -134,6 +141,7 @@ class GDPPlannerModule(MPCPlannerBase):
         self.restarts = int(restarts)
         self.restart_scale = float(restart_scale)
         self.plan_bound = None if plan_bound is None else float(plan_bound)
+        self.goal_target = goal_target
         self.plan_key = plan_key
         self.pixels_key, self.goal_pixels_key, self.joint_state_key = pixels_key, goal_pixels_key, joint_state_key
         # MPCPlannerBase reads the latent env's observation keys; GDP reads images.
@@ -157,6 +165,20 @@ class GDPPlannerModule(MPCPlannerBase):
         shape = (batch_size, plan_length, self.model.action_dim)
         scale = self.init_scale if scale is None else scale
         return (torch.rand(shape, generator=generator, device=like.device, dtype=like.dtype) * 2 - 1) * scale
+
+    def planning_goal(self, x0: torch.Tensor, x_goal: torch.Tensor, start_features: torch.Tensor, *,
+                      horizon: int | torch.Tensor, plan_length: int | None = None) -> torch.Tensor:
+        """The latent :meth:`plan` is to reach, ``[B, D]``, from the start latent ``x0``, the goal
+        image's encoding ``x_goal`` and the current image's ``start_features`` (f(o_t), before the
+        embodiment projection): ``x_goal`` itself (``goal_target="absolute"``) or
+        :func:`~upn_trl.modules.planners.gdp.relative_goal` over ``horizon`` (``plan_length``: T,
+        default the largest horizon). Training and acting both pass it to :meth:`plan`."""
+        if self.goal_target == "absolute":
+            return x_goal
+        if plan_length is None:
+            plan_length = int(torch.as_tensor(horizon).max())
+        mask = horizon_mask(horizon, plan_length, x0.shape[0], device=x0.device)
+        return relative_goal(self.model.dynamics, x0, x_goal, start_features, mask, self.model.action_dim)
 
     def plan(
         self,
@@ -213,8 +235,9 @@ class GDPPlannerModule(MPCPlannerBase):
         """Encodes the observations of ``tensordict`` and returns the whole plan ``[*B, T, A]``."""
         batch_shape = tensordict.get(self.pixels_key).shape[:-3]
         with torch.no_grad():
-            x0, x_goal = self.model.encode(*(tensordict.get(key) for key in self.in_keys))
-        x0, x_goal = x0.reshape(-1, x0.shape[-1]), x_goal.reshape(-1, x_goal.shape[-1])
+            x0, x_goal, features = self.model.encode_with_features(*(tensordict.get(key) for key in self.in_keys))
+            x0, x_goal, features = (x.reshape(-1, x.shape[-1]) for x in (x0, x_goal, features))
+            x_goal = self.planning_goal(x0, x_goal, features, horizon=self.planning_horizon)
         init_plan = self._warm_start_plan(tensordict, x0.shape[0], x0)
         if self.restarts > 1:
             plan = self._plan_with_restarts(x0, x_goal, init_plan)

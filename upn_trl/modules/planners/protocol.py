@@ -29,6 +29,10 @@ class Planner(Protocol):
         huber_delta (float): δ of the Huber distance the planner minimises; auxiliary losses that
             compare latents use the same one.
 
+    Optionally, ``planning_goal(x0, x_goal, start_features, *, horizon, plan_length)`` gives the
+    latent that ``plan`` is to reach from the start latent, the goal image's encoding and the current
+    image's (:meth:`GDPPlannerModule.planning_goal`); without it, training plans to ``x_goal``.
+
     ``isinstance(x, Planner)`` checks that the three members exist (not their signatures).
 
     Examples:
