@@ -100,3 +100,16 @@ def test_start_at_goal_starts_every_task_at_its_goal_and_is_recorded(checkpoint,
     assert summary["rows"][0]["start_loss"] == pytest.approx(0.0, abs=1e-5)
     with pytest.raises(ConfigError, match="start=goal: poke's tasks have no goal pose to start from"):
         plan_fidelity.start_at_goal(TensorDict({"init_qpos": torch.zeros(2, 3)}, [2]), "poke")
+
+
+def test_the_report_section_tabulates_each_run_and_names_a_missing_one(checkpoint, tmp_path):
+    cfg = tiny_experiment("plan_fidelity", tmp_path, f"checkpoint={checkpoint}", "task=null", "plan_steps=[0,2]",
+                          "episodes=2", "num_threads=1", "mpc=false")
+    plan_fidelity.run(cfg)
+    section = plan_fidelity.report_section(str(Path(cfg.out_dir) / "results.json"), tmp_path / "report", label="tiny",
+                                           runs={"later": str(tmp_path / "missing.json")})
+    assert section.claims == [] and set(section.summary) == {"tiny"}
+    rows = [line for line in section.body.splitlines() if line.startswith(("| 0 |", "| 2 |"))]
+    assert len(rows) == 2 and rows[0].endswith("| — | — | — |")  # no MPC columns without mpc
+    assert "no MPC (`mpc=false`)" in section.body and "**later**: _not run yet (no `" in section.body
+    assert (tmp_path / "report" / "plan_fidelity_0.png").stat().st_size > 1000

@@ -12,7 +12,8 @@ from upn_trl.config_checks import ConfigError, validate_report_config
 from upn_trl.experiments.grid import compose_config
 
 #: every section report.yaml builds, written out (not read from the config) so that a section the
-#: config drops or renames fails here; each writes <name>.json and <name>.png (latent_map: one map per task)
+#: config drops or renames fails here; each writes <name>.json and <name>.png (latent_map: one map per task;
+#: plan_fidelity, whose runs are this machine's, is tested in test_plan_fidelity.py)
 SECTIONS = ("data_efficiency", "data_efficiency_equal_updates", "data_efficiency_full", "data_efficiency_full_point_vovg",
             "data_efficiency_full_point_vovg_equal_time", "planning_steps", "latent_map", "rl_table", "transfer_probe",
             "transfer_rl", "transfer_push", "transfer_push_long", "transfer_reacher5", "transfer_humanoid", "push_probe")
@@ -20,6 +21,8 @@ SECTIONS = ("data_efficiency", "data_efficiency_equal_updates", "data_efficiency
 
 def _report_config(out_dir, results, *extra):
     overrides = [f"out_dir={out_dir}"] + [f"sections.{name}.results={path}" for name, path in results.items()]
+    if "plan_fidelity" not in results:  # its default runs are this machine's outputs/ (its own test: test_plan_fidelity.py)
+        overrides += [f"sections.plan_fidelity.results={out_dir}/no_plan_fidelity.json", "sections.plan_fidelity.runs={}"]
     return compose_config("report", [*overrides, *extra])
 
 
@@ -171,7 +174,7 @@ def test_kept_sections_come_from_the_last_build_while_the_others_are_rebuilt(exp
     out = tmp_path / "report"
     first = report.build_report(_report_config(out, paths)).read_text()
     stored = json.loads((out / report.SECTIONS_FILE).read_text())
-    assert set(stored) == set(SECTIONS)
+    assert set(stored) == {*SECTIONS, "plan_fidelity"}
     rl_summary = (out / "rl_table.json").read_text()
     # rl_table's results are gone from this machine; planning_steps reran with other numbers
     results = json.loads(paths["planning_steps"].read_text())

@@ -44,6 +44,17 @@ sections:
   planning_steps:
     _target_: upn_trl.experiments.planning_steps.report_section
     results: outputs/experiments/planning_steps/results.json
+  plan_fidelity:        # why the reacher UPN's MPC falls at 160 planning updates: each run of experiments/plan_fidelity.yaml (its name: the folder)
+    _target_: upn_trl.experiments.plan_fidelity.report_section
+    results: outputs/experiments/plan_fidelity/results.json
+    label: "tip-metric UPN (the RL table's encoder), fixed goal"
+    runs:
+      "the same, from the goal": outputs/experiments/plan_fidelity_from_goal/results.json
+      "the same, varying goals, from the goal": outputs/experiments/plan_fidelity_vg_from_goal/results.json
+      "with the consistency term (loss.consistency_weight=0.3)": outputs/experiments/plan_fidelity_consistency/results.json
+      "with the consistency term, from the goal": outputs/experiments/plan_fidelity_consistency_from_goal/results.json
+      "relative goal (planner.goal_target=relative)": outputs/experiments/plan_fidelity_relative/results.json
+      "relative goal, from the goal": outputs/experiments/plan_fidelity_relative_from_goal/results.json
   latent_map:
     _target_: upn_trl.experiments.latent_map.report_section
     results: outputs/experiments/latent_map/results.json

@@ -34,6 +34,7 @@ One cell per update count (resumable); ``results.json`` and ``plan_fidelity.png`
 from __future__ import annotations
 
 import time
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
@@ -48,6 +49,7 @@ from upn_trl.envs import make_env, sample_task_layouts
 from upn_trl.evaluate import SUCCESS_RADIUS, rollout_policy
 from upn_trl.experiments.data_efficiency import TITLES
 from upn_trl.experiments.grid import Cell, print_outcome, run_experiment
+from upn_trl.experiments.verdicts import Section, load_results, md_table, pct
 from upn_trl.experiments.latent_map import checkpoint_digest, probed_task
 from upn_trl.modules.planners.gdp import horizon_mask, planning_loss, rollout_latent
 from upn_trl.plots import save_figure
@@ -225,6 +227,60 @@ def run(cfg: DictConfig) -> dict[str, Any]:
     validate_plan_fidelity_config(cfg)
     return run_experiment(cfg, "plan_fidelity", build_cells(cfg), summarize,
                           lambda results, out_dir: {"plan_fidelity": plot(results["summary"], out_dir / "plan_fidelity.png")})
+
+
+REPORT_COLUMNS = (
+    ("model_loss", "model's L_plan", "{:.2f}"), ("real_loss", "L_plan of the frame reached", "{:.2f}"),
+    ("prediction_error", "model vs frame reached", "{:.2f}"), ("out_of_bounds", "first plan out of bounds", "pct"),
+    ("open_loop_distance", "open loop: distance", "{:.3f} m"), ("mpc_success_rate", "MPC ends within 0.05 m", "pct"),
+    ("mpc_reached_rate", "MPC within 0.05 m at some step", "pct"),
+    ("mpc_saturated_last_quarter", "MPC actions at a bound, last quarter", "pct"),
+)
+"""The report's columns: a row's key, its header and its format ("pct": a percentage)."""
+
+
+def report_section(results: str, figures_dir: Path, label: str = "plan_fidelity",
+                   runs: Mapping[str, str] | None = None,
+                   title: str = "Plan fidelity: what more planning updates do to a UPN's plans") -> Section:
+    """One table and plot per plan_fidelity run: ``results`` (named ``label``) and each of ``runs``
+    (label -> results.json), in that order; a run not yet on disk is named with its command. No
+    claims: the section explains the planning-steps results, it does not test the paper."""
+    parts = ["`python -m upn_trl.experiments.plan_fidelity`: from each held-out task's first frame and one seeded "
+             "initial plan, the plan after n updates, its L_plan under the model, the frame the robot reaches "
+             "executing it open loop (its L_plan, and the model's prediction error against its encoding), then MPC "
+             "at n updates over the whole episode. With `start=goal` every task starts at its goal pose, so MPC "
+             "success is the share of arms that stay there. Latents are compared in the encoder's space (for "
+             "`planner.goal_target=relative` the model's rollout less the relative goal's offset)."]
+    summaries = {}
+    for index, (name, path) in enumerate({label: results, **dict(runs or {})}.items()):
+        loaded = load_results(path)
+        if loaded is None:
+            parts += ["", f"**{name}**: _not run yet (no `{path}`); `python -m upn_trl.experiments.plan_fidelity ...`, "
+                      f"its config's `name` giving the folder._"]
+            continue
+        summary = summaries[name] = loaded["summary"]
+        figure = plot(summary, Path(figures_dir) / f"plan_fidelity_{index}.png")
+        rows = summary["rows"]
+        start = "every task starts at its goal" if summary.get("start") == "goal" else "each task's own start"
+        config = loaded.get("config", {})
+        outcome = "no MPC (`mpc=false`)"
+        if all("mpc_success_rate" in row for row in rows):
+            best = max(rows, key=lambda row: row["mpc_success_rate"])
+            outcome = (f"MPC is best at {best['plan_steps']} updates ({pct(best['mpc_success_rate'])}) and ends at "
+                       f"{pct(rows[-1]['mpc_success_rate'])} at {rows[-1]['plan_steps']}")
+        parts += ["", f"**{name}** (`{config.get('checkpoint', '?')}`, `{summary['task']}`, {start}, "
+                  f"{config.get('episodes', '?')} tasks, test seed {config.get('seed', '?')}): {outcome}.", "",
+                  md_table(["updates"] + [header for _, header, _ in REPORT_COLUMNS],
+                           [[str(row["plan_steps"])] + [_cell(row.get(key), form) for key, _, form in REPORT_COLUMNS]
+                            for row in rows]),
+                  "", f"![plan fidelity: {name}]({figure.name})"]
+    return Section(title, "\n".join(parts), [], summaries or None)
+
+
+def _cell(value, form: str) -> str:
+    if value is None:
+        return "—"
+    return pct(value) if form == "pct" else form.format(value)
 
 
 @entry_point("experiments/plan_fidelity")
