@@ -49,12 +49,15 @@ sections:
     results: outputs/experiments/plan_fidelity/results.json
     label: "tip-metric UPN (the RL table's encoder), fixed goal"
     runs:
-      "the same, from the goal": outputs/experiments/plan_fidelity_from_goal/results.json
+      "the same, fixed goal, from the goal": outputs/experiments/plan_fidelity_from_goal/results.json
+      "the same, varying goals": outputs/experiments/plan_fidelity_vg/results.json
       "the same, varying goals, from the goal": outputs/experiments/plan_fidelity_vg_from_goal/results.json
-      "with the consistency term (loss.consistency_weight=0.3)": outputs/experiments/plan_fidelity_consistency/results.json
-      "with the consistency term, from the goal": outputs/experiments/plan_fidelity_consistency_from_goal/results.json
-      "relative goal (planner.goal_target=relative)": outputs/experiments/plan_fidelity_relative/results.json
-      "relative goal, from the goal": outputs/experiments/plan_fidelity_relative_from_goal/results.json
+      "with the consistency term (loss.consistency_weight=0.3), fixed goal": outputs/experiments/plan_fidelity_consistency/results.json
+      "with the consistency term, fixed goal, from the goal": outputs/experiments/plan_fidelity_consistency_from_goal/results.json
+      "relative goal (planner.goal_target=relative), fixed goal": outputs/experiments/plan_fidelity_relative/results.json
+      "relative goal, fixed goal, from the goal": outputs/experiments/plan_fidelity_relative_from_goal/results.json
+      "relative goal, varying goals": outputs/experiments/plan_fidelity_relative_vg/results.json
+      "relative goal, varying goals, from the goal": outputs/experiments/plan_fidelity_relative_vg_from_goal/results.json
   latent_map:
     _target_: upn_trl.experiments.latent_map.report_section
     results: outputs/experiments/latent_map/results.json
