@@ -3,9 +3,11 @@
 import json
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 import torch
+from omegaconf import OmegaConf
 
 from upn_trl.checkpoint import CheckpointMismatchError, load_planner
 
@@ -179,3 +181,18 @@ def test_the_poke_upn_trains_and_is_evaluated_against_its_pokes(tmp_path):
     assert summary["task"] == "poke" and "greedy" not in summary
     assert summary["expert"] == {"success_rate": 1.0, "final_distance": 0.0}
     assert 0.0 <= summary["upn"]["success_rate"] <= 1.0 and summary["random"]["final_distance"] > 0.05
+
+
+def test_an_evaluation_planner_keeps_the_goal_target_the_model_was_trained_for():
+    """``planner=gdp`` names gdp.yaml's ``goal_target: absolute``; a checkpoint trained with the
+    relative goal is still planned to it (and one that predates the key keeps the config's)."""
+    from upn_trl.config_path import config_dir
+    from upn_trl.evaluate import evaluation_planner
+    from upn_trl.modules import UPN
+
+    gdp_yaml = Path(config_dir()) / "planner" / "gdp.yaml"
+    planner_cfg = OmegaConf.load(gdp_yaml)
+    model = UPN(image_size=48, joint_state_dim=4, action_dim=2)
+    relative, _ = evaluation_planner(planner_cfg, {"goal_target": "relative"}, model)
+    older, _ = evaluation_planner(planner_cfg, {}, model)
+    assert planner_cfg.goal_target == "absolute" and relative.goal_target == "relative" and older.goal_target == "absolute"

@@ -34,7 +34,7 @@ from upn_trl.cli import entry_point
 from upn_trl.config_checks import ConfigError, validate_evaluate_config
 from upn_trl.modules.multi_robot import MultiRobotModel, MultiRobotPlanner, robot_policies
 from upn_trl.modules.planners import Planner
-from upn_trl.modules.planners.gdp_planner import EVALUATE_OVERRIDES
+from upn_trl.modules.planners.gdp_planner import EVALUATE_OVERRIDES, TRAINED_KEYS
 from upn_trl.envs import make_env, reference_rollouts, sample_task_layouts
 from upn_trl.io import atomic_path, write_json  # noqa: F401  (write_json: results written here, importable from here)
 
@@ -132,7 +132,10 @@ def evaluation_planner(planner_cfg, trained_cfg: dict, model, *, plan_steps: int
     config ``trained_cfg`` (the horizon and Huber delta it was trained with, its number of
     updates); then ``plan_steps`` sets ``optim_steps``, and ``overrides`` (of
     :data:`~upn_trl.modules.planners.gdp_planner.EVALUATE_OVERRIDES`: ``impl``, ``restarts``,
-    ``plan_bound``) set their keys.
+    ``plan_bound``) set their keys. The keys of
+    :data:`~upn_trl.modules.planners.gdp_planner.TRAINED_KEYS` (``goal_target``) always take the
+    checkpoint's value where it has one: a model planned to another goal than the one it was
+    trained for plans to nothing it learnt.
 
     Returns:
         ``(policy, optim_steps)``: the policy (eval mode), writing ``action``.
@@ -143,6 +146,9 @@ def evaluation_planner(planner_cfg, trained_cfg: dict, model, *, plan_steps: int
     """
     name = planner_name(planner_cfg)
     cfg = OmegaConf.to_container(OmegaConf.create(planner_cfg), resolve=True)
+    for key in TRAINED_KEYS:  # what the model was trained for, not a choice of the evaluation
+        if key in cfg and trained_cfg.get(key) is not None:
+            cfg[key] = trained_cfg[key]
     for key, value in cfg.items():
         if value is None:
             if trained_cfg.get(key) is None:

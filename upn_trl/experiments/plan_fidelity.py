@@ -49,8 +49,8 @@ from upn_trl.envs import make_env, sample_task_layouts
 from upn_trl.evaluate import SUCCESS_RADIUS, rollout_policy
 from upn_trl.experiments.data_efficiency import TITLES
 from upn_trl.experiments.grid import Cell, print_outcome, run_experiment
-from upn_trl.experiments.verdicts import Section, load_results, md_table, pct
 from upn_trl.experiments.latent_map import checkpoint_digest, probed_task
+from upn_trl.experiments.verdicts import Section, load_results, md_table, pct
 from upn_trl.modules.planners.gdp import horizon_mask, planning_loss, rollout_latent
 from upn_trl.plots import save_figure
 

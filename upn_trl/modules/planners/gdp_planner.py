@@ -21,6 +21,10 @@ PLAN_IMPLS = {"reference": gdp_plan, "fast": gdp_plan_fast, "fused": gdp_plan_fu
 #: (null: the planner's own value); a planner without the argument refuses the key.
 EVALUATE_OVERRIDES = ("impl", "restarts", "plan_bound")
 
+#: GDP arguments a model is trained for: ``python -m upn_trl.evaluate planner=gdp`` takes them from the
+#: checkpoint's planner, not from the planner config it names.
+TRAINED_KEYS = ("goal_target",)
+
 
 class GDPPlannerModule(MPCPlannerBase):
     """Gradient-descent planner of UPN (Algorithm 1) as an :class:`MPCPlannerBase`.
