@@ -135,6 +135,7 @@ def test_report_config_composes_and_passes_its_checks():
         cfg = compose(config_name="report")
     validate_report_config(cfg)
     assert list(cfg.sections) == ["data_efficiency", "data_efficiency_equal_updates", "data_efficiency_full",
-                                  "data_efficiency_full_point_vovg", "data_efficiency_full_point_vovg_equal_time", "planning_steps", "latent_map",
+                                  "data_efficiency_full_point_vovg", "data_efficiency_full_point_vovg_equal_time", "planning_steps", "plan_fidelity",
+                                  "latent_map",
                                   "transfer_probe", "transfer_rl", "transfer_push", "transfer_push_long", "transfer_reacher5", "transfer_humanoid", "push_probe",
                                   "rl_table"]
