@@ -162,12 +162,11 @@ def test_relative_goal_keeps_still_at_the_goal():
     is bit for bit relative_goal's, so its gradient is exactly zero; the fast and fused rollouts
     round differently (by 1e-7, tested equal elsewhere), and on this untrained model, where the
     step size is too large for the curvature, gradient descent grows that noise."""
-    impl = "reference"
     torch.manual_seed(0)
     model = UPN(image_size=44, joint_state_dim=4, action_dim=2).eval()
     image = torch.randint(0, 255, (6, 3, 44, 44), dtype=torch.uint8)
     td = TensorDict({"pixels": image, "goal_pixels": image.clone(), "joint_state": torch.randn(6, 4)}, [6])
-    kwargs = dict(planning_horizon=5, optim_steps=40, init_scale=0.0, impl=impl)
+    kwargs = dict(planning_horizon=5, optim_steps=40, init_scale=0.0, impl="reference")
     assert torch.equal(GDPPlannerModule(model, goal_target="relative", **kwargs).full_plan(td), torch.zeros(6, 5, 2))
     assert GDPPlannerModule(model, **kwargs).full_plan(td).abs().max() > 0.01
 
