@@ -196,3 +196,26 @@ def test_an_evaluation_planner_keeps_the_goal_target_the_model_was_trained_for()
     relative, _ = evaluation_planner(planner_cfg, {"goal_target": "relative"}, model)
     older, _ = evaluation_planner(planner_cfg, {}, model)
     assert planner_cfg.goal_target == "absolute" and relative.goal_target == "relative" and older.goal_target == "absolute"
+
+
+def test_a_schedule_learned_with_the_model_is_trained_saved_and_planned_with(tmp_path):
+    """``planner.learn_step_sizes=true``: training moves the step sizes from where ``step_sizes``
+    starts them, the checkpoint holds them, and ``evaluate planner=gdp`` (gdp.yaml says false)
+    still plans with the learned schedule."""
+    from upn_trl.config_path import config_dir
+    from upn_trl.evaluate import evaluation_planner
+
+    initial = [0.5, 0.25, 0.25]
+    result = _run("upn_trl.train", *TINY, "planner.optim_steps=3", "planner.learn_step_sizes=true",
+                  f"planner.step_sizes=[{','.join(map(str, initial))}]", "eval.episodes=1",
+                  f"out_dir={tmp_path}/run", f"data.dir={tmp_path}/data", cwd=tmp_path)
+    assert result.returncode == 0, result.stderr[-3000:]
+    planner, config = load_planner(tmp_path / "run" / "checkpoints" / "latest")
+    learned = planner.model.plan_step_sizes().detach()
+    assert config["planner"]["learn_step_sizes"] and learned.shape == (3,)
+    assert (learned - torch.tensor(initial)).abs().min() > 1e-4, learned  # every update's step size moved
+    evaluating, _ = evaluation_planner(OmegaConf.load(Path(config_dir()) / "planner" / "gdp.yaml"), config["planner"],
+                                       planner.model, plan_steps=5)
+    assert evaluating.learn_step_sizes and evaluating.schedule() == tuple(learned.tolist())
+    logged = next((tmp_path / "run" / "logs").rglob("step_size_2.csv")).read_text().split()  # the logger's curve
+    assert len(logged) == 6 and float(logged[0].split(",")[1]) == pytest.approx(0.25, abs=1e-3)

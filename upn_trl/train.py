@@ -66,7 +66,7 @@ from tensordict.nn import TensorDictModuleBase
 from torchrl.record.loggers import Logger
 from tqdm.auto import tqdm
 
-from upn_trl.builders import build_loss, build_policy, model_name, robot_names, uses_planner
+from upn_trl.builders import build_loss, build_policy, model_name, robot_names, trained_module, uses_planner
 from upn_trl.checkpoint import (
     load_metadata,
     load_policy,
@@ -83,6 +83,7 @@ from upn_trl.evaluate import evaluate
 from upn_trl.io import write_json
 from upn_trl.loggers import log_rollout_gif, open_run_logger
 from upn_trl.modules.multi_robot import MultiRobotModel, MultiRobotPlanner, robot_policies
+from upn_trl.modules.planners.step_sizes import step_size_scalars
 from upn_trl.run_lock import hold_folder
 from upn_trl.runtime import configure_cpu
 from upn_trl.training.distributed import ProcessGroupRun
@@ -261,6 +262,7 @@ def _train(cfg: DictConfig, run: ProcessGroupRun) -> tuple[dict[str, Any], Logge
                 scalars["train/mean_horizon"] = mean_horizon(batch)
                 scalars["train/skipped_updates"] = float(progress["skipped_updates"])
                 scalars["train/threads"] = float(torch.get_num_threads())
+                scalars.update({f"train/{key}": value for key, value in step_size_scalars(trained_module(policy)).items()})
                 for key, value in scalars.items():
                     logger.log_scalar(key, value, step=update)
                 postfix = {"loss": f"{float(total_loss(out).detach()):.3f}"}

@@ -174,3 +174,35 @@ def test_relative_goal_keeps_still_at_the_goal():
 def test_planner_rejects_an_unknown_goal_target():
     with pytest.raises(ValueError, match="goal_target must be one of \\['absolute', 'relative'\\], got 'nearest'"):
         GDPPlannerModule(UPN(image_size=44, joint_state_dim=4, action_dim=2), goal_target="nearest")
+
+
+def test_learned_step_sizes_start_as_the_fixed_schedule_and_belong_to_the_model():
+    """``learn_step_sizes=True`` adds a :class:`PlanStepSizes` to the model (what a checkpoint
+    stores), starting at ``step_sizes``: it plans as the fixed schedule until training moves it,
+    every planner on the model plans with the one schedule, and a moved schedule moves the plan."""
+    from upn_trl.modules.planners.step_sizes import PlanStepSizes
+
+    torch.manual_seed(0)
+    model = UPN(image_size=44, joint_state_dim=4, action_dim=2).eval()
+    td = TensorDict({"pixels": torch.randint(0, 255, (4, 3, 44, 44), dtype=torch.uint8),
+                     "goal_pixels": torch.randint(0, 255, (4, 3, 44, 44), dtype=torch.uint8),
+                     "joint_state": torch.randn(4, 4)}, [4])
+    kwargs = dict(planning_horizon=5, optim_steps=4, step_sizes=[0.5, 0.3, 0.2], impl="reference")
+    fixed = GDPPlannerModule(model, **kwargs)
+    assert not hasattr(model, "plan_step_sizes")  # the paper's fixed schedule adds nothing to the model
+    learned = GDPPlannerModule(model, learn_step_sizes=True, **kwargs)
+    assert isinstance(model.plan_step_sizes, PlanStepSizes) and "plan_step_sizes.log_step_sizes" in model.state_dict()
+    torch.testing.assert_close(model.plan_step_sizes(), torch.tensor([0.5, 0.3, 0.2]))
+    plans = {}
+    for name, planner in (("fixed", fixed), ("learned", learned)):
+        torch.manual_seed(1)
+        plans[name] = planner.full_plan(td)
+    torch.testing.assert_close(plans["learned"], plans["fixed"], rtol=1e-5, atol=1e-6)
+    other = GDPPlannerModule(model, learn_step_sizes=True, **{**kwargs, "step_sizes": [0.1]})
+    assert other.schedule() == learned.schedule() and len(learned.schedule()) == 3
+    with torch.no_grad():
+        model.plan_step_sizes.log_step_sizes.add_(0.5)
+    torch.manual_seed(1)
+    assert (learned.full_plan(td) - plans["fixed"]).abs().max() > 1e-3
+    with pytest.raises(ValueError, match="step sizes must be a non-empty list of positive numbers"):
+        PlanStepSizes([0.5, 0.0])

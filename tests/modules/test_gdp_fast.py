@@ -187,8 +187,11 @@ def _batch(batch, plan_length, image_size, seed=0):
     }, [batch])
 
 
+@pytest.mark.parametrize("learn_step_sizes", [False, True])
 @pytest.mark.parametrize("impl", ["fused", "fast"])
-def test_imitation_loss_gradients_match_reference_through_planner_module(impl):
+def test_imitation_loss_gradients_match_reference_through_planner_module(impl, learn_step_sizes):
+    """Through the planner module, with the paper's fixed step sizes and with a schedule learned
+    with the model (whose gradient then flows through every plan update)."""
     if impl == "fused":
         _kernels("fused")  # skips where the kernels cannot be built
     torch.manual_seed(0)
@@ -196,7 +199,8 @@ def test_imitation_loss_gradients_match_reference_through_planner_module(impl):
     batch = _batch(3, 5, 48)
     results = {}
     for name in ("reference", impl):
-        planner = GDPPlannerModule(upn, planning_horizon=5, optim_steps=4, impl=name)
+        planner = GDPPlannerModule(upn, planning_horizon=5, optim_steps=4, impl=name, learn_step_sizes=learn_step_sizes,
+                                   step_sizes=[0.5, 0.25, 0.25, 0.25])
         torch.manual_seed(1)  # the same U(-1, 1) initial plan
         loss = ImitationLoss(planner)(batch)
         upn.zero_grad()
@@ -207,6 +211,8 @@ def test_imitation_loss_gradients_match_reference_through_planner_module(impl):
         torch.testing.assert_close(fast_loss[key], ref_loss[key], atol=1e-10, rtol=1e-10)
     assert ref_grads.keys() == fast_grads.keys()
     assert any(n.startswith("encoder.") for n in ref_grads) and any(n.startswith("dynamics.") for n in ref_grads)
+    if learn_step_sizes:  # one gradient per update's step size, none of them zero
+        assert ref_grads["plan_step_sizes.log_step_sizes"].abs().min() > 0
     for name in ref_grads:
         torch.testing.assert_close(fast_grads[name], ref_grads[name], atol=1e-8, rtol=1e-7, msg=lambda m: f"{name}: {m}")
 

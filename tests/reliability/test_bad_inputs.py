@@ -57,6 +57,7 @@ def test_shipped_evaluate_config_passes():
         ("planner.huber_delta=0", "planner.huber_delta=0: must be > 0"),
         ("planner.impl=slow", "planner.impl='slow': must be one of"),
         ("planner.goal_target=nearest", "planner.goal_target='nearest': must be one of 'absolute', 'relative'"),
+        ("planner.learn_step_sizes=2", "planner.learn_step_sizes=2: expected true or false"),
         ("env.image_size=43", "env.image_size=43: must be >= 44"),
         ("env.image_size=64.0", "env.image_size=64.0; Value '64.0' of type 'float' could not be converted to Integer"),
         ("env.task=point_xyz", "env.task='point_xyz': unknown task; known tasks: point_fovg"),

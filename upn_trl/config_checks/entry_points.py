@@ -33,6 +33,7 @@ def _planner(cfg, prefix: str = "planner") -> None:
     _number(cfg, f"{prefix}.restart_scale", ge=0, required=False)
     _number(cfg, f"{prefix}.plan_bound", gt=0, nullable=True, required=False)
     _choice(cfg, f"{prefix}.goal_target", GOAL_TARGETS, required=False)
+    _bool(cfg, f"{prefix}.learn_step_sizes", required=False)
     _choice(cfg, f"{prefix}.impl", sorted(PLAN_IMPLS), required=False)
 
 

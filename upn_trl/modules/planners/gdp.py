@@ -63,10 +63,13 @@ def relative_goal(dynamics: Dynamics, x0: torch.Tensor, x_goal: torch.Tensor, st
     return x_goal - start_features + rollout_latent(dynamics, x0, zeros, mask)
 
 
-def step_size_at(step_sizes: Sequence[float], update: int) -> float:
+def step_size_at(step_sizes: Sequence[float] | torch.Tensor, update: int) -> float | torch.Tensor:
     """The paper's schedule: ``step_sizes[i]`` for update i, the last value for the rest
-    (``[0.5, 0.25]``: 0.5 for the first update, 0.25 after)."""
-    return float(step_sizes[min(update, len(step_sizes) - 1)])
+    (``[0.5, 0.25]``: 0.5 for the first update, 0.25 after). A tensor of step sizes (a schedule
+    learned with the model, :class:`~upn_trl.modules.planners.step_sizes.PlanStepSizes`) gives its
+    entry as a 0-d tensor, so that the outer loss differentiates through it."""
+    value = step_sizes[min(update, len(step_sizes) - 1)]
+    return value if isinstance(value, torch.Tensor) else float(value)
 
 
 def gdp_plan(
@@ -77,7 +80,7 @@ def gdp_plan(
     *,
     horizon: torch.Tensor | int,
     num_steps: int = 40,
-    step_sizes: Sequence[float] = (0.5, 0.25),
+    step_sizes: Sequence[float] | torch.Tensor = (0.5, 0.25),
     huber_delta: float = 0.85,
     grad_clip: float = 25.0,
     create_graph: bool = False,
@@ -102,7 +105,8 @@ def gdp_plan(
         horizon (int or LongTensor [B]): steps each sample plans over (<= T); the steps after it
             are masked: they do not move the latent and get no gradient.
         num_steps (int): n_p, the number of plan updates (40).
-        step_sizes: α_i schedule (0.5 first, then 0.25).
+        step_sizes: α_i schedule (0.5 first, then 0.25; :func:`step_size_at`); a tensor (a learned
+            schedule) is differentiated through under ``create_graph``.
         huber_delta (float): δ of the Huber planning loss (0.85).
         grad_clip (float): clip-by-value limit of the plan gradient (25).
         create_graph (bool): keep the graph of every update so an outer loss can be

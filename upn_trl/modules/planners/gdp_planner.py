@@ -12,6 +12,7 @@ from upn_trl.modules.planners.fast import gdp_plan_fast, gdp_plan_fused
 from upn_trl.modules.planners.fast.gdp_fast import fused_kernels_or_none
 from upn_trl.modules.planners.gdp import GOAL_TARGETS, gdp_plan, horizon_mask, planning_loss, relative_goal, rollout_latent
 from upn_trl.modules.planners.latent_env import LatentPlanningEnv
+from upn_trl.modules.planners.step_sizes import learned_step_sizes
 from upn_trl.modules.upn import UPN
 
 #: Implementations of Algorithm 1 selectable by ``GDPPlannerModule(impl=...)`` (``planner.impl``).
@@ -23,7 +24,7 @@ EVALUATE_OVERRIDES = ("impl", "restarts", "plan_bound")
 
 #: GDP arguments a model is trained for: ``python -m upn_trl.evaluate planner=gdp`` takes them from the
 #: checkpoint's planner, not from the planner config it names.
-TRAINED_KEYS = ("goal_target",)
+TRAINED_KEYS = ("goal_target", "learn_step_sizes")
 
 
 class GDPPlannerModule(MPCPlannerBase):
@@ -47,7 +48,8 @@ class GDPPlannerModule(MPCPlannerBase):
             training changes and a checkpoint stores).
         planning_horizon (int): T, the plan length (50 point robot, 100 reacher in the paper).
         optim_steps (int): n_p, plan updates (40).
-        step_sizes: α schedule (0.5 for the first update, 0.25 after).
+        step_sizes: α schedule (0.5 for the first update, 0.25 after); with ``learn_step_sizes``,
+            where the learned schedule starts.
         huber_delta (float): 0.85.
         grad_clip (float): clip-by-value limit on the plan gradient (25).
         warm_start (bool): initialise from the previous plan shifted by one step.
@@ -72,6 +74,12 @@ class GDPPlannerModule(MPCPlannerBase):
             ``"absolute"``, the goal image's encoding f(o_g) (the paper's); ``"relative"``,
             :func:`~upn_trl.modules.planners.gdp.relative_goal`, whose minimum at the goal is to
             keep still. A model is trained for one; plan with the one it was trained with.
+        learn_step_sizes (bool): learn the ``step_sizes`` schedule with the model (Meta-SGD; the
+            paper's is fixed): the planner plans with the model's
+            :class:`~upn_trl.modules.planners.step_sizes.PlanStepSizes` (``model.plan_step_sizes``,
+            added from ``step_sizes`` where the model has none), so the schedule is trained, saved
+            and loaded with the weights. One value per entry of ``step_sizes``: list eight for one
+            per update of an 8-update plan.
         action_key, plan_key, pixels_key, goal_pixels_key, joint_state_key: tensordict keys.
 
     Examples:
@@ -103,6 +111,7 @@ class GDPPlannerModule(MPCPlannerBase):
         restart_scale: float = 1.0,
         plan_bound: float | None = None,
         goal_target: str = "absolute",
+        learn_step_sizes: bool = False,
         action_key: str = "action",
         plan_key: str = "plan",
         pixels_key: str = "pixels",
@@ -146,6 +155,9 @@ class GDPPlannerModule(MPCPlannerBase):
         self.restart_scale = float(restart_scale)
         self.plan_bound = None if plan_bound is None else float(plan_bound)
         self.goal_target = goal_target
+        self.learn_step_sizes = bool(learn_step_sizes)
+        if self.learn_step_sizes:
+            learned_step_sizes(model, self.step_sizes)
         self.plan_key = plan_key
         self.pixels_key, self.goal_pixels_key, self.joint_state_key = pixels_key, goal_pixels_key, joint_state_key
         # MPCPlannerBase reads the latent env's observation keys; GDP reads images.
@@ -169,6 +181,15 @@ class GDPPlannerModule(MPCPlannerBase):
         shape = (batch_size, plan_length, self.model.action_dim)
         scale = self.init_scale if scale is None else scale
         return (torch.rand(shape, generator=generator, device=like.device, dtype=like.dtype) * 2 - 1) * scale
+
+    def schedule(self, *, differentiable: bool = False):
+        """The step sizes the plan updates take: the fixed ``step_sizes``, or the model's learned
+        ones (``learn_step_sizes``), as a tensor the outer loss differentiates through when
+        ``differentiable`` (training), as numbers otherwise (acting)."""
+        if not self.learn_step_sizes:
+            return self.step_sizes
+        sizes = self.model.plan_step_sizes()
+        return sizes if differentiable else tuple(sizes.tolist())
 
     def planning_goal(self, x0: torch.Tensor, x_goal: torch.Tensor, start_features: torch.Tensor, *,
                       horizon: int | torch.Tensor, plan_length: int | None = None) -> torch.Tensor:
@@ -219,7 +240,7 @@ class GDPPlannerModule(MPCPlannerBase):
             init_plan,
             horizon=horizon,
             num_steps=self.optim_steps if num_steps is None else num_steps,
-            step_sizes=self.step_sizes,
+            step_sizes=self.schedule(differentiable=create_graph),
             huber_delta=self.huber_delta,
             grad_clip=self.grad_clip,
             create_graph=create_graph,

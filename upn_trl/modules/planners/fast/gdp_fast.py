@@ -101,7 +101,7 @@ def _plan_inference_torch_ops(p: Params, c: Consts, plan, x0, x_goal, masks, mas
         gna = grad_u * ((ha * (1 - sig_a)).add_(1).mul_(sig_a) * p.enc_gamma * rstd_a)
         qa = torch.addcmul(gna, na, (gna * na).mean(-1, keepdim=True), value=-1)
         grad = torch.mm(qa, c.enc_w_c)
-        a.add_(grad.clamp_(-grad_clip, grad_clip), alpha=-step_size_at(step_sizes, update))
+        a.add_(grad.clamp_(-grad_clip, grad_clip), alpha=-float(step_size_at(step_sizes, update)))
         if plan_bound is not None:
             a.clamp_(-plan_bound, plan_bound)
     return losses
@@ -150,7 +150,7 @@ def _plan_inference_fused(kernels: FusedKernels, p: Params, c: Consts, plan, x0,
         torch.sub(latent, x_goal, out=g).clamp_(-huber_delta, huber_delta)  # dL/dx_T of the summed Huber loss
         adjoint()
         back()
-        plan.add_(step.clamp_(-grad_clip, grad_clip), alpha=-step_size_at(step_sizes, update))
+        plan.add_(step.clamp_(-grad_clip, grad_clip), alpha=-float(step_size_at(step_sizes, update)))
         if plan_bound is not None:
             plan.clamp_(-plan_bound, plan_bound)
     return losses
@@ -167,7 +167,7 @@ def gdp_plan_fast(
     *,
     horizon: torch.Tensor | int,
     num_steps: int = 40,
-    step_sizes: Sequence[float] = (0.5, 0.25),
+    step_sizes: Sequence[float] | torch.Tensor = (0.5, 0.25),
     huber_delta: float = 0.85,
     grad_clip: float = 25.0,
     create_graph: bool = False,
@@ -242,7 +242,10 @@ def gdp_plan_fast(
                 grad, latent = InnerGradient.apply(
                     plan, x0, x_goal, p.enc_w, p.enc_b, p.enc_gamma, p.enc_beta, weight, p.bias, p.gamma,
                     p.beta, p, c, masks, masks_f, hmin, huber_delta, ops)
-                plan = torch.add(plan, grad.clamp(-grad_clip, grad_clip), alpha=-step_size_at(step_sizes, update))
+                step_size, clipped = step_size_at(step_sizes, update), grad.clamp(-grad_clip, grad_clip)
+                # a learned step size (a tensor) is differentiated through; a number keeps torch.add's rounding
+                plan = (plan - step_size * clipped if isinstance(step_size, torch.Tensor)
+                        else torch.add(plan, clipped, alpha=-step_size))
                 if plan_bound is not None:
                     plan = plan.clamp(-plan_bound, plan_bound)
             if return_losses:
