@@ -58,6 +58,10 @@ sections:
       "relative goal, fixed goal, from the goal": outputs/experiments/plan_fidelity_relative_from_goal/results.json
       "relative goal, varying goals": outputs/experiments/plan_fidelity_relative_vg/results.json
       "relative goal, varying goals, from the goal": outputs/experiments/plan_fidelity_relative_vg_from_goal/results.json
+      "relative goal, step sizes learned with the model (planner.learn_step_sizes=true), fixed goal": outputs/experiments/plan_fidelity_learned_steps/results.json
+      "relative goal, learned step sizes, fixed goal, from the goal": outputs/experiments/plan_fidelity_learned_steps_from_goal/results.json
+      "relative goal, learned step sizes, varying goals": outputs/experiments/plan_fidelity_learned_steps_vg/results.json
+      "relative goal, learned step sizes, varying goals, from the goal": outputs/experiments/plan_fidelity_learned_steps_vg_from_goal/results.json
   latent_map:
     _target_: upn_trl.experiments.latent_map.report_section
     results: outputs/experiments/latent_map/results.json
