@@ -12,7 +12,7 @@ from upn_trl.modules.planners.fast import gdp_plan_fast, gdp_plan_fused
 from upn_trl.modules.planners.fast.gdp_fast import fused_kernels_or_none
 from upn_trl.modules.planners.gdp import GOAL_TARGETS, gdp_plan, horizon_mask, planning_loss, relative_goal, rollout_latent
 from upn_trl.modules.planners.latent_env import LatentPlanningEnv
-from upn_trl.modules.planners.step_sizes import learned_step_sizes
+from upn_trl.modules.planners.step_sizes import MODEL_ATTRIBUTE, learned_step_sizes
 from upn_trl.modules.upn import UPN
 
 #: Implementations of Algorithm 1 selectable by ``GDPPlannerModule(impl=...)`` (``planner.impl``).
@@ -188,7 +188,7 @@ class GDPPlannerModule(MPCPlannerBase):
         ``differentiable`` (training), as numbers otherwise (acting)."""
         if not self.learn_step_sizes:
             return self.step_sizes
-        sizes = self.model.plan_step_sizes()
+        sizes = getattr(self.model, MODEL_ATTRIBUTE)()
         return sizes if differentiable else tuple(sizes.tolist())
 
     def planning_goal(self, x0: torch.Tensor, x_goal: torch.Tensor, start_features: torch.Tensor, *,
