@@ -196,6 +196,11 @@ def test_an_evaluation_planner_keeps_the_goal_target_the_model_was_trained_for()
     relative, _ = evaluation_planner(planner_cfg, {"goal_target": "relative"}, model)
     older, _ = evaluation_planner(planner_cfg, {}, model)
     assert planner_cfg.goal_target == "absolute" and relative.goal_target == "relative" and older.goal_target == "absolute"
+    for sampling in ("cem", "mppi"):  # the sampling planners' reward measures the same goal
+        policy, _ = evaluation_planner(OmegaConf.load(gdp_yaml.with_name(f"{sampling}.yaml")),
+                                       {"goal_target": "relative", "planning_horizon": 4, "optim_steps": 2,
+                                        "huber_delta": 0.85}, model)
+        assert policy[0].goal_target == "relative" and policy[0].planning_horizon == 4
 
 
 def test_a_schedule_learned_with_the_model_is_trained_saved_and_planned_with(tmp_path):

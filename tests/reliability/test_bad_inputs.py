@@ -121,6 +121,7 @@ def test_evaluate_config_errors_name_the_key(override, message):
         (("planner=cem", "impl=fast"), "impl=fast: the chosen planner (upn_trl.modules.planners.latent_cem_policy) "
                                        "takes no impl"),
         (("planner=gdp", "planner.impl=slow"), "planner.impl='slow': must be one of"),
+        (("planner=cem", "planner.goal_target=nearest"), "planner.goal_target='nearest': must be one of"),
         (("planner=mppi", "restarts=4"), "restarts=4: the chosen planner (upn_trl.modules.planners.latent_mppi_policy) "
                                          "takes no restarts"),
         (("planner=cem", "plan_bound=1.0"), "plan_bound=1.0: the chosen planner (upn_trl.modules.planners.latent_cem_policy) "

@@ -116,6 +116,7 @@ def validate_evaluate_config(cfg: DictConfig) -> None:
         if isinstance(candidates, int) and isinstance(top_k, int) and top_k > candidates:
             raise ConfigError(f"planner.top_k={top_k}: must be <= planner.num_candidates ({candidates})")
         _choice(cfg, "planner.impl", sorted(PLAN_IMPLS), required=False)
+        _choice(cfg, "planner.goal_target", GOAL_TARGETS, required=False)
         for key in EVALUATE_OVERRIDES:  # overrides of a GDP planner's keys
             if _get(cfg, key) is not None and _get(cfg, f"planner.{key}", required=False) is _ABSENT:
                 raise ConfigError(f"{key}={_get(cfg, key)}: the chosen planner ({_get(cfg, 'planner._target_')}) "

@@ -8,3 +8,4 @@ optim_steps: null             # CEM iterations
 num_candidates: 256           # action sequences sampled per iteration
 top_k: 32                     # the best ones the next distribution is fitted to
 huber_delta: null             # of the reward -Huber(latent, goal latent), the distance GDP minimises
+goal_target: absolute         # the goal latent of that reward: absolute, f(o_g) | relative (gdp.yaml's); a checkpoint trained with goal_target=... always plans to its own

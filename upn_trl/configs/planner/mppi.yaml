@@ -9,3 +9,4 @@ num_candidates: 256           # action sequences sampled per iteration
 top_k: 32                     # the best ones weighted into the next mean
 temperature: 1.0              # weights exp(temperature * return)
 huber_delta: null             # of the reward -Huber(latent, goal latent), the distance GDP minimises
+goal_target: absolute         # the goal latent of that reward: absolute, f(o_g) | relative (gdp.yaml's); a checkpoint trained with goal_target=... always plans to its own

@@ -2,6 +2,9 @@
 
 They plan in the same latent space as GDP, on :class:`~upn_trl.modules.planners.latent_env.LatentPlanningEnv`
 (reward: the negative Huber distance to the goal latent), so the planners compare on equal terms.
+The goal latent is the one GDP's L_plan was trained for (``goal_target``: f(o_g), the paper's, or
+the relative goal of :func:`~upn_trl.modules.planners.gdp.relative_goal` over the planning horizon).
+A learned step-size schedule (``planner.learn_step_sizes``) is GDP's own and has no meaning here.
 A policy is ``encode observations -> sampling planner``, usable wherever a GDP planner is
 (``env.rollout``, collectors, ``upn_trl.evaluate planner=cem``).
 """
@@ -15,24 +18,43 @@ from torch import nn
 from torchrl.modules.planners import CEMPlanner, MPPIPlanner
 from torchrl.objectives.value import TDLambdaEstimator
 
+from upn_trl.modules.planners.gdp import GOAL_TARGETS, horizon_mask, relative_goal
 from upn_trl.modules.planners.latent_env import LatentPlanningEnv
 from upn_trl.modules.upn import UPN
 
 
 class LatentObservationEncoder(TensorDictModuleBase):
-    """Writes ``latent`` (x̂_t) and ``goal_latent`` (x_g) from ``pixels``, ``goal_pixels`` and
-    ``joint_state`` with a UPN's encoder and embodiment projection (no gradients)."""
+    """Writes ``latent`` (x̂_t) and ``goal_latent`` from ``pixels``, ``goal_pixels`` and
+    ``joint_state`` with a UPN's encoder and embodiment projection (no gradients). The goal latent
+    is x_g = f(o_g) (``goal_target="absolute"``, the paper's) or the relative goal
+    ``x_g - f(o_t) + x̂_T(0)`` over ``planning_horizon`` steps (``"relative"``), as
+    :meth:`~upn_trl.modules.planners.gdp_planner.GDPPlannerModule.planning_goal` gives GDP."""
 
     def __init__(self, model: UPN, in_keys=("pixels", "goal_pixels", "joint_state"),
-                 out_keys=("latent", "goal_latent")):
+                 out_keys=("latent", "goal_latent"), *, goal_target: str = "absolute",
+                 planning_horizon: int | None = None):
         super().__init__()
+        if goal_target not in GOAL_TARGETS:
+            raise ValueError(f"goal_target must be one of {list(GOAL_TARGETS)}, got {goal_target!r}")
+        if goal_target == "relative" and planning_horizon is None:
+            raise ValueError("goal_target='relative' needs the planning_horizon its zero-action rollout runs for")
         self.model = model
         self.in_keys = list(in_keys)
         self.out_keys = list(out_keys)
+        self.goal_target = goal_target
+        self.planning_horizon = planning_horizon
 
     @torch.no_grad()
     def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
-        latent, goal_latent = self.model.encode(*(tensordict.get(key) for key in self.in_keys))
+        latent, goal_latent, features = self.model.encode_with_features(
+            *(tensordict.get(key) for key in self.in_keys))
+        if self.goal_target == "relative":
+            batch_shape, dim = latent.shape[:-1], latent.shape[-1]
+            x0 = latent.reshape(-1, dim)
+            mask = horizon_mask(self.planning_horizon, self.planning_horizon, x0.shape[0], device=x0.device)
+            goal_latent = relative_goal(self.model.dynamics, x0, goal_latent.reshape(-1, dim),
+                                        features.reshape(-1, dim), mask, self.model.action_dim)
+            goal_latent = goal_latent.reshape(*batch_shape, dim)
         tensordict.set(self.out_keys[0], latent)
         tensordict.set(self.out_keys[1], goal_latent)
         return tensordict
@@ -85,8 +107,10 @@ def latent_cem_policy(
     num_candidates: int = 256,
     top_k: int = 32,
     huber_delta: float = 0.85,
+    goal_target: str = "absolute",
 ) -> TensorDictSequential:
-    """Encoder + TorchRL ``CEMPlanner`` on the UPN latent model; writes ``action``.
+    """Encoder + TorchRL ``CEMPlanner`` on the UPN latent model; writes ``action``. ``goal_target``:
+    the goal latent its reward measures the distance to (:class:`LatentObservationEncoder`).
 
     Examples:
         >>> import torch
@@ -101,7 +125,8 @@ def latent_cem_policy(
     """
     env = LatentPlanningEnv(model.dynamics, model.latent_dim, model.action_dim, huber_delta)
     planner = CEMPlanner(env, planning_horizon, optim_steps, num_candidates, top_k)
-    return TensorDictSequential(LatentObservationEncoder(model), _NoGrad(planner))
+    encoder = LatentObservationEncoder(model, goal_target=goal_target, planning_horizon=planning_horizon)
+    return TensorDictSequential(encoder, _NoGrad(planner))
 
 
 latent_cem_policy.short_name = "cem"  # result keys and file names (``upn_trl.builders.planner_name``)
@@ -115,15 +140,17 @@ def latent_mppi_policy(
     top_k: int = 32,
     temperature: float = 1.0,
     huber_delta: float = 0.85,
+    goal_target: str = "absolute",
 ) -> TensorDictSequential:
     """Encoder + TorchRL ``MPPIPlanner`` on the UPN latent model. The UPN has no value function,
     so the advantage is the TD(λ) return of the latent reward with a zero value (λ=1, γ=1: the
-    sum of rewards, as CEM scores its candidates)."""
+    sum of rewards, as CEM scores its candidates). ``goal_target`` as :func:`latent_cem_policy`'s."""
     env = LatentPlanningEnv(model.dynamics, model.latent_dim, model.action_dim, huber_delta)
     value = TensorDictModule(_ZeroValue(), in_keys=["latent"], out_keys=["state_value"])
     advantage = _ShiftedAdvantage(TDLambdaEstimator(gamma=1.0, lmbda=1.0, value_network=value))
     planner = MPPIPlanner(env, advantage, temperature, planning_horizon, optim_steps, num_candidates, top_k)
-    return TensorDictSequential(LatentObservationEncoder(model), _NoGrad(planner))
+    encoder = LatentObservationEncoder(model, goal_target=goal_target, planning_horizon=planning_horizon)
+    return TensorDictSequential(encoder, _NoGrad(planner))
 
 
 latent_mppi_policy.short_name = "mppi"
