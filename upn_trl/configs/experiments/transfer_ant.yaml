@@ -19,6 +19,9 @@ rows:                        # row -> train_rl overrides: the reward it trains o
     - reward.transform.form=null
     - +reward.transform.sigmas=[0.12]           # e^{-3} at a latent distance of 25
   upn_point_pose: [reward=upn_point_pose]        # the same encoder's centre read-out (not the paper's)
+  ril_point: [reward=upn_point, reward.name=ril_point, reward.transform.checkpoint=outputs/upn_point_limbs_ril-s0/checkpoints/best]   # the paper's other feature spaces: RIL's, AIL's and the VAE's encoders, each trained on the same limbed demos, in the same reward form
+  ail_point: [reward=upn_point, reward.name=ail_point, reward.transform.checkpoint=outputs/upn_point_limbs_ail-s0/checkpoints/best]
+  vae_point: [reward=upn_point, reward.name=vae_point, reward.transform.checkpoint=outputs/upn_point_limbs_vae-s0/checkpoints/best]
   spatial_ant: [reward=spatial_ant]              # the ant's true distance to the goal (privileged)
 overrides:                   # every cell's budget
   - ppo.total_frames=600000
@@ -27,8 +30,11 @@ encoders:                    # row -> the command that makes its encoder checkpo
   upn_point: python -m upn_trl.train --config-name upn_point_limbs
   upn_point_fitted: python -m upn_trl.train --config-name upn_point_limbs
   upn_point_pose: python -m upn_trl.train --config-name upn_point_limbs
+  ril_point: python -m upn_trl.train --config-name upn_point_limbs model=ril name=upn_point_limbs_ril
+  ail_point: python -m upn_trl.train --config-name upn_point_limbs model=ail name=upn_point_limbs_ail
+  vae_point: python -m upn_trl.train --config-name upn_point_limbs model=vae name=upn_point_limbs_vae
 claim_row: upn_point         # the row the paper's claims are about
-compare_rows: []             # learned rewards the claim row should beat (the paper's RIL, AIL and VAE rows, once they exist)
+compare_rows: [ril_point, ail_point, vae_point, spatial_ant]   # the rewards the claim row should beat (the paper: RIL's, AIL's, the VAE's, and the spatial distance, which "also performs poorly")
 num_threads: 1               # torch threads of this process (each PPO run sets its own: ppo.num_threads)
 shard:                       # this run's share of the cells (--multirun shard.count=N shard.index=0,...,N-1; then once more without, to gather)
   index: 0
