@@ -151,6 +151,30 @@ def test_transfer_rl_runs_each_row_and_seed_once_and_names_missing_encoders(expe
     assert "gone: encoder" in capsys.readouterr().out
 
 
+def test_transfer_rl_gathers_the_kept_cells_of_a_row_whose_encoder_is_gone(experiment_runs, tmp_path):
+    """Cells copied from another machine (report/cells/) rebuild the results without their encoder;
+    the seeds that have no cell still wait for it, and a kept cell of other settings is refused."""
+    import shutil
+
+    from omegaconf import OmegaConf
+
+    from upn_trl.experiments import transfer_rl
+    from upn_trl.experiments.grid import CellMismatchError
+
+    cfg, results = experiment_runs["transfer_rl"]
+    kept = OmegaConf.merge(cfg, {"out_dir": str(tmp_path / "elsewhere")})
+    shutil.copytree(Path(cfg.out_dir) / "cells", Path(kept.out_dir) / "cells")
+    record = {**results["cells"][0], "cell": transfer_rl.cell_key(kept, "gone", 0, "digest-of-a-lost-encoder")}
+    (Path(kept.out_dir) / "cells" / "gone-s0.json").write_text(json.dumps(record))
+    again = transfer_rl.run(kept)
+    assert again["ran"] == [] and sorted(again["skipped"]) == ["gone-s0", "spatial_ant-s0", "spatial_ant-s1", "upn-s0", "upn-s1"]
+    assert again["summary"]["rows"]["gone"]["seeds"] == 1 and "gone" in again["summary"]["missing"]
+    record["cell"]["overrides"] = ["reward=spatial_ant"]
+    (Path(kept.out_dir) / "cells" / "gone-s0.json").write_text(json.dumps(record))
+    with pytest.raises(CellMismatchError, match="gone-s0.json was computed with other settings"):
+        transfer_rl.run(kept)
+
+
 def test_transfer_rl_refuses_rows_it_cannot_run(experiment_runs, tmp_path):
     from upn_trl.experiments import transfer_rl
     from upn_trl.experiments.grid import compose_config

@@ -13,7 +13,8 @@ robot without an expert, a random policy on the same tasks) and its training cur
 ``<out_dir>/cells/<row>-s<seed>.json``. A rerun skips finished cells; a cell killed half-way
 resumes from its PPO checkpoint (``train_rl``'s own); more seeds or rows extend the grid. A row
 whose encoder checkpoint is missing is skipped with the command that makes it (``encoders``) and
-runs on the next call. Each training seed is evaluated on its own held-out test tasks (the test
+runs on the next call; its finished cells are gathered all the same, so cells kept from another
+machine (``report/cells/<name>/``, copied into ``<out_dir>/cells/``) rebuild the results. Each training seed is evaluated on its own held-out test tasks (the test
 split, sampled with that seed), so the seeds also vary the test set.
 
 Results: ``results.json`` (per row: mean, std and range over seeds), ``transfer_rl.png`` (training
@@ -24,6 +25,7 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+import json
 from pathlib import Path
 from typing import Any
 
@@ -32,9 +34,9 @@ from omegaconf import DictConfig, OmegaConf
 
 from upn_trl.checkpoint import verify_checkpoint
 from upn_trl.cli import entry_point
-from upn_trl.config_checks import validate_train_rl_config, validate_transfer_rl_config
+from upn_trl.config_checks import ConfigError, validate_train_rl_config, validate_transfer_rl_config
 from upn_trl.experiments.data_efficiency import spread
-from upn_trl.experiments.grid import Cell, compose_config, print_outcome, run_experiment
+from upn_trl.experiments.grid import Cell, cell_path, compose_config, print_outcome, run_experiment
 from upn_trl.experiments.latent_map import checkpoint_digest
 from upn_trl.experiments.rl_table import training_curve
 from upn_trl.experiments.verdicts import Claim, Section, compare, load_results, md_table, not_run, pct, tally
@@ -66,7 +68,8 @@ def run_cell(rl_cfg: DictConfig) -> dict[str, Any]:
 
 def build_cells(cfg: DictConfig) -> tuple[list[Cell], dict[str, str]]:
     """The cells of every row whose encoder exists, seeds inner; and ``{row: command}`` for the rows
-    whose encoder checkpoint is missing."""
+    whose encoder checkpoint is missing. A missing encoder's finished cells (kept from another
+    machine, e.g. ``report/cells/``) are still gathered: a finished cell needs no encoder."""
     cells, missing = [], {}
     for row in cfg.rows:
         first = rl_config(cfg, row, int(cfg.seeds[0]))
@@ -76,16 +79,45 @@ def build_cells(cfg: DictConfig) -> tuple[list[Cell], dict[str, str]]:
             try:
                 digest = checkpoint_digest(checkpoint)
             except FileNotFoundError:
-                missing[row] = str(OmegaConf.select(cfg, f"encoders.{row}", default=None) or f"(no command for {checkpoint})")
-                print(f"{row}: encoder {checkpoint} is missing; make it with: {missing[row]}")
+                command = str(OmegaConf.select(cfg, f"encoders.{row}", default=None) or f"(no command for {checkpoint})")
+                kept = finished_cells_without_encoder(cfg, row, command)
+                cells += kept
+                if len(kept) < len(cfg.seeds):
+                    missing[row] = command
+                    print(f"{row}: encoder {checkpoint} is missing; make it with: {command}")
                 continue
         for seed in cfg.seeds:
             rl_cfg = rl_config(cfg, row, int(seed)) if seed != cfg.seeds[0] else first
             validate_train_rl_config(rl_cfg)
-            key = {"row": row, "seed": int(seed), "train_config": str(cfg.train_config),
-                   "overrides": [*cfg.rows[row], *cfg.overrides], "encoder_digest": digest}
-            cells.append(Cell(f"{row}-s{seed}", key, functools.partial(run_cell, rl_cfg)))
+            cells.append(Cell(f"{row}-s{seed}", cell_key(cfg, row, int(seed), digest), functools.partial(run_cell, rl_cfg)))
     return cells, missing
+
+
+def cell_key(cfg: DictConfig, row: str, seed: int, encoder_digest: str | None) -> dict[str, Any]:
+    """What a cell is: compared with a finished cell's record on every rerun."""
+    return {"row": row, "seed": seed, "train_config": str(cfg.train_config),
+            "overrides": [*cfg.rows[row], *cfg.overrides], "encoder_digest": encoder_digest}
+
+
+def finished_cells_without_encoder(cfg: DictConfig, row: str, command: str) -> list[Cell]:
+    """The row's finished cells in ``<out_dir>/cells/``, keyed by the encoder digest each recorded
+    (its encoder is gone, so it cannot be checked; every other setting still is, by the grid). A
+    cell that cannot run (its file turned out unreadable) says how to make the encoder."""
+    def needs_encoder() -> dict[str, Any]:
+        raise ConfigError(f"{row}: its encoder is missing and its kept cell is unreadable; make the encoder with: {command}")
+
+    cells = []
+    for seed in cfg.seeds:
+        path = cell_path(cfg.out_dir, f"{row}-s{seed}")
+        try:
+            record = json.loads(path.read_text())
+            digest = record["cell"]["encoder_digest"]
+            if not isinstance(record["result"], dict):
+                continue
+        except (OSError, ValueError, TypeError, KeyError):  # absent or unreadable: the seed waits for its encoder
+            continue
+        cells.append(Cell(f"{row}-s{seed}", cell_key(cfg, row, int(seed), digest), needs_encoder))
+    return cells
 
 
 def _by_row(records: list[dict[str, Any]]) -> dict[str, list[dict[str, Any]]]:
