@@ -4,7 +4,10 @@
 # Each cell is one JSON under ${out_dir}/cells/ (written atomically); a rerun skips finished cells and
 # resumes an interrupted PPO run from its checkpoint. Cells whose encoder checkpoint is missing are
 # reported with the command that makes it. The PPO of every cell is ppo_reacher_hard's
-# (ppo/reacher_cpu.yaml: 2M env steps).
+# (ppo/reacher_cpu.yaml: 2M env steps). The report's cells (seeds 0-2, every row) are kept in
+# report/cells/rl_table/: copy them in and the table rebuilds without rerunning them, encoders or not:
+#     mkdir -p outputs/rl_table/cells && cp report/cells/rl_table/*.json outputs/rl_table/cells/
+#     python -m upn_trl.experiments.rl_table 'seeds=[0,1,2]'
 seeds: [0]                      # PPO seeds, each also the seed of its test tasks (the paper's table: 3; seeds=[0,1,2] adds two)
 out_dir: outputs/rl_table
 shard:                          # this run's share of the cells that run, for Hydra's launchers (--multirun shard.count=N shard.index=0,...,N-1; then once more without, to tabulate)
