@@ -4,8 +4,8 @@ from __future__ import annotations
 from omegaconf import DictConfig, OmegaConf
 
 from upn_trl.config_checks.fields import check_schema
-from upn_trl.config_checks.schemas import (DataEfficiencyConfig, LatentMapConfig, PlanFidelityConfig, PlanningStepsConfig, PushProbeConfig, ReportConfig,
-                                           TransferProbeConfig, TransferRLConfig)
+from upn_trl.config_checks.experiment_schemas import (DataEfficiencyConfig, LatentMapConfig, PlanFidelityConfig, PlanningStepsConfig, PushProbeConfig, ReportConfig,
+                                                      TransferProbeConfig, TransferRLConfig)
 from upn_trl.config_checks.values import (TASK_NAMES, ConfigError, _ABSENT, _get, _int_list, _mapping, _per_task, _string, _string_list,
                                           _target, _task, _tasks)
 

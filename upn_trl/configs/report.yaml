@@ -3,7 +3,7 @@
 # (each experiment module has its own report_section).
 # Add one with +sections.<name>={_target_: ..., results: ...}; drop one with ~sections.<name>.
 defaults:
-  - report_schema                        # the typed config (upn_trl/config_checks/schemas.py): keys, types, ranges
+  - report_schema                        # the typed config (upn_trl/config_checks/experiment_schemas.py): keys, types, ranges
   - override hydra/job_logging: stdout   # no job log file (see hydra: below)
   - _self_
 out_dir: report

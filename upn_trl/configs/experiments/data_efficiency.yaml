@@ -15,7 +15,7 @@
 # Values under train / task_train / method_train are merged into the cells' training configs;
 # a key the default does not list needs Hydra's '+', e.g. +train.trainer.batch_size=32.
 defaults:
-  - /data_efficiency_schema        # the typed config (upn_trl/config_checks/schemas.py): keys, types, ranges
+  - /data_efficiency_schema        # the typed config (upn_trl/config_checks/experiment_schemas.py): keys, types, ranges
   - _self_
 
 name: data_efficiency

@@ -4,7 +4,7 @@
 # The latent distance from a fixed initial pose to random final poses, on the arena image, beside
 # the Euclidean distance and the obstacle-aware path length. One cell per checkpoint (its own task).
 defaults:
-  - /latent_map_schema        # the typed config (upn_trl/config_checks/schemas.py): keys, types, ranges
+  - /latent_map_schema        # the typed config (upn_trl/config_checks/experiment_schemas.py): keys, types, ranges
   - _self_
 
 name: latent_map

@@ -6,7 +6,7 @@
 # frame's encoding gives, the model's prediction error, the plan's share of out-of-bounds actions,
 # and MPC success. Tells a model the planner exploits from a latent distance that misleads.
 defaults:
-  - /plan_fidelity_schema     # the typed config (upn_trl/config_checks/schemas.py): keys, types, ranges
+  - /plan_fidelity_schema     # the typed config (upn_trl/config_checks/experiment_schemas.py): keys, types, ranges
   - _self_
 
 name: plan_fidelity

@@ -8,7 +8,7 @@
 # shards (--multirun hydra/launcher=joblib shard.count=2 shard.index=0,1), and a last run without
 # them (every cell skipped) writes results.json. The reacher: task=reacher3_fovg train_config=upn_reacher.
 defaults:
-  - /planning_steps_schema        # the typed config (upn_trl/config_checks/schemas.py): keys, types, ranges
+  - /planning_steps_schema        # the typed config (upn_trl/config_checks/experiment_schemas.py): keys, types, ranges
   - _self_
 
 name: planning_steps

@@ -6,7 +6,7 @@
 # reward is scored state by state: the poke UPN's and the VAE's latent reward (as reward=upn_poke
 # and reward=vae_poke compute it) and Gymnasium's shaped one. One cell per reward.
 defaults:
-  - /push_probe_schema       # the typed config (upn_trl/config_checks/schemas.py): keys, types, ranges
+  - /push_probe_schema       # the typed config (upn_trl/config_checks/experiment_schemas.py): keys, types, ranges
   - _self_
 
 name: push_probe

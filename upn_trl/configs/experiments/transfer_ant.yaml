@@ -6,7 +6,7 @@
 # limbed point robot UPN's latent distance, beside the other rewards. One cell per (row, training
 # seed), each a train_rl run that resumes where it stopped; rerun to resume or extend.
 defaults:
-  - /transfer_rl_schema      # the typed config (upn_trl/config_checks/schemas.py): keys, types, ranges
+  - /transfer_rl_schema      # the typed config (upn_trl/config_checks/experiment_schemas.py): keys, types, ranges
   - _self_
 
 name: transfer_ant

@@ -9,7 +9,7 @@
 # instead: how long it stays up, and whether its centre of mass drifts toward the goal. One cell per
 # (row, training seed), resumable, as transfer_ant.yaml.
 defaults:
-  - /transfer_rl_schema      # the typed config (upn_trl/config_checks/schemas.py): keys, types, ranges
+  - /transfer_rl_schema      # the typed config (upn_trl/config_checks/experiment_schemas.py): keys, types, ranges
   - _self_
 
 name: transfer_humanoid

@@ -6,7 +6,7 @@
 # distance, and the pose read-out's error. One cell per (checkpoint, robot): its own point task,
 # then each ant task.
 defaults:
-  - /transfer_probe_schema    # the typed config (upn_trl/config_checks/schemas.py): keys, types, ranges
+  - /transfer_probe_schema    # the typed config (upn_trl/config_checks/experiment_schemas.py): keys, types, ranges
   - _self_
 
 name: transfer_probe

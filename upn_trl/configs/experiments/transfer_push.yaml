@@ -6,7 +6,7 @@
 # pokes and Gymnasium's hand-shaped reward with the positions known. The paper: UPN-RL approaches
 # the shaped reward's success. One cell per (row, training seed), resumable, as transfer_ant.yaml.
 defaults:
-  - /transfer_rl_schema      # the typed config (upn_trl/config_checks/schemas.py): keys, types, ranges
+  - /transfer_rl_schema      # the typed config (upn_trl/config_checks/experiment_schemas.py): keys, types, ranges
   - _self_
 
 name: transfer_push

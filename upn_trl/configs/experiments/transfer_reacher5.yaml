@@ -8,7 +8,7 @@
 # paper: UPN-RL beats the other feature spaces and the spatial reward. One cell per (row, training
 # seed), resumable; a row whose encoder is missing is named with the command that makes it.
 defaults:
-  - /transfer_rl_schema      # the typed config (upn_trl/config_checks/schemas.py): keys, types, ranges
+  - /transfer_rl_schema      # the typed config (upn_trl/config_checks/experiment_schemas.py): keys, types, ranges
   - _self_
 
 name: transfer_reacher5
