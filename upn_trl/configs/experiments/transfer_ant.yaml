@@ -32,7 +32,7 @@ encoders:                    # row -> the command that makes its encoder checkpo
   upn_point_pose: python -m upn_trl.train --config-name upn_point_limbs
   ril_point: python -m upn_trl.train --config-name upn_point_limbs model=ril name=upn_point_limbs_ril
   ail_point: python -m upn_trl.train --config-name upn_point_limbs model=ail name=upn_point_limbs_ail
-  vae_point: python -m upn_trl.train --config-name upn_point_limbs model=vae name=upn_point_limbs_vae
+  vae_point: python -m upn_trl.train --config-name upn_point_limbs model=vae model.pose_decoder=false loss.pose_weight=0 name=upn_point_limbs_vae   # the VAE has no pose read-out
 claim_row: upn_point         # the row the paper's claims are about
 compare_rows: [ril_point, ail_point, vae_point, spatial_ant]   # the rewards the claim row should beat (the paper: RIL's, AIL's, the VAE's, and the spatial distance, which "also performs poorly")
 num_threads: 1               # torch threads of this process (each PPO run sets its own: ppo.num_threads)
