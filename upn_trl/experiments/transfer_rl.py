@@ -14,8 +14,9 @@ robot without an expert, a random policy on the same tasks) and its training cur
 resumes from its PPO checkpoint (``train_rl``'s own); more seeds or rows extend the grid. A row
 whose encoder checkpoint is missing is skipped with the command that makes it (``encoders``) and
 runs on the next call; its finished cells are gathered all the same, so cells kept from another
-machine (``report/cells/<name>/``, copied into ``<out_dir>/cells/``) rebuild the results. Each training seed is evaluated on its own held-out test tasks (the test
-split, sampled with that seed), so the seeds also vary the test set.
+machine (``report/cells/<name>/``, copied into ``<out_dir>/cells/``) rebuild the results. Each
+training seed is evaluated on its own held-out test tasks (the test split, sampled with that
+seed), so the seeds also vary the test set.
 
 Results: ``results.json`` (per row: mean, std and range over seeds), ``transfer_rl.png`` (training
 success and final distance against env steps, the mean over seeds with its range) and the report

@@ -7,6 +7,10 @@
 # (each trained on both robots by upn_reacher_multi), beside the privileged spatial reward. The
 # paper: UPN-RL beats the other feature spaces and the spatial reward. One cell per (row, training
 # seed), resumable; a row whose encoder is missing is named with the command that makes it.
+# Finished cells are kept in report/cells/transfer_reacher5/ (README, "Transfer across robots" says
+# which); copied in, they are gathered without rerunning, their encoders present or not:
+#     mkdir -p outputs/experiments/transfer_reacher5/cells
+#     cp report/cells/transfer_reacher5/*.json outputs/experiments/transfer_reacher5/cells/
 defaults:
   - /transfer_rl_schema      # the typed config (upn_trl/config_checks/experiment_schemas.py): keys, types, ranges
   - _self_
