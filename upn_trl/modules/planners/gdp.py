@@ -63,6 +63,21 @@ def relative_goal(dynamics: Dynamics, x0: torch.Tensor, x_goal: torch.Tensor, st
     return x_goal - start_features + rollout_latent(dynamics, x0, zeros, mask)
 
 
+def planning_goal(goal_target: str, dynamics: Dynamics, x0: torch.Tensor, x_goal: torch.Tensor,
+                  start_features: torch.Tensor, *, horizon: int | torch.Tensor, action_dim: int,
+                  plan_length: int | None = None) -> torch.Tensor:
+    """The latent a plan from ``x0`` is to reach, ``[B, D]``: ``x_goal`` itself
+    (``goal_target="absolute"``, the paper's) or :func:`relative_goal` over each sample's
+    ``horizon`` (``plan_length``: T, default the largest horizon). GDP trains and acts with it; the
+    sampling planners reward the distance to it."""
+    if goal_target == "absolute":
+        return x_goal
+    if plan_length is None:
+        plan_length = int(torch.as_tensor(horizon).max())
+    mask = horizon_mask(horizon, plan_length, x0.shape[0], device=x0.device)
+    return relative_goal(dynamics, x0, x_goal, start_features, mask, action_dim)
+
+
 def step_size_at(step_sizes: Sequence[float] | torch.Tensor, update: int) -> float | torch.Tensor:
     """The paper's schedule: ``step_sizes[i]`` for update i, the last value for the rest
     (``[0.5, 0.25]``: 0.5 for the first update, 0.25 after). A tensor of step sizes (a schedule

@@ -10,7 +10,7 @@ from torchrl.modules.planners import MPCPlannerBase
 
 from upn_trl.modules.planners.fast import gdp_plan_fast, gdp_plan_fused
 from upn_trl.modules.planners.fast.gdp_fast import fused_kernels_or_none
-from upn_trl.modules.planners.gdp import GOAL_TARGETS, gdp_plan, horizon_mask, planning_loss, relative_goal, rollout_latent
+from upn_trl.modules.planners.gdp import GOAL_TARGETS, gdp_plan, horizon_mask, planning_goal, planning_loss, rollout_latent
 from upn_trl.modules.planners.latent_env import LatentPlanningEnv
 from upn_trl.modules.planners.step_sizes import MODEL_ATTRIBUTE, learned_step_sizes
 from upn_trl.modules.upn import UPN
@@ -198,12 +198,8 @@ class GDPPlannerModule(MPCPlannerBase):
         embodiment projection): ``x_goal`` itself (``goal_target="absolute"``) or
         :func:`~upn_trl.modules.planners.gdp.relative_goal` over ``horizon`` (``plan_length``: T,
         default the largest horizon). Training and acting both pass it to :meth:`plan`."""
-        if self.goal_target == "absolute":
-            return x_goal
-        if plan_length is None:
-            plan_length = int(torch.as_tensor(horizon).max())
-        mask = horizon_mask(horizon, plan_length, x0.shape[0], device=x0.device)
-        return relative_goal(self.model.dynamics, x0, x_goal, start_features, mask, self.model.action_dim)
+        return planning_goal(self.goal_target, self.model.dynamics, x0, x_goal, start_features,
+                             horizon=horizon, action_dim=self.model.action_dim, plan_length=plan_length)
 
     def plan(
         self,

@@ -18,7 +18,7 @@ from torch import nn
 from torchrl.modules.planners import CEMPlanner, MPPIPlanner
 from torchrl.objectives.value import TDLambdaEstimator
 
-from upn_trl.modules.planners.gdp import GOAL_TARGETS, horizon_mask, relative_goal
+from upn_trl.modules.planners.gdp import GOAL_TARGETS, planning_goal
 from upn_trl.modules.planners.latent_env import LatentPlanningEnv
 from upn_trl.modules.upn import UPN
 
@@ -48,13 +48,9 @@ class LatentObservationEncoder(TensorDictModuleBase):
     def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
         latent, goal_latent, features = self.model.encode_with_features(
             *(tensordict.get(key) for key in self.in_keys))
-        if self.goal_target == "relative":
-            batch_shape, dim = latent.shape[:-1], latent.shape[-1]
-            x0 = latent.reshape(-1, dim)
-            mask = horizon_mask(self.planning_horizon, self.planning_horizon, x0.shape[0], device=x0.device)
-            goal_latent = relative_goal(self.model.dynamics, x0, goal_latent.reshape(-1, dim),
-                                        features.reshape(-1, dim), mask, self.model.action_dim)
-            goal_latent = goal_latent.reshape(*batch_shape, dim)
+        flat = lambda x: x.reshape(-1, x.shape[-1])  # noqa: E731  (planning_goal takes [B, D])
+        goal_latent = planning_goal(self.goal_target, self.model.dynamics, flat(latent), flat(goal_latent), flat(features),
+                                    horizon=self.planning_horizon, action_dim=self.model.action_dim).reshape(latent.shape)
         tensordict.set(self.out_keys[0], latent)
         tensordict.set(self.out_keys[1], goal_latent)
         return tensordict
